@@ -1,0 +1,49 @@
+"""robocal — kinematic calibration of serial robots from low-cost measurements.
+
+Data flows one way: robot model (:mod:`robocal.model`) → measurements
+(:class:`Observations`, :mod:`robocal.simulate`) → identification (:mod:`robocal.identify`)
+→ validation (:mod:`robocal.validate`). Lengths in mm, angles in radians in the API.
+"""
+
+from robocal.errors import IdentifiabilityError, InputError, RobocalError, RobotModelError
+from robocal.identify import IdentificationResult, identify_lengths, resolve_parameters
+from robocal.io import load_robot, read_observations_csv, read_robot_yaml, write_robot_yaml
+from robocal.model import (
+    SerialChain,
+    builtin_robot,
+    builtin_robot_names,
+    forward_kinematics,
+    length_regressor,
+    position_jacobian,
+    tcp_position,
+)
+from robocal.observations import Observations, stack_observations
+from robocal.validate import compare_models, metrics
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "IdentifiabilityError",
+    "IdentificationResult",
+    "InputError",
+    "Observations",
+    "RobocalError",
+    "RobotModelError",
+    "SerialChain",
+    "__version__",
+    "builtin_robot",
+    "builtin_robot_names",
+    "compare_models",
+    "forward_kinematics",
+    "identify_lengths",
+    "length_regressor",
+    "load_robot",
+    "metrics",
+    "position_jacobian",
+    "read_observations_csv",
+    "read_robot_yaml",
+    "resolve_parameters",
+    "stack_observations",
+    "tcp_position",
+    "write_robot_yaml",
+]

@@ -1,0 +1,84 @@
+"""Exception classes of robocal.
+
+Every error a user can cause derives from :class:`RobocalError`; the command line turns
+those into a one-line ``error:`` message and exit status 2. Anything else is a bug (exit 1).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "IdentifiabilityError",
+    "InputError",
+    "RobocalError",
+    "RobotModelError",
+]
+
+
+class RobocalError(Exception):
+    """Base class of every error robocal raises on bad input or an impossible request."""
+
+
+class InputError(RobocalError, ValueError):
+    """A file or an argument does not hold what was expected.
+
+    Parameters
+    ----------
+    message : str
+        What was expected and what arrived.
+    source : str, optional
+        The file (or option) the bad value came from.
+    row : int, optional
+        1-based data row (the header is not counted).
+    line : int, optional
+        1-based line number in the file (comments and header counted).
+    column : str, optional
+        Column or field name.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str | None = None,
+        row: int | None = None,
+        line: int | None = None,
+        column: str | None = None,
+    ) -> None:
+        self.message = message
+        self.source = source
+        self.row = row
+        self.line = line
+        self.column = column
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        where = []
+        if self.source is not None:
+            where.append(str(self.source))
+        if self.row is not None:
+            where.append(f"row {self.row}" + (f" (line {self.line})" if self.line else ""))
+        elif self.line is not None:
+            where.append(f"line {self.line}")
+        if self.column is not None:
+            where.append(f"column '{self.column}'")
+        return (", ".join(where) + ": " if where else "") + self.message
+
+
+class RobotModelError(InputError):
+    """A robot description (built-in name, YAML file, parameter change) is invalid."""
+
+
+class IdentifiabilityError(RobocalError):
+    """The requested parameters cannot be separated by the given measurements.
+
+    Parameters
+    ----------
+    message : str
+        Human-readable explanation naming the inseparable parameter combination(s).
+    combinations : list of dict
+        One mapping ``{parameter name: coefficient}`` per null-space direction.
+    """
+
+    def __init__(self, message: str, combinations: list[dict[str, float]] | None = None) -> None:
+        self.combinations = combinations or []
+        super().__init__(message)

@@ -1,0 +1,501 @@
+"""Readers and writers for the file formats of INTERFACE.md.
+
+This is the only place where degrees become radians (and back). Every writer is atomic:
+it writes a temporary file in the target folder and renames it, so a failure never leaves a
+partial output file.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from robocal.errors import InputError, RobotModelError
+from robocal.model.chain import SerialChain
+from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
+from robocal.observations import AXES, Observations
+
+__all__ = [
+    "JointTable",
+    "Table",
+    "atomic_write_text",
+    "load_robot",
+    "read_joints_csv",
+    "read_json",
+    "read_observations_csv",
+    "read_robot_yaml",
+    "read_table",
+    "robot_from_dict",
+    "robot_to_dict",
+    "robot_to_yaml",
+    "write_csv",
+    "write_json",
+    "write_robot_yaml",
+]
+
+
+# --------------------------------------------------------------------------- atomic writes
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file and a rename.
+
+    Returns
+    -------
+    Path
+        The written path.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"output folder does not exist: {folder}", source=str(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _fmt(value: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return f"{float(value):.10g}"
+
+
+def write_csv(
+    path: str | os.PathLike[str],
+    header: Sequence[str],
+    columns: Sequence[Iterable[float]],
+    comments: Sequence[str] = (),
+) -> Path:
+    """Write columns of numbers as a CSV file (NaN becomes an empty cell), atomically.
+
+    Parameters
+    ----------
+    path : path-like
+    header : sequence of str
+        Column names.
+    columns : sequence of array_like of shape (n_rows,)
+        One per header entry.
+    comments : sequence of str
+        Lines written first, each prefixed with ``# ``.
+    """
+    cols = [np.asarray(c, dtype=float) for c in columns]
+    if len(cols) != len(header):
+        raise ValueError(f"{len(header)} header names but {len(cols)} columns")
+    lines = [f"# {c}" for c in comments]
+    lines.append(",".join(header))
+    if cols:
+        lines.extend(",".join(_fmt(v) for v in row) for row in zip(*cols, strict=True))
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write ``data`` as indented JSON, atomically. NaN is refused (it is not JSON)."""
+    return atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """Read a JSON file, with a clear error when it is missing or malformed."""
+    text = _read_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON: {exc.msg}", source=str(path), line=exc.lineno) from None
+
+
+def _read_text(path: str | os.PathLike[str]) -> str:
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", source=str(path)) from None
+    except IsADirectoryError:
+        raise InputError("expected a file, got a folder", source=str(path)) from None
+    except UnicodeDecodeError:
+        raise InputError("expected a UTF-8 text file", source=str(path)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
+
+
+# --------------------------------------------------------------------------- CSV tables
+@dataclass(frozen=True)
+class Table:
+    """A CSV file as text cells.
+
+    Attributes
+    ----------
+    source : str
+        File name.
+    header : tuple of str
+        Column names (whitespace stripped).
+    rows : list of list of str
+        Data cells (whitespace stripped), one list per data row.
+    lines : list of int
+        The 1-based file line of each data row.
+    """
+
+    source: str
+    header: tuple[str, ...]
+    rows: list[list[str]]
+    lines: list[int]
+
+    def require(self, names: Iterable[str]) -> None:
+        """Raise if any of ``names`` is not a column."""
+        missing = [n for n in names if n not in self.header]
+        if missing:
+            raise InputError(
+                f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                f"(header has: {', '.join(self.header) or 'nothing'})",
+                source=self.source,
+                column=missing[0],
+            )
+
+    def numbers(self, name: str, *, allow_empty: bool = False, what: str = "") -> NDArray:
+        """One column as floats; empty cells are NaN when ``allow_empty``.
+
+        Raises
+        ------
+        InputError
+            Naming the row, line and column of the first bad cell.
+        """
+        col = self.header.index(name)
+        out = np.empty(len(self.rows))
+        unit = f" ({what})" if what else ""
+        for r, (cells, line) in enumerate(zip(self.rows, self.lines, strict=True)):
+            cell = cells[col] if col < len(cells) else ""
+            if cell == "":
+                if not allow_empty:
+                    raise InputError(
+                        f"expected a number{unit}, got an empty cell",
+                        source=self.source, row=r + 1, line=line, column=name,
+                    )  # fmt: skip
+                out[r] = np.nan
+                continue
+            try:
+                value = float(cell)
+            except ValueError:
+                value = math.nan
+                ok = False
+            else:
+                ok = math.isfinite(value)
+            if not ok:
+                raise InputError(
+                    f"expected a finite number{unit}, got '{cell}'",
+                    source=self.source, row=r + 1, line=line, column=name,
+                )  # fmt: skip
+            out[r] = value
+        return out
+
+
+def read_table(path: str | os.PathLike[str]) -> Table:
+    """Read a CSV file per INTERFACE.md: one header row, ``#`` comment lines, blank lines skipped.
+
+    Raises
+    ------
+    InputError
+        Missing file, no header, or no data rows.
+    """
+    text = _read_text(path)
+    source = str(path)
+    header: tuple[str, ...] | None = None
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    for line_no, raw in enumerate(text.splitlines(), start=1):
+        stripped = raw.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        cells = [c.strip() for c in next(csv.reader([raw]))]
+        if header is None:
+            header = tuple(cells)
+            dup = sorted({c for c in header if header.count(c) > 1})
+            if dup:
+                raise InputError(
+                    f"duplicate column name {dup[0]!r}", source=source, line=line_no, column=dup[0]
+                )
+            continue
+        if len(cells) > len(header):
+            raise InputError(
+                f"expected at most {len(header)} cells (the header's count), got {len(cells)}",
+                source=source, row=len(rows) + 1, line=line_no,
+            )  # fmt: skip
+        rows.append(cells)
+        lines.append(line_no)
+    if header is None:
+        raise InputError("empty file: expected a header row and data rows", source=source)
+    if not rows:
+        raise InputError("no data rows after the header", source=source)
+    return Table(source, header, rows, lines)
+
+
+def _joint_columns(table: Table, n_joints: int) -> list[str]:
+    names = [f"q{i + 1}" for i in range(n_joints)]
+    extra = sorted(
+        (c for c in table.header if c[:1] == "q" and c[1:].isdigit() and int(c[1:]) > n_joints),
+        key=lambda c: int(c[1:]),
+    )
+    if extra:
+        raise InputError(
+            f"the robot has {n_joints} joints but the file has a column {extra[-1]}",
+            source=table.source, column=extra[-1],
+        )  # fmt: skip
+    table.require(names)
+    return names
+
+
+@dataclass(frozen=True)
+class JointTable:
+    """Joint angles read from a CSV file.
+
+    Attributes
+    ----------
+    q : ndarray of shape (n_rows, n_joints)
+        Radians.
+    t : ndarray of shape (n_rows,) or None
+        Seconds, when the file has a ``t`` column.
+    """
+
+    q: NDArray[np.float64]
+    t: NDArray[np.float64] | None
+
+
+def read_joints_csv(path: str | os.PathLike[str], n_joints: int) -> JointTable:
+    """Read ``q1 … qN`` (degrees) and an optional ``t`` (s).
+
+    Returns
+    -------
+    JointTable
+        Angles converted to radians.
+    """
+    table = read_table(path)
+    names = _joint_columns(table, n_joints)
+    q = np.column_stack([table.numbers(n, what="degrees") for n in names])
+    t = table.numbers("t", what="seconds") if "t" in table.header else None
+    return JointTable(np.radians(q), t)
+
+
+def read_observations_csv(
+    path: str | os.PathLike[str], n_joints: int, *, sigma: float | None = None
+) -> Observations:
+    """Read an observation file: ``q1 … qN`` (deg), any of ``x, y, z`` (mm), ``t``, ``sigma``.
+
+    Parameters
+    ----------
+    path : path-like
+    n_joints : int
+        Joint count of the robot the file is for.
+    sigma : float, optional
+        Standard deviation (mm) for rows that have no ``sigma`` cell; overrides nothing that
+        the file gives.
+
+    Returns
+    -------
+    Observations
+        Angles in radians.
+    """
+    table = read_table(path)
+    names = _joint_columns(table, n_joints)
+    axes = [a for a in AXES if a in table.header]
+    if not axes:
+        if "distance" in table.header:
+            raise InputError(
+                "distance observations (draw-wire / ball-bar) need the nonlinear "
+                "identification, which this version does not have yet",
+                source=table.source, column="distance",
+            )  # fmt: skip
+        raise InputError(
+            "missing columns x, y, z: expected at least one measured coordinate column "
+            f"(header has: {', '.join(table.header)})",
+            source=table.source, column="x",
+        )  # fmt: skip
+    q = np.column_stack([table.numbers(n, what="degrees") for n in names])
+    position = np.full((len(table.rows), 3), np.nan)
+    for a in axes:
+        position[:, AXES.index(a)] = table.numbers(a, allow_empty=True, what="mm")
+    empty = np.flatnonzero(np.all(np.isnan(position), axis=1))
+    if empty.size:
+        r = int(empty[0])
+        raise InputError(
+            "row measures none of x, y, z (every coordinate cell is empty)",
+            source=table.source, row=r + 1, line=table.lines[r], column=axes[0],
+        )  # fmt: skip
+    row_sigma = None
+    if "sigma" in table.header:
+        row_sigma = table.numbers("sigma", allow_empty=sigma is not None, what="mm")
+        if sigma is not None:
+            row_sigma = np.where(np.isnan(row_sigma), sigma, row_sigma)
+        bad = np.flatnonzero(row_sigma <= 0)
+        if bad.size:
+            r = int(bad[0])
+            raise InputError(
+                f"sigma must be positive (mm), got {row_sigma[r]:g}",
+                source=table.source, row=r + 1, line=table.lines[r], column="sigma",
+            )  # fmt: skip
+    elif sigma is not None:
+        row_sigma = np.full(len(table.rows), float(sigma))
+    t = table.numbers("t", what="seconds") if "t" in table.header else None
+    return Observations(
+        q=np.radians(q),
+        position=position,
+        sigma=row_sigma,
+        t=t,
+        source=table.source,
+        lines=np.asarray(table.lines),
+    )
+
+
+# --------------------------------------------------------------------------- robot files
+class _JointRow(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
+    theta: float
+    d: float
+    a: float
+    alpha: float
+    min: float = -180.0
+    max: float = 180.0
+
+
+class _RobotFile(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    name: str = "robot"
+    convention: Literal["dh", "mdh"] = "dh"
+    joints: list[_JointRow] = Field(min_length=1)
+    tool: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    source: str = ""
+
+
+def _field_path(loc: tuple[Any, ...]) -> str:
+    parts: list[str] = []
+    for i, item in enumerate(loc):
+        if isinstance(item, int):
+            if loc[i - 1 : i] == ("joints",):
+                parts[-1] = f"joints[{item + 1}]"
+            else:
+                parts[-1] = f"{parts[-1]}[{item}]"
+        else:
+            parts.append(str(item))
+    return ".".join(parts)
+
+
+def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
+    """Build a robot from the robot-file schema (mm, degrees).
+
+    Raises
+    ------
+    RobotModelError
+        Naming the first invalid field, e.g. ``joints[3].alpha`` (joints counted from 1).
+    """
+    if not isinstance(data, dict):
+        raise RobotModelError(
+            f"expected a mapping with 'joints' (robot file schema), got {type(data).__name__}",
+            source=source,
+        )
+    try:
+        spec = _RobotFile.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = _field_path(tuple(err["loc"]))
+        got = err.get("input")
+        got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
+        raise RobotModelError(
+            f"field '{field}': {err['msg']}{got_txt}", source=source, column=None
+        ) from None
+    rows = np.array([[j.theta, j.d, j.a, j.alpha, j.min, j.max] for j in spec.joints])
+    try:
+        return SerialChain(
+            theta=np.radians(rows[:, 0]),
+            d=rows[:, 1],
+            a=rows[:, 2],
+            alpha=np.radians(rows[:, 3]),
+            qmin=np.radians(rows[:, 4]),
+            qmax=np.radians(rows[:, 5]),
+            tool=np.asarray(spec.tool),
+            convention=spec.convention,
+            name=spec.name,
+            source=spec.source,
+        )
+    except RobotModelError as exc:
+        raise RobotModelError(exc.message, source=source) from None
+
+
+def robot_to_dict(chain: SerialChain) -> dict[str, Any]:
+    """The robot-file schema (mm, degrees) of a chain."""
+    joints = [
+        {
+            "theta": _clean(np.degrees(chain.theta[i])),
+            "d": _clean(chain.d[i]),
+            "a": _clean(chain.a[i]),
+            "alpha": _clean(np.degrees(chain.alpha[i])),
+            "min": _clean(np.degrees(chain.qmin[i])),
+            "max": _clean(np.degrees(chain.qmax[i])),
+        }
+        for i in range(chain.n_joints)
+    ]
+    out: dict[str, Any] = {"name": chain.name, "convention": chain.convention, "joints": joints}
+    out["tool"] = [_clean(v) for v in chain.tool]
+    if chain.source:
+        out["source"] = chain.source
+    return out
+
+
+def _clean(value: float) -> float:
+    """Round-trip-safe float: 12 significant digits removes degree-conversion noise."""
+    v = float(f"{float(value):.12g}")
+    return 0.0 if v == 0 else v
+
+
+def robot_to_yaml(chain: SerialChain) -> str:
+    """The robot file text (flow-style joint rows, as in INTERFACE.md)."""
+    data = robot_to_dict(chain)
+    head = {k: v for k, v in data.items() if k not in ("joints", "tool")}
+    text = yaml.safe_dump(head, sort_keys=False, allow_unicode=True, width=1000)
+    text += "joints:\n"
+    for j in data["joints"]:
+        text += "  - " + yaml.safe_dump(j, default_flow_style=True, sort_keys=False).strip() + "\n"
+    text += "tool: " + yaml.safe_dump(data["tool"], default_flow_style=True).strip() + "\n"
+    return text
+
+
+def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
+    """Write a robot file atomically."""
+    return atomic_write_text(path, robot_to_yaml(chain))
+
+
+def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
+    """Read a robot file (INTERFACE.md schema)."""
+    text = _read_text(path)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise RobotModelError(f"not valid YAML: {problem}", source=str(path), line=line) from None
+    return robot_from_dict(data, source=str(path))
+
+
+def load_robot(spec: str | os.PathLike[str]) -> SerialChain:
+    """A built-in robot by name, or a robot file by path."""
+    if isinstance(spec, str) and spec in BUILTIN_ROBOTS:
+        return builtin_robot(spec)
+    path = Path(spec)
+    if not path.exists():
+        raise RobotModelError(
+            f"not a built-in robot ({', '.join(BUILTIN_ROBOTS)}) nor an existing file",
+            source=str(spec),
+        )
+    return read_robot_yaml(path)

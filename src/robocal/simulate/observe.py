@@ -1,0 +1,64 @@
+"""Simulated measurements: the true robot's tool positions, seen through a plane, with noise."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from robocal.errors import InputError
+from robocal.model.chain import SerialChain
+from robocal.model.kinematics import tcp_position
+from robocal.observations import Observations
+
+__all__ = ["PLANES", "simulate_observations"]
+
+#: Which coordinates (0 = x, 1 = y, 2 = z) a measurement plane gives.
+PLANES: dict[str, tuple[int, ...]] = {"xz": (0, 2), "yz": (1, 2), "3d": (0, 1, 2)}
+
+
+def simulate_observations(
+    true_robot: SerialChain,
+    q: ArrayLike,
+    plane: str,
+    noise: float,
+    rng: np.random.Generator,
+    *,
+    t: ArrayLike | None = None,
+    with_sigma: bool = False,
+    source: str = "<simulated>",
+) -> Observations:
+    """What a measurement of the true robot at joint angles ``q`` would give.
+
+    Parameters
+    ----------
+    true_robot : SerialChain
+        The robot as built (nominal plus errors).
+    q : array_like of shape (n_poses, n_joints)
+        Commanded joint angles — radians.
+    plane : {"xz", "yz", "3d"}
+        Which coordinates are measured.
+    noise : float
+        Standard deviation of the Gaussian noise on each measured coordinate — mm.
+    rng : numpy.random.Generator
+    t : array_like of shape (n_poses,), optional
+        Time of each pose — s.
+    with_sigma : bool
+        Record ``noise`` as each row's sigma.
+    source : str
+        Name for messages.
+
+    Returns
+    -------
+    Observations
+    """
+    if plane not in PLANES:
+        raise InputError(f"unknown plane {plane!r}: expected one of {', '.join(PLANES)}")
+    if not noise >= 0:
+        raise InputError(f"noise must be ≥ 0 mm, got {noise}")
+    p = tcp_position(true_robot, q)
+    measured = np.zeros(3, dtype=bool)
+    measured[list(PLANES[plane])] = True
+    p = p + rng.normal(0.0, noise, size=p.shape) if noise > 0 else p
+    p[:, ~measured] = np.nan
+    sigma = np.full(p.shape[0], noise) if with_sigma and noise > 0 else None
+    return Observations(np.asarray(q, dtype=float), p, sigma=sigma, t=t, source=source)
