@@ -19,6 +19,7 @@ from robocal.errors import RobocalError
 from robocal.identify.linear import identify_lengths
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
+    format_number,
     load_robot,
     read_joints_csv,
     read_json,
@@ -99,7 +100,7 @@ def fk(
     if out_path is None:
         typer.echo(",".join(header))
         for row in zip(*columns, strict=True):
-            typer.echo(",".join(f"{v:.10g}" for v in row))
+            typer.echo(",".join(format_number(v) for v in row))
     else:
         write_csv(out_path, header, columns)
         out.print(f"wrote {len(p)} positions to {out_path}")
@@ -149,9 +150,8 @@ def identify(
     out.print(
         f"condition number {result.condition_number:.4g} · residual RMS "
         f"{result.rms_residual:.4f} mm · {result.n_equations} equations · std from "
-        f"{result.std_from}" + (
-            f" · reduced χ² {result.reduced_chi2:.3f}" if result.reduced_chi2 is not None else ""
-        )
+        f"{result.std_from}"
+        + (f" · reduced χ² {result.reduced_chi2:.3f}" if result.reduced_chi2 is not None else "")
     )
     out.print(f"wrote {out_path}")
 

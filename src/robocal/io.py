@@ -31,6 +31,7 @@ __all__ = [
     "JointTable",
     "Table",
     "atomic_write_text",
+    "format_number",
     "load_robot",
     "read_joints_csv",
     "read_json",
@@ -42,6 +43,7 @@ __all__ = [
     "robot_to_yaml",
     "write_csv",
     "write_json",
+    "write_observations_csv",
     "write_robot_yaml",
 ]
 
@@ -70,10 +72,12 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return path
 
 
-def _fmt(value: float) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
+def format_number(value: float) -> str:
+    """A CSV cell: NaN → empty; otherwise rounded to 1e-9 (mm, deg, s) and printed compactly."""
+    if math.isnan(value):
         return ""
-    return f"{float(value):.10g}"
+    text = f"{round(float(value), 9):.15g}"
+    return "0" if text == "-0" else text
 
 
 def write_csv(
@@ -100,7 +104,7 @@ def write_csv(
     lines = [f"# {c}" for c in comments]
     lines.append(",".join(header))
     if cols:
-        lines.extend(",".join(_fmt(v) for v in row) for row in zip(*cols, strict=True))
+        lines.extend(",".join(format_number(v) for v in row) for row in zip(*cols, strict=True))
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -358,6 +362,21 @@ def read_observations_csv(
     )
 
 
+def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> Path:
+    """Write an observation file (INTERFACE.md): ``[t,] q1..qN`` (deg), ``x, y, z`` (mm, empty
+    where not measured), ``[sigma]``; only the coordinate columns some row measures."""
+    header = [f"q{i + 1}" for i in range(obs.n_joints)]
+    columns: list[NDArray] = list(np.degrees(obs.q).T)
+    axes = [i for i in range(3) if obs.measured[:, i].any()]
+    header += [AXES[i] for i in axes]
+    columns += [obs.position[:, i] for i in axes]
+    if obs.t is not None:
+        header, columns = ["t", *header], [obs.t, *columns]
+    if obs.sigma is not None:
+        header, columns = [*header, "sigma"], [*columns, obs.sigma]
+    return write_csv(path, header, columns)
+
+
 # --------------------------------------------------------------------------- robot files
 class _JointRow(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
@@ -374,7 +393,7 @@ class _RobotFile(BaseModel):
     name: str = "robot"
     convention: Literal["dh", "mdh"] = "dh"
     joints: list[_JointRow] = Field(min_length=1)
-    tool: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tool: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
     source: str = ""
 
 

@@ -172,4 +172,3 @@ def stack_observations(parts: Sequence[Observations]) -> Observations:
         sigma=sigma,
         source=" + ".join(p.source for p in parts),
     )
-

@@ -59,8 +59,8 @@ def identify_lengths(
         When the measurements cannot separate the parameters; the message names the
         combinations.
     """
-    obs = observations if isinstance(observations, Observations) else stack_observations(
-        observations
+    obs = (
+        observations if isinstance(observations, Observations) else stack_observations(observations)
     )
     if obs.n_joints != chain.n_joints:
         raise InputError(

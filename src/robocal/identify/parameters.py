@@ -58,7 +58,9 @@ def resolve_parameters(chain: SerialChain, spec: str | Sequence[str]) -> tuple[s
                 parse_parameter_name(name, chain.n_joints)
             except InputError as exc:
                 groups = ", ".join(GROUPS)
-                raise InputError(f"{exc.message} (or a group: {groups})", source="--params") from None
+                raise InputError(
+                    f"{exc.message} (or a group: {groups})", source="--params"
+                ) from None
             if name not in names:
                 names.append(name)
     if not names:

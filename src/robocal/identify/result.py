@@ -8,9 +8,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal.identify.parameters import is_length
 from robocal.io import robot_to_dict
 from robocal.model.chain import SerialChain
-from robocal.identify.parameters import is_length
 
 __all__ = ["IdentificationResult"]
 
@@ -73,9 +73,7 @@ class IdentificationResult:
         rows = []
         for name, nom, val, sd in zip(self.names, self.nominal, self.value, self.std, strict=True):
             f = 1.0 if is_length(name, n) else float(np.degrees(1.0))
-            rows.append(
-                {"name": name, "nominal": nom * f, "value": val * f, "std": sd * f}
-            )
+            rows.append({"name": name, "nominal": nom * f, "value": val * f, "std": sd * f})
         return rows
 
     def to_dict(self) -> dict[str, Any]:

@@ -244,9 +244,7 @@ def _check_names(chain: SerialChain, names: Sequence[str] | None) -> list[tuple[
     return [(n, *parse_parameter_name(n, chain.n_joints)) for n in names]
 
 
-def length_regressor(
-    chain: SerialChain, q: ArrayLike, names: Sequence[str] | None = None
-) -> Array:
+def length_regressor(chain: SerialChain, q: ArrayLike, names: Sequence[str] | None = None) -> Array:
     """The observation matrix of eq. (6): TCP position as a linear function of lengths.
 
     For fixed joint angles, ``tcp_position(chain, q) == length_regressor(chain, q) @ L``
@@ -330,4 +328,3 @@ def all_length_names(chain: SerialChain) -> tuple[str, ...]:
     """Every length parameter of the chain (zero or not): ``d1, a1, ..., dN, aN, tool_x|y|z``."""
     names = [f"{k}{i + 1}" for i in range(chain.n_joints) for k in ("d", "a")]
     return (*names, *TOOL_NAMES)
-

@@ -1,0 +1,5 @@
+"""``python -m robocal`` runs the command line."""
+
+from robocal.cli import main
+
+main()

@@ -1,0 +1,166 @@
+"""The command line per INTERFACE.md: outputs, exit codes, one-line errors, no partial files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from robocal.demo import irb120_plane_joints, irb120_validation_joints
+from robocal.io import read_robot_yaml, write_csv, write_observations_csv
+from robocal.model import builtin_robot, tcp_position
+from robocal.simulate import simulate_observations
+from tests.conftest import run_cli
+
+
+@pytest.fixture
+def obs_files(tmp_path):
+    rng = np.random.default_rng(11)
+    true = builtin_robot("irb120").shifted({"d1": 0.5, "d4": 0.5, "d6": 0.5})
+    paths = {}
+    for plane in ("xz", "yz"):
+        obs = simulate_observations(true, irb120_plane_joints(plane, 80), plane, 0.05, rng)
+        paths[plane] = write_observations_csv(tmp_path / f"{plane}.csv", obs)
+    val = simulate_observations(true, irb120_validation_joints(60), "3d", 0.05, rng)
+    paths["val"] = write_observations_csv(tmp_path / "val.csv", val)
+    return paths
+
+
+def test_robots_lists_builtins():
+    res = run_cli("robots")
+    assert res.returncode == 0, res.stderr
+    for name in ("irb120", "ur5", "puma560"):
+        assert name in res.stdout
+
+
+def test_fk_writes_positions(tmp_path):
+    joints = tmp_path / "j.csv"
+    write_csv(joints, ["t", "q1", "q2", "q3", "q4", "q5", "q6"],
+              [[0, 1], [0, 30], [0, -10], [0, 20], [0, 5], [0, 40], [0, 90]])  # fmt: skip
+    res = run_cli("fk", "--robot", "irb120", str(joints), "--out", str(tmp_path / "p.csv"))
+    assert res.returncode == 0, res.stderr
+    lines = (tmp_path / "p.csv").read_text().splitlines()
+    assert lines[0] == "t,q1,q2,q3,q4,q5,q6,x,y,z"
+    assert lines[1] == "0,0,0,0,0,0,0,526,0,630"
+    expected = tcp_position(builtin_robot("irb120"), np.radians([[30, -10, 20, 5, 40, 90]]))[0]
+    np.testing.assert_allclose([float(v) for v in lines[2].split(",")[-3:]], expected, atol=1e-6)
+    stdout = run_cli("fk", "--robot", "irb120", str(joints))
+    assert stdout.returncode == 0
+    assert stdout.stdout.splitlines()[1].endswith("526,0,630")
+
+
+def test_identify_then_validate(tmp_path, obs_files):
+    result_path, robot_path = tmp_path / "result.json", tmp_path / "cal.yaml"
+    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), str(obs_files["yz"]),
+                  "--out", str(result_path), "--robot-out", str(robot_path))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "condition number" in res.stdout
+    result = json.loads(result_path.read_text())
+    assert {"robot", "parameters", "condition_number", "rms_residual", "n_equations"} <= set(result)
+    assert result["n_equations"] == 2 * 80 * 2
+    params = {p["name"]: p for p in result["parameters"]}
+    assert list(params) == ["d1", "a2", "a3", "d4", "d6"]
+    for name, truth in {"d1": 290.5, "a2": 270.0, "a3": 70.0, "d4": 302.5, "d6": 224.5}.items():
+        assert abs(params[name]["value"] - truth) < 4 * params[name]["std"]
+        assert params[name]["std"] < 0.02
+    assert read_robot_yaml(robot_path).d[0] == pytest.approx(params["d1"]["value"])
+
+    val_path = tmp_path / "validation.json"
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
+                  str(obs_files["val"]), "--out", str(val_path))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    report = json.loads(val_path.read_text())
+    assert report["calibrated"]["rms"] < 0.07 < 0.3 < report["nominal"]["rms"]
+    assert set(report["nominal"]) >= {"rms", "mean_abs", "max_abs", "mean_3d", "max_3d",
+                                      "relative_error_percent"}  # fmt: skip
+
+
+def test_demo_quick_writes_results(tmp_path):
+    res = run_cli("demo", "--quick", "--out", str(tmp_path / "demo"))
+    assert res.returncode == 0, res.stderr
+    data = json.loads((tmp_path / "demo" / "results.json").read_text())
+    assert (tmp_path / "demo" / "report.html").read_text().startswith("<!doctype html>")
+    clearances = next(s for s in data["scenarios"] if s["name"] == "clearances-automatic")
+    for p in clearances["parameters"]:
+        assert abs(p["value"] - p["true"]) < 4 * p["std"]
+    assert clearances["measurement"] == "automatic"
+    assert (
+        clearances["validation"]["calibrated"]["rms"] < clearances["validation"]["nominal"]["rms"]
+    )
+
+
+def _assert_one_line_error(res, *parts):
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error: ")
+    for part in parts:
+        assert part in lines[0], (part, lines[0])
+    assert "Traceback" not in res.stderr
+
+
+HEADER = "q1,q2,q3,q4,q5,q6,x,z\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "parts"),
+    [
+        ("q1,q2,q3,q4,q5,x,z\n0,0,0,0,0,1,2\n", ["missing column q6", "column 'q6'"]),
+        ("q1,q2,q3,q4,q5,q6,X,Z\n0,0,0,0,0,0,1,2\n", ["missing columns x, y, z"]),
+        (HEADER + "0,0,0,0,0,0,1,2\n0,0,zero,0,0,0,1,2\n", ["row 2 (line 3)", "column 'q3'",
+                                                            "'zero'"]),
+        ("q1,q2,q3,q4,q5,q6,q7,x\n0,0,0,0,0,0,0,1\n", ["6 joints", "column 'q7'"]),
+        ("", ["empty file"]),
+        (HEADER + "0,0,0,0,0,0,1,2\n0,0,0,0,0,0,,\n", ["row 2 (line 3)", "none of x, y, z"]),
+    ],
+)  # fmt: skip
+def test_identify_bad_input(tmp_path, text, parts):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(text)
+    out = tmp_path / "result.json"
+    res = run_cli("identify", "--robot", "irb120", str(bad), "--out", str(out))
+    _assert_one_line_error(res, str(bad), *parts)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+def test_identify_unknown_parameter(tmp_path, obs_files):
+    out = tmp_path / "result.json"
+    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), "--params", "d1,l2",
+                  "--out", str(out))  # fmt: skip
+    _assert_one_line_error(res, "--params", "unknown parameter 'l2'")
+    assert not out.exists()
+
+
+def test_identify_unidentifiable_names_the_combination(tmp_path):
+    rng = np.random.default_rng(5)
+    q = irb120_plane_joints("xz", 50)
+    q[:, 4] += np.pi / 2
+    obs = write_observations_csv(
+        tmp_path / "down.csv", simulate_observations(builtin_robot("irb120"), q, "xz", 0.05, rng)
+    )
+    out = tmp_path / "result.json"
+    res = run_cli("identify", "--robot", "irb120", str(obs), "--out", str(out))
+    _assert_one_line_error(res, "d1, d6 cannot be separated")
+    assert not out.exists()
+
+
+def test_validate_bad_calibration_file(tmp_path, obs_files):
+    cal = tmp_path / "cal.json"
+    cal.write_text("{not json")
+    out = tmp_path / "v.json"
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(cal),
+                  str(obs_files["val"]), "--out", str(out))  # fmt: skip
+    _assert_one_line_error(res, str(cal), "not valid JSON")
+    assert not out.exists()
+
+
+def test_unknown_robot_and_bad_sigma(tmp_path, obs_files):
+    out = tmp_path / "r.json"
+    res = run_cli("identify", "--robot", "kuka", str(obs_files["xz"]), "--out", str(out))
+    _assert_one_line_error(res, "kuka", "not a built-in robot")
+    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), "--sigma", "-1",
+                  "--out", str(out))  # fmt: skip
+    _assert_one_line_error(res, "--sigma")
+    assert not out.exists()

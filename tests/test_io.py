@@ -1,0 +1,169 @@
+"""File formats of INTERFACE.md: robot YAML, observation and joint CSVs, atomic writes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robocal.errors import InputError, RobotModelError
+from robocal.io import (
+    load_robot,
+    read_joints_csv,
+    read_observations_csv,
+    read_robot_yaml,
+    robot_to_yaml,
+    write_csv,
+    write_json,
+    write_robot_yaml,
+)
+from robocal.model import builtin_robot, forward_kinematics
+from robocal.model.robots import builtin_robot_names
+
+INTERFACE_EXAMPLE = """\
+name: abb-irb120
+convention: dh        # dh: standard Denavit-Hartenberg, eq. (1) of the paper
+joints:               # base to flange
+  - {theta: 0,   d: 290, a: 0,   alpha: -90, min: -165, max: 165}
+  - {theta: -90, d: 0,   a: 270, alpha: 0,   min: -110, max: 110}
+  - {theta: 0,   d: 0,   a: 70,  alpha: -90, min: -110, max: 70}
+  - {theta: 180, d: 302, a: 0,   alpha: -90, min: -160, max: 160}
+  - {theta: 0,   d: 0,   a: 0,   alpha: 90,  min: -120, max: 120}
+  - {theta: 0,   d: 224, a: 0,   alpha: 0,   min: -400, max: 400}
+tool: [0, 0, 0]       # optional TCP position in the last joint frame, mm
+"""
+
+
+def test_interface_example_is_the_builtin_irb120(tmp_path, rng):
+    path = tmp_path / "irb120.yaml"
+    path.write_text(INTERFACE_EXAMPLE)
+    loaded, builtin = read_robot_yaml(path), builtin_robot("irb120")
+    np.testing.assert_array_equal(loaded.parameter_vector(), builtin.parameter_vector())
+    np.testing.assert_array_equal(loaded.qmin, builtin.qmin)
+    np.testing.assert_array_equal(loaded.qmax, builtin.qmax)
+
+
+@pytest.mark.parametrize("name", builtin_robot_names())
+def test_robot_yaml_round_trip(tmp_path, rng, name):
+    chain = builtin_robot(name).shifted({"d1": 0.123456789, "alpha2": 1e-4, "tool_x": 3.0})
+    path = write_robot_yaml(chain, tmp_path / "r.yaml")
+    back = read_robot_yaml(path)
+    assert back.convention == chain.convention
+    assert back.name == chain.name
+    q = chain.random_joints(50, rng)
+    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q),
+                               atol=1e-8)  # fmt: skip
+    assert "joints:\n  - {theta:" in robot_to_yaml(chain)
+
+
+def test_load_robot_by_name_or_path(tmp_path):
+    assert load_robot("ur5").name == "ur5"
+    with pytest.raises(RobotModelError, match="not a built-in robot"):
+        load_robot("no-such-robot")
+    write_robot_yaml(builtin_robot("puma560"), tmp_path / "p.yaml")
+    assert load_robot(str(tmp_path / "p.yaml")).name == "puma560"
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace("alpha: 0,   min: -110, max: 110", "alpha: x, min: -110, max: 110"),
+         r"field 'joints\[2\]\.alpha'"),
+        (lambda t: t.replace("d: 302, ", ""), r"field 'joints\[4\]\.d'.*[Ff]ield required"),
+        (lambda t: t.replace("convention: dh", "convention: xyz"), r"field 'convention'"),
+        (lambda t: t.replace("tool: [0, 0, 0]", "tool: [0, 0]"), r"field 'tool'"),
+        (lambda t: t.replace("min: -120", "mni: -120"), r"field 'joints\[5\]\.mni'"),
+        (lambda t: t.replace("min: -120, max: 120", "min: 120, max: -120"), "joint 5: min"),
+        (lambda t: "joints: []\n", r"field 'joints'"),
+        (lambda t: "- just\n- a list\n", "expected a mapping"),
+        (lambda t: "joints: [\n", "not valid YAML"),
+        (lambda t: t.replace("d: 290", "d: .nan"), r"joints\[1\]\.d"),
+    ],
+)  # fmt: skip
+def test_invalid_robot_files_name_the_field(tmp_path, edit, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(edit(INTERFACE_EXAMPLE))
+    with pytest.raises(RobotModelError, match=message) as info:
+        read_robot_yaml(path)
+    assert str(path) in str(info.value)
+
+
+def _obs_file(tmp_path, text, name="obs.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+GOOD = """\
+# a comment
+t,q1,q2,q3,q4,q5,q6,x,y,z,sigma,extra
+0.0,0,0,0,0,0,0,526,,630,0.1,hello
+0.1,10,0,0,0,0,0,518,,630,0.2,
+"""
+
+
+def test_read_observations(tmp_path):
+    obs = read_observations_csv(_obs_file(tmp_path, GOOD), 6)
+    assert obs.n_rows == 2
+    np.testing.assert_allclose(obs.q[1, 0], np.radians(10))
+    np.testing.assert_array_equal(obs.measured, [[True, False, True]] * 2)
+    np.testing.assert_array_equal(obs.sigma, [0.1, 0.2])
+    np.testing.assert_array_equal(obs.t, [0.0, 0.1])
+    assert obs.n_equations == 4
+    assert obs.measured_axes == ("x", "z")
+    np.testing.assert_array_equal(obs.lines, [3, 4])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "empty file"),
+        ("# only a comment\n", "empty file"),
+        ("q1,q2,q3,q4,q5,q6,x,z\n", "no data rows"),
+        ("q1,q2,q3,q4,q5,x,z\n0,0,0,0,0,1,2\n", "missing column q6"),
+        ("q1,q2,q3,q4,q5,q6,q7,x\n0,0,0,0,0,0,0,1\n", "6 joints but the file has a column q7"),
+        ("q1,q2,q3,q4,q5,q6,X,Z\n0,0,0,0,0,0,1,2\n", "missing columns x, y, z"),
+        ("q1,q2,q3,q4,q5,q6,x\n0,0,abc,0,0,0,1\n", r"row 1 \(line 2\), column 'q3'.*'abc'"),
+        ("q1,q2,q3,q4,q5,q6,x\n0,0,0,0,0,0,1\n0,0,0,0,0,0,nan\n", r"row 2.*column 'x'.*'nan'"),
+        ("q1,q2,q3,q4,q5,q6,x\n0,0,,0,0,0,1\n", r"row 1.*column 'q3'.*empty"),
+        ("q1,q2,q3,q4,q5,q6,x,z\n0,0,0,0,0,0,1,2\n#c\n0,0,0,0,0,0,,\n", r"row 2 \(line 4\).*none"),
+        ("q1,q2,q3,q4,q5,q6,x,sigma\n0,0,0,0,0,0,1,0\n", r"row 1.*column 'sigma'.*positive"),
+        ("q1,q2,q3,q4,q5,q6,x\n0,0,0,0,0,0,1,5,6\n", r"row 1.*at most 7 cells"),
+        ("q1,q1,q2,q3,q4,q5,q6,x\n0,0,0,0,0,0,0,1\n", "duplicate column"),
+        ("q1,q2,q3,q4,q5,q6,distance\n0,0,0,0,0,0,1\n", "distance observations"),
+    ],
+)
+def test_bad_observation_files(tmp_path, text, message):
+    path = _obs_file(tmp_path, text)
+    with pytest.raises(InputError, match=message) as info:
+        read_observations_csv(path, 6)
+    assert str(info.value).startswith(str(path))
+
+
+def test_missing_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="file not found"):
+        read_observations_csv(tmp_path / "nope.csv", 6)
+
+
+def test_sigma_option_fills_empty_cells(tmp_path):
+    path = _obs_file(tmp_path, "q1,q2,q3,q4,q5,q6,x,sigma\n0,0,0,0,0,0,1,\n0,0,0,0,0,0,1,0.3\n")
+    obs = read_observations_csv(path, 6, sigma=0.05)
+    np.testing.assert_array_equal(obs.sigma, [0.05, 0.3])
+    with pytest.raises(InputError, match="empty cell"):
+        read_observations_csv(path, 6)
+
+
+def test_read_joints(tmp_path):
+    path = _obs_file(tmp_path, "q1,q2,q3,q4,q5,q6\n90,0,0,0,0,0\n")
+    table = read_joints_csv(path, 6)
+    np.testing.assert_allclose(table.q, [[np.pi / 2, 0, 0, 0, 0, 0]])
+    assert table.t is None
+
+
+def test_atomic_writers_leave_nothing_on_failure(tmp_path):
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        write_json(tmp_path / "r.json", {"x": float("nan")})
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(InputError, match="output folder does not exist"):
+        write_csv(tmp_path / "missing" / "o.csv", ["a"], [[1.0]])
+    path = write_csv(tmp_path / "o.csv", ["a", "b"], [[1.0, 2.0], [np.nan, 4.5]], ["hello"])
+    assert path.read_text() == "# hello\na,b\n1,\n2,4.5\n"
