@@ -1,0 +1,1 @@
+"""Calibration plans: planar trajectories, excitation measures, pose selection, robot programs."""
