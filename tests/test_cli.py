@@ -164,3 +164,66 @@ def test_unknown_robot_and_bad_sigma(tmp_path, obs_files):
                   "--out", str(out))  # fmt: skip
     _assert_one_line_error(res, "--sigma")
     assert not out.exists()
+
+
+def test_plan_simulate_identify_chain(tmp_path):
+    files = {}
+    for plane in ("xz", "yz"):
+        files[plane] = tmp_path / f"{plane}.csv"
+        rapid = tmp_path / f"{plane}.mod"
+        res = run_cli("plan", "--robot", "irb120", "--plane", plane, "--n", "80",
+                      "--out", str(files[plane]), "--rapid", str(rapid))  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert "condition number" in res.stdout
+        assert rapid.read_text().startswith("MODULE")
+        res = run_cli("simulate", "--robot", "irb120", str(files[plane]), "--plane", plane,
+                      "--perturb", "paper", "--noise", "0.05", "--seed", "3",
+                      "--out", str(tmp_path / f"o{plane}.csv"),
+                      "--true-robot", str(tmp_path / "true.yaml"))  # fmt: skip
+        assert res.returncode == 0, res.stderr
+    assert read_robot_yaml(tmp_path / "true.yaml").d[0] == 290.5
+    res = run_cli("identify", "--robot", "irb120", str(tmp_path / "oxz.csv"),
+                  str(tmp_path / "oyz.csv"), "--out", str(tmp_path / "r.json"))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    params = {p["name"]: p for p in json.loads((tmp_path / "r.json").read_text())["parameters"]}
+    assert abs(params["d4"]["value"] - 302.5) < 4 * params["d4"]["std"]
+
+
+@pytest.mark.parametrize(
+    ("args", "parts"),
+    [
+        (["--center", "3000,450"], ["point 0: unreachable"]),
+        (["--speed", "0"], ["joint speed must be positive"]),
+        (["--n", "3"], ["--n", "at least 5 points"]),
+        (["--plane", "xy"], ["unknown plane 'xy'"]),
+        (["--shape", "star"], ["unknown shape 'star'"]),
+    ],
+)
+def test_plan_bad_input(tmp_path, args, parts):
+    out = tmp_path / "j.csv"
+    base = ["plan", "--robot", "irb120", "--out", str(out)]
+    if "--plane" not in args:
+        base += ["--plane", "xz"]
+    _assert_one_line_error(run_cli(*base, *args), *parts)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_bad_perturbation(tmp_path):
+    joints = tmp_path / "j.csv"
+    joints.write_text("q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n")
+    res = run_cli("simulate", "--robot", "irb120", str(joints), "--plane", "xz",
+                  "--perturb", "d9=1", "--out", str(tmp_path / "o.csv"))  # fmt: skip
+    _assert_one_line_error(res, "--perturb", "unknown parameter 'd9'")
+    res = run_cli("simulate", "--robot", "irb120", str(joints), "--plane", "xy",
+                  "--out", str(tmp_path / "o.csv"))  # fmt: skip
+    _assert_one_line_error(res, "unknown plane 'xy'")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_study_command(tmp_path):
+    out = tmp_path / "study.json"
+    res = run_cli("study", "--robot", "irb120", "--trials", "8", "--n", "80", "--processes", "1",
+                  "--out", str(out))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    data = json.loads(out.read_text())
+    assert data["summary"]["n_trials"] == 8 if "summary" in data else data["n_trials"] == 8

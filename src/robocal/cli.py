@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -11,26 +13,37 @@ import numpy as np
 import typer
 from rich import box
 from rich.console import Console
+from rich.progress import Progress
 from rich.table import Table
 
 from robocal import __version__
 from robocal.demo import PAPER_LINK_NAMES, run_demo
-from robocal.errors import RobocalError
+from robocal.errors import InputError, RobocalError
 from robocal.identify.linear import identify_lengths
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
+    atomic_write_text,
     format_number,
     load_robot,
+    parse_parameter_deltas,
     read_joints_csv,
     read_json,
     read_observations_csv,
+    read_table,
     robot_from_dict,
     write_csv,
     write_json,
+    write_observations_csv,
     write_robot_yaml,
 )
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
+from robocal.plan.defaults import default_spec, plan_from_spec
+from robocal.plan.excitation import excitation
+from robocal.plan.rapid import rapid_module
+from robocal.simulate.observe import simulate_observations
+from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.simulate.study import run_study
 from robocal.validate import compare_models
 
 app = typer.Typer(
@@ -246,6 +259,178 @@ def demo(
             f"{v['calibrated']['relative_error_percent']:.4f} %\n"
         )  # fmt: skip
     out.print(f"wrote {out_dir / 'results.json'} and {out_dir / 'report.html'}")
+
+
+def _pair(text: str | None, what: str) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(np.isfinite(values)):
+        raise InputError(f"expected two numbers A,B (mm), got {text!r}", source=what)
+    return values  # type: ignore[return-value]
+
+
+@app.command()
+def plan(
+    robot: RobotOpt,
+    plane: Annotated[str, typer.Option("--plane", help="xz, yz or validation.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Joint CSV: t, q1..qN (deg).")],
+    at: Annotated[float, typer.Option("--at", help="Plane offset: y for xz, x for yz (mm).")] = 0.0,
+    shape: Annotated[
+        str | None,
+        typer.Option("--shape", help="raster, rectangle, circle, lissajous or polyline."),
+    ] = None,
+    n: Annotated[int, typer.Option("--n", help="Number of path points.")] = 200,
+    center: Annotated[
+        str | None, typer.Option("--center", help="Centre U,V in the plane (mm).")
+    ] = None,
+    size: Annotated[str | None, typer.Option("--size", help="Width,height (mm).")] = None,
+    points: Annotated[
+        Path | None, typer.Option("--points", help="CSV with u, v (mm) for --shape polyline.")
+    ] = None,
+    speed: Annotated[float, typer.Option("--speed", help="Largest joint speed (deg/s).")] = 20.0,
+    dwell: Annotated[
+        float, typer.Option("--dwell", help="Stop at each point (s); 0 = continuous.")
+    ] = 0.0,
+    rapid: Annotated[
+        Path | None, typer.Option("--rapid", help="Also write an ABB RAPID module (.mod).")
+    ] = None,
+) -> None:
+    """Plan a constant-orientation tool path in a plane, with its excitation figures."""
+    chain = load_robot(robot)
+    spec = default_spec(chain, plane, at)
+    size_wh = _pair(size, "--size") or (spec.width, spec.height)
+    poly = None
+    if points is not None:
+        table = read_table(points)
+        table.require(["u", "v"])
+        poly = np.column_stack([table.numbers("u", what="mm"), table.numbers("v", what="mm")])
+    spec = replace(
+        spec,
+        center=_pair(center, "--center") or spec.center,
+        width=size_wh[0],
+        height=size_wh[1],
+        shape=shape or ("polyline" if poly is not None else spec.shape),
+    )
+    if n < len(chain.length_names):
+        raise InputError(
+            f"expected at least {len(chain.length_names)} points (the number of length "
+            f"parameters), got {n}",
+            source="--n",
+        )
+    traj = plan_from_spec(chain, spec, n, max_speed=np.radians(speed), dwell=dwell, points=poly)
+    measured = "3d" if plane == "validation" else plane
+    exc = excitation(chain, traj.poses, chain.length_names, measured)
+    header = ["t", *(f"q{i + 1}" for i in range(chain.n_joints))]
+    program = None
+    if rapid is not None:
+        stop = dwell > 0
+        program = rapid_module(
+            traj.poses,
+            t=None if stop else traj.t,
+            mode="stop" if stop else "continuous",
+            wait=dwell if stop else 1.0,
+            robot=chain.name,
+        )
+    write_csv(out_path, header, [traj.t, *np.degrees(traj.q).T])
+    if program is not None:
+        atomic_write_text(rapid, program)
+    table = Table(title=f"plan {plane} ({spec.shape}, {n} points, {traj.duration:.1f} s)")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_row("condition number (lengths, eq. 7)", f"{exc.condition_number:.4g}")
+    for key in ("o1", "o2", "o3", "o4", "o5"):
+        table.add_row(f"{key.upper()} (unit-norm columns)", f"{getattr(exc, key):.4g}")
+    out.print(table)
+    out.print(f"wrote {out_path}" + (f" and {rapid}" if rapid else ""))
+
+
+@app.command()
+def simulate(
+    joints: Annotated[Path, typer.Argument(help="Joint CSV: q1..qN (deg), optional t.")],
+    robot: RobotOpt,
+    plane: Annotated[str, typer.Option("--plane", help="xz, yz or 3d.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Observation CSV to write.")],
+    perturb: Annotated[
+        str | None,
+        typer.Option("--perturb", help="'paper' (d1, d4, d6 + 0.5 mm) or NAME=DELTA,..."),
+    ] = None,
+    noise: Annotated[float, typer.Option("--noise", help="Gaussian noise std (mm).")] = 0.0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    outliers: Annotated[
+        float, typer.Option("--outliers", help="Fraction of rows with a gross error.")
+    ] = 0.0,
+    with_sigma: Annotated[
+        bool, typer.Option("--with-sigma", help="Write the noise as a sigma column.")
+    ] = False,
+    true_robot: Annotated[
+        Path | None, typer.Option("--true-robot", help="Write the simulated true robot YAML.")
+    ] = None,
+) -> None:
+    """Simulate plane measurements of a robot with errors ("CAD with errors")."""
+    chain = load_robot(robot)
+    if perturb is None:
+        deltas: dict[str, float] = {}
+    elif perturb == "paper":
+        deltas = dict(PAPER_CLEARANCES)
+    else:
+        deltas = parse_parameter_deltas(perturb, chain)
+    truth = chain.shifted(deltas).renamed(f"{chain.name}-true")
+    table = read_joints_csv(joints, chain.n_joints)
+    obs = simulate_observations(
+        truth, table.q, plane, noise, np.random.default_rng(seed), t=table.t,
+        with_sigma=with_sigma, outlier_fraction=outliers, source=str(joints),
+    )  # fmt: skip
+    write_observations_csv(out_path, obs)
+    if true_robot is not None:
+        write_robot_yaml(truth, true_robot)
+    out.print(f"wrote {obs.n_rows} observations ({plane}) to {out_path}")
+
+
+@app.command()
+def study(
+    robot: RobotOpt,
+    out_path: Annotated[Path, typer.Option("--out", help="STUDY.json to write.")],
+    tolerance: Annotated[
+        float, typer.Option("--tolerance", help="Half-width of the uniform length error (mm).")
+    ] = 0.5,
+    trials: Annotated[int, typer.Option("--trials", help="Number of Monte Carlo trials.")] = 200,
+    noise: Annotated[float, typer.Option("--noise", help="Measurement noise std (mm).")] = 0.05,
+    n: Annotated[int, typer.Option("--n", help="Poses per plane.")] = 100,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    processes: Annotated[
+        int | None, typer.Option("--processes", help="Local worker processes (default: all).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Dask scheduler ADDRESS.")
+    ] = None,
+) -> None:
+    """Monte Carlo tolerance study: simulate, identify and validate many robots with errors."""
+    chain = load_robot(robot)
+    plans = {p: plan_from_spec(chain, default_spec(chain, p), n).poses for p in ("xz", "yz")}
+    validation = plan_from_spec(chain, default_spec(chain, "validation"), n).poses
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("trials", total=trials)
+        result = run_study(
+            chain, plans, tolerance=tolerance, noise=noise, n_trials=trials, seed=seed,
+            validation_q=validation, processes=processes or os.cpu_count(),
+            scheduler=scheduler, progress=lambda done, total: bar.update(task, completed=done),
+        )  # fmt: skip
+    write_json(out_path, result.to_dict())
+    summary = result.summary()
+    table = Table(title=f"tolerance study: {trials} trials, ±{tolerance} mm, noise {noise} mm")
+    for col in ("parameter", "mean error", "std", "mean reported std", "p95 |error|", "max"):
+        table.add_column(col, justify="right")
+    for name, s in summary["parameters"].items():
+        row = (s["mean"], s["std"], s["mean_reported_std"], s["abs_error"]["p95"],
+               s["abs_error"]["max"])  # fmt: skip
+        table.add_row(name, *(f"{v:.4f}" for v in row))
+    out.print(table)
+    out.print(f"failed trials: {summary['n_failed']} · wrote {out_path}")
 
 
 def main() -> None:

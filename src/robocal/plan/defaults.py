@@ -1,0 +1,106 @@
+"""Default calibration and validation plans (the paper's set-up for the IRB 120).
+
+The XZ plane (y = 0) is drawn with the tool horizontal along +x, as at HOME; the YZ plane
+(x = 0) with joint 1 turned to +90°, the tool horizontal along +y. Both keep one orientation.
+The validation path is a different shape in a third vertical plane (azimuth 45°), measured in
+3-D — the role of the paper's Fig. 10.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robocal.errors import InputError
+from robocal.model.chain import SerialChain
+from robocal.model.kinematics import tcp_position
+from robocal.plan.paths import Plane, named_plane, vertical_plane
+from robocal.plan.trajectory import JointTrajectory, plan_planar
+
+__all__ = ["PlanSpec", "default_spec", "plan_from_spec"]
+
+
+@dataclass(frozen=True)
+class PlanSpec:
+    """Where and how to draw a planar path.
+
+    Attributes
+    ----------
+    plane : Plane
+    q_start : ndarray of shape (n_joints,)
+        Radians; fixes the tool orientation and the IK branch.
+    center : tuple of float
+        (u, v) in the plane — mm.
+    width, height : float
+        mm.
+    shape : str
+    """
+
+    plane: Plane
+    q_start: NDArray[np.float64]
+    center: tuple[float, float]
+    width: float
+    height: float
+    shape: str
+
+
+def _is_irb120_like(chain: SerialChain) -> bool:
+    return chain.n_joints == 6 and chain.name.startswith("abb-irb120")
+
+
+def default_spec(chain: SerialChain, plane: str, at: float = 0.0) -> PlanSpec:
+    """The default plan for ``plane`` in {"xz", "yz", "validation"}.
+
+    For the IRB 120 the paths lie in the reachable band in front of the robot (centre 560 mm
+    out, 450 mm up, 300 mm square). For another robot the path is centred on the tool's
+    position at the start pose, with a quarter of its reach as size — give ``center`` and
+    sizes explicitly when that does not suit.
+    """
+    q0 = np.zeros(chain.n_joints)
+    if plane == "yz":
+        q0[0] = np.pi / 2
+        geometry = named_plane("yz", at)
+    elif plane == "xz":
+        geometry = named_plane("xz", at)
+    elif plane == "validation":
+        q0[0] = np.pi / 4
+        geometry = vertical_plane(np.pi / 4, "validation")
+    else:
+        raise InputError(f"unknown plane {plane!r}: expected xz, yz or validation")
+    if _is_irb120_like(chain):
+        if plane == "validation":
+            return PlanSpec(geometry, q0, (520.0, 420.0), 260.0, 220.0, "lissajous")
+        return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
+    p = tcp_position(chain, q0)[0]
+    reach = float(np.sum(np.abs(chain.a)) + np.sum(np.abs(chain.d)) + np.linalg.norm(chain.tool))
+    center = (float(np.dot(p - geometry.origin, geometry.u)),
+              float(np.dot(p - geometry.origin, geometry.v)))  # fmt: skip
+    shape = "lissajous" if plane == "validation" else "raster"
+    return PlanSpec(geometry, q0, center, reach / 4, reach / 4, shape)
+
+
+def plan_from_spec(
+    chain: SerialChain,
+    spec: PlanSpec,
+    n: int,
+    *,
+    max_speed: float = np.radians(20.0),
+    dwell: float = 0.0,
+    points: NDArray[np.float64] | None = None,
+) -> JointTrajectory:
+    """Plan the path a :class:`PlanSpec` describes (see :func:`plan_planar`)."""
+    return plan_planar(
+        chain,
+        spec.plane,
+        spec.shape,
+        n,
+        center=spec.center,
+        width=spec.width,
+        height=spec.height,
+        q_start=spec.q_start,
+        max_speed=max_speed,
+        dwell=dwell,
+        points=points,
+    )
