@@ -10,7 +10,6 @@ when installed (``pip install -e '.[bench]'``), roboticstoolbox-python's ETS ``f
 from __future__ import annotations
 
 import argparse
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -23,16 +22,7 @@ from robocal.model import (
     position_jacobian,
     tcp_position,
 )
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time
 
 
 def rtb_fkine(chain):

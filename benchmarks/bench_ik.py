@@ -10,24 +10,13 @@ with their ratio and the accuracy reached.
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from robocal.model import builtin_robot, forward_kinematics
 from robocal.model.ik import irb120_ik, solve_ik
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time
 
 
 def worst_errors(chain, q: np.ndarray, targets: np.ndarray) -> tuple[float, float]:

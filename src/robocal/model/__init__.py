@@ -1,6 +1,7 @@
 """Robot models: serial chains, built-in robots, batched kinematics."""
 
 from robocal.model.chain import SerialChain, check_joint_angles, parse_parameter_name
+from robocal.model.ik import IKResult, follow_path, irb120_ik, joint_jacobian, solve_ik
 from robocal.model.kinematics import (
     all_length_names,
     forward_kinematics,
@@ -12,15 +13,20 @@ from robocal.model.kinematics import (
 from robocal.model.robots import builtin_robot, builtin_robot_names
 
 __all__ = [
+    "IKResult",
     "SerialChain",
     "all_length_names",
     "builtin_robot",
     "builtin_robot_names",
     "check_joint_angles",
+    "follow_path",
     "forward_kinematics",
+    "irb120_ik",
     "joint_frames",
+    "joint_jacobian",
     "length_regressor",
     "parse_parameter_name",
     "position_jacobian",
+    "solve_ik",
     "tcp_position",
 ]
