@@ -226,4 +226,8 @@ def test_study_command(tmp_path):
                   "--out", str(out))  # fmt: skip
     assert res.returncode == 0, res.stderr
     data = json.loads(out.read_text())
-    assert data["summary"]["n_trials"] == 8 if "summary" in data else data["n_trials"] == 8
+    assert data["summary"]["n_trials"] == 8
+    assert data["summary"]["n_failed"] == 0
+    val = data["summary"]["validation"]
+    assert val["calibrated"]["rms"]["mean"] < val["nominal"]["rms"]["mean"]
+    assert "validation rms" in res.stdout

@@ -430,6 +430,13 @@ def study(
                s["abs_error"]["max"])  # fmt: skip
         table.add_row(name, *(f"{v:.4f}" for v in row))
     out.print(table)
+    val = summary["validation"]
+    out.print(
+        "validation rms (mean / p95): nominal "
+        f"{val['nominal']['rms']['mean']:.4f} / {val['nominal']['rms']['p95']:.4f} mm → "
+        f"calibrated {val['calibrated']['rms']['mean']:.4f} / "
+        f"{val['calibrated']['rms']['p95']:.4f} mm"
+    )
     out.print(f"failed trials: {summary['n_failed']} · wrote {out_path}")
 
 
