@@ -234,7 +234,7 @@ def demo(
     scenarios = run_demo(out_dir, quick=quick, seed=seed)
     for s in scenarios:
         table = Table(title=s.title, box=box.SIMPLE_HEAD)
-        for col in ("link", "param", "nominal", "true", "identified", "std", "error", "paper"):
+        for col in ("link", "param", "nominal", "true", "estimate", "std", "error", "paper"):
             table.add_column(col, justify="right")
         paper = s.paper_values or [None] * len(s.names)
         for i, name in enumerate(s.names):

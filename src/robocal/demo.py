@@ -6,7 +6,9 @@ about 1 mm (≈ 1 px at the paper's set-up) scatter and 1 mm quantisation. Three
 follow the paper: XZ only (Table 2), XZ + YZ (Table 3) and the robot with 0.5 mm clearances
 at d1, d4, d6 (Table 4); each is validated on a different, 3-D trajectory (Fig. 10's role).
 
-Everything is generated from a seeded generator on every run — nothing is stored.
+The trajectories are the default plans of :mod:`robocal.plan.defaults` (constant-orientation
+rasters in XZ and YZ, a Lissajous validation path in a third plane). Everything is generated
+from a seeded generator on every run — nothing is stored.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from robocal.io import atomic_write_text, write_json
 from robocal.model.chain import SerialChain
 from robocal.model.robots import irb120
 from robocal.observations import Observations
+from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.simulate.observe import simulate_observations
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.validate import compare_models
@@ -157,10 +160,9 @@ def _scenario(
     planes: tuple[str, ...],
     mode: str,
     paper: list[float] | None,
-    n_poses: int,
+    joints: dict[str, NDArray[np.float64]],
     rng: np.random.Generator,
 ) -> DemoScenario:
-    joints = {p: irb120_plane_joints(p, n_poses) for p in planes}
     obs = [_measure(true_robot, joints[p], p, mode, rng) for p in planes]
     result = identify_lengths(nominal, obs, "lengths")
     plane_cond = {
@@ -169,9 +171,8 @@ def _scenario(
         if len(planes) > 1
     }
     val_obs = simulate_observations(
-        true_robot, irb120_validation_joints(n_poses), "3d", AUTOMATIC_NOISE_MM, rng,
-        source="validation",
-    )  # fmt: skip
+        true_robot, joints["validation"], "3d", AUTOMATIC_NOISE_MM, rng, source="validation"
+    )
     return DemoScenario(
         name=name,
         title=title,
@@ -212,17 +213,22 @@ def run_demo(
     rng = np.random.default_rng(seed)
     n = 120 if quick else 400
     nominal = irb120()
+    # the default plans: XZ and YZ rasters, a Lissajous validation path in another plane
+    joints = {
+        p: plan_from_spec(nominal, default_spec(nominal, p), n).poses
+        for p in ("xz", "yz", "validation")
+    }
     clear = nominal.shifted(PAPER_CLEARANCES)
     t2, t3, t4 = PAPER_TABLES["table2"], PAPER_TABLES["table3"], PAPER_TABLES["table4"]
     scenarios = [
         _scenario("xz-manual", "XZ plane only, manual (paper Table 2)", nominal, nominal,
-                  ("xz",), "manual", t2["manual"], n, rng),
+                  ("xz",), "manual", t2["manual"], joints, rng),
         _scenario("xz-automatic", "XZ plane only, automatic (paper Table 2)", nominal, nominal,
-                  ("xz",), "automatic", t2["automatic"], n, rng),
+                  ("xz",), "automatic", t2["automatic"], joints, rng),
         _scenario("xz+yz-automatic", "XZ + YZ planes, automatic (paper Table 3)", nominal,
-                  nominal, ("xz", "yz"), "automatic", t3["automatic"], n, rng),
+                  nominal, ("xz", "yz"), "automatic", t3["automatic"], joints, rng),
         _scenario("clearances-automatic", "0.5 mm clearances at d1, d4, d6 (paper Table 4)",
-                  nominal, clear, ("xz", "yz"), "automatic", t4["automatic"], n, rng),
+                  nominal, clear, ("xz", "yz"), "automatic", t4["automatic"], joints, rng),
     ]  # fmt: skip
     if out_dir is not None:
         out = Path(out_dir)
