@@ -38,6 +38,7 @@ from robocal.io import (
 )
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
+from robocal.observations import stack_observations
 from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.excitation import excitation
 from robocal.plan.rapid import rapid_module
@@ -201,8 +202,6 @@ def validate(
     ] = None,
 ) -> None:
     """Compare nominal and calibrated predictions with measured positions."""
-    from robocal.observations import stack_observations
-
     chain = load_robot(robot)
     calibrated = None
     if calibration is not None:
