@@ -7,10 +7,14 @@ those into a one-line ``error:`` message and exit status 2. Anything else is a b
 from __future__ import annotations
 
 __all__ = [
+    "ConvergenceError",
     "IdentifiabilityError",
     "InputError",
     "RobocalError",
     "RobotModelError",
+    "SyncError",
+    "TrackingError",
+    "VideoError",
 ]
 
 
@@ -82,3 +86,19 @@ class IdentifiabilityError(RobocalError):
     def __init__(self, message: str, combinations: list[dict[str, float]] | None = None) -> None:
         self.combinations = combinations or []
         super().__init__(message)
+
+
+class VideoError(InputError):
+    """A video cannot be opened or decoded, or a frame range does not exist."""
+
+
+class TrackingError(RobocalError):
+    """A tracking target cannot be found (never acquired, start point outside the frame, ...)."""
+
+
+class SyncError(RobocalError):
+    """A joint log and a video track cannot be aligned in time (no overlap, ambiguous fit)."""
+
+
+class ConvergenceError(RobocalError):
+    """A nonlinear fit did not converge; the message says why and after how many steps."""

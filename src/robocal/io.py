@@ -81,13 +81,19 @@ def format_number(value: float) -> str:
     return "0" if text == "-0" else text
 
 
+def _text_cell(value: str) -> str:
+    if any(ch in value for ch in ',"\n\r'):
+        raise ValueError(f"a text cell may not hold a comma, quote or newline: {value!r}")
+    return value
+
+
 def write_csv(
     path: str | os.PathLike[str],
     header: Sequence[str],
-    columns: Sequence[Iterable[float]],
+    columns: Sequence[Iterable[Any]],
     comments: Sequence[str] = (),
 ) -> Path:
-    """Write columns of numbers as a CSV file (NaN becomes an empty cell), atomically.
+    """Write columns of numbers (or text) as a CSV file (NaN becomes an empty cell), atomically.
 
     Parameters
     ----------
@@ -95,17 +101,23 @@ def write_csv(
     header : sequence of str
         Column names.
     columns : sequence of array_like of shape (n_rows,)
-        One per header entry.
+        One per header entry: numbers, or text (a column of ``str`` is written as is).
     comments : sequence of str
         Lines written first, each prefixed with ``# ``.
     """
-    cols = [np.asarray(c, dtype=float) for c in columns]
+    cols: list[Any] = []
+    for c in columns:
+        values = list(c) if not isinstance(c, np.ndarray) else c
+        if len(values) and all(isinstance(v, str) for v in values):
+            cols.append([_text_cell(v) for v in values])
+        else:
+            cols.append([format_number(v) for v in np.asarray(values, dtype=float)])
     if len(cols) != len(header):
         raise ValueError(f"{len(header)} header names but {len(cols)} columns")
     lines = [f"# {c}" for c in comments]
     lines.append(",".join(header))
     if cols:
-        lines.extend(",".join(format_number(v) for v in row) for row in zip(*cols, strict=True))
+        lines.extend(",".join(row) for row in zip(*cols, strict=True))
     return atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -169,6 +181,11 @@ class Table:
                 source=self.source,
                 column=missing[0],
             )
+
+    def strings(self, name: str) -> list[str]:
+        """One column as text cells (missing trailing cells are empty strings)."""
+        col = self.header.index(name)
+        return [cells[col] if col < len(cells) else "" for cells in self.rows]
 
     def numbers(self, name: str, *, allow_empty: bool = False, what: str = "") -> NDArray:
         """One column as floats; empty cells are NaN when ``allow_empty``.

@@ -1,13 +1,11 @@
-"""The ``robocal`` command line: parse arguments, call the library, print. No logic here."""
+"""Commands on robot models, plans and simulation: robots, fk, plan, simulate, study, demo."""
 
 from __future__ import annotations
 
 import os
-import sys
-import traceback
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -16,21 +14,16 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal import __version__
+from robocal.cli.app import RobotOpt, app, out
 from robocal.demo import PAPER_LINK_NAMES, run_demo
-from robocal.errors import InputError, RobocalError
-from robocal.identify.linear import identify_lengths
-from robocal.identify.result import IdentificationResult
+from robocal.errors import InputError
 from robocal.io import (
     atomic_write_text,
     format_number,
     load_robot,
     parse_parameter_deltas,
     read_joints_csv,
-    read_json,
-    read_observations_csv,
     read_table,
-    robot_from_dict,
     write_csv,
     write_json,
     write_observations_csv,
@@ -38,42 +31,12 @@ from robocal.io import (
 )
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
-from robocal.observations import stack_observations
 from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.excitation import excitation
 from robocal.plan.rapid import rapid_module
 from robocal.simulate.observe import simulate_observations
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.simulate.study import run_study
-from robocal.validate import compare_models
-
-app = typer.Typer(
-    add_completion=False,
-    no_args_is_help=True,
-    pretty_exceptions_enable=False,
-    help="Kinematic calibration of serial robots from low-cost measurements. "
-    "Files: mm and degrees.",
-)
-out = Console()
-_state = {"debug": False}
-
-RobotOpt = Annotated[str, typer.Option("--robot", "-r", help="Built-in robot name or YAML file.")]
-
-
-def _version(value: bool) -> None:
-    if value:
-        typer.echo(f"robocal {__version__}")
-        raise typer.Exit()
-
-
-@app.callback()
-def _main(
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
-    version: Annotated[
-        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print version.")
-    ] = False,
-) -> None:
-    _state["debug"] = debug
 
 
 @app.command()
@@ -118,107 +81,6 @@ def fk(
     else:
         write_csv(out_path, header, columns)
         out.print(f"wrote {len(p)} positions to {out_path}")
-
-
-def _parameter_table(result: IdentificationResult, title: str) -> Table:
-    table = Table(title=title)
-    for col in ("parameter", "nominal", "identified", "difference", "std"):
-        table.add_column(col, justify="right")
-    for row in result.file_units():
-        table.add_row(
-            row["name"],
-            f"{row['nominal']:.4f}",
-            f"{row['value']:.4f}",
-            f"{row['value'] - row['nominal']:+.4f}",
-            f"{row['std']:.4f}",
-        )
-    return table
-
-
-@app.command()
-def identify(
-    observations: Annotated[list[Path], typer.Argument(help="Observation CSV files (stacked).")],
-    robot: RobotOpt,
-    out_path: Annotated[Path, typer.Option("--out", help="RESULT.json to write.")],
-    params: Annotated[
-        str, typer.Option("--params", help="'lengths' or a comma-separated list of names.")
-    ] = "lengths",
-    sigma: Annotated[
-        float | None,
-        typer.Option("--sigma", help="Std of each coordinate (mm) for rows without sigma."),
-    ] = None,
-    robot_out: Annotated[
-        Path | None, typer.Option("--robot-out", help="Also write the calibrated robot YAML.")
-    ] = None,
-) -> None:
-    """Identify link lengths by least squares (the paper's eq. 7)."""
-    if sigma is not None and not sigma > 0:
-        raise RobocalError(f"--sigma: expected a positive number of mm, got {sigma}")
-    chain = load_robot(robot)
-    obs = [read_observations_csv(p, chain.n_joints, sigma=sigma) for p in observations]
-    result = identify_lengths(chain, obs, params)
-    write_json(out_path, result.to_dict())
-    if robot_out is not None:
-        write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_out)
-    out.print(_parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
-    out.print(
-        f"condition number {result.condition_number:.4g} · residual RMS "
-        f"{result.rms_residual:.4f} mm · {result.n_equations} equations · std from "
-        f"{result.std_from}"
-        + (f" · reduced χ² {result.reduced_chi2:.3f}" if result.reduced_chi2 is not None else "")
-    )
-    out.print(f"wrote {out_path}")
-
-
-def _metrics_table(report: dict[str, Any]) -> Table:
-    table = Table(title="validation (mm)")
-    table.add_column("metric")
-    models = [k for k in ("nominal", "calibrated") if report.get(k) is not None]
-    for m in models:
-        table.add_column(m, justify="right")
-    first = report["nominal"]
-    rows: list[tuple[str, Any]] = [("rms", lambda m: m["rms"])]
-    for axis in first["mean_abs"]:
-        rows.append((f"mean |e{axis}|", lambda m, a=axis: m["mean_abs"][a]))
-        rows.append((f"max |e{axis}|", lambda m, a=axis: m["max_abs"][a]))
-    rows += [
-        ("mean 3-D", lambda m: m["mean_3d"]),
-        ("max 3-D", lambda m: m["max_3d"]),
-        ("relative error %", lambda m: m["relative_error_percent"]),
-    ]
-    for label, get in rows:
-        cells = [get(report[m]) for m in models]
-        table.add_row(label, *("—" if c is None else f"{c:.4f}" for c in cells))
-    return table
-
-
-@app.command()
-def validate(
-    observations: Annotated[list[Path], typer.Argument(help="Observation CSV file(s).")],
-    robot: RobotOpt,
-    out_path: Annotated[Path, typer.Option("--out", help="VALIDATION.json to write.")],
-    calibration: Annotated[
-        Path | None, typer.Option("--calibration", help="RESULT.json from identify.")
-    ] = None,
-) -> None:
-    """Compare nominal and calibrated predictions with measured positions."""
-    chain = load_robot(robot)
-    calibrated = None
-    if calibration is not None:
-        data = read_json(calibration)
-        if not isinstance(data, dict) or "robot" not in data:
-            raise RobocalError(f"{calibration}: expected a RESULT.json with a 'robot' entry")
-        calibrated = robot_from_dict(data["robot"], source=f"{calibration}: robot")
-        if calibrated.n_joints != chain.n_joints:
-            raise RobocalError(
-                f"{calibration}: the calibrated robot has {calibrated.n_joints} joints, "
-                f"--robot has {chain.n_joints}"
-            )
-    obs = stack_observations([read_observations_csv(p, chain.n_joints) for p in observations])
-    report = compare_models(chain, calibrated, obs)
-    write_json(out_path, report)
-    out.print(_metrics_table(report))
-    out.print(f"wrote {out_path}")
 
 
 @app.command()
@@ -437,23 +299,3 @@ def study(
         f"{val['calibrated']['rms']['p95']:.4f} mm"
     )
     out.print(f"failed trials: {summary['n_failed']} · wrote {out_path}")
-
-
-def main() -> None:
-    """Entry point: user errors → one ``error:`` line and exit 2; bugs → exit 1."""
-    try:
-        app()
-    except RobocalError as exc:
-        if _state["debug"]:
-            traceback.print_exc()
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    except Exception as exc:
-        if _state["debug"]:
-            traceback.print_exc()
-        print(f"internal error (a bug, please report it): {exc!r}", file=sys.stderr)
-        sys.exit(1)
-
-
-if __name__ == "__main__":
-    main()
