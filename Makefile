@@ -1,5 +1,8 @@
 # Every target creates .venv when it is absent and installs robocal with its test extras.
 PYTHON ?= python3
+# one BLAS thread per process: the suite and the demo run their own processes on 2 cores, and
+# threaded OpenBLAS made small SVDs 100x slower under that load
+export OPENBLAS_NUM_THREADS ?= 1
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed

@@ -1,8 +1,8 @@
 """Wall time of a Monte Carlo tolerance study on the IRB 120 paper setup, 1 vs k processes.
 
-Setup: XZ + YZ plans of 80 poses each (robocal.demo.irb120_plane_joints), every length
+Setup: XZ + YZ plans of 80 poses each (robocal.simulate.poses.irb120_plane_joints), every length
 perturbed uniformly within ±0.5 mm, 0.05 mm measurement noise, validation on the 3-D
-trajectory of robocal.demo.irb120_validation_joints (100 poses). The pool's time includes
+trajectory of robocal.simulate.poses.irb120_validation_joints (100 poses). The pool's time includes
 starting its worker processes. Both runs must give identical results; the script checks it.
 
     python benchmarks/bench_study.py [--trials 1000] [--processes 2] [--repeat 3]
@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from robocal.demo import irb120_plane_joints, irb120_validation_joints
 from robocal.model.robots import irb120
+from robocal.simulate.poses import irb120_plane_joints, irb120_validation_joints
 from robocal.simulate.study import StudyResult, run_study
 
 

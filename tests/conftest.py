@@ -39,3 +39,14 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[
         timeout=120,
         check=False,
     )
+
+
+@pytest.fixture(scope="session")
+def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """One ``robocal demo --quick`` run (four small rendered videos), shared by the tests."""
+    import json
+
+    out = tmp_path_factory.mktemp("demo") / "run"
+    res = run_cli("demo", "--quick", "--quiet", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    return out, json.loads((out / "results.json").read_text())

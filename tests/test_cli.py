@@ -7,10 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from robocal.demo import irb120_plane_joints, irb120_validation_joints
-from robocal.io import read_robot_yaml, write_csv, write_observations_csv
+from robocal.io import read_robot_yaml, write_csv, write_distance_csv, write_observations_csv
 from robocal.model import builtin_robot, tcp_position
+from robocal.observations import DistanceObservations
 from robocal.simulate import simulate_observations
+from robocal.simulate.poses import irb120_plane_joints, irb120_validation_joints
 from tests.conftest import run_cli
 
 
@@ -74,20 +75,6 @@ def test_identify_then_validate(tmp_path, obs_files):
     assert report["calibrated"]["rms"] < 0.07 < 0.3 < report["nominal"]["rms"]
     assert set(report["nominal"]) >= {"rms", "mean_abs", "max_abs", "mean_3d", "max_3d",
                                       "relative_error_percent"}  # fmt: skip
-
-
-def test_demo_quick_writes_results(tmp_path):
-    res = run_cli("demo", "--quick", "--out", str(tmp_path / "demo"))
-    assert res.returncode == 0, res.stderr
-    data = json.loads((tmp_path / "demo" / "results.json").read_text())
-    assert (tmp_path / "demo" / "report.html").read_text().startswith("<!doctype html>")
-    clearances = next(s for s in data["scenarios"] if s["name"] == "clearances-automatic")
-    for p in clearances["parameters"]:
-        assert abs(p["value"] - p["true"]) < 4 * p["std"]
-    assert clearances["measurement"] == "automatic"
-    assert (
-        clearances["validation"]["calibrated"]["rms"] < clearances["validation"]["nominal"]["rms"]
-    )
 
 
 def _assert_one_line_error(res, *parts):
@@ -231,3 +218,88 @@ def test_study_command(tmp_path):
     val = data["summary"]["validation"]
     assert val["calibrated"]["rms"]["mean"] < val["nominal"]["rms"]["mean"]
     assert "validation rms" in res.stdout
+
+
+@pytest.fixture(scope="module")
+def full_files(tmp_path_factory):
+    """3-D positions and draw-wire distances of a robot with base, tool and joint errors."""
+    tmp = tmp_path_factory.mktemp("full")
+    rng = np.random.default_rng(12)
+    nominal = builtin_robot("irb120")
+    true = nominal.shifted({"theta2": 0.001, "alpha3": 5e-4, "a2": 0.4, "base_x": 1.5,
+                            "base_rz": 1e-3, "tool_y": 0.3, "beta2": 8e-4})  # fmt: skip
+    paths = {}
+    for name, n in (("cal", 200), ("val", 100)):
+        obs = simulate_observations(true, nominal.random_joints(n, rng), "3d", 0.05, rng)
+        paths[name] = write_observations_csv(tmp / f"{name}.csv", obs)
+    q = nominal.random_joints(200, rng)
+    dist = np.linalg.norm(tcp_position(true, q) - [600.0, 100.0, 50.0], axis=1) + 30.0
+    dist += rng.normal(0, 0.02, dist.shape)
+    paths["dist"] = write_distance_csv(tmp / "dist.csv", DistanceObservations(q, dist))
+    return paths
+
+
+def test_identify_all_nonlinear_with_kfold(tmp_path, full_files):
+    result_path, robot_path = tmp_path / "r.json", tmp_path / "cal.yaml"
+    res = run_cli("identify", "--robot", "irb120", str(full_files["cal"]), "--params", "all",
+                  "--kfold", "3", "--out", str(result_path),
+                  "--robot-out", str(robot_path))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "fixed at nominal" in res.stdout
+    assert "3-fold cross-validation" in res.stdout
+    data = json.loads(result_path.read_text())
+    assert {"robot", "parameters", "condition_number", "rms_residual", "n_equations", "fixed",
+            "correlation", "excitation", "cross_validation"} <= set(data)  # fmt: skip
+    params = {p["name"]: p for p in data["parameters"]}
+    assert abs(params["beta2"]["value"] - np.degrees(8e-4)) < 4 * params["beta2"]["std"]
+    assert {f["name"] for f in data["fixed"]} >= {"theta1", "d1"}
+    assert all(f["reason"] for f in data["fixed"])
+    assert set(data["excitation"]) >= {"o1", "o2", "o3", "o4", "o5"}
+    cal = read_robot_yaml(robot_path)
+    assert cal.base[0, 3] == pytest.approx(1.5, abs=0.05)
+    assert cal.beta[1] == pytest.approx(8e-4, abs=1e-4)
+    val = tmp_path / "v.json"
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
+                  str(full_files["val"]), "--out", str(val))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    report = json.loads(val.read_text())
+    assert report["calibrated"]["rms"] < 0.06 < 0.3 < report["nominal"]["rms"]
+
+
+def test_identify_and_validate_distances(tmp_path, full_files):
+    result_path = tmp_path / "r.json"
+    res = run_cli("identify", "--robot", "irb120", str(full_files["dist"]), "--params",
+                  "lengths", "--out", str(result_path))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    data = json.loads(result_path.read_text())
+    params = {p["name"]: p for p in data["parameters"]}
+    assert {"pivot_x", "pivot_y", "pivot_z", "distance_offset"} <= set(params)
+    assert params["distance_offset"]["value"] == pytest.approx(30.0, abs=0.5)
+    assert data["distance"]["pivot"][0] == pytest.approx(600.0 - 1.5, abs=0.5)
+    val = tmp_path / "v.json"
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
+                  str(full_files["dist"]), "--out", str(val))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    report = json.loads(val.read_text())
+    assert set(report["nominal"]["mean_abs"]) == {"distance"}
+    assert report["nominal"]["pivot_from"] == "validation file"
+    assert report["calibrated"]["pivot_from"] == "calibration"
+    assert report["calibrated"]["rms"] <= report["nominal"]["rms"]
+
+
+@pytest.mark.parametrize(
+    ("args", "parts"),
+    [
+        (["--params", "all", "--max-nfev", "1"], ["did not converge", "max_nfev=1"]),
+        (["--params", "joints", "--strict"], ["not identifiable", "strict"]),
+        (["--params", "theta6,alpha6"], ["none of the requested parameters", "theta6"]),
+        (["--params", "all", "--loss", "cauchy"], ["--loss", "cauchy"]),
+        (["--params", "plane_xz_u"], ["no planar measurement group 'xz'"]),
+    ],
+)
+def test_identify_nonlinear_bad_requests(tmp_path, full_files, args, parts):
+    out = tmp_path / "r.json"
+    res = run_cli("identify", "--robot", "irb120", str(full_files["cal"]), *args,
+                  "--out", str(out))  # fmt: skip
+    _assert_one_line_error(res, *parts)
+    assert not out.exists()

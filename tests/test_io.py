@@ -8,16 +8,21 @@ import pytest
 from robocal.errors import InputError, RobotModelError
 from robocal.io import (
     load_robot,
+    read_distance_csv,
     read_joints_csv,
+    read_measurements_csv,
     read_observations_csv,
     read_robot_yaml,
     robot_to_yaml,
     write_csv,
+    write_distance_csv,
     write_json,
+    write_observations_csv,
     write_robot_yaml,
 )
 from robocal.model import builtin_robot, forward_kinematics
 from robocal.model.robots import builtin_robot_names
+from robocal.observations import DistanceObservations, Observations
 
 INTERFACE_EXAMPLE = """\
 name: abb-irb120
@@ -129,7 +134,8 @@ def test_read_observations(tmp_path):
         ("q1,q2,q3,q4,q5,q6,x,sigma\n0,0,0,0,0,0,1,0\n", r"row 1.*column 'sigma'.*positive"),
         ("q1,q2,q3,q4,q5,q6,x\n0,0,0,0,0,0,1,5,6\n", r"row 1.*at most 7 cells"),
         ("q1,q1,q2,q3,q4,q5,q6,x\n0,0,0,0,0,0,0,1\n", "duplicate column"),
-        ("q1,q2,q3,q4,q5,q6,distance\n0,0,0,0,0,0,1\n", "distance observations"),
+        ("q1,q2,q3,q4,q5,q6,distance\n0,0,0,0,0,0,1\n", "this is a distance file"),
+        ("q1,q2,q3,q4,q5,q6,x,plane\n0,0,0,0,0,0,1,x-z\n", r"row 1.*column 'plane'.*'x-z'"),
     ],
 )
 def test_bad_observation_files(tmp_path, text, message):
@@ -167,3 +173,56 @@ def test_atomic_writers_leave_nothing_on_failure(tmp_path):
         write_csv(tmp_path / "missing" / "o.csv", ["a"], [[1.0]])
     path = write_csv(tmp_path / "o.csv", ["a", "b"], [[1.0, 2.0], [np.nan, 4.5]], ["hello"])
     assert path.read_text() == "# hello\na,b\n1,\n2,4.5\n"
+
+
+def test_robot_yaml_base_and_beta_round_trip(tmp_path, rng):
+    chain = builtin_robot("irb120").shifted(
+        {"base_x": 100.0, "base_z": -5.0, "base_rx": 0.01, "base_rz": 0.3, "beta2": 8.7e-4}
+    )
+    text = robot_to_yaml(chain)
+    assert "base: {xyz: [100.0, 0.0, -5.0], rpy: [" in text
+    assert "beta: 0.0498" in text
+    back = read_robot_yaml(write_robot_yaml(chain, tmp_path / "r.yaml"))
+    q = chain.random_joints(50, rng)
+    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q),
+                               atol=1e-8)  # fmt: skip
+    assert "base" not in robot_to_yaml(builtin_robot("irb120"))
+    assert "beta" not in robot_to_yaml(builtin_robot("irb120"))
+
+
+def test_robot_yaml_base_is_fixed_axis_rpy_in_degrees(tmp_path):
+    text = INTERFACE_EXAMPLE + "base: {xyz: [10, 20, 30], rpy: [0, 0, 90]}\n"
+    chain = read_robot_yaml(_obs_file(tmp_path, text, "r.yaml"))
+    # yaw 90° turns the robot's x axis onto the world y axis; then the translation
+    np.testing.assert_allclose(chain.base[:3, :3] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(forward_kinematics(chain, np.zeros(6))[0, :3, 3],
+                               [10, 20 + 526, 30 + 630], atol=1e-9)  # fmt: skip
+    bad = INTERFACE_EXAMPLE + "base: {xyz: [10, 20], rpy: [0, 0, 90]}\n"
+    with pytest.raises(RobotModelError, match=r"field 'base\.xyz'"):
+        read_robot_yaml(_obs_file(tmp_path, bad, "b.yaml"))
+
+
+def test_distance_files(tmp_path):
+    path = _obs_file(tmp_path, "q1,q2,q3,q4,q5,q6,distance,sigma\n0,0,0,0,0,0,500,0.1\n"
+                     "0,90,0,0,0,0,510.5,0.2\n")  # fmt: skip
+    obs = read_distance_csv(path, 6)
+    np.testing.assert_array_equal(obs.distance, [500.0, 510.5])
+    np.testing.assert_array_equal(obs.sigma, [0.1, 0.2])
+    assert isinstance(read_measurements_csv(path, 6), DistanceObservations)
+    back = read_distance_csv(write_distance_csv(tmp_path / "d.csv", obs), 6)
+    np.testing.assert_allclose(back.q, obs.q)
+    np.testing.assert_array_equal(back.distance, obs.distance)
+    bad = _obs_file(tmp_path, "q1,q2,q3,q4,q5,q6,distance\n0,0,0,0,0,0,x\n", "bad.csv")
+    with pytest.raises(InputError, match=r"row 1.*column 'distance'.*'x'"):
+        read_distance_csv(bad, 6)
+
+
+def test_plane_labels_default_and_round_trip(tmp_path):
+    obs = read_observations_csv(_obs_file(tmp_path, GOOD), 6)
+    assert obs.planes == ("xz",)
+    labelled = Observations(obs.q, obs.position, plane=["xz1", "xz2"])
+    back = read_observations_csv(write_observations_csv(tmp_path / "o.csv", labelled), 6)
+    assert back.planes == ("xz1", "xz2")
+    plain = read_observations_csv(write_observations_csv(tmp_path / "p.csv", obs), 6)
+    assert "plane" not in (tmp_path / "p.csv").read_text()
+    assert plain.planes == ("xz",)

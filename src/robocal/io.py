@@ -23,9 +23,15 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
-from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name
+from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name, rpy_matrix
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
-from robocal.observations import AXES, Observations
+from robocal.observations import (
+    AXES,
+    PLANE_LABEL_PATTERN,
+    DistanceObservations,
+    Observations,
+    default_plane_label,
+)
 
 __all__ = [
     "JointTable",
@@ -34,8 +40,10 @@ __all__ = [
     "format_number",
     "load_robot",
     "parse_parameter_deltas",
+    "read_distance_csv",
     "read_joints_csv",
     "read_json",
+    "read_measurements_csv",
     "read_observations_csv",
     "read_robot_yaml",
     "read_table",
@@ -43,6 +51,7 @@ __all__ = [
     "robot_to_dict",
     "robot_to_yaml",
     "write_csv",
+    "write_distance_csv",
     "write_json",
     "write_observations_csv",
     "write_robot_yaml",
@@ -335,8 +344,8 @@ def read_observations_csv(
     if not axes:
         if "distance" in table.header:
             raise InputError(
-                "distance observations (draw-wire / ball-bar) need the nonlinear "
-                "identification, which this version does not have yet",
+                "this is a distance file (draw-wire / ball-bar): expected x, y, z columns "
+                "here; read it with read_distance_csv or read_measurements_csv",
                 source=table.source, column="distance",
             )  # fmt: skip
         raise InputError(
@@ -370,6 +379,16 @@ def read_observations_csv(
     elif sigma is not None:
         row_sigma = np.full(len(table.rows), float(sigma))
     t = table.numbers("t", what="seconds") if "t" in table.header else None
+    plane = None
+    if "plane" in table.header:
+        labels = [c.lower() for c in table.strings("plane")]
+        for r, label in enumerate(labels):
+            if not PLANE_LABEL_PATTERN.match(label):
+                raise InputError(
+                    f"expected a plane label of letters and digits, got {label!r}",
+                    source=table.source, row=r + 1, line=table.lines[r], column="plane",
+                )  # fmt: skip
+        plane = np.array(labels)
     return Observations(
         q=np.radians(q),
         position=position,
@@ -377,14 +396,88 @@ def read_observations_csv(
         t=t,
         source=table.source,
         lines=np.asarray(table.lines),
+        plane=plane,
     )
+
+
+def _row_sigma(table: Table, sigma: float | None) -> NDArray | None:
+    if "sigma" not in table.header:
+        return None if sigma is None else np.full(len(table.rows), float(sigma))
+    row_sigma = table.numbers("sigma", allow_empty=sigma is not None, what="mm")
+    if sigma is not None:
+        row_sigma = np.where(np.isnan(row_sigma), sigma, row_sigma)
+    bad = np.flatnonzero(row_sigma <= 0)
+    if bad.size:
+        r = int(bad[0])
+        raise InputError(
+            f"sigma must be positive (mm), got {row_sigma[r]:g}",
+            source=table.source, row=r + 1, line=table.lines[r], column="sigma",
+        )  # fmt: skip
+    return row_sigma
+
+
+def read_distance_csv(
+    path: str | os.PathLike[str], n_joints: int, *, sigma: float | None = None
+) -> DistanceObservations:
+    """Read a distance file (INTERFACE.md): ``q1 … qN`` (deg), ``distance`` (mm), ``[sigma]``.
+
+    Parameters
+    ----------
+    path : path-like
+    n_joints : int
+        Joint count of the robot the file is for.
+    sigma : float, optional
+        Standard deviation (mm) for rows without a ``sigma`` cell.
+
+    Returns
+    -------
+    DistanceObservations
+        Angles in radians.
+    """
+    table = read_table(path)
+    names = _joint_columns(table, n_joints)
+    table.require(["distance"])
+    q = np.column_stack([table.numbers(n, what="degrees") for n in names])
+    distance = table.numbers("distance", what="mm")
+    t = table.numbers("t", what="seconds") if "t" in table.header else None
+    return DistanceObservations(
+        q=np.radians(q),
+        distance=distance,
+        sigma=_row_sigma(table, sigma),
+        t=t,
+        source=table.source,
+        lines=np.asarray(table.lines),
+    )
+
+
+def read_measurements_csv(
+    path: str | os.PathLike[str], n_joints: int, *, sigma: float | None = None
+) -> Observations | DistanceObservations:
+    """Read a position file or, when it has a ``distance`` column, a distance file."""
+    table_header = read_table(path).header
+    if "distance" in table_header and not any(a in table_header for a in AXES):
+        return read_distance_csv(path, n_joints, sigma=sigma)
+    return read_observations_csv(path, n_joints, sigma=sigma)
+
+
+def write_distance_csv(path: str | os.PathLike[str], obs: DistanceObservations) -> Path:
+    """Write a distance file: ``[t,] q1..qN`` (deg), ``distance`` (mm), ``[sigma]``."""
+    header = [f"q{i + 1}" for i in range(obs.n_joints)]
+    columns: list[NDArray] = [*np.degrees(obs.q).T, obs.distance]
+    header.append("distance")
+    if obs.t is not None:
+        header, columns = ["t", *header], [obs.t, *columns]
+    if obs.sigma is not None:
+        header, columns = [*header, "sigma"], [*columns, obs.sigma]
+    return write_csv(path, header, columns)
 
 
 def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> Path:
     """Write an observation file (INTERFACE.md): ``[t,] q1..qN`` (deg), ``x, y, z`` (mm, empty
-    where not measured), ``[sigma]``; only the coordinate columns some row measures."""
+    where not measured), ``[sigma]``; only the coordinate columns some row measures. A
+    ``plane`` column is added when the labels differ from the default derived on reading."""
     header = [f"q{i + 1}" for i in range(obs.n_joints)]
-    columns: list[NDArray] = list(np.degrees(obs.q).T)
+    columns: list[Any] = list(np.degrees(obs.q).T)
     axes = [i for i in range(3) if obs.measured[:, i].any()]
     header += [AXES[i] for i in axes]
     columns += [obs.position[:, i] for i in axes]
@@ -392,6 +485,9 @@ def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> P
         header, columns = ["t", *header], [obs.t, *columns]
     if obs.sigma is not None:
         header, columns = [*header, "sigma"], [*columns, obs.sigma]
+    default = default_plane_label(obs.measured.any(axis=0))
+    if obs.plane is not None and np.any(obs.plane != default):
+        header, columns = [*header, "plane"], [*columns, [str(v) for v in obs.plane]]
     return write_csv(path, header, columns)
 
 
@@ -432,14 +528,22 @@ class _JointRow(BaseModel):
     d: float
     a: float
     alpha: float
+    beta: float = 0.0
     min: float = -180.0
     max: float = 180.0
+
+
+class _BaseSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    xyz: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
 
 
 class _RobotFile(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     name: str = "robot"
     convention: Literal["dh", "mdh"] = "dh"
+    base: _BaseSpec | None = None
     joints: list[_JointRow] = Field(min_length=1)
     tool: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
     source: str = ""
@@ -461,6 +565,11 @@ def _field_path(loc: tuple[Any, ...]) -> str:
 def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
     """Build a robot from the robot-file schema (mm, degrees).
 
+    Optional fields beyond INTERFACE.md: ``beta`` per joint (Hayati angle, degrees, default
+    0; see :mod:`robocal.model.chain`) and ``base: {xyz: [mm], rpy: [deg]}`` — the base frame
+    in the world frame, fixed-axis roll–pitch–yaw ``R = Rz(yaw) · Ry(pitch) · Rx(roll)``
+    (default identity).
+
     Raises
     ------
     RobotModelError
@@ -481,7 +590,11 @@ def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
         raise RobotModelError(
             f"field '{field}': {err['msg']}{got_txt}", source=source, column=None
         ) from None
-    rows = np.array([[j.theta, j.d, j.a, j.alpha, j.min, j.max] for j in spec.joints])
+    rows = np.array([[j.theta, j.d, j.a, j.alpha, j.min, j.max, j.beta] for j in spec.joints])
+    base = np.eye(4)
+    if spec.base is not None:
+        base[:3, :3] = rpy_matrix(*np.radians(spec.base.rpy))
+        base[:3, 3] = spec.base.xyz
     try:
         return SerialChain(
             theta=np.radians(rows[:, 0]),
@@ -494,25 +607,39 @@ def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
             convention=spec.convention,
             name=spec.name,
             source=spec.source,
+            beta=np.radians(rows[:, 6]),
+            base=base,
         )
     except RobotModelError as exc:
         raise RobotModelError(exc.message, source=source) from None
 
 
 def robot_to_dict(chain: SerialChain) -> dict[str, Any]:
-    """The robot-file schema (mm, degrees) of a chain."""
-    joints = [
-        {
+    """The robot-file schema (mm, degrees) of a chain.
+
+    ``beta`` appears only in rows where it is non-zero, ``base`` only when it is not the
+    identity, so plain DH robots keep exactly the INTERFACE.md layout.
+    """
+    joints = []
+    for i in range(chain.n_joints):
+        row = {
             "theta": _clean(np.degrees(chain.theta[i])),
             "d": _clean(chain.d[i]),
             "a": _clean(chain.a[i]),
             "alpha": _clean(np.degrees(chain.alpha[i])),
-            "min": _clean(np.degrees(chain.qmin[i])),
-            "max": _clean(np.degrees(chain.qmax[i])),
         }
-        for i in range(chain.n_joints)
-    ]
-    out: dict[str, Any] = {"name": chain.name, "convention": chain.convention, "joints": joints}
+        if chain.beta[i] != 0.0:
+            row["beta"] = _clean(np.degrees(chain.beta[i]))
+        row["min"] = _clean(np.degrees(chain.qmin[i]))
+        row["max"] = _clean(np.degrees(chain.qmax[i]))
+        joints.append(row)
+    out: dict[str, Any] = {"name": chain.name, "convention": chain.convention}
+    if not np.array_equal(chain.base, np.eye(4)):
+        out["base"] = {
+            "xyz": [_clean(v) for v in chain.base[:3, 3]],
+            "rpy": [_clean(np.degrees(v)) for v in chain.base_rpy],
+        }
+    out["joints"] = joints
     out["tool"] = [_clean(v) for v in chain.tool]
     if chain.source:
         out["source"] = chain.source
@@ -528,11 +655,15 @@ def _clean(value: float) -> float:
 def robot_to_yaml(chain: SerialChain) -> str:
     """The robot file text (flow-style joint rows, as in INTERFACE.md)."""
     data = robot_to_dict(chain)
-    head = {k: v for k, v in data.items() if k not in ("joints", "tool")}
+    head = {k: v for k, v in data.items() if k not in ("joints", "tool", "base")}
     text = yaml.safe_dump(head, sort_keys=False, allow_unicode=True, width=1000)
+    if "base" in data:
+        flow = yaml.safe_dump(data["base"], default_flow_style=True, sort_keys=False, width=1000)
+        text += "base: " + flow.strip() + "  # xyz mm; rpy deg, R = Rz(yaw) Ry(pitch) Rx(roll)\n"
     text += "joints:\n"
     for j in data["joints"]:
-        text += "  - " + yaml.safe_dump(j, default_flow_style=True, sort_keys=False).strip() + "\n"
+        row = yaml.safe_dump(j, default_flow_style=True, sort_keys=False, width=1000)
+        text += "  - " + row.strip() + "\n"
     text += "tool: " + yaml.safe_dump(data["tool"], default_flow_style=True).strip() + "\n"
     return text
 

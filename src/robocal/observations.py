@@ -1,27 +1,110 @@
-"""Observations: joint angles paired with measured tool positions.
+"""Observations: joint angles paired with measured tool positions or distances.
 
-The typed value that flows from measurement (or simulation) into identification and
-validation. A row may measure any of x, y, z (a video of the XZ plane gives two of three).
+The typed values that flow from measurement (or simulation) into identification and
+validation:
+
+* :class:`Observations` — positions; a row may measure any of x, y, z (a video of the XZ
+  plane gives two of three). Every row carries a *plane label* naming the measurement it
+  comes from (one video, one tracker session); rows with the same label share one
+  plane registration in :mod:`robocal.identify`. By default the label is derived from which
+  coordinates the set measures: ``"xz"``, ``"yz"``, ``"xy"`` (planar), ``"3d"`` (all three)
+  or a single axis letter.
+* :class:`DistanceObservations` — distances from the tool point to a fixed pivot
+  (draw-wire sensor, ball-bar).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 
-__all__ = ["AXES", "Observations", "stack_observations"]
+__all__ = [
+    "AXES",
+    "PLANE_LABEL_PATTERN",
+    "DistanceObservations",
+    "Observations",
+    "default_plane_label",
+    "stack_distance_observations",
+    "stack_observations",
+]
 
 AXES: tuple[str, str, str] = ("x", "y", "z")
+#: Allowed plane labels: lower-case letters and digits (they become parameter names,
+#: ``plane_{label}_rot``).
+PLANE_LABEL_PATTERN = re.compile(r"^[a-z0-9]+$")
 
 
 def _readonly(arr: NDArray) -> NDArray:
     arr.setflags(write=False)
     return arr
+
+
+def default_plane_label(measured_any: ArrayLike) -> str:
+    """The label of a set that measures the given axes.
+
+    Parameters
+    ----------
+    measured_any : array_like of shape (3,) of bool
+        Whether x, y, z is measured by at least one row.
+
+    Returns
+    -------
+    str
+        ``"3d"`` for all three axes, else the measured axis letters in order (``"xz"``).
+    """
+    mask = np.asarray(measured_any, dtype=bool)
+    if mask.all():
+        return "3d"
+    return "".join(a for a, m in zip(AXES, mask, strict=True) if m)
+
+
+def _check_labels(plane: str | ArrayLike, n: int, source: str) -> NDArray[np.str_]:
+    labels = np.array([plane] * n if isinstance(plane, str) else plane, dtype=str)
+    if labels.shape != (n,):
+        raise InputError(
+            f"expected plane labels of shape ({n},), got {labels.shape}", source=source
+        )
+    for r, label in enumerate(labels):
+        if not PLANE_LABEL_PATTERN.match(label):
+            raise InputError(
+                f"plane label must be lower-case letters and digits, got {label!r}",
+                source=source,
+                row=r + 1,
+                column="plane",
+            )
+    return labels
+
+
+def _check_optional(value: ArrayLike | None, n: int, what: str, source: str) -> NDArray | None:
+    if value is None:
+        return None
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"expected {what} of shape ({n},) with finite values", source=source)
+    if what == "sigma" and np.any(arr <= 0):
+        bad = int(np.flatnonzero(arr <= 0)[0])
+        raise InputError(
+            f"sigma must be positive (mm), got {arr[bad]:g}", source=source, row=bad + 1,
+            column="sigma",
+        )  # fmt: skip
+    return _readonly(arr)
+
+
+def _check_q(q: ArrayLike, source: str) -> NDArray[np.float64]:
+    arr = np.array(q, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[0] == 0:
+        raise InputError(
+            f"expected joint angles of shape (n_rows, n_joints), got {arr.shape}", source=source
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InputError("joint angles must be finite", source=source)
+    return _readonly(arr)
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +125,9 @@ class Observations:
         Where the rows came from (a file name), for messages.
     lines : array_like of shape (n_rows,) of int, optional
         Line number of each row in its file, for messages.
+    plane : str or array_like of shape (n_rows,) of str, optional
+        Plane (measurement group) label of every row, lower-case letters and digits.
+        Default :func:`default_plane_label` of the axes the whole set measures.
 
     Attributes
     ----------
@@ -55,22 +141,16 @@ class Observations:
     t: NDArray[np.float64] | None = None
     source: str = "<observations>"
     lines: NDArray[np.int64] | None = None
+    plane: NDArray[np.str_] | None = None
 
     def __post_init__(self) -> None:
-        q = np.array(self.q, dtype=np.float64)
+        q = _check_q(self.q, self.source)
         pos = np.array(self.position, dtype=np.float64)
-        if q.ndim != 2 or q.shape[0] == 0:
-            raise InputError(
-                f"expected joint angles of shape (n_rows, n_joints), got {q.shape}",
-                source=self.source,
-            )
         n = q.shape[0]
         if pos.shape != (n, 3):
             raise InputError(
                 f"expected positions of shape ({n}, 3), got {pos.shape}", source=self.source
             )
-        if not np.all(np.isfinite(q)):
-            raise InputError("joint angles must be finite", source=self.source)
         if np.any(np.isinf(pos)):
             raise InputError("positions must be finite or empty (NaN)", source=self.source)
         empty = np.flatnonzero(np.all(np.isnan(pos), axis=1))
@@ -78,27 +158,18 @@ class Observations:
             raise InputError(
                 "row measures none of x, y, z", source=self.source, row=int(empty[0]) + 1
             )
-        object.__setattr__(self, "q", _readonly(q))
+        object.__setattr__(self, "q", q)
         object.__setattr__(self, "position", _readonly(pos))
         for attr in ("sigma", "t"):
-            val = getattr(self, attr)
-            if val is not None:
-                arr = np.array(val, dtype=np.float64)
-                if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-                    raise InputError(
-                        f"expected {attr} of shape ({n},) with finite values", source=self.source
-                    )
-                if attr == "sigma" and np.any(arr <= 0):
-                    bad = int(np.flatnonzero(arr <= 0)[0])
-                    raise InputError(
-                        f"sigma must be positive (mm), got {arr[bad]:g}",
-                        source=self.source,
-                        row=bad + 1,
-                        column="sigma",
-                    )
-                object.__setattr__(self, attr, _readonly(arr))
+            object.__setattr__(
+                self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
+            )
         if self.lines is not None:
             object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+        plane = self.plane
+        if plane is None:
+            plane = default_plane_label(~np.all(np.isnan(pos), axis=0))
+        object.__setattr__(self, "plane", _readonly(_check_labels(plane, n, self.source)))
 
     @property
     def measured(self) -> NDArray[np.bool_]:
@@ -126,21 +197,149 @@ class Observations:
         any_axis = self.measured.any(axis=0)
         return tuple(a for a, m in zip(AXES, any_axis, strict=True) if m)
 
+    @property
+    def planes(self) -> tuple[str, ...]:
+        """The distinct plane labels, in order of first appearance."""
+        labels, first = np.unique(np.asarray(self.plane), return_index=True)
+        return tuple(str(label) for label in labels[np.argsort(first)])
+
+    def plane_axes(self, label: str) -> tuple[int, ...]:
+        """The coordinates (0 = x, 1 = y, 2 = z) that rows with ``label`` measure."""
+        rows = self.plane == label
+        return tuple(int(i) for i in np.flatnonzero(self.measured[rows].any(axis=0)))
+
     def with_sigma(self, sigma: float) -> Observations:
         """A copy where every row has standard deviation ``sigma`` (mm)."""
         return Observations(
             self.q, self.position, np.full(self.n_rows, float(sigma)), self.t, self.source,
-            self.lines,
+            self.lines, self.plane,
+        )  # fmt: skip
+
+    def subset(self, rows: ArrayLike) -> Observations:
+        """The rows ``rows`` (indices or a boolean mask of shape (n_rows,)), labels kept."""
+        idx = np.arange(self.n_rows)[np.asarray(rows)]
+        pick = lambda a: None if a is None else a[idx]  # noqa: E731
+        return Observations(
+            self.q[idx], self.position[idx], pick(self.sigma), pick(self.t), self.source,
+            pick(self.lines), pick(self.plane),
         )  # fmt: skip
 
     def __len__(self) -> int:
         return self.n_rows
 
 
+@dataclass(frozen=True, eq=False)
+class DistanceObservations:
+    """Measured distances from the tool point to a fixed pivot (draw-wire, ball-bar).
+
+    The model is ``distance = ‖p(q) − c‖ + offset`` with the pivot ``c`` (mm, world frame)
+    and the sensor's zero ``offset`` (mm) unknown; :mod:`robocal.identify` estimates both.
+
+    Parameters
+    ----------
+    q : array_like of shape (n_rows, n_joints)
+        Joint angles — radians.
+    distance : array_like of shape (n_rows,)
+        Measured distance — mm.
+    sigma : array_like of shape (n_rows,), optional
+        Standard deviation of each distance — mm.
+    t : array_like of shape (n_rows,), optional
+        Time of each row — s.
+    source : str
+        Where the rows came from, for messages.
+    lines : array_like of shape (n_rows,) of int, optional
+        Line number of each row in its file.
+    """
+
+    q: NDArray[np.float64]
+    distance: NDArray[np.float64]
+    sigma: NDArray[np.float64] | None = None
+    t: NDArray[np.float64] | None = None
+    source: str = "<distances>"
+    lines: NDArray[np.int64] | None = None
+
+    def __post_init__(self) -> None:
+        q = _check_q(self.q, self.source)
+        n = q.shape[0]
+        dist = np.array(self.distance, dtype=np.float64)
+        if dist.shape != (n,):
+            raise InputError(
+                f"expected distances of shape ({n},), got {dist.shape}", source=self.source
+            )
+        if not np.all(np.isfinite(dist)):
+            bad = int(np.flatnonzero(~np.isfinite(dist))[0])
+            raise InputError(
+                "distances must be finite numbers (mm)", source=self.source, row=bad + 1,
+                column="distance",
+            )  # fmt: skip
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "distance", _readonly(dist))
+        for attr in ("sigma", "t"):
+            object.__setattr__(
+                self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
+            )
+        if self.lines is not None:
+            object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows (poses)."""
+        return int(self.q.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints of each row."""
+        return int(self.q.shape[1])
+
+    @property
+    def n_equations(self) -> int:
+        """Number of measured scalars (one distance per row)."""
+        return self.n_rows
+
+    def with_sigma(self, sigma: float) -> DistanceObservations:
+        """A copy where every row has standard deviation ``sigma`` (mm)."""
+        return DistanceObservations(
+            self.q, self.distance, np.full(self.n_rows, float(sigma)), self.t, self.source,
+            self.lines,
+        )  # fmt: skip
+
+    def subset(self, rows: ArrayLike) -> DistanceObservations:
+        """The rows ``rows`` (indices or a boolean mask of shape (n_rows,))."""
+        idx = np.arange(self.n_rows)[np.asarray(rows)]
+        pick = lambda a: None if a is None else a[idx]  # noqa: E731
+        return DistanceObservations(
+            self.q[idx], self.distance[idx], pick(self.sigma), pick(self.t), self.source,
+            pick(self.lines),
+        )  # fmt: skip
+
+    def __len__(self) -> int:
+        return self.n_rows
+
+
+def _common_sigma(parts: Sequence[Observations | DistanceObservations]) -> NDArray | None:
+    has_sigma = [p.sigma is not None for p in parts]
+    if any(has_sigma) and not all(has_sigma):
+        missing = [p.source for p, h in zip(parts, has_sigma, strict=True) if not h]
+        raise InputError(
+            "some observation files give a sigma column and others do not "
+            f"(missing in {', '.join(missing)}); give --sigma or a sigma column in every file"
+        )
+    return np.concatenate([p.sigma for p in parts]) if all(has_sigma) else None  # type: ignore[misc]
+
+
+def _check_parts(parts: Sequence[Observations | DistanceObservations]) -> None:
+    if not parts:
+        raise InputError("expected at least one observation set, got none")
+    n_joints = {p.n_joints for p in parts}
+    if len(n_joints) != 1:
+        raise InputError(f"observation sets disagree on the joint count: {sorted(n_joints)}")
+
+
 def stack_observations(parts: Sequence[Observations]) -> Observations:
     """Concatenate observation sets (e.g. an XZ and a YZ video).
 
-    Rows without ``sigma`` get none only if no part has one; mixing is refused.
+    Rows without ``sigma`` get none only if no part has one; mixing is refused. Every row
+    keeps its plane label, so two XZ files share one registration unless labelled apart.
 
     Parameters
     ----------
@@ -151,24 +350,36 @@ def stack_observations(parts: Sequence[Observations]) -> Observations:
     -------
     Observations
     """
-    if not parts:
-        raise InputError("expected at least one observation set, got none")
-    n_joints = {p.n_joints for p in parts}
-    if len(n_joints) != 1:
-        raise InputError(f"observation sets disagree on the joint count: {sorted(n_joints)}")
+    _check_parts(parts)
     if len(parts) == 1:
         return parts[0]
-    has_sigma = [p.sigma is not None for p in parts]
-    if any(has_sigma) and not all(has_sigma):
-        missing = [p.source for p, h in zip(parts, has_sigma, strict=True) if not h]
-        raise InputError(
-            "some observation files give a sigma column and others do not "
-            f"(missing in {', '.join(missing)}); give --sigma or a sigma column in every file"
-        )
-    sigma = np.concatenate([p.sigma for p in parts]) if all(has_sigma) else None
     return Observations(
         q=np.concatenate([p.q for p in parts]),
         position=np.concatenate([p.position for p in parts]),
-        sigma=sigma,
+        sigma=_common_sigma(parts),
+        source=" + ".join(p.source for p in parts),
+        plane=np.concatenate([p.plane for p in parts]),  # type: ignore[arg-type]
+    )
+
+
+def stack_distance_observations(parts: Sequence[DistanceObservations]) -> DistanceObservations:
+    """Concatenate distance sets that share one pivot and one sensor offset.
+
+    Parameters
+    ----------
+    parts : sequence of DistanceObservations
+        All with the same number of joints.
+
+    Returns
+    -------
+    DistanceObservations
+    """
+    _check_parts(parts)
+    if len(parts) == 1:
+        return parts[0]
+    return DistanceObservations(
+        q=np.concatenate([p.q for p in parts]),
+        distance=np.concatenate([p.distance for p in parts]),
+        sigma=_common_sigma(parts),
         source=" + ".join(p.source for p in parts),
     )

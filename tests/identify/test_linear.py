@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robocal.demo import irb120_plane_joints
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify import identify_lengths, resolve_parameters
 from robocal.model import builtin_robot, length_regressor
 from robocal.observations import Observations
 from robocal.simulate import simulate_observations
+from robocal.simulate.poses import irb120_plane_joints
 
 SIGMA = 0.05  # mm
 NAMES = ("d1", "a2", "a3", "d4", "d6")

@@ -69,7 +69,15 @@ def test_parse_parameter_name(name, kind, index):
     assert parse_parameter_name(name, 6) == (kind, index)
 
 
-@pytest.mark.parametrize("name", ["d0", "d7", "theta", "beta2", "tool_w", "D1", "a01"])
+@pytest.mark.parametrize(
+    ("name", "kind", "index"),
+    [("beta2", "beta", 1), ("base_z", "base", 2), ("base_rx", "base_rot", 0)],
+)
+def test_parse_extended_parameter_names(name, kind, index):
+    assert parse_parameter_name(name, 6) == (kind, index)
+
+
+@pytest.mark.parametrize("name", ["d0", "d7", "theta", "beta7", "tool_w", "D1", "a01", "base_w"])
 def test_bad_parameter_names(name):
     with pytest.raises(InputError, match=f"unknown parameter '{name}'"):
         parse_parameter_name(name, 6)
@@ -95,3 +103,49 @@ def test_within_limits(rng):
     q[3, 2] = np.radians(75.0)  # joint 3 max is 70°
     assert not c.within_limits(q)[3]
     assert c.within_limits(q).sum() == 99
+
+
+def test_base_and_beta_default_to_plain_dh():
+    c = builtin_robot("irb120")
+    np.testing.assert_array_equal(c.base, np.eye(4))
+    np.testing.assert_array_equal(c.beta, np.zeros(6))
+    assert c.beta_joints == (1,)  # joints 2–3 of the IRB 120 are parallel
+    assert builtin_robot("irb120-mdh").beta_joints == (2,)  # the same pair, Craig's rows
+    assert builtin_robot("ur5").beta_joints == (1, 2)
+
+
+def test_rpy_round_trip_and_convention():
+    from robocal.model.chain import matrix_rpy, rpy_matrix
+
+    roll, pitch, yaw = 0.3, -0.2, 1.1
+    r = rpy_matrix(roll, pitch, yaw)
+
+    def axis_rot(k, t):
+        c, s = np.cos(t), np.sin(t)
+        m = {0: [[1, 0, 0], [0, c, -s], [0, s, c]], 1: [[c, 0, s], [0, 1, 0], [-s, 0, c]],
+             2: [[c, -s, 0], [s, c, 0], [0, 0, 1]]}[k]  # fmt: skip
+        return np.array(m)
+
+    np.testing.assert_allclose(r, axis_rot(2, yaw) @ axis_rot(1, pitch) @ axis_rot(0, roll))
+    np.testing.assert_allclose(matrix_rpy(r), (roll, pitch, yaw))
+
+
+def test_base_parameters_get_set_and_shift():
+    c = builtin_robot("irb120").with_parameters({"base_x": 10.0, "base_rz": 0.5})
+    assert c.get("base_x") == 10.0
+    assert c.get("base_rz") == pytest.approx(0.5)
+    np.testing.assert_allclose(c.base[:3, :3] @ [1, 0, 0], [np.cos(0.5), np.sin(0.5), 0])
+    # shifting a base rotation composes it on the left (world axes, about the base origin)
+    s = c.shifted({"base_rx": 0.1})
+    rx = np.array([[1, 0, 0], [0, np.cos(0.1), -np.sin(0.1)], [0, np.sin(0.1), np.cos(0.1)]])
+    np.testing.assert_allclose(s.base[:3, :3], rx @ c.base[:3, :3], atol=1e-15)
+    np.testing.assert_array_equal(s.base[:3, 3], c.base[:3, 3])
+    assert s.renamed("x").base is not None
+    np.testing.assert_array_equal(s.renamed("x").base, s.base)
+
+
+def test_bad_base_is_refused():
+    with pytest.raises(RobotModelError, match="rigid transform"):
+        builtin_robot("irb120").with_base(np.diag([2.0, 1.0, 1.0, 1.0]))
+    with pytest.raises(RobotModelError, match="shape"):
+        builtin_robot("irb120").with_base(np.eye(3))

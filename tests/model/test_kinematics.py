@@ -17,6 +17,7 @@ from robocal.model import (
     position_jacobian,
     tcp_position,
 )
+from robocal.model.chain import rpy_matrix
 from tests.strategies import chains, seeds
 
 L1, L2, L3, L4, L5 = 290.0, 270.0, 70.0, 302.0, 224.0  # Table 1, L5 = l5 + lh
@@ -190,3 +191,70 @@ def test_regressor_refuses_angles_and_duplicates():
         position_jacobian(chain, np.zeros(6), ["d1", "d1"])
     with pytest.raises(InputError, match="unknown parameter 'd7'"):
         position_jacobian(chain, np.zeros(6), ["d7"])
+
+
+def _with_base_and_beta(chain, rng):
+    base = np.eye(4)
+    base[:3, :3] = rpy_matrix(*rng.uniform(-np.pi, np.pi, 3))
+    base[:3, 3] = rng.uniform(-500, 500, 3)
+    beta = rng.uniform(-0.2, 0.2, chain.n_joints)
+    return chain.with_base(base).with_parameters({f"beta{i + 1}": b for i, b in enumerate(beta)})
+
+
+@given(chain=chains(), seed=seeds)
+def test_base_and_beta_fast_fk_matches_chained_matrices(chain, seed):
+    rng = np.random.default_rng(seed)
+    chain = _with_base_and_beta(chain, rng)
+    q = chain.random_joints(10, rng)
+    frames = joint_frames(chain, q)
+    np.testing.assert_allclose(frames[:, 0], np.broadcast_to(chain.base, (10, 4, 4)))
+    np.testing.assert_allclose(forward_kinematics(chain, q), frames[:, -1], rtol=0, atol=1e-8)
+
+
+@given(chain=chains(), seed=seeds)
+def test_base_applies_as_a_rigid_transform(chain, seed):
+    rng = np.random.default_rng(seed)
+    moved = _with_base_and_beta(chain, rng)
+    plain = moved.with_base(np.eye(4))
+    q = chain.random_joints(10, rng)
+    r, t = moved.base[:3, :3], moved.base[:3, 3]
+    np.testing.assert_allclose(
+        tcp_position(moved, q), tcp_position(plain, q) @ r.T + t, rtol=0, atol=1e-8
+    )
+    # still linear in the lengths, plus the base translation
+    lengths = np.array([moved.get(n) for n in all_length_names(moved)])
+    np.testing.assert_allclose(
+        length_regressor(moved, q) @ lengths + t, tcp_position(moved, q), rtol=0, atol=1e-8
+    )
+    with_base_cols = length_regressor(moved, q, [*all_length_names(moved), "base_x", "base_y",
+                                                 "base_z"])  # fmt: skip
+    np.testing.assert_allclose(
+        with_base_cols @ np.concatenate([lengths, t]), tcp_position(moved, q), atol=1e-8
+    )
+
+
+@given(chain=chains(max_joints=5), seed=seeds)
+def test_extended_jacobian_matches_central_differences(chain, seed):
+    rng = np.random.default_rng(seed)
+    chain = _with_base_and_beta(chain, rng)
+    q = chain.random_joints(5, rng)
+    names = chain.all_parameter_names
+    np.testing.assert_allclose(
+        position_jacobian(chain, q, names),
+        _central_difference(chain, q, names, 1e-5),
+        rtol=0,
+        atol=2e-5,
+    )
+
+
+def test_beta_tilts_the_next_axis_about_y():
+    """IRB 120: beta2 rotates frame 2 about its y axis — an independent check by hand."""
+    chain = builtin_robot("irb120")
+    beta = np.radians(0.05)
+    tilted = chain.with_parameters({"beta2": beta})
+    q = np.zeros((1, 6))
+    f0, f1 = joint_frames(chain, q)[0], joint_frames(tilted, q)[0]
+    np.testing.assert_allclose(f1[:2], f0[:2], atol=1e-12)  # frames 0, 1 unchanged
+    ry = np.array([[np.cos(beta), 0, np.sin(beta)], [0, 1, 0], [-np.sin(beta), 0, np.cos(beta)]])
+    np.testing.assert_allclose(f1[2, :3, :3], f0[2, :3, :3] @ ry, atol=1e-15)
+    np.testing.assert_allclose(f1[2, :3, 3], f0[2, :3, 3], atol=1e-12)

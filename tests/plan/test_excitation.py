@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robocal.demo import irb120_plane_joints
 from robocal.errors import InputError
 from robocal.model.kinematics import length_regressor, position_jacobian
 from robocal.model.robots import irb120
@@ -19,6 +18,7 @@ from robocal.plan.excitation import (
     measured_mask,
     observation_matrix,
 )
+from robocal.simulate.poses import irb120_plane_joints
 
 
 def hand_matrix(phi: float, col_scale: tuple[float, float, float]) -> np.ndarray:

@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from robocal.demo import irb120_plane_joints
 from robocal.errors import InputError
 from robocal.plan.rapid import rapid_module, write_rapid
+from robocal.simulate.poses import irb120_plane_joints
 
 NUM = r"-?\d+\.\d+"
 TARGET_RE = re.compile(

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from robocal.demo import irb120_plane_joints, irb120_validation_joints
 from robocal.errors import InputError, RobocalError
 from robocal.model.robots import irb120
+from robocal.simulate.poses import irb120_plane_joints, irb120_validation_joints
 from robocal.simulate.study import StudyResult, _make_spec, run_study
 
 

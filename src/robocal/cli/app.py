@@ -19,7 +19,8 @@ app = typer.Typer(
     help="Kinematic calibration of serial robots from low-cost measurements. "
     "Files: mm and degrees.",
 )
-out = Console()
+# piped output (files, CI logs) gets room for the wide parameter tables instead of 80 columns
+out = Console(width=None if sys.stdout.isatty() else 120)
 err = Console(stderr=True)
 _state = {"debug": False}
 

@@ -9,19 +9,23 @@ import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
-from robocal.errors import RobocalError
+from robocal.errors import InputError, RobocalError
 from robocal.identify.linear import identify_lengths
+from robocal.identify.nonlinear import LOSSES, identify, split_observations
+from robocal.identify.parameters import is_linear_selection, resolve_parameters
+from robocal.identify.registration import registrations_from_dict
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
     load_robot,
     read_json,
-    read_observations_csv,
+    read_measurements_csv,
     robot_from_dict,
     write_json,
     write_robot_yaml,
 )
-from robocal.observations import stack_observations
-from robocal.validate import compare_models
+from robocal.model.chain import SerialChain
+from robocal.observations import DistanceObservations, Observations
+from robocal.validate import compare_distance_models, compare_models, cross_validate
 
 
 def _parameter_table(result: IdentificationResult, title: str) -> Table:
@@ -34,19 +38,61 @@ def _parameter_table(result: IdentificationResult, title: str) -> Table:
             f"{row['nominal']:.4f}",
             f"{row['value']:.4f}",
             f"{row['value'] - row['nominal']:+.4f}",
-            f"{row['std']:.4f}",
+            f"{row['std']:.4g}",
         )
     return table
 
 
-@app.command()
-def identify(
-    observations: Annotated[list[Path], typer.Argument(help="Observation CSV files (stacked).")],
+def _fixed_table(result: IdentificationResult) -> Table:
+    table = Table(title="fixed at nominal (not identifiable from these measurements)")
+    table.add_column("parameter")
+    table.add_column("reason")
+    for f in result.fixed:
+        table.add_row(f.name, f.reason)
+    return table
+
+
+def _read_all(paths: list[Path], chain: SerialChain, sigma: float | None) -> list[Any]:
+    return [read_measurements_csv(p, chain.n_joints, sigma=sigma) for p in paths]
+
+
+def _cv_table(report: dict[str, Any]) -> Table:
+    table = Table(title=f"{report['k']}-fold cross-validation (held-out RMS, mm)")
+    for col in ("fold", "train rows", "test rows", "nominal", "calibrated"):
+        table.add_column(col, justify="right")
+    for f in report["folds"]:
+        table.add_row(str(f["fold"] + 1), str(f["n_train"]), str(f["n_test"]),
+                      f"{f['nominal']['rms']:.4f}", f"{f['calibrated']['rms']:.4f}")  # fmt: skip
+    s = report["summary"]
+    table.add_row("mean", "", "", f"{s['nominal']['rms']['mean']:.4f}",
+                  f"{s['calibrated']['rms']['mean']:.4f}")  # fmt: skip
+    return table
+
+
+@app.command("identify")
+def identify_command(
+    observations: Annotated[
+        list[Path], typer.Argument(help="Observation CSV files: positions or distances.")
+    ],
     robot: RobotOpt,
     out_path: Annotated[Path, typer.Option("--out", help="RESULT.json to write.")],
     params: Annotated[
-        str, typer.Option("--params", help="'lengths' or a comma-separated list of names.")
+        str,
+        typer.Option(
+            "--params",
+            help="Names and groups, comma-separated: lengths (eq. 7, the default), offsets, "
+            "twists, betas, joints, base, tool, plane, scale, all, or theta{i}, d{i}, a{i}, "
+            "alpha{i}, beta{i}, tool_x|y|z, base_x|y|z, base_rx|ry|rz, "
+            "plane_{label}_rot|u|v|scale. Anything but lengths goes nonlinear.",
+        ),
     ] = "lengths",
+    loss: Annotated[
+        str, typer.Option("--loss", help="linear, huber or soft_l1 (robust to outliers).")
+    ] = "linear",
+    strict: Annotated[
+        bool,
+        typer.Option("--strict", help="Refuse unidentifiable parameters instead of fixing them."),
+    ] = False,
     sigma: Annotated[
         float | None,
         typer.Option("--sigma", help="Std of each coordinate (mm) for rows without sigma."),
@@ -54,24 +100,72 @@ def identify(
     robot_out: Annotated[
         Path | None, typer.Option("--robot-out", help="Also write the calibrated robot YAML.")
     ] = None,
+    kfold: Annotated[
+        int | None,
+        typer.Option("--kfold", help="Also run K-fold cross-validation; adds it to RESULT.json."),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the k-fold split.")] = 0,
+    max_nfev: Annotated[
+        int | None, typer.Option("--max-nfev", help="Cap on solver evaluations (nonlinear).")
+    ] = None,
 ) -> None:
-    """Identify link lengths by least squares (the paper's eq. 7)."""
+    """Identify geometric parameters: eq. (7) for lengths, else nonlinear least squares.
+
+    Distance files (a 'distance' column) always estimate pivot_x|y|z and distance_offset.
+    Parameters the data cannot determine are fixed at nominal and listed with the reason
+    (--strict: error instead). --kfold K prints a K-fold cross-validation too.
+    """
     if sigma is not None and not sigma > 0:
         raise RobocalError(f"--sigma: expected a positive number of mm, got {sigma}")
+    if loss not in LOSSES:
+        raise InputError(f"expected one of {', '.join(LOSSES)}, got {loss!r}", source="--loss")
+    if max_nfev is not None and max_nfev < 1:
+        raise InputError(f"expected a positive count, got {max_nfev}", source="--max-nfev")
     chain = load_robot(robot)
-    obs = [read_observations_csv(p, chain.n_joints, sigma=sigma) for p in observations]
-    result = identify_lengths(chain, obs, params)
-    write_json(out_path, result.to_dict())
+    obs = _read_all(observations, chain, sigma)
+    pos, dist = split_observations(obs)
+    names = resolve_parameters(chain, params, planes=_planar(pos), distances=dist is not None)
+    linear = dist is None and loss == "linear" and is_linear_selection(names, chain.n_joints)
+    options: dict[str, Any] = {}
+    if linear:
+        result = identify_lengths(chain, obs, names)
+    else:
+        options = {"loss": loss, "strict": strict, "max_nfev": max_nfev}
+        result = identify(chain, obs, names, **options)
+    data = result.to_dict()
+    cv = None
+    if kfold is not None:
+        if pos is not None and dist is not None:
+            raise InputError("--kfold: expected position files or distance files, not both")
+        single = pos if pos is not None else dist
+        cv = cross_validate(chain, single, names, kfold, seed, **options)  # type: ignore[arg-type]
+        data["cross_validation"] = cv
+    write_json(out_path, data)
     if robot_out is not None:
         write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_out)
     out.print(_parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
-    out.print(
-        f"condition number {result.condition_number:.4g} · residual RMS "
-        f"{result.rms_residual:.4f} mm · {result.n_equations} equations · std from "
-        f"{result.std_from}"
-        + (f" · reduced χ² {result.reduced_chi2:.3f}" if result.reduced_chi2 is not None else "")
+    if result.fixed:
+        out.print(_fixed_table(result))
+    line = (
+        f"condition number {result.condition_number:.4g} · scaled "
+        f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} mm · "
+        f"{result.n_equations} equations · std from {result.std_from}"
     )
+    if result.reduced_chi2 is not None:
+        line += f" · reduced χ² {result.reduced_chi2:.3f}"
+    out.print(line)
+    if result.excitation is not None:
+        e = result.excitation
+        out.print(" · ".join(f"{k.upper()} {e[k]:.4g}" for k in ("o1", "o2", "o3", "o4", "o5")))
+    if cv is not None:
+        out.print(_cv_table(cv))
     out.print(f"wrote {out_path}")
+
+
+def _planar(pos: Observations | None) -> tuple[str, ...]:
+    from robocal.identify.nonlinear import planar_groups
+
+    return tuple(planar_groups(pos))
 
 
 def _metrics_table(report: dict[str, Any]) -> Table:
@@ -83,8 +177,9 @@ def _metrics_table(report: dict[str, Any]) -> Table:
     first = report["nominal"]
     rows: list[tuple[str, Any]] = [("rms", lambda m: m["rms"])]
     for axis in first["mean_abs"]:
-        rows.append((f"mean |e{axis}|", lambda m, a=axis: m["mean_abs"][a]))
-        rows.append((f"max |e{axis}|", lambda m, a=axis: m["max_abs"][a]))
+        label = "distance" if axis == "distance" else f"e{axis}"
+        rows.append((f"mean |{label}|", lambda m, a=axis: m["mean_abs"][a]))
+        rows.append((f"max |{label}|", lambda m, a=axis: m["max_abs"][a]))
     rows += [
         ("mean 3-D", lambda m: m["mean_3d"]),
         ("max 3-D", lambda m: m["max_3d"]),
@@ -98,16 +193,24 @@ def _metrics_table(report: dict[str, Any]) -> Table:
 
 @app.command()
 def validate(
-    observations: Annotated[list[Path], typer.Argument(help="Observation CSV file(s).")],
+    observations: Annotated[
+        list[Path], typer.Argument(help="Observation CSV file(s): positions or distances.")
+    ],
     robot: RobotOpt,
     out_path: Annotated[Path, typer.Option("--out", help="VALIDATION.json to write.")],
     calibration: Annotated[
         Path | None, typer.Option("--calibration", help="RESULT.json from identify.")
     ] = None,
 ) -> None:
-    """Compare nominal and calibrated predictions with measured positions."""
+    """Compare nominal and calibrated predictions with measured positions or distances.
+
+    Planar rows use the calibration's plane registration (by label) for the calibrated
+    model. Distances: nominal gets a pivot and offset fitted to the file itself, calibrated
+    those of RESULT.json (fitted too if it has none).
+    """
     chain = load_robot(robot)
     calibrated = None
+    data: dict[str, Any] = {}
     if calibration is not None:
         data = read_json(calibration)
         if not isinstance(data, dict) or "robot" not in data:
@@ -118,8 +221,18 @@ def validate(
                 f"{calibration}: the calibrated robot has {calibrated.n_joints} joints, "
                 f"--robot has {chain.n_joints}"
             )
-    obs = stack_observations([read_observations_csv(p, chain.n_joints) for p in observations])
-    report = compare_models(chain, calibrated, obs)
+    pos, dist = split_observations(_read_all(observations, chain, None))
+    if pos is not None and dist is not None:
+        raise InputError("expected position files or distance files, not both: validate each")
+    if isinstance(dist, DistanceObservations):
+        d = data.get("distance") if calibrated is not None else None
+        pivot, offset = (None, None)
+        if isinstance(d, dict) and "pivot" in d and "offset" in d:
+            pivot, offset = d["pivot"], float(d["offset"])
+        report = compare_distance_models(chain, calibrated, dist, pivot, offset)
+    else:
+        regs = registrations_from_dict(data.get("registration", {}), source=f"{calibration}")
+        report = compare_models(chain, calibrated, pos, regs)  # type: ignore[arg-type]
     write_json(out_path, report)
     out.print(_metrics_table(report))
     out.print(f"wrote {out_path}")

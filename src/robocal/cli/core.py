@@ -14,8 +14,8 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, out
-from robocal.demo import PAPER_LINK_NAMES, run_demo
+from robocal.cli.app import RobotOpt, app, err, out
+from robocal.demo import run_demo
 from robocal.errors import InputError
 from robocal.io import (
     atomic_write_text,
@@ -88,38 +88,40 @@ def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="Folder for the results.")] = Path(
         "robocal-demo"
     ),
-    quick: Annotated[bool, typer.Option("--quick", help="Fewer poses (seconds).")] = False,
+    quick: Annotated[bool, typer.Option("--quick", help="Small videos (seconds).")] = False,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 20250101,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress messages.")] = False,
 ) -> None:
-    """The paper's IRB 120 experiment in silico, with the paper's values beside ours."""
-    scenarios = run_demo(out_dir, quick=quick, seed=seed)
-    for s in scenarios:
-        table = Table(title=s.title, box=box.SIMPLE_HEAD)
-        for col in ("link", "param", "nominal", "true", "estimate", "std", "error", "paper"):
+    """The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot."""
+    say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
+    result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
+    for sc in result.scenarios:
+        table = Table(title=sc.spec.title, box=box.SIMPLE_HEAD)
+        for col in ("param", "nominal", "true", "robocal", "std", "error", "paper", "paper err"):
             table.add_column(col, justify="right")
-        paper = s.paper_values or [None] * len(s.names)
-        for i, name in enumerate(s.names):
+        for p in sc.parameters():
+            paper = p["paper"]
             table.add_row(
-                PAPER_LINK_NAMES[i],
-                name,
-                f"{s.nominal[i]:.4f}",
-                f"{s.true[i]:.4f}",
-                f"{s.value[i]:.4f}",
-                f"{s.std[i]:.4f}",
-                f"{s.value[i] - s.true[i]:+.4f}",
-                "" if paper[i] is None else f"{paper[i]:.4f}",
-            )
+                p["name"], f"{p['nominal']:.4f}", f"{p['true']:.4f}", f"{p['value']:.4f}",
+                f"{p['std']:.4f}", f"{p['value'] - p['true']:+.4f}",
+                "" if paper is None else f"{paper:.4f}",
+                "" if paper is None else f"{paper - p['true']:+.4f}",
+            )  # fmt: skip
         out.print(table)
-        v = s.validation
-        conds = ", ".join(f"{p} {c:.3g}" for p, c in s.plane_condition_numbers.items())
+        v = sc.run.validation
+        conds = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
         out.print(
-            f"condition number {s.condition_number:.3g}" + (f" ({conds})" if conds else "")
-            + f" · residual RMS {s.rms_residual:.3f} mm · validation RMS "
+            f"condition number {sc.run.result.condition_number:.3g}"
+            + (f" ({conds})" if conds else "")
+            + f" · residual RMS {sc.run.result.rms_residual:.3f} mm · validation RMS "
             f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f} mm, relative error "
             f"{v['nominal']['relative_error_percent']:.4f} → "
             f"{v['calibrated']['relative_error_percent']:.4f} %\n"
         )  # fmt: skip
-    out.print(f"wrote {out_dir / 'results.json'} and {out_dir / 'report.html'}")
+    times = " · ".join(f"{k.replace('_', ' ')} {t:.1f} s" for k, t in result.timings.items())
+    out.print(f"time: {times}")
+    out.print(f"wrote {out_dir / 'results.json'}, {out_dir / 'report.html'} and "
+              f"{out_dir / 'report.md'}")  # fmt: skip
 
 
 def _pair(text: str | None, what: str) -> tuple[float, float] | None:

@@ -2,4 +2,186 @@
 
 from __future__ import annotations
 
-from robocal.cli.app import app  # noqa: F401
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated
+
+import cv2
+import numpy as np
+import typer
+from rich import box
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from robocal.cli.app import app, err, out
+from robocal.errors import InputError
+from robocal.measure.camera import MIN_VIEWS, CameraModel, calibrate_camera
+from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
+from robocal.measure.tracks import read_track_csv
+
+IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
+                            ".ppm"})  # fmt: skip
+
+
+def _fmt(value: float | None, digits: int = 4) -> str:
+    return "—" if value is None else f"{value:.{digits}g}"
+
+
+def calibration_table(calib: PlaneCalibration) -> Table:
+    """The calibration summary (method, scale, angle, reprojection error) as a rich table."""
+    d = calib.describe()
+    table = Table(title=f"plane calibration ({calib.source})", box=box.SIMPLE_HEAD)
+    table.add_column("item")
+    table.add_column("value", justify="right")
+    table.add_row("plane (columns)", f"{d['plane']} ({', '.join(d['axes'])})")
+    table.add_row("method", d["method"])
+    table.add_row("scale (mm/px)", f"{d['scale_mm_per_px']:.6g}")
+    table.add_row("first axis angle (deg, ccw from +u)", f"{d['angle_deg']:.4f}")
+    table.add_row("second axis turn", d["second_axis_turn"])
+    table.add_row("lens model", d["camera"] or "none")
+    table.add_row("pixel sigma (px)", f"{d['pixel_sigma']:g}")
+    ref = d["reference"]
+    if ref is not None:
+        role = "reference points (fit)" if ref["role"] == "fit" else "check points"
+        table.add_row(role, str(ref["n_points"]))
+        table.add_row("reprojection RMS / max (px)", f"{ref['rms_px']:.4g} / {ref['max_px']:.4g}")
+        table.add_row("plane error RMS / max (mm)", f"{ref['rms_mm']:.4g} / {ref['max_mm']:.4g}")
+    return table
+
+
+@app.command("measure")
+def measure(
+    track_path: Annotated[Path, typer.Argument(help="TRACK.csv (frame, t, u, v, status).")],
+    calib_path: Annotated[Path, typer.Option("--calib", help="CALIB.yaml of this video.")],
+    out_path: Annotated[
+        Path, typer.Option("--out", help="PLANE.csv: frame, t, x|y, z, sigma (mm), status.")
+    ],
+    include_uncertain: Annotated[
+        bool,
+        typer.Option("--include-uncertain", help="Keep 'uncertain' frames (default: ok, manual)."),
+    ] = False,
+) -> None:
+    """Map a pixel track to robot-plane millimetres with a plane calibration."""
+    calib = PlaneCalibration.from_yaml(calib_path)
+    track = read_track_csv(track_path)
+    plane = measure_track(track, calib, include_uncertain=include_uncertain)
+    desc = calib.describe()
+    write_plane_csv(out_path, plane, comments=[
+        f"from {track_path.name} with {calib_path.name}: method {desc['method']}, scale "
+        f"{desc['scale_mm_per_px']:.6g} mm/px",
+    ])  # fmt: skip
+    out.print(calibration_table(calib))
+    counts = {s: track.status.count(s) for s in ("ok", "manual", "uncertain", "lost")}
+    dropped = track.n_frames - plane.n_frames
+    out.print(
+        f"wrote {plane.n_frames} of {track.n_frames} frames to {out_path} "
+        f"({', '.join(f'{k} {v}' for k, v in counts.items() if v)}; {dropped} left out) · "
+        f"median sigma {np.median(plane.sigma):.4g} mm"
+    )
+
+
+def _parse_board(text: str) -> tuple[int, int]:
+    parts = text.lower().replace("×", "x").split("x")
+    try:
+        cols, rows = (int(p) for p in parts)
+    except ValueError:
+        raise InputError(f"expected COLSxROWS inner corners such as 9x6, got {text!r}",
+                         source="--board") from None  # fmt: skip
+    if cols < 2 or rows < 2:
+        raise InputError(f"expected at least 2x2 inner corners, got {text!r}", source="--board")
+    return cols, rows
+
+
+def _views(paths: list[Path], every: int) -> Iterator[np.ndarray]:
+    """Grey views from image files and (every k-th frame of) videos, lazily."""
+    for path in paths:
+        if not path.exists():
+            raise InputError("file not found", source=str(path))
+        if path.suffix.lower() in IMAGE_SUFFIXES:
+            img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            if img is None:
+                raise InputError("cannot read this image file", source=str(path))
+            yield img
+            continue
+        from robocal.measure.video import iter_frames  # video decoding only when needed
+
+        for frame in iter_frames(path):
+            if frame.index % every == 0:
+                yield frame.gray
+
+
+@app.command("camera-calibrate")
+def camera_calibrate(
+    inputs: Annotated[
+        list[Path], typer.Argument(help="Images of the board, and/or videos (every K-th frame).")
+    ],
+    board: Annotated[str, typer.Option("--board", help="Inner corners COLSxROWS, e.g. 9x6.")],
+    square: Annotated[float, typer.Option("--square", help="Square side (mm).")],
+    out_path: Annotated[Path, typer.Option("--out", help="CAMERA.yaml to write.")],
+    pattern: Annotated[
+        str, typer.Option("--pattern", help="checkerboard or charuco.")
+    ] = "checkerboard",
+    every: Annotated[int, typer.Option("--every", help="Use every K-th video frame.")] = 10,
+    fix_k3: Annotated[
+        bool, typer.Option("--fix-k3/--free-k3", help="Keep k3 = 0 (default) or fit it.")
+    ] = True,
+    marker: Annotated[
+        float | None, typer.Option("--marker", help="ChArUco marker side (mm; 0.7·square).")
+    ] = None,
+    dictionary: Annotated[
+        str, typer.Option("--dictionary", help="ChArUco ArUco dictionary.")
+    ] = "DICT_5X5_100",
+    min_views: Annotated[
+        int, typer.Option("--min-views", help="Fewest views with the board found.")
+    ] = MIN_VIEWS,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Lens calibration (camera matrix, distortion) from checkerboard or ChArUco views."""
+    if pattern not in ("checkerboard", "charuco"):
+        raise InputError(f"expected checkerboard or charuco, got {pattern!r}", source="--pattern")
+    if every < 1:
+        raise InputError(f"expected --every ≥ 1, got {every}", source="--every")
+    if min_views < 3:
+        raise InputError(f"expected --min-views ≥ 3, got {min_views}", source="--min-views")
+    shape = _parse_board(board)
+    source = str(inputs[0]) if len(inputs) == 1 else f"{len(inputs)} inputs"
+    columns = (TextColumn("board found in {task.fields[found]} of"), MofNCompleteColumn(),
+               TextColumn("views"), BarColumn(), TimeElapsedColumn())  # fmt: skip
+    seen = [0]
+
+    def progress(n_seen: int, n_found: int) -> None:
+        seen[0] = n_seen
+        bar.update(task, completed=n_seen, found=n_found)
+
+    with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
+        total = len(inputs) if all(p.suffix.lower() in IMAGE_SUFFIXES for p in inputs) else None
+        task = bar.add_task("views", total=total, found=0)
+        model = calibrate_camera(
+            _views(inputs, every), pattern, shape, square,  # type: ignore[arg-type]
+            fix_k3=fix_k3, marker=marker, dictionary=dictionary, min_views=min_views,
+            progress=progress,
+            source=source,
+        )  # fmt: skip
+    model.to_yaml(out_path)
+    _print_camera(model)
+    out.print(f"board found in {model.n_views} of {seen[0]} images · wrote {out_path}")
+
+
+def _print_camera(model: CameraModel) -> None:
+    table = Table(title="camera model", box=box.SIMPLE_HEAD)
+    for col in ("parameter", "value", "std"):
+        table.add_column(col, justify="right")
+    d = model.describe()
+    for name in ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"):
+        fixed = name == "k3" and model.fix_k3
+        table.add_row(name, f"{d[name]:.6g}", "fixed" if fixed else _fmt(model.std.get(name), 3))
+    out.print(table)
+    errs = np.asarray(model.per_view_errors)
+    size = model.image_size or (0, 0)
+    per_view = (f" · per view min / median / max {errs.min():.3g} / {np.median(errs):.3g} / "
+                f"{errs.max():.3g} px" if errs.size else "")  # fmt: skip
+    out.print(
+        f"RMS reprojection error {_fmt(model.rms)} px over {model.n_views} views "
+        f"({size[0]}×{size[1]} px){per_view}"
+    )
+    out.print("K = " + np.array2string(model.K, precision=3, suppress_small=True))

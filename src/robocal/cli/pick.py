@@ -2,4 +2,72 @@
 
 from __future__ import annotations
 
-from robocal.cli.app import app  # noqa: F401
+import signal
+import webbrowser
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robocal.cli.app import app, err, out
+from robocal.errors import InputError
+
+
+@app.command("pick")
+def pick(
+    video: Annotated[Path, typer.Argument(help="The video to pick points in.")],
+    calib: Annotated[
+        Path | None,
+        typer.Option(
+            "--calib", help="Calibration YAML to load and save (default VIDEO.calib.yaml)."
+        ),
+    ] = None,
+    track: Annotated[
+        Path | None,
+        typer.Option("--track", help="Track CSV to load and save (default VIDEO.track.csv)."),
+    ] = None,
+    port: Annotated[int, typer.Option("--port", help="Port on 127.0.0.1 (0: a free one).")] = 0,
+    no_browser: Annotated[
+        bool, typer.Option("--no-browser", help="Print the address only; do not open a browser.")
+    ] = False,
+) -> None:
+    """Pick calibration points and the marker in a browser page served on 127.0.0.1.
+
+    Click the stick ends and axes (or ≥ 4 reference points), click the marker frame by frame or
+    run the autotracker from the page, and save: the calibration (YAML) and the track (CSV,
+    clicked points marked ``manual``) are written atomically; existing files are loaded.
+    Ctrl-C or closing the page stops the server.
+    """
+    from robocal.pick.server import PickServer
+
+    if not 0 <= port <= 65535:
+        raise InputError(f"expected a port in 0..65535, got {port}", source="--port")
+    for option, path in (("--calib", calib), ("--track", track)):
+        if path is not None and not path.parent.resolve().is_dir():
+            raise InputError(f"output folder does not exist: {path.parent}", source=option)
+    server = PickServer(video, calib, track, port=port)
+    try:
+        for line in server.load_messages:
+            out.print(line)
+        out.print(f"calibration file: {server.session.calib_path}")
+        out.print(f"track file:       {server.session.track_path}")
+        out.print(f"serving [bold]{video.name}[/bold] at {server.url}", soft_wrap=True)
+        out.print("press Ctrl-C to stop (closing the page stops it too)")
+        if not no_browser:
+            webbrowser.open(server.url)
+        previous = signal.signal(signal.SIGTERM, _interrupt)  # stop cleanly on SIGTERM too
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            err.print("interrupted — stopping")
+        else:
+            if server.closed_by_page:
+                out.print("page closed — stopped")
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+    finally:
+        server.close()
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt

@@ -1,5 +1,83 @@
-"""Command: robocal calibrate / init (calibration projects)."""
+"""Commands: robocal calibrate (run a calibration project) and robocal init (write a template)."""
 
 from __future__ import annotations
 
-from robocal.cli.app import app  # noqa: F401
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from robocal.cli.app import app, err, out
+from robocal.errors import InputError
+from robocal.io import atomic_write_text, write_json
+from robocal.pipeline import run_project
+from robocal.project import PROJECT_TEMPLATE, load_project
+from robocal.report.calibration import calibration_report
+from robocal.report.document import write_report
+
+
+@app.command()
+def init(
+    path: Annotated[Path, typer.Argument(help="Project file to write.")] = Path("project.yaml"),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Write a commented calibration-project template."""
+    if path.exists() and not force:
+        raise InputError("exists already (use --force to overwrite)", source=str(path))
+    atomic_write_text(path, PROJECT_TEMPLATE)
+    out.print(f"wrote {path}: edit it, then run  robocal calibrate {path} --out results/")
+
+
+@app.command()
+def calibrate(
+    project: Annotated[Path, typer.Argument(help="Project YAML (robocal init writes one).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Output folder (stages are cached).")],
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Video → track → measure → sync → identify → validate → report; re-runs only what changed."""
+    loaded = load_project(project)  # every cheap check happens here, before any long work
+    if quiet:
+        run = run_project(loaded, out_dir)
+    else:
+        columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}"),
+                   TimeElapsedColumn())  # fmt: skip
+        with Progress(*columns, console=err, transient=True) as bar:
+            tasks: dict[str, int] = {}
+
+            def progress(label: str, done: int, total: int) -> None:
+                if label not in tasks:
+                    tasks[label] = bar.add_task(label, total=total or None)
+                bar.update(tasks[label], completed=done)
+
+            run = run_project(loaded, out_dir, progress=progress)
+    report = calibration_report(run)
+    paths = write_report(report, out_dir)
+    write_json(out_dir / "results.json", {
+        "result": run.result.to_dict(), "validation": run.validation,
+        "sync": {p.name: p.sync for p in run.planes},
+        "stages": [{"stage": s.key, "status": s.status, "seconds": s.seconds}
+                   for s in run.stages],
+    })  # fmt: skip
+    stages = Table(title="stages")
+    for col in ("stage", "status", "s"):
+        stages.add_column(col, justify="right" if col == "s" else "left")
+    for s in run.stages:
+        stages.add_row(s.key, s.status, f"{s.seconds:.2f}")
+    out.print(stages)
+    params = Table(title=f"identified parameters ({loaded.robot.name}; mm, deg)")
+    for col in ("parameter", "nominal", "identified", "difference", "std"):
+        params.add_column(col, justify="right")
+    for r in run.result.file_units():
+        params.add_row(r["name"], f"{r['nominal']:.4f}", f"{r['value']:.4f}",
+                       f"{r['value'] - r['nominal']:+.4f}", f"{r['std']:.4f}")  # fmt: skip
+    out.print(params)
+    for f in getattr(run.result, "fixed", ()):
+        out.print(f"fixed at nominal: {f.name} — {f.reason}")
+    if run.validation is not None:
+        v = run.validation
+        out.print(f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
+                  f"{v['calibrated']['rms']:.4f} mm (calibrated)")  # fmt: skip
+    out.print(f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
+              f"{paths['html']} and {paths['markdown']}")  # fmt: skip

@@ -2,4 +2,73 @@
 
 from __future__ import annotations
 
-from robocal.cli.app import app  # noqa: F401
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from robocal.cli.app import RobotOpt, app, out
+from robocal.io import load_robot, read_joints_csv, write_observations_csv
+from robocal.sync import read_plane_track, synchronise
+
+
+@app.command("sync")
+def sync_command(
+    plane: Annotated[
+        Path,
+        typer.Argument(help="PLANE.csv from measure: frame, t, x|y, z (mm) [, sigma, status]."),
+    ],
+    robot: RobotOpt,
+    joints: Annotated[Path, typer.Option("--joints", help="Joint log: t (s), q1..qN (deg).")],
+    out_path: Annotated[Path, typer.Option("--out", help="Observation CSV to write.")],
+    rate: Annotated[bool, typer.Option("--rate", help="Also fit the clock rate.")] = False,
+    mode: Annotated[str, typer.Option("--mode", help="auto, continuous or stop-and-go.")] = "auto",
+    max_offset: Annotated[
+        float | None,
+        typer.Option("--max-offset", help="Search |offset − guess| ≤ S only (s)."),
+    ] = None,
+    offset_guess: Annotated[
+        float, typer.Option("--offset-guess", help="Centre of the --max-offset window (s).")
+    ] = 0.0,
+    include_uncertain: Annotated[
+        bool, typer.Option("--include-uncertain", help="Also use frames marked uncertain.")
+    ] = False,
+    loss: Annotated[
+        str, typer.Option("--loss", help="Fit loss: linear, soft_l1, huber, cauchy, arctan.")
+    ] = "linear",
+    max_residual: Annotated[
+        float, typer.Option("--max-residual", help="Refuse a fit with a larger RMS (mm).")
+    ] = 5.0,
+) -> None:
+    """Align the joint log and the video's plane track in time; write observations."""
+    chain = load_robot(robot)
+    log = read_joints_csv(joints, chain.n_joints)
+    samples = read_plane_track(plane)
+    result = synchronise(
+        chain, log, samples, estimate_rate=rate, max_offset=max_offset,
+        offset_guess=offset_guess, mode=mode, include_uncertain=include_uncertain,  # type: ignore[arg-type]
+        loss=loss, max_residual=max_residual, source=str(joints),
+    )  # fmt: skip
+    write_observations_csv(out_path, result.observations)
+    table = Table(title=f"sync ({result.mode}, axes {', '.join(result.axes)})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_row("offset t_log − rate·t_video",
+                  f"{1e3 * result.offset:.3f} ± {1e3 * result.offset_std:.3f} ms")  # fmt: skip
+    table.add_row("rate", f"{result.rate:.6f}"
+                  + (f" ± {result.rate_std:.6f}" if rate else " (fixed)"))  # fmt: skip
+    table.add_row("residual RMS", f"{result.residual_rms:.3f} mm")
+    table.add_row("translation (measured − nominal)",
+                  ", ".join(f"{a} {v:+.3f}" for a, v in zip(result.axes, result.translation,
+                                                             strict=True)) + " mm")  # fmt: skip
+    table.add_row("speed correlation at the peak", f"{result.correlation:.3f}")
+    table.add_row("frames used / in file", f"{result.n_used} / {result.n_frames}")
+    table.add_row("dropped: status", str(result.n_excluded))
+    table.add_row("dropped: outside the joint log", str(result.n_outside))
+    if result.mode == "stop-and-go":
+        table.add_row("dropped: in transit", str(result.n_transition))
+        table.add_row("dwells (observations)", str(result.n_dwells))
+        table.add_row("log dwells without a video dwell", str(result.n_dwells_unmatched))
+    out.print(table)
+    out.print(f"wrote {result.observations.n_rows} observations to {out_path}")

@@ -1,5 +1,111 @@
-"""Command: robocal track (autotracker)."""
+"""Command: robocal track (autotracker): one video pass, one TRACK.csv per point."""
 
 from __future__ import annotations
 
-from robocal.cli.app import app  # noqa: F401
+import math
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+from robocal.cli.app import app, out
+from robocal.errors import InputError
+from robocal.measure.track import TrackTarget, track_video
+from robocal.measure.tracks import Track, write_track_csv
+from robocal.measure.video import probe_video
+
+
+def _uv(text: str, what: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise InputError(f"expected U,V in pixels (two numbers), got {text!r}", source=what)
+    return values  # type: ignore[return-value]
+
+
+def _named_point(text: str) -> tuple[str, tuple[float, float]]:
+    name, sep, uv = text.partition("=")
+    name = name.strip()
+    if not sep or not name or any(c in name for c in "/\\,"):
+        raise InputError(f"expected NAME=U,V (a name without '/', '\\' or ','), got {text!r}",
+                         source="--point")  # fmt: skip
+    return name, _uv(uv, "--point")
+
+
+def _extra_path(out_path: Path, name: str) -> Path:
+    return out_path.with_name(f"{out_path.stem}-{name}{out_path.suffix or '.csv'}")
+
+
+def _summary(tracks: dict[str, Track], paths: dict[str, Path]) -> Table:
+    table = Table(title="tracking summary")
+    for col in ("point", "frames", "ok", "uncertain", "lost", "mean score", "file"):
+        table.add_column(col, justify="left" if col in ("point", "file") else "right")
+    for name, trk in tracks.items():
+        counts = {s: trk.status.count(s) for s in ("ok", "uncertain", "lost")}
+        found = trk.found
+        mean = float(np.mean(trk.score[found])) if found.any() else math.nan
+        table.add_row(name, str(trk.n_frames), str(counts["ok"]), str(counts["uncertain"]),
+                      str(counts["lost"]), f"{mean:.3f}", str(paths[name]))  # fmt: skip
+    return table
+
+
+@app.command("track")
+def track(
+    video: Annotated[Path, typer.Argument(help="Video file (MP4, MOV, ...).")],
+    start: Annotated[str, typer.Option("--start", help="Start point U,V in the start frame (px).")],
+    out_path: Annotated[Path, typer.Option("--out", help="TRACK.csv: frame, t, u, v, score, ...")],
+    frame: Annotated[int, typer.Option("--frame", help="Start frame (the first row).")] = 0,
+    radius: Annotated[
+        float, typer.Option("--radius", help="Template half size / largest blob radius (px).")
+    ] = 10.0,
+    mode: Annotated[str, typer.Option("--mode", help="template or centroid.")] = "template",
+    point: Annotated[
+        list[str] | None,
+        typer.Option("--point", help="More points NAME=U,V, written to OUT-stem-NAME.csv."),
+    ] = None,
+    stop: Annotated[
+        int | None, typer.Option("--stop", help="Stop before this frame (default: the end).")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Track a marker (and more points) through a video with sub-pixel precision."""
+    if mode not in ("template", "centroid"):
+        raise InputError(f"expected 'template' or 'centroid', got {mode!r}", source="--mode")
+    folder = out_path.parent if str(out_path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"output folder does not exist: {folder}", source=str(out_path))
+    extra = [_named_point(p) for p in point or []]
+    names = ["marker"] + [n for n, _ in extra]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"expected unique point names (the --start point is 'marker'), got "
+                         f"{dup} more than once", source="--point")  # fmt: skip
+    targets = [
+        TrackTarget(start=uv, name=name, frame=frame, radius=radius, mode=mode)  # type: ignore[arg-type]
+        for name, uv in [("marker", _uv(start, "--start")), *extra]
+    ]
+    paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
+    info = probe_video(video)
+    end = info.n_frames if stop is None else stop
+    total = None if end is None else max(end - frame, 0)
+    if quiet:
+        tracks = track_video(video, targets, start=frame, stop=stop)
+    else:
+        columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(),
+                   TimeRemainingColumn())  # fmt: skip
+        with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+            task = bar.add_task("tracking", total=total)
+            tracks = track_video(
+                video, targets, start=frame, stop=stop,
+                progress=lambda index: bar.update(task, completed=index - frame + 1),
+            )  # fmt: skip
+    for name, trk in tracks.items():
+        write_track_csv(paths[name], trk)
+    out.print(_summary(tracks, paths))

@@ -18,7 +18,7 @@ from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify.identifiability import DEFAULT_MAX_CONDITION, scaled_svd
 from robocal.identify.parameters import is_length, resolve_parameters
 from robocal.identify.result import IdentificationResult
-from robocal.model.chain import SerialChain
+from robocal.model.chain import BASE_TRANSLATION_NAMES, SerialChain
 from robocal.model.kinematics import all_length_names, length_regressor
 from robocal.observations import Observations, stack_observations
 
@@ -43,7 +43,8 @@ def identify_lengths(
         carry ``sigma`` (mm) the problem is weighted and ``std`` follows from it; otherwise
         ``std`` follows from the residual scatter.
     params : str or sequence of str
-        Length parameters (``d{i}``, ``a{i}``, ``tool_x|y|z``) or the group ``lengths``.
+        Length parameters (``d{i}``, ``a{i}``, ``tool_x|y|z``, ``base_x|y|z``) or the group
+        ``lengths``.
     max_condition : float
         Largest accepted condition number of the weighted, column-equilibrated matrix.
 
@@ -72,11 +73,12 @@ def identify_lengths(
     if angles:
         raise InputError(
             f"{', '.join(angles)}: the linear model of eq. (7) identifies lengths only "
-            "(d{i}, a{i}, tool_x|y|z)",
+            "(d{i}, a{i}, tool_x|y|z, base_x|y|z); other parameters go through "
+            "robocal.identify.identify",
             source="--params",
         )
 
-    every = all_length_names(chain)
+    every = (*all_length_names(chain), *BASE_TRANSLATION_NAMES)  # p = A L + t_b: t_b is one too
     regressor = length_regressor(chain, obs.q, every)  # (n_rows, 3, n_lengths)
     sel = np.array([every.index(n) for n in names])
     fixed = np.setdiff1d(np.arange(len(every)), sel)

@@ -1,33 +1,196 @@
-"""Parameter selections: names and groups, kept outside the robot object.
+"""Parameter selections: names, kinds, units and groups, kept outside the robot object.
 
-A selection is a tuple of parameter names of a :class:`~robocal.model.SerialChain`
-(``theta{i}``, ``d{i}``, ``a{i}``, ``alpha{i}``, ``tool_x|y|z``). Groups expand to names:
+A selection is a tuple of names. Robot parameters are those of
+:func:`robocal.model.chain.parse_parameter_name`; identification adds nuisance parameters
+of the measurement:
+
+``theta{i}``, ``d{i}``, ``a{i}``, ``alpha{i}``, ``beta{i}``
+    per joint (1-based); ``beta`` is the Hayati angle (:mod:`robocal.model.chain`).
+``tool_x``, ``tool_y``, ``tool_z``
+    tool point in the last joint frame — mm.
+``base_x``, ``base_y``, ``base_z``; ``base_rx``, ``base_ry``, ``base_rz``
+    base translation (mm) and a small fixed-axis rotation ``Rz(rz) Ry(ry) Rx(rx)``
+    composed on the left of the nominal base rotation (about the base origin, world axes;
+    nominal 0 — radians).
+``plane_{label}_rot``, ``plane_{label}_u``, ``plane_{label}_v``, ``plane_{label}_scale``
+    registration of the planar measurement group ``label`` (e.g. ``xz``, see
+    :class:`robocal.observations.Observations`): the measured coordinates ``(m_u, m_v)``
+    (in axis order: x, z for ``xz``) are ``s · R(rot) · (p_u, p_v) + (u, v)``; ``rot``
+    radians, ``u``, ``v`` mm, ``scale`` a factor (nominal 1).
+``pivot_x``, ``pivot_y``, ``pivot_z``, ``distance_offset``
+    pivot (mm, world frame) and zero offset (mm) of distance measurements; always
+    estimated when distances are given.
+
+Groups expand to names:
 
 ``lengths``
     every ``d{i}``, ``a{i}`` and tool component whose nominal value is non-zero
     (for the IRB 120: ``d1, a2, a3, d4, d6`` — the paper's l1 … l5 + lh).
+``offsets``, ``twists``
+    every ``theta{i}``, every ``alpha{i}``.
+``betas``
+    ``beta{i}`` of the joints where it is modelled (:attr:`SerialChain.beta_joints`).
+``joints``
+    ``theta, d, a, alpha`` of every joint — with ``beta{i}`` instead of ``d{i}`` where beta
+    is modelled (Hayati: ``d`` stays at nominal).
+``base``, ``tool``
+    the six base parameters, the three tool components.
+``plane``
+    ``rot, u, v`` of every planar group present; ``scale`` the ``scale`` of each.
+``all``
+    ``joints, base, tool, plane`` (not ``scale``: an unknown image scale makes one length
+    unobservable; ask for it explicitly).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Sequence
+from typing import Literal
+
+import numpy as np
 
 from robocal.errors import InputError
-from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name
+from robocal.model.chain import (
+    BASE_NAMES,
+    LENGTH_KINDS,
+    TOOL_NAMES,
+    SerialChain,
+    parse_parameter_name,
+)
 
-__all__ = ["GROUPS", "is_length", "resolve_parameters"]
+__all__ = [
+    "DISTANCE_NAMES",
+    "GROUPS",
+    "REGISTRATION_FIELDS",
+    "file_unit_factor",
+    "is_length",
+    "is_linear_selection",
+    "parameter_unit",
+    "parse_registration_name",
+    "resolve_parameters",
+]
 
-GROUPS: dict[str, Callable[[SerialChain], tuple[str, ...]]] = {
-    "lengths": lambda chain: chain.length_names,
-}
+#: Parameters of a distance measurement, always estimated with distance data.
+DISTANCE_NAMES: tuple[str, ...] = ("pivot_x", "pivot_y", "pivot_z", "distance_offset")
+#: Fields of one plane registration, in the order of ``plane_{label}_{field}``.
+REGISTRATION_FIELDS: tuple[str, ...] = ("rot", "u", "v", "scale")
+_PLANE_RE = re.compile(r"^plane_([a-z0-9]+)_(rot|u|v|scale)$")
+
+Unit = Literal["mm", "rad", "1"]
+
+
+def parse_registration_name(name: str) -> tuple[str, str] | None:
+    """``"plane_xz_rot"`` → ``("xz", "rot")``; ``None`` if not a registration name."""
+    match = _PLANE_RE.match(name)
+    return None if match is None else (match.group(1), match.group(2))
+
+
+def parameter_unit(name: str, n_joints: int) -> Unit:
+    """The API unit of a parameter: ``"mm"``, ``"rad"`` or ``"1"`` (a scale factor).
+
+    Raises
+    ------
+    InputError
+        If ``name`` is no parameter name at all.
+    """
+    if name in DISTANCE_NAMES:
+        return "mm"
+    reg = parse_registration_name(name)
+    if reg is not None:
+        return {"rot": "rad", "u": "mm", "v": "mm", "scale": "1"}[reg[1]]  # type: ignore[return-value]
+    return "mm" if parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS else "rad"
 
 
 def is_length(name: str, n_joints: int) -> bool:
-    """Whether ``name`` is a length parameter (mm) rather than an angle."""
-    return parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS
+    """Whether ``name`` is a length parameter (mm) rather than an angle or a factor."""
+    return parameter_unit(name, n_joints) == "mm"
 
 
-def resolve_parameters(chain: SerialChain, spec: str | Sequence[str]) -> tuple[str, ...]:
+def file_unit_factor(name: str, n_joints: int) -> float:
+    """Factor from API units to file units: degrees per radian for angles, else 1."""
+    return float(np.degrees(1.0)) if parameter_unit(name, n_joints) == "rad" else 1.0
+
+
+def is_linear_selection(names: Sequence[str], n_joints: int) -> bool:
+    """Whether every name is a robot length (``d``, ``a``, tool, base translation): the
+    position is then linear in them and eq. (7) applies."""
+    for name in names:
+        if name in DISTANCE_NAMES or parse_registration_name(name) is not None:
+            return False
+        if parse_parameter_name(name, n_joints)[0] not in LENGTH_KINDS:
+            return False
+    return True
+
+
+def _joints(chain: SerialChain) -> tuple[str, ...]:
+    names = []
+    for i in range(chain.n_joints):
+        hayati = i in chain.beta_joints
+        kinds = ("theta", "a", "alpha", "beta") if hayati else ("theta", "d", "a", "alpha")
+        names += [f"{k}{i + 1}" for k in kinds]
+    return tuple(names)
+
+
+def _plane(planes: Sequence[str], fields: Sequence[str]) -> tuple[str, ...]:
+    return tuple(f"plane_{p}_{f}" for p in planes for f in fields)
+
+
+GroupFn = Callable[[SerialChain, Sequence[str]], tuple[str, ...]]
+GROUPS: dict[str, GroupFn] = {
+    "lengths": lambda chain, planes: chain.length_names,
+    "offsets": lambda chain, planes: tuple(f"theta{i + 1}" for i in range(chain.n_joints)),
+    "twists": lambda chain, planes: tuple(f"alpha{i + 1}" for i in range(chain.n_joints)),
+    "betas": lambda chain, planes: tuple(f"beta{i + 1}" for i in chain.beta_joints),
+    "joints": lambda chain, planes: _joints(chain),
+    "base": lambda chain, planes: BASE_NAMES,
+    "tool": lambda chain, planes: TOOL_NAMES,
+    "plane": lambda chain, planes: _plane(planes, ("rot", "u", "v")),
+    "scale": lambda chain, planes: _plane(planes, ("scale",)),
+    "all": lambda chain, planes: (
+        *_joints(chain),
+        *BASE_NAMES,
+        *TOOL_NAMES,
+        *_plane(planes, ("rot", "u", "v")),
+    ),
+}
+
+
+def _check_name(name: str, chain: SerialChain, planes: Sequence[str], distances: bool) -> None:
+    if name in DISTANCE_NAMES:
+        if not distances:
+            raise InputError(
+                f"'{name}' is a parameter of distance measurements, and none are given",
+                source="--params",
+            )
+        return
+    reg = parse_registration_name(name)
+    if reg is not None:
+        if reg[0] not in planes:
+            have = ", ".join(planes) or "none"
+            raise InputError(
+                f"'{name}': no planar measurement group '{reg[0]}' in the observations "
+                f"(planar groups: {have})",
+                source="--params",
+            )
+        return
+    try:
+        parse_parameter_name(name, chain.n_joints)
+    except InputError as exc:
+        groups = ", ".join(GROUPS)
+        extra = "plane_{label}_rot|u|v|scale, pivot_x|y|z, distance_offset"
+        raise InputError(
+            f"{exc.message}, {extra} (or a group: {groups})", source="--params"
+        ) from None
+
+
+def resolve_parameters(
+    chain: SerialChain,
+    spec: str | Sequence[str],
+    *,
+    planes: Sequence[str] = (),
+    distances: bool = False,
+) -> tuple[str, ...]:
     """Expand a parameter specification into unique names, in the order given.
 
     Parameters
@@ -35,7 +198,12 @@ def resolve_parameters(chain: SerialChain, spec: str | Sequence[str]) -> tuple[s
     chain : SerialChain
         The robot the names refer to.
     spec : str or sequence of str
-        A group (``lengths``), a comma-separated list of names and groups, or a sequence.
+        A group (see the module docstring), a comma-separated list of names and groups, or
+        a sequence of them.
+    planes : sequence of str
+        Labels of the planar measurement groups present (for ``plane_*`` names).
+    distances : bool
+        Whether distance measurements are present (for ``pivot_*``, ``distance_offset``).
 
     Returns
     -------
@@ -44,7 +212,8 @@ def resolve_parameters(chain: SerialChain, spec: str | Sequence[str]) -> tuple[s
     Raises
     ------
     InputError
-        On an unknown name or group, or an empty selection.
+        On an unknown name or group, a registration name for an absent plane, or an empty
+        selection.
     """
     items = spec.split(",") if isinstance(spec, str) else list(spec)
     names: list[str] = []
@@ -52,15 +221,9 @@ def resolve_parameters(chain: SerialChain, spec: str | Sequence[str]) -> tuple[s
         item = raw.strip()
         if not item:
             continue
-        expanded = GROUPS[item](chain) if item in GROUPS else (item,)
+        expanded = GROUPS[item](chain, planes) if item in GROUPS else (item,)
         for name in expanded:
-            try:
-                parse_parameter_name(name, chain.n_joints)
-            except InputError as exc:
-                groups = ", ".join(GROUPS)
-                raise InputError(
-                    f"{exc.message} (or a group: {groups})", source="--params"
-                ) from None
+            _check_name(name, chain, planes, distances)
             if name not in names:
                 names.append(name)
     if not names:

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from robocal.identify.parameters import is_length
+from robocal.identify.identifiability import FixedParameter
+from robocal.identify.parameters import file_unit_factor
+from robocal.identify.registration import PlaneRegistration
 from robocal.io import robot_to_dict
 from robocal.model.chain import SerialChain
 
@@ -24,24 +27,49 @@ class IdentificationResult:
     names : tuple of str
         Identified parameters.
     nominal, value, std : ndarray of shape (n_params,)
-        Nominal value, estimate and its standard deviation — mm or radians.
+        Nominal value, estimate and its standard deviation — mm, radians or (scale) a
+        factor. ``base_rx|ry|rz`` are corrections composed on the nominal base (nominal 0);
+        pivot and offset have no nominal — theirs is the linear start value (0).
     covariance : ndarray of shape (n_params, n_params)
         Covariance of the estimate.
     robot : SerialChain
-        The calibrated robot (nominal with the estimates substituted).
+        The calibrated robot (nominal with the estimates substituted, base and beta
+        included).
     condition_number : float
-        Of the unweighted, unscaled observation matrix (the paper's figure).
+        Of the unweighted, unscaled observation matrix (the paper's figure for eq. (7); for
+        a nonlinear fit that of the Jacobian at the solution, mm/mm and mm/rad mixed).
     scaled_condition_number : float
         Of the weighted, column-equilibrated matrix (what decides identifiability).
     residuals : ndarray of shape (n_equations,)
-        Measured minus predicted coordinates at the estimate — mm.
+        Measured minus predicted quantities at the estimate — mm.
     n_equations : int
-        Number of measured scalar coordinates used.
+        Number of measured scalars used.
     std_from : {"sigma", "residuals"}
         Whether ``std`` comes from the given sigma or from the residual scatter.
     reduced_chi2 : float or None
         Weighted residual sum of squares per degree of freedom, when sigma is given
         (≈ 1 when the sigma is right).
+    fixed : tuple of FixedParameter
+        Requested parameters left at nominal because the data cannot determine them.
+    fixed_nominal : dict of str to float
+        Their (nominal) values — API units.
+    excitation : dict or None
+        :meth:`robocal.plan.excitation.Excitation.to_dict` of the weighted Jacobian at the
+        solution (O1–O5 on the column-scaled matrix).
+    registration : dict of str to PlaneRegistration
+        Registration of every planar group at the solution (identity where not estimated).
+    pivot : ndarray of shape (3,) or None
+        Pivot of the distance measurements — mm.
+    distance_offset : float or None
+        Offset of the distance measurements — mm.
+    base_correction : ndarray of shape (3,)
+        Base rotation correction ``(rx, ry, rz)`` — radians (zeros when not estimated).
+    loss : str
+        Loss function of the fit.
+    method : str
+        ``"eq7"`` (linear least squares), ``"trf"`` or ``"lm"``.
+    nfev : int or None
+        Residual evaluations of the nonlinear solver.
     """
 
     names: tuple[str, ...]
@@ -56,6 +84,16 @@ class IdentificationResult:
     n_equations: int
     std_from: Literal["sigma", "residuals"]
     reduced_chi2: float | None
+    fixed: tuple[FixedParameter, ...] = ()
+    fixed_nominal: Mapping[str, float] = field(default_factory=dict)
+    excitation: dict[str, Any] | None = None
+    registration: Mapping[str, PlaneRegistration] = field(default_factory=dict)
+    pivot: NDArray[np.float64] | None = None
+    distance_offset: float | None = None
+    base_correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    loss: str = "linear"
+    method: str = "eq7"
+    nfev: int | None = None
 
     @property
     def rms_residual(self) -> float:
@@ -67,28 +105,71 @@ class IdentificationResult:
         """Correlation matrix of the estimate, shape (n_params, n_params)."""
         return self.covariance / np.outer(self.std, self.std)
 
+    def estimate(self, name: str) -> float:
+        """The estimate of one identified parameter (API units)."""
+        return float(self.value[self.names.index(name)])
+
     def file_units(self) -> list[dict[str, Any]]:
         """Parameters in file units (mm, degrees) as RESULT.json lists them."""
         n = self.robot.n_joints
         rows = []
         for name, nom, val, sd in zip(self.names, self.nominal, self.value, self.std, strict=True):
-            f = 1.0 if is_length(name, n) else float(np.degrees(1.0))
+            f = file_unit_factor(name, n)
             rows.append({"name": name, "nominal": nom * f, "value": val * f, "std": sd * f})
         return rows
 
     def to_dict(self) -> dict[str, Any]:
-        """RESULT.json (INTERFACE.md), with a few extra keys."""
-        return {
+        """RESULT.json (INTERFACE.md), with extra keys.
+
+        Extra keys: ``scaled_condition_number``, ``std_from``, ``reduced_chi2``,
+        ``correlation`` (rows and columns in ``parameters`` order), ``fixed`` (name,
+        nominal in file units, reason, confounded_with), ``excitation`` (O1–O5 ...),
+        ``registration`` (per plane: rot deg, u, v mm, scale), ``distance`` (pivot mm,
+        offset mm), ``loss``, ``method``, ``nfev``.
+        """
+        n = self.robot.n_joints
+        out: dict[str, Any] = {
             "robot": robot_to_dict(self.robot),
             "parameters": [
                 {k: (v if k == "name" else float(v)) for k, v in row.items()}
                 for row in self.file_units()
             ],
-            "condition_number": self.condition_number,
-            "scaled_condition_number": self.scaled_condition_number,
+            "condition_number": _finite_or_none(self.condition_number),
+            "scaled_condition_number": _finite_or_none(self.scaled_condition_number),
             "rms_residual": self.rms_residual,
             "n_equations": self.n_equations,
             "std_from": self.std_from,
             "reduced_chi2": self.reduced_chi2,
             "correlation": np.round(self.correlation, 6).tolist(),
+            "fixed": [
+                {
+                    "name": f.name,
+                    "nominal": float(self.fixed_nominal.get(f.name, np.nan))
+                    * file_unit_factor(f.name, n),
+                    "reason": f.reason,
+                    "confounded_with": f.confounded_with,
+                }
+                for f in self.fixed
+            ],
+            "loss": self.loss,
+            "method": self.method,
+            "nfev": self.nfev,
         }
+        if self.excitation is not None:
+            out["excitation"] = {
+                k: (_finite_or_none(v) if isinstance(v, float) else v)
+                for k, v in self.excitation.items()
+            }
+        if self.registration:
+            out["registration"] = {k: r.to_dict() for k, r in self.registration.items()}
+        if self.pivot is not None:
+            out["distance"] = {
+                "pivot": [float(v) for v in self.pivot],
+                "offset": float(self.distance_offset or 0.0),
+            }
+        return out
+
+
+def _finite_or_none(value: float) -> float | None:
+    """JSON has no inf: an infinite condition number is written as null."""
+    return float(value) if np.isfinite(value) else None

@@ -11,13 +11,37 @@ Conventions (per joint *i*, joint variable ``q_i``):
   ``T_i = Rx(alpha_i) · Tx(a_i) · Rz(theta_i + q_i) · Tz(d_i)``
 
 The tool point ``tool`` (mm) is expressed in the last joint frame.
+
+Base frame
+    ``base`` (4 × 4 homogeneous, mm) places joint frame 0 in the measurement (world) frame:
+    every position is ``p_world = R_b · p + t_b``. Default identity. Robot files give it as
+    ``base: {xyz: [x, y, z], rpy: [roll, pitch, yaw]}`` (mm, degrees) with the *fixed-axis*
+    roll–pitch–yaw convention ``R_b = Rz(yaw) · Ry(pitch) · Rx(roll)`` (:func:`rpy_matrix`).
+
+Hayati–Mirmirani angle ``beta``
+    Each link transform ends with a rotation ``Ry(beta_i)`` (default 0, so the chain is plain
+    DH). For a joint whose next axis is nearly parallel (IRB 120 joints 2–3), standard DH
+    needs a huge ``d`` to represent a small non-parallelism (the common normal runs off to
+    where the two nearly parallel axes meet, ``≈ a / tan(beta)`` away); Hayati and Mirmirani
+    use ``Rz(theta + q) · Tx(a) · Rx(alpha) · Ry(beta)`` instead, with ``d`` fixed (at 0).
+    Here:
+
+    * ``dh``: ``T_i = Rz(theta_i + q_i) · Tz(d_i) · Tx(a_i) · Rx(alpha_i) · Ry(beta_i)``
+    * ``mdh``: ``T_i = Rx(alpha_i) · Tx(a_i) · Ry(beta_i) · Rz(theta_i + q_i) · Tz(d_i)``
+      (the same kinematic structure: ``beta`` tilts the axis of joint *i* relative to that
+      of joint *i − 1*, as ``alpha`` does, but about the common normal's perpendicular).
+
+    :attr:`SerialChain.beta_joints` lists the joints where ``beta`` is modelled: those whose
+    consecutive axes are nominally parallel (within :data:`PARALLEL_TOLERANCE`) or whose
+    ``beta`` is non-zero. For those the parameter groups of :mod:`robocal.identify` hold
+    ``beta{i}`` instead of ``d{i}`` (``d`` stays at its nominal value).
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -27,21 +51,89 @@ from robocal.errors import InputError, RobotModelError
 
 __all__ = [
     "ANGLE_KINDS",
+    "BASE_NAMES",
+    "BASE_ROTATION_NAMES",
+    "BASE_TRANSLATION_NAMES",
     "JOINT_KINDS",
     "LENGTH_KINDS",
+    "PARALLEL_TOLERANCE",
     "TOOL_NAMES",
     "Convention",
     "SerialChain",
     "check_joint_angles",
+    "matrix_rpy",
     "parse_parameter_name",
+    "rpy_matrix",
 ]
 
 Convention = Literal["dh", "mdh"]
 JOINT_KINDS: tuple[str, ...] = ("theta", "d", "a", "alpha")
-LENGTH_KINDS: frozenset[str] = frozenset({"d", "a", "tool"})
-ANGLE_KINDS: frozenset[str] = frozenset({"theta", "alpha"})
+#: Kinds whose values are lengths (mm); ``base`` is the base translation.
+LENGTH_KINDS: frozenset[str] = frozenset({"d", "a", "tool", "base"})
+#: Kinds whose values are angles (radians); ``base_rot`` is the base roll, pitch, yaw.
+ANGLE_KINDS: frozenset[str] = frozenset({"theta", "alpha", "beta", "base_rot"})
 TOOL_NAMES: tuple[str, ...] = ("tool_x", "tool_y", "tool_z")
-_NAME_RE = re.compile(r"^(theta|alpha|d|a)([1-9][0-9]*)$")
+BASE_TRANSLATION_NAMES: tuple[str, ...] = ("base_x", "base_y", "base_z")
+BASE_ROTATION_NAMES: tuple[str, ...] = ("base_rx", "base_ry", "base_rz")
+BASE_NAMES: tuple[str, ...] = (*BASE_TRANSLATION_NAMES, *BASE_ROTATION_NAMES)
+#: Consecutive joint axes closer to parallel than this (radians) get a Hayati ``beta``.
+PARALLEL_TOLERANCE = float(np.radians(1.0))
+_NAME_RE = re.compile(r"^(theta|alpha|beta|d|a)([1-9][0-9]*)$")
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
+    """Fixed-axis roll–pitch–yaw rotation ``Rz(yaw) · Ry(pitch) · Rx(roll)``.
+
+    Parameters
+    ----------
+    roll, pitch, yaw : float
+        Rotations about the fixed x, y and z axes, applied in that order — radians.
+
+    Returns
+    -------
+    ndarray of shape (3, 3)
+    """
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    )  # fmt: skip
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_rpy(rotation: ArrayLike) -> tuple[float, float, float]:
+    """Inverse of :func:`rpy_matrix`: ``(roll, pitch, yaw)`` in radians, pitch in [−π/2, π/2].
+
+    At pitch = ±π/2 (gimbal lock) roll is set to 0 and yaw carries the whole rotation.
+    """
+    r = np.asarray(rotation, dtype=np.float64)
+    pitch = float(np.arcsin(np.clip(-r[2, 0], -1.0, 1.0)))
+    if abs(r[2, 0]) < 1.0 - 1e-12:
+        roll = float(np.arctan2(r[2, 1], r[2, 2]))
+        yaw = float(np.arctan2(r[1, 0], r[0, 0]))
+    else:
+        roll = 0.0
+        yaw = float(np.arctan2(-r[0, 1], r[1, 1]))
+    return roll, pitch, yaw
+
+
+def _check_base(base: ArrayLike) -> NDArray[np.float64]:
+    arr = _frozen(base, (4, 4), "base")
+    rot = arr[:3, :3]
+    if not (
+        np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0], atol=0.0)
+        and np.allclose(rot @ rot.T, np.eye(3), atol=1e-9)
+        and np.linalg.det(rot) > 0
+    ):
+        raise RobotModelError(
+            "expected base to be a homogeneous rigid transform (orthonormal rotation with "
+            f"determinant +1, last row 0 0 0 1), got {arr.tolist()}"
+        )
+    return arr
 
 
 def parse_parameter_name(name: str, n_joints: int) -> tuple[str, int]:
@@ -50,17 +142,18 @@ def parse_parameter_name(name: str, n_joints: int) -> tuple[str, int]:
     Parameters
     ----------
     name : str
-        ``theta{i}``, ``d{i}``, ``a{i}``, ``alpha{i}`` (1-based joint index) or
-        ``tool_x``, ``tool_y``, ``tool_z``.
+        ``theta{i}``, ``d{i}``, ``a{i}``, ``alpha{i}``, ``beta{i}`` (1-based joint index),
+        ``tool_x|y|z``, ``base_x|y|z`` (base translation) or ``base_rx|ry|rz`` (base roll,
+        pitch, yaw).
     n_joints : int
         Number of joints of the chain the name refers to.
 
     Returns
     -------
     kind : str
-        One of ``theta``, ``d``, ``a``, ``alpha``, ``tool``.
+        One of ``theta``, ``d``, ``a``, ``alpha``, ``beta``, ``tool``, ``base``, ``base_rot``.
     index : int
-        0-based joint index, or the tool component (0, 1, 2).
+        0-based joint index, or the tool / base component (0, 1, 2).
 
     Raises
     ------
@@ -69,11 +162,16 @@ def parse_parameter_name(name: str, n_joints: int) -> tuple[str, int]:
     """
     if name in TOOL_NAMES:
         return "tool", TOOL_NAMES.index(name)
+    if name in BASE_TRANSLATION_NAMES:
+        return "base", BASE_TRANSLATION_NAMES.index(name)
+    if name in BASE_ROTATION_NAMES:
+        return "base_rot", BASE_ROTATION_NAMES.index(name)
     match = _NAME_RE.match(name)
     if match is None or not 1 <= int(match.group(2)) <= n_joints:
         raise InputError(
             f"unknown parameter '{name}': expected theta1..theta{n_joints}, d1..d{n_joints}, "
-            f"a1..a{n_joints}, alpha1..alpha{n_joints} or tool_x, tool_y, tool_z",
+            f"a1..a{n_joints}, alpha1..alpha{n_joints}, beta1..beta{n_joints}, "
+            "tool_x|y|z, base_x|y|z or base_rx|ry|rz",
             column=None,
         )
     return match.group(1), int(match.group(2)) - 1
@@ -113,6 +211,12 @@ class SerialChain:
         Robot name.
     source : str
         Where the nominal values come from (citation).
+    beta : array_like of shape (n_joints,), optional
+        Hayati–Mirmirani angles (rotation about the y axis at the end of each link, see the
+        module docstring) — radians; default 0.
+    base : array_like of shape (4, 4), optional
+        Homogeneous transform of joint frame 0 in the world (measurement) frame —
+        translation in mm; default identity.
     """
 
     theta: NDArray[np.float64]
@@ -125,6 +229,8 @@ class SerialChain:
     convention: Convention = "dh"
     name: str = "robot"
     source: str = ""
+    beta: NDArray[np.float64] | None = None
+    base: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         theta = np.asarray(self.theta)
@@ -149,6 +255,10 @@ class SerialChain:
                 f"max ({np.degrees(self.qmax[i]):g} deg)"
             )
         object.__setattr__(self, "tool", _frozen(self.tool, (3,), "tool"))
+        beta = np.zeros(n) if self.beta is None else self.beta
+        object.__setattr__(self, "beta", _frozen(beta, (n,), "beta"))
+        base = np.eye(4) if self.base is None else self.base
+        object.__setattr__(self, "base", _check_base(base))
 
     # ------------------------------------------------------------------ sizes and names
     @property
@@ -176,9 +286,42 @@ class SerialChain:
         joints = np.stack([self.theta, self.d, self.a, self.alpha], axis=1).ravel()
         return np.concatenate([joints, self.tool])
 
+    @property
+    def all_parameter_names(self) -> tuple[str, ...]:
+        """:attr:`parameter_names`, then ``beta1 … betaN`` and the six base parameters."""
+        betas = tuple(f"beta{i + 1}" for i in range(self.n_joints))
+        return (*self.parameter_names, *betas, *BASE_NAMES)
+
+    @property
+    def base_rpy(self) -> tuple[float, float, float]:
+        """Fixed-axis roll, pitch, yaw of the base rotation — radians (:func:`matrix_rpy`)."""
+        return matrix_rpy(self.base[:3, :3])
+
+    @property
+    def beta_joints(self) -> tuple[int, ...]:
+        """0-based joints where the Hayati ``beta`` is modelled.
+
+        ``dh``: joint *i* (not the last) whose twist ``alpha_i`` is within
+        :data:`PARALLEL_TOLERANCE` of 0 or π (axes *i* and *i + 1* nearly parallel);
+        ``mdh``: row *i* (not the first) whose ``alpha_i`` is. Any joint with a non-zero
+        ``beta`` is included too. For the IRB 120 (dh) this is ``(1,)``: joints 2–3.
+        """
+        parallel = np.abs(np.sin(self.alpha)) < np.sin(PARALLEL_TOLERANCE)
+        rows = np.arange(self.n_joints)
+        usable = rows < self.n_joints - 1 if self.convention == "dh" else rows > 0
+        return tuple(int(i) for i in rows[(parallel & usable) | (self.beta != 0.0)])
+
     def get(self, name: str) -> float:
-        """The value of one parameter (radians or mm)."""
+        """The value of one parameter (radians or mm).
+
+        ``base_x|y|z`` is the base translation; ``base_rx|ry|rz`` the fixed-axis roll, pitch
+        and yaw of the base rotation (:attr:`base_rpy`).
+        """
         kind, idx = parse_parameter_name(name, self.n_joints)
+        if kind == "base":
+            return float(self.base[idx, 3])
+        if kind == "base_rot":
+            return self.base_rpy[idx]
         return float(getattr(self, kind)[idx])
 
     @property
@@ -208,40 +351,72 @@ class SerialChain:
         Returns
         -------
         SerialChain
+
+        Notes
+        -----
+        ``base_rx|ry|rz`` set the base roll, pitch and yaw (the other two keep their current
+        values); ``base_x|y|z`` set the base translation.
         """
-        arrays = {k: np.array(getattr(self, k)) for k in (*JOINT_KINDS, "tool")}
+        arrays = {k: np.array(getattr(self, k)) for k in (*JOINT_KINDS, "beta", "tool")}
+        base = np.array(self.base)
+        rpy = list(self.base_rpy)
+        rpy_given = False
         for name, value in values.items():
             kind, idx = parse_parameter_name(name, self.n_joints)
             if not np.isfinite(value):
                 raise RobotModelError(f"parameter '{name}' must be finite, got {value}")
-            arrays[kind][idx] = float(value)
-        return SerialChain(
-            **arrays,
-            qmin=self.qmin,
-            qmax=self.qmax,
-            convention=self.convention,
-            name=self.name,
-            source=self.source,
-        )
+            if kind == "base":
+                base[idx, 3] = float(value)
+            elif kind == "base_rot":
+                rpy[idx] = float(value)
+                rpy_given = True
+            else:
+                arrays[kind][idx] = float(value)
+        if rpy_given:
+            base[:3, :3] = rpy_matrix(*rpy)
+        return replace(self, **arrays, base=base)
 
     def shifted(self, deltas: Mapping[str, float]) -> SerialChain:
-        """A copy with ``deltas`` (radians / mm) added to the named parameters."""
-        return self.with_parameters({k: self.get(k) + float(v) for k, v in deltas.items()})
+        """A copy with ``deltas`` (radians / mm) added to the named parameters.
+
+        Base rotations are *composed*, not added: ``base_rx|ry|rz`` deltas ``(δx, δy, δz)``
+        rotate the base by ``Rz(δz) · Ry(δy) · Rx(δx)`` about its origin (world axes), i.e.
+        ``R_b ← Rz(δz) Ry(δy) Rx(δx) · R_b`` — for an identity base the same as setting the
+        roll, pitch, yaw to ``(δx, δy, δz)``. This is how :mod:`robocal.identify` applies
+        its base corrections.
+        """
+        plain: dict[str, float] = {}
+        rot = np.zeros(3)
+        for name, delta in deltas.items():
+            kind, idx = parse_parameter_name(name, self.n_joints)
+            if kind == "base_rot":
+                rot[idx] += float(delta)
+            else:
+                plain[name] = self.get(name) + float(delta)
+        chain = self.with_parameters(plain)
+        if not np.any(rot):
+            return chain
+        base = np.array(chain.base)
+        base[:3, :3] = rpy_matrix(*rot) @ base[:3, :3]
+        return chain.with_base(base)
+
+    def with_base(self, base: ArrayLike) -> SerialChain:
+        """A copy with another base frame.
+
+        Parameters
+        ----------
+        base : array_like of shape (4, 4)
+            Homogeneous transform of joint frame 0 in the world frame — mm.
+
+        Returns
+        -------
+        SerialChain
+        """
+        return replace(self, base=np.array(base, dtype=np.float64))
 
     def renamed(self, name: str, source: str | None = None) -> SerialChain:
         """A copy with another name (and optionally source)."""
-        return SerialChain(
-            self.theta,
-            self.d,
-            self.a,
-            self.alpha,
-            self.qmin,
-            self.qmax,
-            self.tool,
-            self.convention,
-            name,
-            self.source if source is None else source,
-        )
+        return replace(self, name=name, source=self.source if source is None else source)
 
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
         """Whether each pose respects every joint limit.

@@ -1,0 +1,150 @@
+"""The demo's report: the paper's tables beside ours, then the full calibration report."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robocal.demo.paper import PAPER_LINK_NAMES, PAPER_VALIDATION
+from robocal.report.calibration import calibration_sections, metrics_table
+from robocal.report.document import Figure, Report, Section, TableBlock, Text, write_report
+from robocal.report.plots import plot_parameter_errors
+
+__all__ = ["demo_report", "scenario_table"]
+
+
+def _f(v: float | None, d: int = 4) -> str:
+    return "—" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
+
+
+def scenario_table(sc) -> TableBlock:
+    """One scenario's parameters: nominal, true, ours (± std, error) and the paper's."""
+    rows = []
+    names = sc.nominal.length_names
+    for p in sc.parameters():
+        link = PAPER_LINK_NAMES[names.index(p["name"])] if p["name"] in names else ""
+        paper = p["paper"]
+        rows.append([
+            f"{link} {p['name']}".strip(), _f(p["nominal"]), _f(p["true"]), _f(p["value"]),
+            _f(p["std"]), f"{p['value'] - p['true']:+.4f}", _f(paper),
+            "—" if paper is None else f"{paper - p['true']:+.4f}",
+        ])  # fmt: skip
+    return TableBlock(
+        ["parameter", "nominal", "true", "robocal", "std", "robocal error", "paper",
+         "paper error"], rows, caption=sc.spec.title,
+    )  # fmt: skip
+
+
+def _summary(result) -> TableBlock:
+    rows = []
+    for sc in result.scenarios:
+        ps = sc.parameters()
+        lengths = [p for p in ps if p["name"] in sc.nominal.length_names]
+        worst = max(abs(p["value"] - p["true"]) for p in lengths)
+        paper_worst = None
+        if sc.spec.paper is not None:
+            paper_worst = max(abs(p["paper"] - p["true"]) for p in lengths)
+        v = sc.run.validation
+        paper_rel = None
+        if sc.spec.paper is not None:
+            paper_rel = PAPER_VALIDATION.get(sc.spec.paper[0], {}).get(sc.spec.paper[1])
+        rows.append([
+            sc.spec.name, sc.spec.measurement, sc.spec.method, "+".join(sc.spec.planes),
+            _f(sc.run.result.condition_number, 2), _f(worst), _f(paper_worst),
+            f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f}",
+            _f(v["calibrated"]["relative_error_percent"], 4), _f(paper_rel, 4),
+        ])  # fmt: skip
+    return TableBlock(
+        ["scenario", "tracking", "plane calibration", "planes", "condition number",
+         "max |length error| (mm)", "paper's", "validation RMS (mm)", "relative error %",
+         "paper's %"], rows, caption="all scenarios (errors against the true robot)",
+    )  # fmt: skip
+
+
+def _budget(result) -> TableBlock:
+    rows = []
+    for key, v in result.videos.items():
+        tr = v.auto_track
+        ok = tr.reliable
+        err = tr.uv[ok] - v.truth_uv[tr.frame[ok]]
+        rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+        rows.append([key, str(v.n_frames), f"{rms:.3f}", f"{v.time_offset:+.4f}"])
+    return TableBlock(["video", "frames", "tracking RMS vs truth (px)", "true clock offset (s)"],
+                      rows, caption="measurement quality per video")  # fmt: skip
+
+
+def _sync_table(result) -> TableBlock:
+    rows = []
+    for sc in result.scenarios:
+        for p in sc.run.planes:
+            v = result.videos[f"{sc.spec.robot}-{p.plane}"]
+            err_ms = (p.sync["offset_s"] - v.time_offset) * 1e3
+            rows.append([sc.spec.name, p.name, f"{p.sync['offset_s']:+.5f}", f"{err_ms:+.3f}",
+                         f"{p.sync['residual_rms_mm']:.4f}"])  # fmt: skip
+    return TableBlock(["scenario", "plane", "offset found (s)", "error (ms)",
+                       "residual RMS (mm)"], rows, caption="time synchronisation")  # fmt: skip
+
+
+def demo_report(result) -> dict:
+    """Write ``report.html`` / ``report.md`` / ``figures/`` into the demo's folder."""
+    s = result.settings
+    rep = Report(
+        "robocal demo — the paper's IRB 120 experiment in silico",
+        f"{len(result.videos)} rendered phone videos ({s.width}×{s.height}, camera "
+        f"{s.distance / 1000:.2f} m away, tilted {s.tilt_deg[0]}° / {s.tilt_deg[1]}°), "
+        f"{len(result.scenarios)} scenarios" + (" — quick run" if s.quick else ""),
+    )
+    intro = rep.section("what was done")
+    intro.add(Text(
+        "The robot follows the default XZ and YZ raster plans; a simulated phone films the "
+        "tool marker, a 152 mm calibration stick and four reference crosses; the autotracker "
+        "follows the marker (a simulated person clicks it, for the manual mode); the video and "
+        "the joint log are aligned in time; the link lengths are identified by the paper's "
+        "eq. (7) and validated on a different trajectory measured in 3-D. The 'paper' columns "
+        "are the published values of Tables 2–4 (from Tracker, on the authors' own videos)."
+    ))  # fmt: skip
+    intro.add(_summary(result))
+    timing = [[k.replace("_", " "), f"{v:.2f}"] for k, v in result.timings.items()]
+    intro.add(TableBlock(["stage", "wall time (s)"], timing, caption="time"))
+    tables = rep.section("paper vs robocal, scenario by scenario")
+    for sc in result.scenarios:
+        tables.add(scenario_table(sc))
+        v = sc.run.validation
+        cond = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
+        tables.add(Text(
+            f"condition number {sc.run.result.condition_number:.3g}"
+            + (f" ({cond})" if cond else "")
+            + f"; residual RMS {sc.run.result.rms_residual:.3f} mm; validation RMS "
+            f"{v['nominal']['rms']:.3f} mm (nominal) → {v['calibrated']['rms']:.3f} mm."
+        ))  # fmt: skip
+        fixed = [f"{f.name} ({f.reason})" for f in getattr(sc.run.result, "fixed", ())]
+        if fixed:
+            tables.add(Text("Fixed at nominal: " + "; ".join(fixed), kind="note"))
+    by = {sc.spec.name: sc for sc in result.scenarios}
+    if "clearances-automatic" in by and "clearances-homography" in by:
+        a, b = by["clearances-automatic"], by["clearances-homography"]
+        pa, pb = a.parameters(), b.parameters()
+        names = [p["name"] for p in pa]
+        fig = Section("where the error comes from")
+        fig.add(Figure(plot_parameter_errors(
+            names,
+            {"stick + axes, XZ (paper's method)": [p["value"] - p["true"] for p in pa],
+             "homography, XZ + YZ (robocal)": [p["value"] - p["true"] for p in pb],
+             "paper, Table 4": [p["paper"] - p["true"] for p in pa]},
+            [p["std"] for p in pa], "identified − true, robot with 0.5 mm clearances"),
+            "Length errors against the true robot: the stick-and-axes calibration keeps the "
+            "camera tilt's perspective error; the homography removes it.",
+            "clearance-errors.png"))  # fmt: skip
+        fig.add(_budget(result), _sync_table(result))
+        rep.sections.append(fig)
+    if "clearances-homography" in by:
+        sc = by["clearances-homography"]
+        rep.sections.append(Section(f"full report: {sc.spec.title}", [
+            Text("The complete calibration report of this scenario, as robocal calibrate "
+                 "writes it (true values known because the data are simulated).")]))  # fmt: skip
+        rep.sections.extend(calibration_sections(sc.run, sc.true_robot, name_prefix="main-"))
+    val = rep.section("validation tables")
+    for sc in result.scenarios:
+        val.add(metrics_table(sc.run.validation, sc.spec.title))
+    return write_report(rep, result.out_dir)

@@ -1,0 +1,270 @@
+"""``robocal demo``: the paper's IRB 120 experiment in silico, end to end, from rendered video.
+
+Four phone videos are rendered — the nominal robot in the XZ and YZ planes, and the robot with
+the paper's 0.5 mm clearances at d1, d4, d6 in both planes — each with its joint log. Every
+scenario is a calibration project (``DIR/projects/*.yaml``) run by the same pipeline as
+``robocal calibrate`` (measure → sync → identify → validate); the videos are tracked once and
+the projects share the tracks. The scenarios follow the paper, then show what robocal adds:
+
+=========================  =========================================================
+xz-manual                  Table 2, manual clicks, XZ only, stick + axes (Tracker's method)
+xz-automatic               Table 2, autotracker, XZ only, stick + axes
+xz+yz-automatic            Table 3, autotracker, XZ + YZ, stick + axes
+clearances-automatic       Table 4, robot with clearances, XZ only, stick + axes
+clearances-homography      robocal: XZ + YZ, homography from four reference crosses
+clearances-full            robocal: as above, nonlinear fit of lengths and joint offsets
+=========================  =========================================================
+
+Validation (the role of the paper's Fig. 10): a different trajectory, in a third plane,
+measured in 3-D on the true robot.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from robocal.demo.inputs import (
+    DemoSettings,
+    PlaneVideo,
+    demo_settings,
+    make_plane_video,
+    write_validation,
+)
+from robocal.demo.paper import PAPER_TABLES
+from robocal.identify.parameters import file_unit_factor
+from robocal.io import atomic_write_text, write_json
+from robocal.model.chain import SerialChain
+from robocal.model.robots import irb120
+from robocal.pipeline import CalibrationRun, run_project
+from robocal.plan.excitation import excitation
+from robocal.simulate.perturb import PAPER_CLEARANCES
+
+__all__ = ["SCENARIOS", "DemoResult", "DemoScenario", "ScenarioSpec", "run_demo"]
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One identification of the demo."""
+
+    name: str
+    title: str
+    robot: str  # "nominal" or "clearances": which true robot the videos show
+    planes: tuple[str, ...]
+    measurement: str  # automatic | manual
+    method: str  # stick | homography
+    parameters: str
+    paper: tuple[str, str] | None  # (table, mode) in PAPER_TABLES
+
+
+SCENARIOS: tuple[ScenarioSpec, ...] = (
+    ScenarioSpec("xz-manual", "XZ plane, manual clicks, stick + axes (paper Table 2, manual)",
+                 "nominal", ("xz",), "manual", "stick", "lengths", ("table2", "manual")),
+    ScenarioSpec("xz-automatic", "XZ plane, autotracker, stick + axes (paper Table 2)",
+                 "nominal", ("xz",), "automatic", "stick", "lengths", ("table2", "automatic")),
+    ScenarioSpec("xz+yz-automatic", "XZ + YZ planes, autotracker, stick + axes (paper Table 3)",
+                 "nominal", ("xz", "yz"), "automatic", "stick", "lengths",
+                 ("table3", "automatic")),
+    ScenarioSpec("clearances-automatic",
+                 "0.5 mm clearances, XZ plane, autotracker, stick + axes (paper Table 4)",
+                 "clearances", ("xz",), "automatic", "stick", "lengths", ("table4", "automatic")),
+    ScenarioSpec("clearances-homography",
+                 "0.5 mm clearances, XZ + YZ, autotracker, homography (robocal)",
+                 "clearances", ("xz", "yz"), "automatic", "homography", "lengths", None),
+    ScenarioSpec("clearances-full",
+                 "0.5 mm clearances, XZ + YZ, homography, lengths + joint offsets, nonlinear "
+                 "(robocal)", "clearances", ("xz", "yz"), "automatic", "homography",
+                 "lengths,offsets", None),
+)  # fmt: skip
+
+
+@dataclass
+class DemoScenario:
+    """One scenario's outcome."""
+
+    spec: ScenarioSpec
+    run: CalibrationRun
+    true_robot: SerialChain
+    nominal: SerialChain
+    plane_condition_numbers: dict[str, float]
+
+    def parameters(self) -> list[dict[str, Any]]:
+        """Identified parameters in file units with the true and paper values."""
+        rows = self.run.result.file_units()
+        paper = None
+        if self.spec.paper is not None:
+            table, mode = self.spec.paper
+            paper = dict(zip(self.nominal.length_names, PAPER_TABLES[table][mode], strict=True))
+        n = self.nominal.n_joints
+        return [
+            {**r, "true": self.true_robot.get(r["name"]) * file_unit_factor(r["name"], n),
+             "paper": None if paper is None else paper.get(r["name"])}
+            for r in rows
+        ]  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario entry of results.json (INTERFACE.md)."""
+        res = self.run.result
+        return {
+            "name": self.spec.name,
+            "title": self.spec.title,
+            "measurement": self.spec.measurement,
+            "planes": list(self.spec.planes),
+            "calibration_method": self.spec.method,
+            "parameters": self.parameters(),
+            "condition_number": res.condition_number,
+            "plane_condition_numbers": self.plane_condition_numbers,
+            "rms_residual": res.rms_residual,
+            "n_equations": res.n_equations,
+            "validation": self.run.validation,
+            "sync": {p.name: p.sync for p in self.run.planes},
+            "fixed": [{"name": f.name, "reason": f.reason} for f in getattr(res, "fixed", ())],
+        }
+
+
+@dataclass
+class DemoResult:
+    """Everything the demo produced, with the wall time of each stage (s)."""
+
+    out_dir: Path
+    settings: DemoSettings
+    videos: dict[str, PlaneVideo]
+    scenarios: list[DemoScenario]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "quick": self.settings.quick,
+            "videos": {
+                k: {
+                    "plane": v.plane,
+                    "frames": v.n_frames,
+                    "render_s": v.render_seconds,
+                    "track_s": v.track_seconds,
+                    "time_offset_s": v.time_offset,
+                    "tracking_rms_px": _tracking_rms(v),
+                }
+                for k, v in self.videos.items()
+            },
+            "timings_s": self.timings,
+            "scenarios": [s.to_dict() for s in self.scenarios],
+        }
+
+
+def _tracking_rms(v: PlaneVideo) -> float:
+    tr = v.auto_track
+    ok = tr.reliable
+    err = tr.uv[ok] - v.truth_uv[tr.frame[ok]]
+    return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+
+
+def _make_video(args: tuple) -> PlaneVideo:
+    return make_plane_video(*args)
+
+
+def _project(spec: ScenarioSpec, videos: dict[str, PlaneVideo], validation: Path,
+             folder: Path) -> Path:  # fmt: skip
+    planes = []
+    for plane in spec.planes:
+        v = videos[f"{spec.robot}-{plane}"]
+        track = v.manual_track_csv if spec.measurement == "manual" else v.auto_track_csv
+        planes.append({
+            "name": plane, "plane": plane, "track_csv": os.path.relpath(track, folder),
+            "calibration": os.path.relpath(v.calib[spec.method], folder),
+            "joints": os.path.relpath(v.joints_csv, folder),
+            "sync": {"mode": "continuous"},
+        })  # fmt: skip
+    data = {
+        "title": spec.title, "robot": "irb120", "parameters": spec.parameters,
+        "loss": "linear", "planes": planes,
+        "validation": [{"observations": os.path.relpath(validation, folder)}],
+    }  # fmt: skip
+    path = folder / f"{spec.name}.yaml"
+    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def run_demo(
+    out_dir: str | os.PathLike[str],
+    *,
+    quick: bool = False,
+    seed: int = 20250101,
+    processes: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """Run the paper's experiment in silico (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output folder: ``inputs/`` (videos, logs, calibration files), ``projects/``,
+        ``runs/<scenario>/``, ``report.html``, ``report.md``, ``results.json``.
+    quick : bool
+        Small videos and short paths (tests; well under 30 s).
+    seed : int
+    processes : int, optional
+        Worker processes for rendering (default: up to 2, the CPU count).
+    progress : callable(message), optional
+
+    Returns
+    -------
+    DemoResult
+    """
+    from robocal.demo.report import demo_report
+
+    say = progress or (lambda _m: None)
+    out = Path(out_dir)
+    inputs = out / "inputs"
+    projects = out / "projects"
+    for d in (inputs, projects):
+        d.mkdir(parents=True, exist_ok=True)
+    s = demo_settings(quick)
+    nominal = irb120()
+    robots = {"nominal": nominal, "clearances": nominal.shifted(PAPER_CLEARANCES)}
+    timings: dict[str, float] = {}
+
+    t0 = time.perf_counter()
+    jobs = [(f"{r}-{p}", p, robots[r], nominal, s, inputs, seed + 11 * i)
+            for i, (r, p) in enumerate([(r, p) for r in robots for p in ("xz", "yz")])]  # fmt: skip
+    say(f"rendering and tracking {len(jobs)} videos ({s.width}×{s.height})")
+    workers = max(1, min(len(jobs), processes or min(2, os.cpu_count() or 1)))
+    if workers > 1:
+        with ProcessPoolExecutor(workers, mp_context=get_context("forkserver")) as pool:
+            made = list(pool.map(_make_video, jobs))
+    else:
+        made = [_make_video(j) for j in jobs]
+    videos = {v.key: v for v in made}
+    timings["render_and_track"] = time.perf_counter() - t0
+    timings["render_cpu"] = sum(v.render_seconds for v in made)
+    timings["track_cpu"] = sum(v.track_seconds for v in made)
+
+    rng = np.random.default_rng(seed + 1)
+    validation = {r: write_validation(robots[r], nominal, s, inputs / f"{r}-validation.csv", rng)
+                  for r in robots}  # fmt: skip
+    t0 = time.perf_counter()
+    scenarios = []
+    for spec in SCENARIOS:
+        say(f"scenario {spec.name}")
+        path = _project(spec, videos, validation[spec.robot], projects)
+        run = run_project(path, out / "runs" / spec.name)
+        conds = {}
+        if len(spec.planes) > 1:
+            conds = {p.name: excitation(nominal, p.observations.q, nominal.length_names,
+                                        p.plane).condition_number for p in run.planes}  # fmt: skip
+        scenarios.append(DemoScenario(spec, run, robots[spec.robot], nominal, conds))
+    timings["calibrate"] = time.perf_counter() - t0
+    result = DemoResult(out, s, videos, scenarios, timings)
+    t0 = time.perf_counter()
+    demo_report(result)
+    timings["report"] = time.perf_counter() - t0
+    write_json(out / "results.json", result.to_dict())
+    return result

@@ -1,0 +1,165 @@
+"""Registration of a planar measurement (a video of one plane) to the robot's world frame.
+
+A planar group (rows of :class:`~robocal.observations.Observations` with one plane label
+that measure two coordinates, ``(i, j)`` in axis order — x, z for ``xz``) sees the tool
+point through a 2-D similarity::
+
+    (m_i, m_j) = scale · R(rot) · (p_i, p_j) + (u, v),   R(rot) = [[cos, −sin], [sin, cos]]
+
+The identity (``rot = 0, u = v = 0, scale = 1``) means the plane calibration already
+delivers robot-frame millimetres. The parameters are ``plane_{label}_rot`` (radians),
+``plane_{label}_u``, ``plane_{label}_v`` (mm) and ``plane_{label}_scale``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robocal.errors import InputError
+
+__all__ = ["PlaneRegistration", "apply_registration", "fit_similarity", "registrations_from_dict"]
+
+
+@dataclass(frozen=True)
+class PlaneRegistration:
+    """One plane's 2-D similarity (see the module docstring).
+
+    Attributes
+    ----------
+    rot : float
+        In-plane rotation — radians.
+    u, v : float
+        Offsets of the first and second measured coordinate — mm.
+    scale : float
+        Scale factor (1 = the plane's millimetres are the robot's).
+    """
+
+    rot: float = 0.0
+    u: float = 0.0
+    v: float = 0.0
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        values = (self.rot, self.u, self.v, self.scale)
+        if not all(np.isfinite(values)) or not self.scale > 0:
+            raise InputError(
+                f"expected a plane registration with finite rot, u, v and a positive scale, "
+                f"got rot={self.rot}, u={self.u}, v={self.v}, scale={self.scale}"
+            )
+
+    def get(self, field: str) -> float:
+        """One field by name (``rot``, ``u``, ``v``, ``scale``)."""
+        return float(getattr(self, field))
+
+    def to_dict(self) -> dict[str, float]:
+        """File units: ``rot`` in degrees, ``u``, ``v`` mm, ``scale``."""
+        return {
+            "rot": float(np.degrees(self.rot)),
+            "u": float(self.u),
+            "v": float(self.v),
+            "scale": float(self.scale),
+        }
+
+
+def registrations_from_dict(
+    data: Any, source: str = "registration"
+) -> dict[str, PlaneRegistration]:
+    """``{label: {rot (deg), u, v, scale}}`` (file units) → registrations (radians)."""
+    if not isinstance(data, Mapping):
+        raise InputError(f"expected a mapping of plane label to registration, got {data!r}",
+                         source=source)  # fmt: skip
+    out = {}
+    for label, reg in data.items():
+        if not isinstance(reg, Mapping) or not set(reg) <= {"rot", "u", "v", "scale"}:
+            raise InputError(
+                f"plane '{label}': expected keys rot (deg), u, v (mm), scale, got {reg!r}",
+                source=source,
+            )
+        try:
+            out[str(label)] = PlaneRegistration(
+                rot=float(np.radians(float(reg.get("rot", 0.0)))),
+                u=float(reg.get("u", 0.0)),
+                v=float(reg.get("v", 0.0)),
+                scale=float(reg.get("scale", 1.0)),
+            )
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"plane '{label}': {exc}", source=source) from None
+    return out
+
+
+def apply_registration(
+    position: NDArray[np.float64], axes: tuple[int, int], reg: PlaneRegistration
+) -> NDArray[np.float64]:
+    """Robot-frame positions as the plane measures them.
+
+    Parameters
+    ----------
+    position : ndarray of shape (n_rows, 3)
+        mm, world frame.
+    axes : tuple of two int
+        The measured coordinates (0 = x, 1 = y, 2 = z).
+    reg : PlaneRegistration
+
+    Returns
+    -------
+    ndarray of shape (n_rows, 3)
+        A copy with the two measured coordinates transformed.
+    """
+    i, j = axes
+    c, s = np.cos(reg.rot), np.sin(reg.rot)
+    out = np.array(position, dtype=np.float64)
+    pi, pj = position[:, i], position[:, j]
+    out[:, i] = reg.scale * (c * pi - s * pj) + reg.u
+    out[:, j] = reg.scale * (s * pi + c * pj) + reg.v
+    return out
+
+
+def fit_similarity(
+    predicted: NDArray[np.float64],
+    measured: NDArray[np.float64],
+    axes: tuple[int, int],
+    *,
+    with_scale: bool,
+) -> PlaneRegistration:
+    """Least-squares 2-D similarity from predicted to measured coordinates (a start value).
+
+    Linear in ``(a, b, u, v)`` with ``a = s cos(rot)``, ``b = s sin(rot)``; rows with
+    either coordinate missing are skipped. Without ``with_scale`` the scale is set to 1.
+
+    Parameters
+    ----------
+    predicted, measured : ndarray of shape (n_rows, 3)
+        mm; ``measured`` NaN where not measured.
+    axes : tuple of two int
+    with_scale : bool
+
+    Returns
+    -------
+    PlaneRegistration
+    """
+    i, j = axes
+    ok = np.isfinite(measured[:, i]) & np.isfinite(measured[:, j])
+    if ok.sum() < 2:
+        return PlaneRegistration()
+    pi, pj = predicted[ok, i], predicted[ok, j]
+    one, zero = np.ones_like(pi), np.zeros_like(pi)
+    a = np.concatenate(
+        [np.column_stack([pi, -pj, one, zero]), np.column_stack([pj, pi, zero, one])]
+    )
+    b = np.concatenate([measured[ok, i], measured[ok, j]])
+    ca, sb, u, v = np.linalg.lstsq(a, b, rcond=None)[0]
+    scale = float(np.hypot(ca, sb))
+    if not scale > 0:
+        return PlaneRegistration()
+    rot = float(np.arctan2(sb, ca))
+    if not with_scale:  # rotation only: the offsets are the mean remaining differences
+        scale = 1.0
+        c, s = np.cos(rot), np.sin(rot)
+        u = np.mean(measured[ok, i] - (c * pi - s * pj))
+        v = np.mean(measured[ok, j] - (s * pi + c * pj))
+    return PlaneRegistration(rot=rot, u=float(u), v=float(v), scale=scale)

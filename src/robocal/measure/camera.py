@@ -1,0 +1,753 @@
+"""Lens calibration (checkerboard or ChArUco views) and the undistortion of pixel coordinates.
+
+The camera model is OpenCV's pinhole camera with Brown–Conrady distortion: an ideal
+(undistorted) pixel ``u' = K · (x, y, 1)`` of the normalised ray ``(x, y)`` is observed at
+``u = K · (x_d, y_d, 1)`` with ::
+
+    r² = x² + y²,  radial = 1 + k1 r² + k2 r⁴ + k3 r⁶
+    x_d = x · radial + 2 p1 x y + p2 (r² + 2 x²)
+    y_d = y · radial + p1 (r² + 2 y²) + 2 p2 x y
+
+Undistorted pixel coordinates use the same camera matrix (``cv2.undistortPoints`` with
+``P = K``), so near the principal point they agree with the observed ones.
+
+CAMERA.yaml (written by ``robocal camera-calibrate``; pixels per the OpenCV convention)::
+
+    image_size: {width: 1920, height: 1080}     # px
+    camera_matrix:                              # K, px
+      - [1450.2, 0, 959.8]
+      - [0, 1450.6, 540.3]
+      - [0, 0, 1]
+    distortion: {k1: -0.05, k2: 0.01, p1: 0, p2: 0, k3: 0}
+    calibration:                                # optional: how the model was obtained
+      rms_px: 0.08                              # RMS corner reprojection error
+      n_views: 14
+      per_view_rms_px: [0.07, 0.09, ...]
+      pattern: checkerboard                     # or charuco
+      board: [9, 6]                             # inner corners (columns, rows)
+      square_mm: 25
+      fix_k3: true
+      std: {fx: 0.4, fy: 0.4, cx: 0.3, cy: 0.3, k1: 0.001, k2: 0.004, p1: 1e-5, p2: 1e-5, k3: 0}
+
+Only ``camera_matrix`` and ``distortion`` are required. ChArUco detection uses
+``cv2.aruco.CharucoDetector`` (in the main OpenCV modules since 4.7, so in the headless wheel).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import cv2
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from robocal.errors import InputError
+from robocal.io import atomic_write_text
+
+__all__ = [
+    "DIST_NAMES",
+    "MIN_VIEWS",
+    "CameraModel",
+    "calibrate_camera",
+    "calibrate_from_points",
+    "detect_board",
+    "load_yaml_mapping",
+]
+
+DIST_NAMES: tuple[str, ...] = ("k1", "k2", "p1", "p2", "k3")
+MIN_VIEWS = 5
+"""Fewest views with a detected board that :func:`calibrate_camera` accepts."""
+
+Pattern = Literal["checkerboard", "charuco"]
+
+
+# --------------------------------------------------------------------------- YAML helpers
+def load_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping, with errors that name the file and line."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", source=str(path)) from None
+    except IsADirectoryError:
+        raise InputError("expected a file, got a folder", source=str(path)) from None
+    except UnicodeDecodeError:
+        raise InputError("expected a UTF-8 text file", source=str(path)) from None
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise InputError(f"not valid YAML: {problem}", source=str(path), line=line) from None
+    if not isinstance(data, dict):
+        raise InputError(
+            f"expected a YAML mapping (key: value lines), got {type(data).__name__}",
+            source=str(path),
+        )
+    return data
+
+
+def field_path(loc: tuple[Any, ...]) -> str:
+    """A pydantic error location as ``a.b[2].c`` (list indices 0-based)."""
+    text = ""
+    for item in loc:
+        if isinstance(item, int):
+            text += f"[{item}]"
+        else:
+            text += ("." if text else "") + str(item)
+    return text
+
+
+def validation_error(exc: ValidationError, source: str, prefix: str = "") -> InputError:
+    """The first pydantic error as an :class:`InputError` naming the field."""
+    first = exc.errors()[0]
+    name = field_path(tuple(first["loc"]))
+    name = f"{prefix}.{name}" if prefix and name else (prefix or name)
+    got = first.get("input")
+    got_txt = (
+        "" if isinstance(got, dict | list) or first["type"] == "missing" else f" (got {got!r})"
+    )
+    return InputError(f"field '{name}': {first['msg']}{got_txt}", source=source)
+
+
+# --------------------------------------------------------------------------- file schema
+class _Size(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+
+
+class _Distortion(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    k1: float = 0.0
+    k2: float = 0.0
+    p1: float = 0.0
+    p2: float = 0.0
+    k3: float = 0.0
+
+
+class _CalibrationInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    rms_px: float | None = Field(default=None, ge=0)
+    n_views: int | None = Field(default=None, ge=0)
+    per_view_rms_px: list[float] = Field(default_factory=list)
+    pattern: Pattern | None = None
+    board: tuple[int, int] | None = None
+    square_mm: float | None = Field(default=None, gt=0)
+    fix_k3: bool | None = None
+    std: dict[str, float] = Field(default_factory=dict)
+
+
+class _CameraFile(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    image_size: _Size | None = None
+    camera_matrix: tuple[
+        tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]
+    ]
+    distortion: _Distortion = Field(default_factory=_Distortion)
+    calibration: _CalibrationInfo = Field(default_factory=_CalibrationInfo)
+
+
+def _check_camera_matrix(K: NDArray, source: str) -> None:
+    if not np.all(np.isfinite(K)):
+        raise InputError("field 'camera_matrix': expected finite numbers", source=source)
+    if K[1, 0] != 0 or K[2, 0] != 0 or K[2, 1] != 0 or K[2, 2] != 1:
+        raise InputError(
+            "field 'camera_matrix': expected an upper-triangular K with last row [0, 0, 1], "
+            f"got {K.tolist()}",
+            source=source,
+        )
+    if K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise InputError(
+            f"field 'camera_matrix': expected focal lengths fx, fy > 0 px, got "
+            f"{K[0, 0]:g}, {K[1, 1]:g}",
+            source=source,
+        )
+
+
+# --------------------------------------------------------------------------- distortion maths
+def _distort_normalized(xy: NDArray, dist: NDArray) -> NDArray:
+    """Distorted normalised coordinates, shape (n, 2), of ideal ones, shape (n, 2)."""
+    k1, k2, p1, p2, k3 = dist
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.column_stack([xd, yd])
+
+
+def _distortion_jacobian(xy: NDArray, dist: NDArray) -> NDArray:
+    """d (x_d, y_d) / d (x, y), shape (n, 2, 2), at ideal normalised points (n, 2)."""
+    k1, k2, p1, p2, k3 = dist
+    x, y = xy[:, 0], xy[:, 1]
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    g = 2 * k1 + r2 * (4 * k2 + 6 * k3 * r2)  # d radial / d x = g · x
+    jac = np.empty((len(xy), 2, 2))
+    jac[:, 0, 0] = radial + g * x * x + 2 * p1 * y + 6 * p2 * x
+    jac[:, 0, 1] = g * x * y + 2 * p1 * x + 2 * p2 * y
+    jac[:, 1, 0] = g * x * y + 2 * p1 * x + 2 * p2 * y
+    jac[:, 1, 1] = radial + g * y * y + 6 * p1 * y + 2 * p2 * x
+    return jac
+
+
+def _as_points(uv: ArrayLike, what: str = "uv") -> NDArray:
+    arr = np.asarray(uv, dtype=float)
+    if arr.ndim == 1 and arr.shape == (2,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise InputError(f"expected {what} of shape (n, 2), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"expected finite {what} coordinates, got NaN or infinity")
+    return arr
+
+
+# --------------------------------------------------------------------------- the model
+@dataclass(frozen=True, eq=False)
+class CameraModel:
+    """A pinhole camera with Brown–Conrady lens distortion (OpenCV's model).
+
+    Attributes
+    ----------
+    K : ndarray of shape (3, 3)
+        Camera matrix — px (``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``).
+    dist : ndarray of shape (5,)
+        ``k1, k2, p1, p2, k3`` (dimensionless).
+    image_size : tuple of int or None
+        ``(width, height)`` — px, of the images the model was calibrated on.
+    rms : float or None
+        RMS corner reprojection error of the calibration — px (over corners, 2-D distance).
+    n_views : int
+        Views (images) with a detected board that the calibration used (0 if not calibrated).
+    per_view_errors : tuple of float
+        RMS reprojection error of each used view — px.
+    std : dict of str to float
+        Standard deviations of ``fx, fy, cx, cy`` (px) and the distortion coefficients, when
+        estimated.
+    pattern, board, square, fix_k3
+        How the calibration was made (for the record); ``square`` in mm.
+    source : str
+        Where the model came from, for messages.
+    """
+
+    K: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    image_size: tuple[int, int] | None = None
+    rms: float | None = None
+    n_views: int = 0
+    per_view_errors: tuple[float, ...] = ()
+    std: dict[str, float] = field(default_factory=dict)
+    pattern: str | None = None
+    board: tuple[int, int] | None = None
+    square: float | None = None
+    fix_k3: bool | None = None
+    source: str = "<camera>"
+
+    def __post_init__(self) -> None:
+        K = np.array(self.K, dtype=float)
+        if K.shape != (3, 3):
+            raise InputError(f"expected a 3×3 camera matrix, got shape {K.shape}",
+                             source=self.source)  # fmt: skip
+        _check_camera_matrix(K, self.source)
+        dist = np.zeros(5)
+        given = np.asarray(self.dist, dtype=float).ravel()
+        if given.size not in (4, 5) or not np.all(np.isfinite(given)):
+            raise InputError(
+                f"expected 4 or 5 finite distortion coefficients (k1, k2, p1, p2[, k3]), got "
+                f"{given.tolist()}",
+                source=self.source,
+            )
+        dist[: given.size] = given
+        K.setflags(write=False)
+        dist.setflags(write=False)
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "dist", dist)
+        object.__setattr__(self, "per_view_errors", tuple(float(e) for e in self.per_view_errors))
+
+    # ---------------------------------------------------------------- mapping of points
+    @property
+    def has_distortion(self) -> bool:
+        return bool(np.any(self.dist != 0))
+
+    def _normalize(self, uv: NDArray) -> NDArray:
+        """Normalised coordinates (n, 2) of pixels (n, 2) through K (no distortion)."""
+        K2 = self.K[:2, :2]
+        return np.linalg.solve(K2, (uv - self.K[:2, 2]).T).T
+
+    def _pixels(self, xy: NDArray) -> NDArray:
+        return xy @ self.K[:2, :2].T + self.K[:2, 2]
+
+    def undistort_points(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """Ideal (undistorted) pixel coordinates of observed ones.
+
+        ``cv2.undistortPoints`` (with ``P = K``) gives the start; Newton steps on the exact
+        distortion model then converge to machine precision.
+
+        Parameters
+        ----------
+        uv : array_like of shape (n, 2)
+            Observed pixel coordinates — px.
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            Undistorted pixel coordinates — px (same camera matrix K).
+
+        Raises
+        ------
+        InputError
+            A point lies where the distortion model cannot be inverted (far outside the
+            calibrated field).
+        """
+        uv = _as_points(uv)
+        if not self.has_distortion or len(uv) == 0:
+            return uv.copy()
+        criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+        start = cv2.undistortPoints(
+            uv.reshape(-1, 1, 2), self.K, self.dist, P=self.K, criteria=criteria
+        ).reshape(-1, 2)
+        target = self._normalize(uv)
+        xy = self._normalize(start)
+        for _ in range(4):
+            resid = _distort_normalized(xy, self.dist) - target
+            xy = xy - np.linalg.solve(_distortion_jacobian(xy, self.dist), resid[..., None])[..., 0]
+        resid = self._pixels(_distort_normalized(xy, self.dist)) - uv
+        det = np.linalg.det(_distortion_jacobian(xy, self.dist))
+        bad = ~np.isfinite(resid).all(axis=1) | (np.hypot(*resid.T) > 1e-6) | (det <= 0)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(
+                f"pixel ({uv[i, 0]:g}, {uv[i, 1]:g}) lies outside the region where the lens "
+                "model can be inverted (far outside the calibrated field?)",
+                source=self.source,
+            )
+        return self._pixels(xy)
+
+    def distort_points(self, uv_ideal: ArrayLike) -> NDArray[np.float64]:
+        """Observed pixel coordinates of ideal (undistorted) ones — the forward lens model.
+
+        Parameters
+        ----------
+        uv_ideal : array_like of shape (n, 2)
+            Undistorted pixel coordinates — px.
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            Pixel coordinates as the camera records them — px.
+        """
+        uv = _as_points(uv_ideal, "uv_ideal")
+        if not self.has_distortion:
+            return uv.copy()
+        return self._pixels(_distort_normalized(self._normalize(uv), self.dist))
+
+    def undistortion_jacobian(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """d (undistorted px) / d (observed px) at observed pixels, shape (n, 2, 2)."""
+        uv = _as_points(uv)
+        n = len(uv)
+        if not self.has_distortion:
+            return np.broadcast_to(np.eye(2), (n, 2, 2)).copy()
+        xy = self._normalize(self.undistort_points(uv))
+        jd = _distortion_jacobian(xy, self.dist)  # d xd / d x
+        K2 = self.K[:2, :2]
+        # ideal = K2 x + c, observed = K2 xd + c  →  d ideal/d observed = K2 · jd⁻¹ · K2⁻¹
+        k2inv = np.linalg.solve(K2, np.eye(2))
+        return K2 @ np.linalg.solve(jd, np.broadcast_to(k2inv, (n, 2, 2)))
+
+    # ---------------------------------------------------------------- files
+    def to_dict(self) -> dict[str, Any]:
+        """The CAMERA.yaml mapping (see the module docstring)."""
+        data: dict[str, Any] = {}
+        if self.image_size is not None:
+            data["image_size"] = {"width": int(self.image_size[0]),
+                                  "height": int(self.image_size[1])}  # fmt: skip
+        data["camera_matrix"] = [[_num(v) for v in row] for row in self.K]
+        data["distortion"] = {n: _num(v) for n, v in zip(DIST_NAMES, self.dist, strict=True)}
+        info: dict[str, Any] = {}
+        if self.rms is not None:
+            info["rms_px"] = _num(self.rms)
+        if self.n_views:
+            info["n_views"] = int(self.n_views)
+        if self.per_view_errors:
+            info["per_view_rms_px"] = [_num(e) for e in self.per_view_errors]
+        if self.pattern is not None:
+            info["pattern"] = self.pattern
+        if self.board is not None:
+            info["board"] = [int(self.board[0]), int(self.board[1])]
+        if self.square is not None:
+            info["square_mm"] = _num(self.square)
+        if self.fix_k3 is not None:
+            info["fix_k3"] = bool(self.fix_k3)
+        if self.std:
+            info["std"] = {k: _num(v) for k, v in self.std.items()}
+        if info:
+            data["calibration"] = info
+        return data
+
+    def to_yaml(self, path: str | os.PathLike[str] | None = None) -> str:
+        """The CAMERA.yaml text; written atomically to ``path`` when given."""
+        data = self.to_dict()
+        text = "# robocal camera model: OpenCV pinhole + distortion (k1, k2, p1, p2, k3); px\n"
+        for key, value in data.items():
+            if key == "camera_matrix":
+                text += "camera_matrix:\n" + "".join(f"  - {_flow(row)}\n" for row in value)
+            elif key == "calibration":
+                text += "calibration:\n" + "".join(f"  {k}: {_flow(v)}\n" for k, v in value.items())
+            else:
+                text += f"{key}: {_flow(value)}\n"
+        if path is not None:
+            atomic_write_text(path, text)
+        return text
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<camera>") -> CameraModel:
+        """Build a model from the CAMERA.yaml mapping, naming the first invalid field."""
+        if not isinstance(data, dict):
+            raise InputError(f"expected a camera mapping, got {type(data).__name__}", source=source)
+        try:
+            spec = _CameraFile.model_validate(data)
+        except ValidationError as exc:
+            raise validation_error(exc, source) from None
+        info = spec.calibration
+        size = None if spec.image_size is None else (spec.image_size.width, spec.image_size.height)
+        return cls(
+            K=np.array(spec.camera_matrix, dtype=float),
+            dist=np.array([getattr(spec.distortion, n) for n in DIST_NAMES]),
+            image_size=size,
+            rms=info.rms_px,
+            n_views=info.n_views or 0,
+            per_view_errors=tuple(info.per_view_rms_px),
+            std=dict(info.std),
+            pattern=info.pattern,
+            board=info.board,
+            square=info.square_mm,
+            fix_k3=info.fix_k3,
+            source=source,
+        )
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str]) -> CameraModel:
+        """Read CAMERA.yaml."""
+        return cls.from_dict(load_yaml_mapping(path), source=str(path))
+
+    def describe(self) -> dict[str, Any]:
+        """A summary: focal lengths, principal point, distortion, RMS, views."""
+        return {
+            "fx": float(self.K[0, 0]),
+            "fy": float(self.K[1, 1]),
+            "cx": float(self.K[0, 2]),
+            "cy": float(self.K[1, 2]),
+            **{n: float(v) for n, v in zip(DIST_NAMES, self.dist, strict=True)},
+            "rms_px": self.rms,
+            "n_views": self.n_views,
+            "image_size": self.image_size,
+        }
+
+
+def _flow(value: Any) -> str:
+    """One YAML value in flow style on one line."""
+    text = yaml.safe_dump(value, default_flow_style=True, sort_keys=False, width=10_000)
+    return text.strip().removesuffix("...").strip()
+
+
+def _num(value: float) -> float:
+    v = float(f"{float(value):.12g}")
+    return 0.0 if v == 0 else v
+
+
+# --------------------------------------------------------------------------- detection
+def _board_shape(board: tuple[int, int]) -> tuple[int, int]:
+    try:
+        cols, rows = (int(b) for b in board)
+    except (TypeError, ValueError):
+        raise InputError(f"expected board = (columns, rows) of inner corners, got {board!r}",
+                         source="board") from None  # fmt: skip
+    if cols < 2 or rows < 2:
+        raise InputError(f"expected at least 2×2 inner corners, got {cols}×{rows}", source="board")
+    return cols, rows
+
+
+def _gray(image: ArrayLike) -> NDArray[np.uint8]:
+    img = np.asarray(image)
+    if img.ndim == 3 and img.shape[2] in (3, 4):
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+    if img.ndim != 2:
+        raise InputError(f"expected a grey image of shape (H, W), got shape {img.shape}")
+    if img.dtype != np.uint8:
+        raise InputError(f"expected a uint8 image, got dtype {img.dtype}")
+    return img
+
+
+@dataclass(frozen=True)
+class _Charuco:
+    detector: Any
+    board: Any
+
+
+def _charuco(board: tuple[int, int], square: float, marker: float | None,
+             dictionary: str) -> _Charuco:  # fmt: skip
+    if not hasattr(cv2, "aruco") or not hasattr(cv2.aruco, "CharucoDetector"):
+        raise InputError(
+            "ChArUco detection needs cv2.aruco.CharucoDetector (OpenCV ≥ 4.7); this OpenCV "
+            f"({cv2.__version__}) has none",
+            source="--pattern",
+        )
+    name = dictionary.upper()
+    if not name.startswith("DICT_") or not hasattr(cv2.aruco, name):
+        raise InputError(f"unknown ArUco dictionary {dictionary!r} (e.g. DICT_5X5_100)",
+                         source="--dictionary")  # fmt: skip
+    marker_len = 0.7 * square if marker is None else float(marker)
+    if not 0 < marker_len < square:
+        raise InputError(
+            f"expected a marker size between 0 and the square size {square:g} mm, got "
+            f"{marker_len:g}",
+            source="--marker",
+        )
+    dic = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+    cboard = cv2.aruco.CharucoBoard((board[0] + 1, board[1] + 1), square, marker_len, dic)
+    return _Charuco(cv2.aruco.CharucoDetector(cboard), cboard)
+
+
+def _checkerboard_corners(gray: NDArray, board: tuple[int, int]) -> NDArray | None:
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    found, corners = cv2.findChessboardCorners(gray, board, flags=flags)
+    if not found:
+        return None
+    corners = corners.reshape(-1, 2).astype(np.float32)
+    grid = corners.reshape(board[1], board[0], 2)
+    spacing = min(
+        float(np.min(np.hypot(*np.diff(grid, axis=1).reshape(-1, 2).T))),
+        float(np.min(np.hypot(*np.diff(grid, axis=0).reshape(-1, 2).T))),
+    )
+    half = int(np.clip(math.floor(0.4 * spacing), 2, 11))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-6)
+    refined = cv2.cornerSubPix(gray, corners.reshape(-1, 1, 2), (half, half), (-1, -1), criteria)
+    return refined.reshape(-1, 2).astype(float)
+
+
+def detect_board(
+    image: ArrayLike,
+    pattern: Pattern = "checkerboard",
+    board: tuple[int, int] = (9, 6),
+    square: float = 25.0,
+    *,
+    marker: float | None = None,
+    dictionary: str = "DICT_5X5_100",
+    _charuco_cache: dict[tuple[Any, ...], _Charuco] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Find the calibration board's corners in one image.
+
+    Parameters
+    ----------
+    image : array_like of shape (H, W), uint8
+        Grey image (a BGR image is converted).
+    pattern : {"checkerboard", "charuco"}
+    board : tuple of int
+        Inner corners ``(columns, rows)``.
+    square : float
+        Square side — mm.
+    marker : float, optional
+        ChArUco marker side — mm (default 0.7 · square).
+    dictionary : str
+        ChArUco marker dictionary (an OpenCV ``DICT_…`` name).
+
+    Returns
+    -------
+    (object_points, image_points) or None
+        ``object_points`` of shape (m, 3) — mm, on the board plane z = 0;
+        ``image_points`` of shape (m, 2) — px. None when the board is not found (for ChArUco:
+        fewer than 6 corners).
+    """
+    gray = _gray(image)
+    cols, rows = _board_shape(board)
+    if pattern == "checkerboard":
+        corners = _checkerboard_corners(gray, (cols, rows))
+        if corners is None:
+            return None
+        j, i = np.mgrid[0:rows, 0:cols]
+        obj = np.column_stack([i.ravel() * square, j.ravel() * square, np.zeros(i.size)])
+        return obj.astype(float), corners
+    if pattern == "charuco":
+        key = ((cols, rows), float(square), marker, dictionary)
+        cache = {} if _charuco_cache is None else _charuco_cache
+        if key not in cache:
+            cache[key] = _charuco((cols, rows), square, marker, dictionary)
+        ch = cache[key]
+        corners, ids, _, _ = ch.detector.detectBoard(gray)
+        if corners is None or ids is None or len(ids) < 6:
+            return None
+        obj = np.asarray(ch.board.getChessboardCorners(), dtype=float)[ids.ravel()]
+        return obj, corners.reshape(-1, 2).astype(float)
+    raise InputError(f"expected pattern 'checkerboard' or 'charuco', got {pattern!r}",
+                     source="--pattern")  # fmt: skip
+
+
+# --------------------------------------------------------------------------- calibration
+def calibrate_from_points(
+    object_points: list[NDArray],
+    image_points: list[NDArray],
+    image_size: tuple[int, int],
+    *,
+    fix_k3: bool = True,
+    zero_tangential: bool = False,
+    min_views: int = MIN_VIEWS,
+    source: str = "<calibration>",
+) -> CameraModel:
+    """Calibrate K and the distortion from board corners (``cv2.calibrateCameraExtended``).
+
+    Parameters
+    ----------
+    object_points : list of ndarray of shape (m_i, 3)
+        Board corners per view — mm, z = 0.
+    image_points : list of ndarray of shape (m_i, 2)
+        Their image positions — px.
+    image_size : tuple of int
+        ``(width, height)`` — px.
+    fix_k3 : bool
+        Keep k3 = 0 (recommended unless the lens is wide and the views cover the corners).
+    zero_tangential : bool
+        Keep p1 = p2 = 0.
+    min_views : int
+        Fewest views accepted.
+
+    Returns
+    -------
+    CameraModel
+        With ``rms`` the RMS corner reprojection error (px, 2-D distance per corner).
+
+    Raises
+    ------
+    InputError
+        Fewer than ``min_views`` views, or a calibration that does not give finite values.
+    """
+    n_views = len(image_points)
+    if n_views < min_views:
+        raise InputError(
+            f"expected the board in at least {min_views} views, found it in {n_views}",
+            source=source,
+        )
+    obj = [np.ascontiguousarray(o, dtype=np.float32).reshape(-1, 1, 3) for o in object_points]
+    img = [np.ascontiguousarray(p, dtype=np.float32).reshape(-1, 1, 2) for p in image_points]
+    flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
+    if zero_tangential:
+        flags |= cv2.CALIB_ZERO_TANGENT_DIST
+    criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+    try:
+        rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
+            obj, img, (int(image_size[0]), int(image_size[1])), None, None,
+            flags=flags, criteria=criteria,
+        )  # fmt: skip
+    except cv2.error as exc:
+        raise InputError(f"the camera calibration failed: {exc.err}", source=source) from None
+    dist = np.asarray(dist, dtype=float).ravel()[:5]
+    if not (np.isfinite(rms) and np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+        raise InputError("the camera calibration did not give finite values (too few or too "
+                         "similar views?)", source=source)  # fmt: skip
+    std_in = np.asarray(std_in, dtype=float).ravel()
+    fixed = ({"k3"} if fix_k3 else set()) | ({"p1", "p2"} if zero_tangential else set())
+    names = ("fx", "fy", "cx", "cy", *DIST_NAMES)
+    std = {n: float(v) for n, v in zip(names, std_in[:9], strict=False)
+           if np.isfinite(v) and n not in fixed}  # fmt: skip
+    return CameraModel(
+        K=K, dist=dist, image_size=(int(image_size[0]), int(image_size[1])), rms=float(rms),
+        n_views=n_views, per_view_errors=tuple(np.asarray(per_view, dtype=float).ravel()),
+        std=std, fix_k3=fix_k3, source=source,
+    )  # fmt: skip
+
+
+def calibrate_camera(
+    images: Iterable[ArrayLike],
+    pattern: Pattern = "checkerboard",
+    board: tuple[int, int] = (9, 6),
+    square: float = 25.0,
+    *,
+    fix_k3: bool = True,
+    zero_tangential: bool = False,
+    marker: float | None = None,
+    dictionary: str = "DICT_5X5_100",
+    min_views: int = MIN_VIEWS,
+    progress: Callable[[int, int], None] | None = None,
+    source: str = "<images>",
+) -> CameraModel:
+    """Lens calibration from views of a checkerboard or ChArUco board.
+
+    Parameters
+    ----------
+    images : iterable of ndarray of shape (H, W), uint8
+        Grey views (all of one size); views without a detected board are skipped.
+    pattern : {"checkerboard", "charuco"}
+    board : tuple of int
+        Inner corners ``(columns, rows)``.
+    square : float
+        Square side — mm.
+    fix_k3, zero_tangential : bool
+        See :func:`calibrate_from_points`.
+    marker, dictionary
+        ChArUco marker side (mm) and dictionary, see :func:`detect_board`.
+    min_views : int
+        Fewest views with a detected board accepted.
+    progress : callable, optional
+        Called as ``progress(images_seen, views_found)`` after each image.
+    source : str
+        Names the input in messages.
+
+    Returns
+    -------
+    CameraModel
+
+    Raises
+    ------
+    InputError
+        Images of different sizes, or the board found in fewer than ``min_views`` images.
+    """
+    if not square > 0:
+        raise InputError(f"expected a square size > 0 mm, got {square}", source="--square")
+    board = _board_shape(board)
+    cache: dict[tuple[Any, ...], _Charuco] = {}
+    obj_pts: list[NDArray] = []
+    img_pts: list[NDArray] = []
+    size: tuple[int, int] | None = None
+    seen = 0
+    for image in images:
+        gray = _gray(image)
+        this = (gray.shape[1], gray.shape[0])
+        if size is None:
+            size = this
+        elif this != size:
+            raise InputError(f"expected images of one size {size[0]}×{size[1]} px, got "
+                             f"{this[0]}×{this[1]} (image {seen + 1})", source=source)  # fmt: skip
+        seen += 1
+        found = detect_board(gray, pattern, board, square, marker=marker, dictionary=dictionary,
+                             _charuco_cache=cache)  # fmt: skip
+        if found is not None:
+            obj_pts.append(found[0])
+            img_pts.append(found[1])
+        if progress is not None:
+            progress(seen, len(img_pts))
+    if size is None:
+        raise InputError("expected at least one image, got none", source=source)
+    if len(img_pts) < min_views:
+        raise InputError(
+            f"found the {pattern} ({board[0]}×{board[1]} inner corners) in {len(img_pts)} of "
+            f"{seen} images; need at least {min_views} views (check --board and the pattern)",
+            source=source,
+        )
+    model = calibrate_from_points(obj_pts, img_pts, size, fix_k3=fix_k3,
+                                  zero_tangential=zero_tangential, min_views=min_views,
+                                  source=source)  # fmt: skip
+    return CameraModel(
+        K=model.K, dist=model.dist, image_size=model.image_size, rms=model.rms,
+        n_views=model.n_views, per_view_errors=model.per_view_errors, std=model.std,
+        pattern=pattern, board=board, square=float(square), fix_k3=fix_k3, source=source,
+    )  # fmt: skip

@@ -1,0 +1,906 @@
+"""Pixels → millimetres in the robot's measurement plane: calibration stick + axes, or homography.
+
+A video of the robot measures two robot coordinates: ``plane: xz`` gives ``(x, z)``,
+``plane: yz`` gives ``(y, z)`` (mm, robot base frame). The **first** plane coordinate is x (or y),
+the **second** is z. How the image maps onto them — scale, rotation, which way the axes point,
+mirrored or not (a camera behind the plane sees it mirrored) — is what a calibration file says.
+
+CALIB.yaml, one per video (all image points in the *original* pixel coordinates of the video:
+u right, v down, (0, 0) the centre of the top-left pixel)::
+
+    plane: xz                 # xz → columns x, z; yz → columns y, z
+    method: stick             # stick (Tracker's method) or homography
+    camera: CAMERA.yaml       # optional: lens model from camera-calibrate (path relative to
+                              # this file, or the CAMERA.yaml mapping inline); pixels are
+                              # undistorted first
+    pixel_sigma: 0.05         # optional: std of a tracked coordinate, px (default 0.05)
+
+    # method: stick — the paper's (Tracker's) calibration: one scale from a stick of known length,
+    # axes from an origin and a point on the first axis
+    stick:
+      a: [812.4, 640.0]       # one end, px
+      b: [1108.9, 641.2]      # the other end, px
+      length: 300.0           # mm
+    axes:
+      origin: [960.0, 540.0]  # image px of the origin
+      origin_mm: [374.0, 630.0]  # its robot coordinates (first, second), mm — e.g. x, z
+      axis_point: [1200.0, 541.5]  # any image point on the positive first axis (+x for xz)
+      second_axis: up         # where the second axis (+z) points in the image: up or down
+                              # (left or right when the first axis is near vertical)
+
+    # method: homography — ≥ 4 reference points with known plane coordinates, no three in a
+    # line; a least-squares homography (normalised DLT refined by Levenberg–Marquardt,
+    # cv2.findHomography without RANSAC) through all of them
+    points:
+      - {px: [700.5, 300.2], mm: [224.0, 780.0], name: P1}   # mm: (first, second) coordinate
+      - {px: [1220.1, 302.7], mm: [524.0, 780.0]}
+      - ...
+
+With ``method: stick`` a ``points`` list is optional and used only as check points (their
+residuals are reported, the mapping does not use them).
+
+The mapping is ``plane_mm = H · undistort(uv)`` with a 3×3 homography ``H`` (for the stick an
+affine similarity: one scale, a rotation, possibly a reflection). ``second_axis`` fixes the
+handedness: standing in front of an xz plane (camera looking along +y) x points right and z up
+(``axis_point`` right of the origin, ``second_axis: up``); seen from behind, x points left
+(``axis_point`` left of the origin) and z still up.
+
+PLANE.csv (written by ``robocal measure``, read by the synchronisation stage)::
+
+    # robocal plane track: plane xz; x, z and sigma in mm (robot base frame); t in s
+    frame,t,x,z,sigma,status
+    0,0,374.012,630.004,0.05,ok
+
+``frame`` the video frame index, ``t`` its presentation time (s; empty when the track had none),
+the two plane coordinates (``x, z`` or ``y, z``, mm), ``sigma`` the propagated standard deviation
+of each coordinate (mm), ``status`` ``ok``, ``manual`` or ``uncertain``. Only frames with a
+position appear.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import cv2
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from robocal.errors import InputError
+from robocal.io import atomic_write_text, read_table, write_csv
+from robocal.measure.camera import CameraModel, load_yaml_mapping, validation_error
+from robocal.measure.tracks import Track
+
+__all__ = [
+    "PLANES",
+    "PlaneCalibration",
+    "PlaneTrack",
+    "measure_track",
+    "read_plane_csv",
+    "write_plane_csv",
+]
+
+PLANES: dict[str, tuple[str, str]] = {"xz": ("x", "z"), "yz": ("y", "z")}
+"""Robot coordinates (first, second) that each measurement plane gives."""
+
+PLANE_STATUSES = ("ok", "manual", "uncertain")
+_DEGENERATE = 1e-6  # relative singular value below which a point set is degenerate
+
+
+# --------------------------------------------------------------------------- file schema
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+Pair = tuple[float, float]
+
+
+class _Stick(_Strict):
+    a: Pair
+    b: Pair
+    length: float = Field(gt=0)
+
+
+class _Axes(_Strict):
+    origin: Pair
+    origin_mm: Pair = (0.0, 0.0)
+    axis_point: Pair
+    second_axis: Literal["up", "down", "left", "right"]
+
+
+class _Point(_Strict):
+    px: Pair
+    mm: Pair
+    name: str | None = None
+
+
+class _CalibFile(_Strict):
+    plane: Literal["xz", "yz"]
+    method: Literal["stick", "homography"]
+    camera: str | dict[str, Any] | None = None
+    pixel_sigma: float = Field(default=0.05, gt=0)
+    stick: _Stick | None = None
+    axes: _Axes | None = None
+    points: list[_Point] | None = None
+
+
+# --------------------------------------------------------------------------- helpers
+def _points(arr: ArrayLike, what: str) -> NDArray[np.float64]:
+    out = np.asarray(arr, dtype=float)
+    if out.ndim == 1 and out.shape == (2,):
+        out = out[None, :]
+    if out.ndim != 2 or out.shape[1] != 2:
+        raise InputError(f"expected {what} of shape (n, 2), got shape {out.shape}")
+    if not np.all(np.isfinite(out)):
+        raise InputError(f"expected finite {what}, got NaN or infinity")
+    return out
+
+
+def _readonly(arr: ArrayLike, dtype: Any = float) -> NDArray:
+    out = np.array(arr, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+def _apply_h(H: NDArray, xy: NDArray) -> tuple[NDArray, NDArray]:
+    """Points mapped by a homography, shape (n, 2), and the homogeneous weights, shape (n,)."""
+    num = xy @ H[:2, :2].T + H[:2, 2]
+    w = xy @ H[2, :2] + H[2, 2]
+    return num / w[:, None], w
+
+
+def _normalizer(p: NDArray) -> NDArray:
+    """Hartley's similarity: centroid to 0, mean distance √2."""
+    c = p.mean(axis=0)
+    spread = float(np.sqrt(np.mean(np.sum((p - c) ** 2, axis=1))))
+    s = math.sqrt(2) / spread if spread > 0 else 1.0
+    return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
+
+
+def _dlt_rank_ok(src: NDArray, dst: NDArray) -> bool:
+    """Whether ≥ 4 correspondences fix a unique homography (normalised DLT matrix of rank 8)."""
+    a = src @ _normalizer(src)[:2, :2].T + _normalizer(src)[:2, 2]
+    b = dst @ _normalizer(dst)[:2, :2].T + _normalizer(dst)[:2, 2]
+    n = len(a)
+    x, y = a.T
+    u, v = b.T
+    one, zero = np.ones(n), np.zeros(n)
+    A = np.empty((2 * n, 9))
+    A[0::2] = np.column_stack([x, y, one, zero, zero, zero, -u * x, -u * y, -u])
+    A[1::2] = np.column_stack([zero, zero, zero, x, y, one, -v * x, -v * y, -v])
+    s = np.linalg.svd(A, compute_uv=False)
+    return bool(s[7] > _DEGENERATE * s[0])
+
+
+def _second_axis(e1: NDArray, which: str, source: str) -> NDArray:
+    """The image direction of the second axis: the perpendicular of e1 pointing ``which``."""
+    perp = np.array([e1[1], -e1[0]])  # e1 turned counterclockwise on screen (v down)
+    comp = {"up": -perp[1], "down": perp[1], "left": -perp[0], "right": perp[0]}[which]
+    if abs(comp) < 0.5:
+        alt = "left or right" if which in ("up", "down") else "up or down"
+        raise InputError(
+            f"field 'axes.second_axis': '{which}' is ambiguous when the first axis points "
+            f"{'up or down' if which in ('up', 'down') else 'left or right'} in the image; "
+            f"say {alt}",
+            source=source,
+        )
+    return perp if comp > 0 else -perp
+
+
+# --------------------------------------------------------------------------- the calibration
+@dataclass(frozen=True, eq=False)
+class PlaneCalibration:
+    """The map from video pixels to plane coordinates of one video.
+
+    Build it with :meth:`from_yaml`, :meth:`from_stick` or :meth:`from_points`.
+
+    Attributes
+    ----------
+    plane : str
+        ``xz`` or ``yz``.
+    method : str
+        ``stick`` or ``homography``.
+    H : ndarray of shape (3, 3)
+        Homography from undistorted pixels (px) to plane coordinates (mm), scaled to
+        ``H[2, 2] = ±1`` with the sign that makes the homogeneous weight positive on the
+        measured side of the plane's horizon.
+    camera : CameraModel or None
+        Lens model applied first (undistortion), if any.
+    pixel_sigma : float
+        Default standard deviation of a tracked pixel coordinate — px.
+    points_px, points_mm : ndarray of shape (m, 2)
+        Reference points (homography) or check points (stick) — px, mm.
+    point_names : tuple of str
+        Their names (``P1``… when the file gives none).
+    stick, axes : dict or None
+        The stick (``a``, ``b`` px, ``length`` mm) and axes definitions of the stick method.
+    camera_path : Path or None
+        The CAMERA.yaml the lens model came from (None when given inline or not at all).
+    source : str
+        Where the calibration came from, for messages.
+    """
+
+    plane: str
+    method: str
+    H: NDArray[np.float64]
+    camera: CameraModel | None = None
+    pixel_sigma: float = 0.05
+    points_px: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+    points_mm: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+    point_names: tuple[str, ...] = ()
+    stick: dict[str, Any] | None = None
+    axes: dict[str, Any] | None = None
+    camera_path: Path | None = None
+    source: str = "<calibration>"
+
+    def __post_init__(self) -> None:
+        if self.plane not in PLANES:
+            raise InputError(f"field 'plane': expected one of {', '.join(PLANES)}, got "
+                             f"{self.plane!r}", source=self.source)  # fmt: skip
+        H = np.asarray(self.H, dtype=float)
+        if H.shape != (3, 3) or not np.all(np.isfinite(H)) or H[2, 2] == 0:
+            raise InputError("expected a finite 3×3 homography with H[2, 2] ≠ 0",
+                             source=self.source)  # fmt: skip
+        object.__setattr__(self, "H", _readonly(H / abs(H[2, 2])))
+        object.__setattr__(self, "points_px", _readonly(np.asarray(self.points_px).reshape(-1, 2)))
+        object.__setattr__(self, "points_mm", _readonly(np.asarray(self.points_mm).reshape(-1, 2)))
+        if len(self.points_px) != len(self.points_mm):
+            raise InputError("expected as many reference pixels as plane points",
+                             source=self.source)  # fmt: skip
+        names = tuple(self.point_names) or tuple(f"P{i + 1}" for i in range(len(self.points_px)))
+        object.__setattr__(self, "point_names", names)
+        if not (math.isfinite(self.pixel_sigma) and self.pixel_sigma > 0):
+            raise InputError(f"field 'pixel_sigma': expected a number > 0 px, got "
+                             f"{self.pixel_sigma}", source=self.source)  # fmt: skip
+
+    # ---------------------------------------------------------------- constructors
+    @classmethod
+    def from_stick(
+        cls,
+        plane: str,
+        a: ArrayLike,
+        b: ArrayLike,
+        length: float,
+        origin: ArrayLike,
+        axis_point: ArrayLike,
+        second_axis: str = "up",
+        origin_mm: ArrayLike = (0.0, 0.0),
+        *,
+        camera: CameraModel | None = None,
+        pixel_sigma: float = 0.05,
+        check_px: ArrayLike | None = None,
+        check_mm: ArrayLike | None = None,
+        source: str = "<calibration>",
+    ) -> PlaneCalibration:
+        """The stick method (Tracker's): one scale from a stick, axes from origin and a point.
+
+        Parameters
+        ----------
+        plane : {"xz", "yz"}
+        a, b : array_like of shape (2,)
+            Stick ends — px (original image).
+        length : float
+            Stick length — mm.
+        origin : array_like of shape (2,)
+            Image position of the origin — px.
+        axis_point : array_like of shape (2,)
+            An image point on the positive first axis — px.
+        second_axis : {"up", "down", "left", "right"}
+            Where the second axis points in the image.
+        origin_mm : array_like of shape (2,)
+            Plane coordinates (first, second) of the origin — mm.
+        camera : CameraModel, optional
+            Undistort pixels first.
+        pixel_sigma : float
+            Default pixel standard deviation — px.
+        check_px, check_mm : array_like of shape (m, 2), optional
+            Check points (px, mm) whose residuals :meth:`describe` reports.
+        """
+        spec = {
+            "plane": plane, "method": "stick", "pixel_sigma": pixel_sigma,
+            "stick": {"a": _pair(a), "b": _pair(b), "length": float(length)},
+            "axes": {"origin": _pair(origin), "origin_mm": _pair(origin_mm),
+                     "axis_point": _pair(axis_point), "second_axis": second_axis},
+        }  # fmt: skip
+        if check_px is not None and check_mm is not None:
+            spec["points"] = _point_list(check_px, check_mm)
+        return cls._from_spec(spec, source=source, camera=camera)
+
+    @classmethod
+    def from_points(
+        cls,
+        plane: str,
+        px: ArrayLike,
+        mm: ArrayLike,
+        *,
+        names: Sequence[str] | None = None,
+        camera: CameraModel | None = None,
+        pixel_sigma: float = 0.05,
+        source: str = "<calibration>",
+    ) -> PlaneCalibration:
+        """The homography method from ≥ 4 reference points.
+
+        Parameters
+        ----------
+        plane : {"xz", "yz"}
+        px : array_like of shape (m, 2)
+            Image positions — px (original image).
+        mm : array_like of shape (m, 2)
+            Their plane coordinates (first, second) — mm.
+        names : sequence of str, optional
+        camera : CameraModel, optional
+            Undistort pixels first.
+        pixel_sigma : float
+            Default pixel standard deviation — px.
+        """
+        spec = {"plane": plane, "method": "homography", "pixel_sigma": pixel_sigma,
+                "points": _point_list(px, mm, names)}  # fmt: skip
+        return cls._from_spec(spec, source=source, camera=camera)
+
+    @classmethod
+    def from_dict(
+        cls, data: Any, source: str = "<calibration>", base_dir: str | os.PathLike[str] = "."
+    ) -> PlaneCalibration:
+        """Build from the CALIB.yaml mapping; a ``camera`` path is relative to ``base_dir``."""
+        return cls._from_spec(data, source=source, base_dir=Path(base_dir))
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str]) -> PlaneCalibration:
+        """Read CALIB.yaml (see the module docstring).
+
+        Raises
+        ------
+        InputError
+            Naming the file and the first invalid field (``stick.length``, ``points``, ...).
+        """
+        path = Path(path)
+        return cls._from_spec(load_yaml_mapping(path), source=str(path), base_dir=path.parent)
+
+    @classmethod
+    def _from_spec(
+        cls,
+        data: Any,
+        *,
+        source: str,
+        base_dir: Path = Path("."),
+        camera: CameraModel | None = None,
+    ) -> PlaneCalibration:
+        if not isinstance(data, dict):
+            raise InputError(f"expected a mapping, got {type(data).__name__}", source=source)
+        try:
+            spec = _CalibFile.model_validate(data)
+        except ValidationError as exc:
+            raise validation_error(exc, source) from None
+        camera_path = None
+        if isinstance(spec.camera, str):
+            camera_path = (base_dir / spec.camera).resolve()
+            try:
+                camera = CameraModel.from_yaml(camera_path)
+            except InputError as exc:
+                raise InputError(f"field 'camera': {exc}", source=source) from None
+        elif isinstance(spec.camera, dict):
+            try:
+                camera = CameraModel.from_dict(spec.camera, source=f"{source}: camera")
+            except InputError as exc:
+                raise InputError(exc.message.replace("field '", "field 'camera.", 1),
+                                 source=source) from None  # fmt: skip
+        pts = spec.points or []
+        px = np.array([p.px for p in pts], dtype=float).reshape(-1, 2)
+        mm = np.array([p.mm for p in pts], dtype=float).reshape(-1, 2)
+        names = tuple(p.name or f"P{i + 1}" for i, p in enumerate(pts))
+        ideal = camera.undistort_points(px) if camera is not None and len(px) else px
+        common = {"plane": spec.plane, "camera": camera, "pixel_sigma": spec.pixel_sigma,
+                  "points_px": px, "points_mm": mm, "point_names": names,
+                  "camera_path": camera_path, "source": source}  # fmt: skip
+        if spec.method == "stick":
+            stick, axes = spec.stick, spec.axes
+            if stick is None or axes is None:
+                key = "stick" if stick is None else "axes"
+                raise InputError(f"field '{key}': required by method stick", source=source)
+            H = _stick_homography(stick, axes, camera, source)
+            return cls(method="stick", H=H, stick=stick.model_dump(), axes=axes.model_dump(),
+                       **common)  # fmt: skip
+        for key in ("stick", "axes"):
+            if getattr(spec, key) is not None:
+                raise InputError(f"field '{key}': not used by method homography (remove it or "
+                                 "use method: stick)", source=source)  # fmt: skip
+        H = _fit_homography(ideal, mm, source)
+        return cls(method="homography", H=H, **common)
+
+    # ---------------------------------------------------------------- mapping
+    @property
+    def axis_names(self) -> tuple[str, str]:
+        """Robot coordinate names of the first and second plane coordinate, e.g. ``("x", "z")``."""
+        return PLANES[self.plane]
+
+    def _ideal(self, uv: NDArray) -> NDArray:
+        return self.camera.undistort_points(uv) if self.camera is not None else uv
+
+    def to_plane(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """Plane coordinates of image points.
+
+        Parameters
+        ----------
+        uv : array_like of shape (n, 2)
+            Pixel coordinates in the original video — px.
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            (first, second) plane coordinates, e.g. (x, z) — mm.
+        """
+        uv = _points(uv, "uv")
+        p, w = _apply_h(self.H, self._ideal(uv))
+        self._check_side(w)
+        return p
+
+    def to_image(self, plane_mm: ArrayLike) -> NDArray[np.float64]:
+        """Image positions (original pixels, lens distortion included) of plane points.
+
+        Parameters
+        ----------
+        plane_mm : array_like of shape (n, 2)
+            (first, second) plane coordinates — mm.
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            Pixel coordinates — px.
+        """
+        mm = _points(plane_mm, "plane_mm")
+        hom = np.linalg.solve(self.H, np.column_stack([mm, np.ones(len(mm))]).T).T
+        ideal = hom[:, :2] / hom[:, 2:3]
+        return self.camera.distort_points(ideal) if self.camera is not None else ideal
+
+    def jacobian(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """d (plane mm) / d (pixel) at image points, analytic (lens model included).
+
+        Parameters
+        ----------
+        uv : array_like of shape (n, 2)
+            Pixel coordinates — px.
+
+        Returns
+        -------
+        ndarray of shape (n, 2, 2)
+            ``J[k, i, j]`` = d plane_i / d uv_j at point k — mm/px.
+        """
+        uv = _points(uv, "uv")
+        ideal = self._ideal(uv)
+        p, w = _apply_h(self.H, ideal)
+        self._check_side(w)
+        jh = (self.H[None, :2, :2] - p[:, :, None] * self.H[None, 2:3, :2]) / w[:, None, None]
+        if self.camera is None:
+            return jh
+        return jh @ self.camera.undistortion_jacobian(uv)
+
+    def plane_sigma(
+        self, uv: ArrayLike, pixel_sigma: float | ArrayLike | None = None
+    ) -> NDArray[np.float64]:
+        """Standard deviation of each plane coordinate, propagated from pixel noise.
+
+        Independent noise of standard deviation σ on u and on v gives the plane covariance
+        σ² J Jᵀ; the figure returned is the RMS of its two standard deviations,
+        σ · ‖J‖_F / √2 (for the stick method, exactly σ · scale).
+
+        Parameters
+        ----------
+        uv : array_like of shape (n, 2)
+            Pixel coordinates — px.
+        pixel_sigma : float or array_like of shape (n,), optional
+            Pixel standard deviation — px (default: the calibration's ``pixel_sigma``).
+
+        Returns
+        -------
+        ndarray of shape (n,)
+            mm.
+        """
+        jac = self.jacobian(uv)
+        sig = np.asarray(self.pixel_sigma if pixel_sigma is None else pixel_sigma, dtype=float)
+        if sig.ndim == 0:
+            sig = np.full(len(jac), float(sig))
+        if sig.shape != (len(jac),):
+            raise InputError(f"expected pixel_sigma as one number or {len(jac)} numbers (px), "
+                             f"got shape {sig.shape}", source=self.source)  # fmt: skip
+        if np.any(~np.isfinite(sig)) or np.any(sig < 0):
+            raise InputError("expected pixel_sigma ≥ 0 px (finite)", source=self.source)
+        return sig * np.sqrt(np.sum(jac**2, axis=(1, 2)) / 2)
+
+    def _check_side(self, w: NDArray) -> None:
+        if np.any(w <= 0):
+            raise InputError("a pixel lies beyond the plane's horizon (the homography maps it "
+                             "to infinity); is it outside the measured plane?",
+                             source=self.source)  # fmt: skip
+
+    # ---------------------------------------------------------------- residuals and summary
+    @property
+    def residuals(self) -> NDArray[np.float64]:
+        """Reference (or check) point residuals ``to_plane(px) − mm``, shape (m, 2) — mm."""
+        if len(self.points_px) == 0:
+            return np.zeros((0, 2))
+        return self.to_plane(self.points_px) - self.points_mm
+
+    @property
+    def residuals_px(self) -> NDArray[np.float64]:
+        """Reprojection residuals ``to_image(mm) − px``, shape (m, 2) — px."""
+        if len(self.points_px) == 0:
+            return np.zeros((0, 2))
+        return self.to_image(self.points_mm) - self.points_px
+
+    def describe(self) -> dict[str, Any]:
+        """A summary for printing and reports.
+
+        Returns
+        -------
+        dict
+            ``method``, ``plane``, ``axes`` (robot coordinate names), ``scale_mm_per_px`` (local
+            scale √|det J| at the reference points' centroid, or the stick's), ``angle_deg``
+            (direction of the first axis in the image, counterclockwise on screen from +u),
+            ``second_axis_turn`` (``counterclockwise`` or ``clockwise`` from the first axis, on
+            screen), ``camera`` (``None``, the CAMERA.yaml path, or ``inline``),
+            ``pixel_sigma``, and ``reference`` = {``n_points``, ``role`` (``fit`` or ``check``),
+            ``rms_px``, ``max_px``, ``rms_mm``, ``max_mm``} or None without points.
+        """
+        if len(self.points_px):
+            at = self.points_px.mean(axis=0)
+        elif self.axes is not None:
+            at = np.asarray(self.axes["origin"], dtype=float)
+        else:
+            at = self.to_image(np.zeros((1, 2)))[0]
+        jac = self.jacobian(at)[0]
+        det = float(np.linalg.det(jac))
+        first_dir = np.linalg.solve(jac, np.array([1.0, 0.0]))
+        info: dict[str, Any] = {
+            "method": self.method,
+            "plane": self.plane,
+            "axes": list(self.axis_names),
+            "scale_mm_per_px": math.sqrt(abs(det)),
+            "angle_deg": math.degrees(math.atan2(-first_dir[1], first_dir[0])),
+            "second_axis_turn": "counterclockwise" if det < 0 else "clockwise",
+            "camera": None if self.camera is None else (
+                str(self.camera_path) if self.camera_path is not None else "inline"),
+            "pixel_sigma": self.pixel_sigma,
+            "reference": None,
+        }  # fmt: skip
+        if len(self.points_px):
+            r_mm = np.hypot(*self.residuals.T)
+            r_px = np.hypot(*self.residuals_px.T)
+            info["reference"] = {
+                "n_points": len(self.points_px),
+                "role": "fit" if self.method == "homography" else "check",
+                "rms_px": float(np.sqrt(np.mean(r_px**2))),
+                "max_px": float(np.max(r_px)),
+                "rms_mm": float(np.sqrt(np.mean(r_mm**2))),
+                "max_mm": float(np.max(r_mm)),
+            }
+        return info
+
+    # ---------------------------------------------------------------- files
+    def to_dict(self, base_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+        """The CALIB.yaml mapping; a camera path is written relative to ``base_dir``."""
+        data: dict[str, Any] = {"plane": self.plane, "method": self.method}
+        if self.camera is not None:
+            if self.camera_path is not None:
+                cam = (os.path.relpath(self.camera_path, Path(base_dir).resolve())
+                       if base_dir is not None else str(self.camera_path))  # fmt: skip
+                data["camera"] = Path(cam).as_posix()
+            else:
+                data["camera"] = self.camera.to_dict()
+        data["pixel_sigma"] = float(self.pixel_sigma)
+        if self.stick is not None:
+            data["stick"] = {k: list(v) if isinstance(v, tuple) else v
+                             for k, v in self.stick.items()}  # fmt: skip
+        if self.axes is not None:
+            data["axes"] = {k: list(v) if isinstance(v, tuple) else v
+                            for k, v in self.axes.items()}  # fmt: skip
+        if len(self.points_px):
+            data["points"] = _point_list(self.points_px, self.points_mm, self.point_names)
+        return data
+
+    def to_yaml(self, path: str | os.PathLike[str] | None = None) -> str:
+        """The CALIB.yaml text; written atomically to ``path`` when given."""
+        base = Path(path).parent if path is not None else None
+        data = self.to_dict(base)
+        lines = ["# robocal plane calibration (pixels → plane mm); see robocal.measure.plane"]
+        for key, value in data.items():
+            if key == "points":
+                lines.append("points:")
+                lines.extend(
+                    "  - " + yaml.safe_dump(p, default_flow_style=True, sort_keys=False).strip()
+                    for p in value
+                )
+            elif isinstance(value, dict):
+                dumped = yaml.safe_dump({key: value}, sort_keys=False, default_flow_style=None)
+                lines.append(dumped.rstrip())
+            else:
+                lines.append(f"{key}: {yaml.safe_dump(value).strip().removesuffix('...').strip()}")
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            atomic_write_text(path, text)
+        return text
+
+
+def _pair(p: ArrayLike) -> list[float]:
+    return [float(v) for v in np.asarray(p, dtype=float).ravel()]
+
+
+def _point_list(px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None) -> list:
+    px_a = np.asarray(px, dtype=float).reshape(-1, 2)
+    mm_a = np.asarray(mm, dtype=float).reshape(-1, 2)
+    if len(px_a) != len(mm_a):
+        raise InputError(f"expected as many pixel points as plane points, got {len(px_a)} and "
+                         f"{len(mm_a)}", source="points")  # fmt: skip
+    out = []
+    for i, (p, m) in enumerate(zip(px_a, mm_a, strict=True)):
+        item: dict[str, Any] = {"px": [float(p[0]), float(p[1])], "mm": [float(m[0]), float(m[1])]}
+        if names is not None:
+            item["name"] = str(names[i])
+        out.append(item)
+    return out
+
+
+def _stick_homography(stick: _Stick, axes: _Axes, camera: CameraModel | None,
+                      source: str) -> NDArray:  # fmt: skip
+    raw = np.array([stick.a, stick.b, axes.origin, axes.axis_point], dtype=float)
+    a, b, o, q = camera.undistort_points(raw) if camera is not None else raw
+    px_len = float(np.hypot(*(b - a)))
+    if px_len < 1e-6:
+        raise InputError(f"field 'stick.b': the stick's ends a and b are the same pixel "
+                         f"({stick.a[0]:g}, {stick.a[1]:g}); expected a stick of non-zero "
+                         "length in the image", source=source)  # fmt: skip
+    axis_len = float(np.hypot(*(q - o)))
+    if axis_len < 1e-6:
+        raise InputError("field 'axes.axis_point': expected a point away from the origin on "
+                         f"the first axis, got the origin itself ({axes.origin[0]:g}, "
+                         f"{axes.origin[1]:g})", source=source)  # fmt: skip
+    scale = stick.length / px_len
+    e1 = (q - o) / axis_len
+    e2 = _second_axis(e1, axes.second_axis, source)
+    R = scale * np.vstack([e1, e2])
+    H = np.eye(3)
+    H[:2, :2] = R
+    H[:2, 2] = np.asarray(axes.origin_mm) - R @ o
+    return H
+
+
+def _refine_homography(H: NDArray, px: NDArray, mm: NDArray, steps: int = 20) -> NDArray:
+    """Gauss–Newton polish of ``H`` on the plane residuals (mm), in normalised coordinates.
+
+    ``cv2.findHomography`` already minimises the same cost; this brings the solution from its
+    ~1e-5 relative precision to that of float64 (exact reference points map exactly).
+    """
+    Tp, Tm = _normalizer(px), _normalizer(mm)
+    xn = px @ Tp[:2, :2].T + Tp[:2, 2]
+    mn = mm @ Tm[:2, :2].T + Tm[:2, 2]
+    hn = Tm @ H @ np.linalg.solve(Tp, np.eye(3))
+    hn = hn / np.linalg.norm(hn)
+    xh = np.column_stack([xn, np.ones(len(xn))])
+
+    def resid(h: NDArray) -> NDArray:
+        p, _ = _apply_h(h, xn)
+        return (p - mn).ravel()
+
+    r = resid(hn)
+    cost = float(r @ r)
+    for _ in range(steps):
+        p, w = _apply_h(hn, xn)
+        jac = np.zeros((len(xn), 2, 9))
+        jac[:, 0, 0:3] = xh / w[:, None]
+        jac[:, 1, 3:6] = xh / w[:, None]
+        jac[:, :, 6:9] = -p[:, :, None] * xh[:, None, :] / w[:, None, None]
+        step = np.linalg.lstsq(jac.reshape(-1, 9), -r, rcond=None)[0]
+        trial = hn + step.reshape(3, 3)
+        trial = trial / np.linalg.norm(trial)
+        r_new = resid(trial)
+        new_cost = float(r_new @ r_new)
+        if not new_cost < cost:
+            break
+        hn, r, cost = trial, r_new, new_cost
+    out = np.linalg.solve(Tm, hn @ Tp)
+    return out / out[2, 2]
+
+
+def _fit_homography(px: NDArray, mm: NDArray, source: str) -> NDArray:
+    n = len(px)
+    if n < 4:
+        raise InputError(f"field 'points': method homography needs at least 4 reference points "
+                         f"(no three in a line), got {n}", source=source)  # fmt: skip
+    if not _dlt_rank_ok(px, mm):
+        raise InputError("field 'points': the reference points are degenerate (coincident or "
+                         "collinear: expected at least 4 with no three in a line, in the image "
+                         "and in the plane)", source=source)  # fmt: skip
+    H, _ = cv2.findHomography(px.astype(np.float64), mm.astype(np.float64), 0)
+    if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-300:
+        raise InputError("field 'points': no homography fits these reference points",
+                         source=source)  # fmt: skip
+    H = _refine_homography(H / H[2, 2], px, mm)
+    # non-singular (in normalised coordinates) and every point in front of the horizon
+    Hn = _normalizer(mm) @ H @ np.linalg.solve(_normalizer(px), np.eye(3))
+    s = np.linalg.svd(Hn, compute_uv=False)
+    _, w = _apply_h(H, px)
+    if s[2] <= _DEGENERATE * s[0] or not (np.all(w > 0) or np.all(w < 0)):
+        raise InputError("field 'points': the reference points are degenerate or inconsistent "
+                         "(no three in a line; check that px and mm belong together)",
+                         source=source)  # fmt: skip
+    return H if np.all(w > 0) else -H
+
+
+# --------------------------------------------------------------------------- plane tracks
+@dataclass(frozen=True, eq=False)
+class PlaneTrack:
+    """A tracked point in plane coordinates — what ``robocal measure`` writes as PLANE.csv.
+
+    Attributes
+    ----------
+    frame : ndarray of shape (n,), int
+        Video frame index.
+    t : ndarray of shape (n,)
+        Frame time (presentation timestamp) — s; NaN where the track had none.
+    plane : str
+        ``xz`` or ``yz``.
+    coords : ndarray of shape (n, 2)
+        (first, second) plane coordinates, e.g. (x, z) — mm, robot base frame.
+    sigma : ndarray of shape (n,)
+        Standard deviation of each coordinate — mm.
+    status : tuple of str
+        ``ok``, ``manual`` or ``uncertain``.
+    source : str
+        For messages.
+    """
+
+    frame: NDArray[np.int64]
+    t: NDArray[np.float64]
+    plane: str
+    coords: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    status: tuple[str, ...]
+    source: str = "<plane track>"
+
+    def __post_init__(self) -> None:
+        if self.plane not in PLANES:
+            raise InputError(f"expected plane one of {', '.join(PLANES)}, got {self.plane!r}",
+                             source=self.source)  # fmt: skip
+        object.__setattr__(self, "frame", _readonly(self.frame, np.int64))
+        object.__setattr__(self, "t", _readonly(self.t))
+        object.__setattr__(self, "coords", _readonly(np.asarray(self.coords, float).reshape(-1, 2)))
+        object.__setattr__(self, "sigma", _readonly(self.sigma))
+        object.__setattr__(self, "status", tuple(self.status))
+        n = len(self.frame)
+        sizes = {len(self.t), len(self.coords), len(self.sigma), len(self.status)}
+        if sizes != {n}:
+            raise InputError(f"expected arrays of one length {n}, got lengths {sorted(sizes)}",
+                             source=self.source)  # fmt: skip
+        if not np.all(np.isfinite(self.coords)):
+            raise InputError("expected finite plane coordinates", source=self.source)
+        if not np.all(np.isfinite(self.sigma) & (self.sigma >= 0)):
+            raise InputError("expected finite sigma ≥ 0 mm", source=self.source)
+        bad = sorted(set(self.status) - set(PLANE_STATUSES))
+        if bad:
+            raise InputError(f"expected statuses {PLANE_STATUSES}, got {bad}", source=self.source)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.frame)
+
+    @property
+    def axis_names(self) -> tuple[str, str]:
+        """Robot coordinate names of ``coords`` columns, e.g. ``("x", "z")``."""
+        return PLANES[self.plane]
+
+
+def measure_track(
+    track: Track, calib: PlaneCalibration, *, include_uncertain: bool = False
+) -> PlaneTrack:
+    """Map a pixel track to plane coordinates.
+
+    Parameters
+    ----------
+    track : Track
+        Tracked image positions — px.
+    calib : PlaneCalibration
+    include_uncertain : bool
+        Keep frames with status ``uncertain`` too (default: only ``ok`` and ``manual``).
+
+    Returns
+    -------
+    PlaneTrack
+        One row per kept frame; ``sigma`` propagated from the track's per-frame ``sigma`` (px)
+        where it has one, else from ``calib.pixel_sigma``.
+
+    Raises
+    ------
+    InputError
+        No frame of the track is kept.
+    """
+    keep = track.found if include_uncertain else track.reliable
+    if not np.any(keep):
+        what = "a position" if include_uncertain else "status ok or manual"
+        hint = "" if include_uncertain else " (--include-uncertain keeps uncertain frames)"
+        raise InputError(f"no frame of the track has {what}{hint}", source=track.source)
+    uv = track.uv[keep]
+    pix_sigma = np.full(len(uv), calib.pixel_sigma)
+    if track.sigma is not None:
+        given = track.sigma[keep]
+        ok = np.isfinite(given) & (given > 0)
+        pix_sigma[ok] = given[ok]
+    return PlaneTrack(
+        frame=track.frame[keep],
+        t=track.t[keep],
+        plane=calib.plane,
+        coords=calib.to_plane(uv),
+        sigma=calib.plane_sigma(uv, pix_sigma),
+        status=tuple(s for s, k in zip(track.status, keep, strict=True) if k),
+        source=track.source,
+    )
+
+
+def write_plane_csv(
+    path: str | os.PathLike[str], track: PlaneTrack, comments: Sequence[str] = ()
+) -> Path:
+    """Write PLANE.csv atomically: ``frame, t, <first>, <second>, sigma, status``."""
+    a, b = track.axis_names
+    head = [f"robocal plane track: plane {track.plane}; {a}, {b} and sigma in mm (robot base "
+            "frame); t in s", *comments]  # fmt: skip
+    return write_csv(
+        path,
+        ["frame", "t", a, b, "sigma", "status"],
+        [track.frame, track.t, track.coords[:, 0], track.coords[:, 1], track.sigma,
+         track.status],
+        comments=head,
+    )  # fmt: skip
+
+
+def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> PlaneTrack:
+    """Read PLANE.csv; the plane follows from the columns (``x, z`` or ``y, z``).
+
+    Parameters
+    ----------
+    path : path-like
+    plane : {"xz", "yz"}, optional
+        Expected plane; an error when the file holds the other.
+
+    Raises
+    ------
+    InputError
+        Missing or ambiguous columns, bad cells (naming row and column), bad statuses.
+    """
+    table = read_table(path)
+    source = str(path)
+    found = [name for name, (a, _) in PLANES.items() if a in table.header]
+    if len(found) != 1 or "z" not in table.header:
+        raise InputError(
+            "expected plane coordinate columns x, z (plane xz) or y, z (plane yz), got "
+            f"{', '.join(table.header)}",
+            source=source,
+        )
+    name = found[0]
+    if plane is not None and plane != name:
+        raise InputError(f"expected plane {plane}, the file holds plane {name}", source=source)
+    a, b = PLANES[name]
+    table.require(["frame", "sigma"])
+    frame_f = table.numbers("frame", what="frame index")
+    if np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):
+        raise InputError("expected non-negative integer frame indices", source=source,
+                         column="frame")  # fmt: skip
+    n = len(frame_f)
+    t = (
+        table.numbers("t", what="s", allow_empty=True)
+        if "t" in table.header
+        else np.full(n, np.nan)
+    )
+    coords = np.column_stack([table.numbers(a, what="mm"), table.numbers(b, what="mm")])
+    sigma = table.numbers("sigma", what="mm")
+    status = tuple(table.strings("status")) if "status" in table.header else ("ok",) * n
+    for r, s in enumerate(status):
+        if s not in PLANE_STATUSES:
+            raise InputError(f"expected status {', '.join(PLANE_STATUSES)}, got {s!r}",
+                             source=source, row=r + 1, line=table.lines[r],
+                             column="status")  # fmt: skip
+    return PlaneTrack(frame=frame_f.astype(np.int64), t=t, plane=name, coords=coords,
+                      sigma=sigma, status=status, source=source)  # fmt: skip

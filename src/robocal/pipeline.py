@@ -1,0 +1,268 @@
+"""``robocal calibrate``: a project from video to calibrated robot, stage by stage, cached.
+
+Stages (per filmed plane, then once): **track** (video → TRACK.csv, px) → **measure**
+(→ PLANE.csv, mm) → **sync** (+ joint log → observations CSV) → **identify** (→ RESULT.json and
+the calibrated robot YAML) → **validate** (→ VALIDATION.json) → **report** (report.html,
+report.md, results.json). Every stage writes its outputs atomically into the output folder and
+is skipped on a re-run when its inputs, settings and upstream stages are unchanged
+(:mod:`robocal.stage_cache`), so editing a calibration file re-runs measure → report but never
+the tracking.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from robocal.errors import InputError
+from robocal.identify.linear import identify_lengths
+from robocal.identify.nonlinear import identify
+from robocal.identify.result import IdentificationResult
+from robocal.io import (
+    read_json,
+    read_observations_csv,
+    write_json,
+    write_observations_csv,
+    write_robot_yaml,
+)
+from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
+from robocal.measure.snap import track_symmetric_marker
+from robocal.measure.track import TrackTarget, track_video
+from robocal.measure.tracks import read_track_csv, write_track_csv
+from robocal.observations import Observations, stack_observations
+from robocal.project import LoadedPlane, LoadedProject, load_project
+from robocal.stage_cache import StageCache, StageRecord
+from robocal.sync.align import SyncResult, synchronise
+from robocal.sync.samples import read_plane_track
+from robocal.validate import compare_models
+
+__all__ = ["CalibrationRun", "PlaneRun", "identify_observations", "run_project"]
+
+#: progress(stage label, done, total) — total 0 when unknown
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class PlaneRun:
+    """The outputs of one filmed plane's stages."""
+
+    name: str
+    plane: str
+    video: Path | None
+    track_csv: Path
+    plane_csv: Path
+    observations_csv: Path
+    sync: dict[str, Any]
+    calibration: PlaneCalibration
+    calibration_path: Path
+    observations: Observations
+
+
+@dataclass
+class CalibrationRun:
+    """Everything a calibration run produced."""
+
+    project: LoadedProject
+    out_dir: Path
+    planes: list[PlaneRun]
+    result: IdentificationResult
+    validation: dict[str, Any] | None
+    validation_observations: Observations | None
+    stages: list[StageRecord] = field(default_factory=list)
+
+    @property
+    def tracking_ran(self) -> bool:
+        """Whether any tracking stage did work in this run (False when all were cached)."""
+        return any(s.key.endswith("/track") and s.status == "ran" for s in self.stages)
+
+
+def identify_observations(
+    chain: Any, obs: list[Observations], params: str, loss: str, strict: bool
+) -> IdentificationResult:
+    """The paper's linear eq. (7) for ``lengths`` with the linear loss, else nonlinear."""
+    if params.strip() == "lengths" and loss == "linear":
+        return identify_lengths(chain, obs, "lengths")
+    return identify(chain, obs, params, loss=loss, strict=strict)  # type: ignore[arg-type]
+
+
+def _camera_file(calib_path: Path) -> list[Path]:
+    """The camera file a CALIB.yaml refers to (so editing it re-runs the measure stage)."""
+    try:
+        data = yaml.safe_load(calib_path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return []
+    cam = data.get("camera") if isinstance(data, dict) else None
+    if isinstance(cam, str):
+        p = (calib_path.parent / cam).resolve()
+        return [p] if p.is_file() else []
+    return []
+
+
+def _plane_stages(
+    cache: StageCache,
+    chain: Any,
+    lp: LoadedPlane,
+    folder: Path,
+    progress: Progress | None,
+    prefix: str = "",
+) -> PlaneRun:
+    e = lp.entry
+    key = f"{prefix}{e.name}"
+    folder.mkdir(parents=True, exist_ok=True)
+    track_csv = folder / "track.csv"
+    if lp.video_path is not None and e.track is not None:
+        ts = e.track
+        target = TrackTarget(start=ts.start, frame=ts.frame, radius=ts.radius, mode=ts.mode)
+        fp_track = cache.fingerprint([lp.video_path], ts.model_dump())
+
+        def do_track() -> None:
+            label = f"{key}: tracking"
+            cb = None if progress is None else (lambda i: progress(label, i + 1, 0))
+            if ts.snap:
+                track, _ = track_symmetric_marker(
+                    lp.video_path, ts.start, frame=ts.frame, radius=ts.radius,
+                    snap_radius=ts.snap_radius, rest_frames=ts.rest_frames, mode=ts.mode,
+                    progress=cb,
+                )  # fmt: skip
+            else:
+                track = track_video(lp.video_path, [target], progress=cb)[target.name]
+            write_track_csv(track_csv, track)
+
+        cache.run(f"{key}/track", fp_track, [track_csv], do_track)
+    else:
+        fp_track = cache.fingerprint([lp.track_csv_path], {})  # type: ignore[list-item]
+        track_csv = lp.track_csv_path  # type: ignore[assignment]
+        cache.run(f"{key}/track", fp_track, [track_csv], lambda: None)
+
+    calib = PlaneCalibration.from_yaml(lp.calibration_path)
+    if calib.plane != e.plane:
+        raise InputError(
+            f"the calibration file is for plane {calib.plane}, the project entry says "
+            f"{e.plane}", source=str(lp.calibration_path),
+        )  # fmt: skip
+    plane_csv = folder / "plane.csv"
+    include_uncertain = bool(e.track.include_uncertain) if e.track is not None else False
+    fp_measure = cache.fingerprint(
+        [lp.calibration_path, *_camera_file(lp.calibration_path)],
+        {"include_uncertain": include_uncertain},
+        depends=[f"{key}/track"],
+    )
+
+    def do_measure() -> None:
+        track = read_track_csv(track_csv)
+        write_plane_csv(plane_csv, measure_track(track, calib, include_uncertain=include_uncertain))
+
+    cache.run(f"{key}/measure", fp_measure, [plane_csv], do_measure)
+
+    obs_csv = folder / "observations.csv"
+    sync_json = folder / "sync.json"
+    fp_sync = cache.fingerprint([lp.joints_path], e.sync.model_dump(), depends=[f"{key}/measure"])
+
+    def do_sync() -> None:
+        samples = read_plane_track(plane_csv)
+        res: SyncResult = synchronise(
+            chain, lp.joints, samples, estimate_rate=e.sync.rate, max_offset=e.sync.max_offset,
+            mode=e.sync.mode, source=str(lp.joints_path),
+        )  # fmt: skip
+        write_observations_csv(obs_csv, res.observations)
+        write_json(sync_json, _sync_summary(res))
+
+    cache.run(f"{key}/sync", fp_sync, [obs_csv, sync_json], do_sync)
+    obs = read_observations_csv(obs_csv, chain.n_joints)
+    return PlaneRun(
+        name=e.name, plane=e.plane, video=lp.video_path, track_csv=track_csv,
+        plane_csv=plane_csv, observations_csv=obs_csv, sync=read_json(sync_json),
+        calibration=calib, calibration_path=lp.calibration_path, observations=obs,
+    )  # fmt: skip
+
+
+def _sync_summary(res: SyncResult) -> dict[str, Any]:
+    return {
+        "offset_s": res.offset,
+        "offset_std_s": res.offset_std,
+        "rate": res.rate,
+        "rate_std": res.rate_std,
+        "residual_rms_mm": res.residual_rms,
+        "mode": res.mode,
+        "axes": list(res.axes),
+        "n_frames": res.n_frames,
+        "n_used": res.n_used,
+        "n_excluded": res.n_excluded,
+        "n_outside": res.n_outside,
+        "n_dwells": res.n_dwells,
+        "translation_mm": [float(v) for v in res.translation],
+    }
+
+
+def run_project(
+    project: LoadedProject | str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    progress: Progress | None = None,
+) -> CalibrationRun:
+    """Run a calibration project (see the module docstring).
+
+    Parameters
+    ----------
+    project : LoadedProject or path-like
+        A project loaded with :func:`robocal.project.load_project`, or its file.
+    out_dir : path-like
+        Output folder (created); holds every stage's output and the stage manifest.
+    progress : callable(label, done, total), optional
+
+    Returns
+    -------
+    CalibrationRun
+
+    Raises
+    ------
+    RobocalError
+        From any stage; outputs of the stages before stay valid (and cached).
+    """
+    lp = project if isinstance(project, LoadedProject) else load_project(project)
+    out = Path(out_dir)
+    cache = StageCache(out)
+    chain = lp.robot
+    planes = [_plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress)
+              for p in lp.planes]  # fmt: skip
+    d = lp.data
+    result_json = out / "result.json"
+    robot_yaml = out / "robot-calibrated.yaml"
+    fp_identify = cache.fingerprint(
+        [],
+        {"params": d.parameters, "loss": d.loss, "strict": d.strict, "robot": lp.robot_source},
+        depends=[f"{p.name}/sync" for p in planes],
+    )
+    holder: dict[str, IdentificationResult] = {}
+
+    def do_identify() -> None:
+        result = identify_observations(chain, [p.observations for p in planes], d.parameters,
+                                       d.loss, d.strict)  # fmt: skip
+        holder["result"] = result
+        write_json(result_json, result.to_dict())
+        write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_yaml)
+
+    cache.run("identify", fp_identify, [result_json, robot_yaml], do_identify)
+    result = holder.get("result")
+    if result is None:  # cached: recompute (cheap) so the report has the full result object
+        result = identify_observations(chain, [p.observations for p in planes], d.parameters,
+                                       d.loss, d.strict)  # fmt: skip
+
+    val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
+    val_parts += [
+        _plane_stages(cache, chain, p, out / "validation" / p.entry.name, progress,
+                      prefix="validation/").observations
+        for p in lp.validation_planes
+    ]  # fmt: skip
+    validation = None
+    val_obs = None
+    if val_parts:
+        val_obs = stack_observations(val_parts)
+        validation = compare_models(chain, result.robot, val_obs)
+        write_json(out / "validation.json", validation)
+    return CalibrationRun(lp, out, planes, result, validation, val_obs, cache.records)

@@ -1,0 +1,264 @@
+"""Calibration project files (``robocal calibrate PROJECT.yaml``): schema, loading, template.
+
+One YAML file describes a whole calibration: the robot, each filmed plane (video, tracking start
+point, plane calibration file, joint log, sync options), the parameters to identify and the
+validation data. Relative paths are relative to the project file. Everything that can be checked
+without long work is checked when the project is loaded — missing files, a wrong plane name, a
+joint log with the wrong joint count, an unreadable video or calibration file, a start point
+outside the frame — so a bad project fails in a second, not after tracking.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from robocal.errors import InputError
+from robocal.io import JointTable, load_robot, read_joints_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.measure.video import probe_video
+from robocal.model.chain import SerialChain
+
+__all__ = [
+    "PROJECT_TEMPLATE",
+    "LoadedPlane",
+    "LoadedProject",
+    "PlaneEntry",
+    "ProjectFile",
+    "load_project",
+]
+
+PLANE_NAMES = ("xz", "yz")
+
+
+class TrackSettings(BaseModel):
+    """How to find the marker: start point (px) in a start frame, template radius, mode."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    start: tuple[float, float]
+    frame: int = Field(0, ge=0)
+    radius: float = Field(10.0, gt=1.0)
+    mode: Literal["template", "centroid"] = "template"
+    include_uncertain: bool = False
+    snap: bool = True
+    snap_radius: float | None = Field(None, gt=1.0)
+    rest_frames: int = Field(1, ge=1)
+
+
+class SyncSettings(BaseModel):
+    """Time alignment of the video with the joint log."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    mode: Literal["auto", "continuous", "stop-and-go"] = "auto"
+    rate: bool = False
+    max_offset: float | None = Field(None, gt=0.0)
+
+
+class PlaneEntry(BaseModel):
+    """One filmed plane: a video (or a ready track CSV), its calibration and joint log."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    name: str
+    plane: Literal["xz", "yz"]
+    joints: str
+    calibration: str
+    video: str | None = None
+    track: TrackSettings | None = None
+    track_csv: str | None = None
+    sync: SyncSettings = SyncSettings()
+
+    @field_validator("name")
+    @classmethod
+    def _name_ok(cls, v: str) -> str:
+        if not v or any(c in v for c in "/\\:") or v.startswith("."):
+            raise ValueError(f"expected a plain label (letters, digits, -, _), got {v!r}")
+        return v
+
+
+class ValidationEntry(BaseModel):
+    """Hold-out data: an observation CSV (INTERFACE.md), or a filmed plane like ``planes``."""
+
+    model_config = ConfigDict(extra="forbid")
+    observations: str | None = None
+    plane: PlaneEntry | None = None
+
+
+class ProjectFile(BaseModel):
+    """The project YAML, validated."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    robot: str
+    parameters: str = "lengths"
+    loss: Literal["linear", "huber", "soft_l1"] = "linear"
+    strict: bool = False
+    planes: list[PlaneEntry] = Field(min_length=1)
+    validation: list[ValidationEntry] = Field(default_factory=list)
+    title: str = "robocal calibration"
+
+
+@dataclass(frozen=True)
+class LoadedPlane:
+    """A plane entry with resolved paths and its joint log read."""
+
+    entry: PlaneEntry
+    joints_path: Path
+    calibration_path: Path
+    video_path: Path | None
+    track_csv_path: Path | None
+    joints: JointTable
+
+
+@dataclass(frozen=True)
+class LoadedProject:
+    """A checked project: robot, planes, validation files (all paths absolute)."""
+
+    path: Path
+    data: ProjectFile
+    robot: SerialChain
+    robot_source: str
+    planes: tuple[LoadedPlane, ...]
+    validation_observations: tuple[Path, ...]
+    validation_planes: tuple[LoadedPlane, ...]
+
+
+def _field_path(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for item in loc:
+        out += f"[{item + 1}]" if isinstance(item, int) else (f".{item}" if out else str(item))
+    return out
+
+
+def _existing(base: Path, rel: str, what: str, source: str) -> Path:
+    p = (base / rel).resolve() if not os.path.isabs(rel) else Path(rel)
+    if not p.is_file():
+        raise InputError(f"{what} {rel!r} not found (looked for {p})", source=source)
+    return p
+
+
+def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -> LoadedPlane:
+    if (entry.video is None) == (entry.track_csv is None):
+        raise InputError("expected exactly one of 'video' (with 'track') or 'track_csv'",
+                         source=where)  # fmt: skip
+    if entry.video is not None and entry.track is None:
+        raise InputError("a plane with a 'video' needs 'track' (start point)", source=where)
+    joints_path = _existing(base, entry.joints, "joint log", where)
+    calib_path = _existing(base, entry.calibration, "calibration file", where)
+    calib = PlaneCalibration.from_yaml(calib_path)
+    if calib.plane != entry.plane:
+        raise InputError(f"the calibration file {entry.calibration!r} is for plane {calib.plane}, "
+                         f"this entry says plane {entry.plane}", source=where)  # fmt: skip
+    video_path = None if entry.video is None else _existing(base, entry.video, "video", where)
+    if video_path is not None and entry.track is not None:
+        info = probe_video(video_path)
+        u, v = entry.track.start
+        if not (0 <= u <= info.width - 1 and 0 <= v <= info.height - 1):
+            raise InputError(f"track.start ({u}, {v}) px is outside the {info.width}×"
+                             f"{info.height} video {entry.video!r}", source=where)  # fmt: skip
+        if info.n_frames is not None and entry.track.frame >= info.n_frames:
+            raise InputError(f"track.frame {entry.track.frame} is beyond the video's "
+                             f"{info.n_frames} frames", source=where)  # fmt: skip
+    joints = read_joints_csv(joints_path, chain.n_joints)
+    if joints.t is None:
+        raise InputError("the joint log needs a time column 't' (s) for synchronisation",
+                         source=str(joints_path))  # fmt: skip
+    return LoadedPlane(
+        entry=entry,
+        joints_path=joints_path,
+        calibration_path=calib_path,
+        video_path=video_path,
+        track_csv_path=(None if entry.track_csv is None
+                        else _existing(base, entry.track_csv, "track CSV", where)),
+        joints=joints,
+    )  # fmt: skip
+
+
+def load_project(path: str | os.PathLike[str]) -> LoadedProject:
+    """Read and check a project file.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the field: unknown keys, a wrong plane name, a missing video or
+        joint log, a joint log whose joint count differs from the robot's, duplicate labels.
+    """
+    path = Path(path).resolve()
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read the project file: {exc.strerror}", source=source) from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"not valid YAML: {exc}", source=source) from None
+    try:
+        data = ProjectFile.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise InputError(f"{_field_path(err['loc'])}: {err['msg']}", source=source) from None
+    base = path.parent
+    robot_spec = data.robot
+    if (base / robot_spec).is_file():
+        robot_spec = str((base / robot_spec).resolve())
+    chain = load_robot(robot_spec)
+    names = [p.name for p in data.planes]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"planes: duplicate name {dup[0]!r}", source=source)
+    planes = tuple(
+        _load_plane(p, base, chain, f"{source}: planes[{i + 1}] ({p.name})")
+        for i, p in enumerate(data.planes)
+    )
+    val_obs, val_planes = [], []
+    for i, v in enumerate(data.validation):
+        where = f"{source}: validation[{i + 1}]"
+        if (v.observations is None) == (v.plane is None):
+            raise InputError("expected exactly one of 'observations' or 'plane'", source=where)
+        if v.observations is not None:
+            val_obs.append(_existing(base, v.observations, "observation file", where))
+        elif v.plane is not None:
+            val_planes.append(_load_plane(v.plane, base, chain, where))
+    return LoadedProject(path, data, chain, robot_spec, planes, tuple(val_obs), tuple(val_planes))
+
+
+PROJECT_TEMPLATE = """\
+# robocal calibration project — run with:  robocal calibrate THIS_FILE.yaml --out results/
+# Paths are relative to this file. Lengths in mm, angles in degrees, times in s, pixels in px
+# (u right, v down, (0, 0) the centre of the top-left pixel).
+
+robot: irb120              # a built-in robot (robocal robots) or a robot YAML file
+parameters: lengths        # lengths (the paper's eq. 7) | all | a list: d1,a2,a3,d4,d6,theta2,...
+loss: linear               # linear | huber | soft_l1 (robust against tracking outliers)
+strict: false              # true: refuse unidentifiable parameters instead of fixing them
+
+planes:                    # one entry per filmed plane
+  - name: xz               # a label for this video (file names in the output folder use it)
+    plane: xz              # which robot axes the video measures: xz | yz
+    video: xz.mp4          # the phone video (H.264/HEVC .mp4/.mov, MJPEG .avi)
+    track:                 # the autotracker (robocal track): where the marker is at the start
+      start: [960.0, 540.0]  # u, v (px) of the marker in frame `frame` (robocal pick helps)
+      frame: 0
+      radius: 10           # template radius (px)
+      mode: template       # template | centroid (high-contrast blob markers)
+      snap: true           # centre the click on the (point-symmetric) marker, then remove the
+                           # track's constant offset from the centre (discs, rings, crosses)
+      # snap_radius: 6     # px, the symmetry patch (default 0.6 × radius; keep it inside)
+      rest_frames: 1       # frames averaged for the snap (more if the robot rests at the start)
+    # track_csv: xz-clicked.csv   # instead of video + track: clicked or imported points
+    calibration: xz-calib.yaml    # pixels -> plane mm (robocal measure; stick+axes or homography)
+    joints: xz-joints.csv  # the joint log: t (s), q1..qN (deg) — controller log or the plan
+    sync:
+      mode: auto           # auto | continuous | stop-and-go
+      rate: false          # also estimate a clock-rate factor
+      # max_offset: 5.0    # s, bound the offset search (periodic trajectories)
+
+validation: []             # hold-out data, e.g.:
+#  - observations: check.csv          # an observation CSV (q1..qN, x, y, z)
+#  - plane: {name: val, plane: xz, video: val.mp4, track: {start: [900, 500]},
+#            calibration: xz-calib.yaml, joints: val-joints.csv}
+"""

@@ -1,0 +1,116 @@
+"""Cached pipeline stages: a stage re-runs only when its inputs or settings change.
+
+Each stage has a key (e.g. ``xz/track``) and a fingerprint: the SHA-256 of its input files'
+contents, its settings (as canonical JSON), the fingerprints of the stages it depends on, and
+robocal's version. The manifest ``DIR/.robocal-stages.json`` maps keys to the fingerprint and the
+outputs of the last successful run; a stage whose fingerprint matches and whose outputs all
+exist is skipped. Outputs are written atomically by the stages themselves, and the manifest is
+updated only after a stage succeeded, so an interrupted run never leaves a stage marked done.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from robocal import __version__
+from robocal.io import atomic_write_text
+
+__all__ = ["StageCache", "StageRecord", "file_digest"]
+
+MANIFEST = ".robocal-stages.json"
+_CHUNK = 1 << 20
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's contents (streamed; videos are not read into memory)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class StageRecord:
+    """What happened to one stage in a run: ``ran`` or ``cached``, and its wall time (s)."""
+
+    key: str
+    status: str
+    seconds: float
+    outputs: tuple[str, ...]
+
+
+@dataclass
+class StageCache:
+    """The stage manifest of one output folder."""
+
+    folder: Path
+    records: list[StageRecord] = field(default_factory=list)
+    _digests: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.folder = Path(self.folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self._manifest: dict[str, Any] = json.loads((self.folder / MANIFEST).read_text())
+        except (OSError, ValueError):
+            self._manifest = {}
+
+    def _digest(self, path: Path) -> str:
+        key = f"{path}:{path.stat().st_size}:{path.stat().st_mtime_ns}"
+        if key not in self._digests:
+            self._digests[key] = file_digest(path)
+        return self._digests[key]
+
+    def fingerprint(
+        self, inputs: Iterable[Path], settings: Any, depends: Sequence[str] = ()
+    ) -> str:
+        """The fingerprint of a stage from its input files, settings and upstream stages."""
+        h = hashlib.sha256()
+        h.update(__version__.encode())
+        for p in inputs:
+            h.update(self._digest(Path(p)).encode())
+        h.update(json.dumps(settings, sort_keys=True, default=str).encode())
+        for key in depends:
+            h.update(str(self._manifest.get(key, {}).get("fingerprint", "")).encode())
+        return h.hexdigest()
+
+    def run(
+        self,
+        key: str,
+        fingerprint: str,
+        outputs: Sequence[Path],
+        work: Callable[[], object],
+    ) -> bool:
+        """Run ``work`` unless the stage is up to date. Returns whether it ran."""
+        entry = self._manifest.get(key)
+        start = time.perf_counter()
+        fresh = (
+            entry is not None
+            and entry.get("fingerprint") == fingerprint
+            and all(Path(o).is_file() for o in outputs)
+        )
+        if not fresh:
+            work()
+            self._manifest[key] = {
+                "fingerprint": fingerprint,
+                "outputs": [str(o) for o in outputs],
+                "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            }
+            atomic_write_text(self.folder / MANIFEST, json.dumps(self._manifest, indent=2))
+        self.records.append(
+            StageRecord(
+                key,
+                "cached" if fresh else "ran",
+                time.perf_counter() - start,
+                tuple(str(o) for o in outputs),
+            )
+        )
+        return not fresh

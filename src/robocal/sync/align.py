@@ -1,0 +1,426 @@
+"""``synchronise``: align a joint log and a video's plane track in time → observations.
+
+Time model: ``t_log = rate · t_video + offset`` (rate 1 unless estimated). Coarse: the
+masked cross-correlation of the two speed profiles gives offset candidates; refinement:
+sub-frame least squares on the positions (:mod:`robocal.sync.refine`). When several
+separated correlation peaks come within ``ambiguity`` of the best, each is refined and the
+position fit must single one out clearly — otherwise the alignment is refused as ambiguous.
+Frames mapped outside the log are dropped and counted, never extrapolated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robocal.errors import InputError, SyncError
+from robocal.io import JointTable
+from robocal.model.chain import SerialChain
+from robocal.model.kinematics import tcp_position
+from robocal.observations import Observations
+from robocal.sync.dwells import average_dwells, log_dwells, match_dwells, video_dwells
+from robocal.sync.joints import JointLog, interpolate_joints, joint_log
+from robocal.sync.profiles import (
+    SpeedProfile,
+    log_speed_profile,
+    masked_correlation,
+    peak_candidates,
+    video_speed_profile,
+)
+from robocal.sync.refine import MIN_FIT_FRAMES, TimeFit, fit_time_map
+from robocal.sync.samples import PlaneSamples
+
+__all__ = ["SyncMode", "SyncResult", "synchronise"]
+
+SyncMode = Literal["auto", "continuous", "stop-and-go"]
+_MODES = ("auto", "continuous", "stop-and-go")
+_LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+#: a distinct candidate must fit this many times worse (RMS) than the best to be ruled out
+_CLEARLY_WORSE = 2.0
+_RMS_FLOOR = 1e-3  # mm: noise-free data still count as ambiguous
+#: a log with at least this many dwells is stop-and-go in ``mode="auto"``
+_MIN_AUTO_DWELLS = 3
+_MIN_DWELL_FRAMES = 3
+
+
+@dataclass(frozen=True, eq=False)
+class SyncResult:
+    """A time alignment and the observations it yields.
+
+    Attributes
+    ----------
+    offset : float
+        ``t_log − rate · t_video`` — s.
+    rate : float
+        Log seconds per video second (1 unless estimated).
+    offset_std, rate_std : float
+        Standard deviations from the least-squares Jacobian (``rate_std`` 0 when fixed).
+    translation : ndarray of shape (n_axes,)
+        Measured minus nominal position on the measured axes — mm (the fit's nuisance).
+    residual_rms : float
+        RMS of the residual coordinates after the fit — mm (of the dwell means in
+        stop-and-go mode).
+    mode : {"continuous", "stop-and-go"}
+        The mode used.
+    axes : tuple of str
+        Measured axes.
+    correlation : float
+        Speed-profile correlation at the chosen offset's peak.
+    n_frames : int
+        Rows of the plane track.
+    n_used : int
+        Frames in the observations (continuous) or averaged into dwells (stop-and-go).
+    n_excluded : int
+        Frames left out by their status (``uncertain`` without ``include_uncertain``, ``lost``).
+    n_outside : int
+        Frames mapped outside the joint log (dropped, never extrapolated).
+    n_transition : int
+        Stop-and-go: usable frames inside the log but in no dwell (0 when continuous).
+    n_dwells : int
+        Observations from dwells (0 when continuous).
+    n_dwells_unmatched : int
+        Log dwells within the video's time span with no video dwell (or too few frames).
+    dwell_frames : ndarray of shape (n_dwells,) of int
+        Frames averaged into each dwell observation (empty when continuous).
+    observations : Observations
+        q at the frame (or dwell) times, the measured axes (NaN for the others), sigma when
+        known, t = video time.
+    """
+
+    offset: float
+    rate: float
+    offset_std: float
+    rate_std: float
+    translation: NDArray[np.float64]
+    residual_rms: float
+    mode: str
+    axes: tuple[str, ...]
+    correlation: float
+    n_frames: int
+    n_used: int
+    n_excluded: int
+    n_outside: int
+    n_transition: int
+    n_dwells: int
+    n_dwells_unmatched: int
+    dwell_frames: NDArray[np.int64]
+    observations: Observations
+
+    @property
+    def n_dropped(self) -> int:
+        """Frames not used, for any reason."""
+        return self.n_frames - self.n_used
+
+
+def synchronise(
+    chain: SerialChain,
+    joints: JointTable,
+    samples: PlaneSamples,
+    *,
+    estimate_rate: bool = False,
+    max_offset: float | None = None,
+    offset_guess: float = 0.0,
+    mode: SyncMode = "auto",
+    include_uncertain: bool = False,
+    loss: str = "linear",
+    f_scale: float = 1.0,
+    min_overlap: float = 0.5,
+    ambiguity: float = 0.05,
+    smooth: float = 0.1,
+    max_residual: float = 5.0,
+    dwell_speed: float | None = None,
+    min_dwell: float = 0.3,
+    dwell_margin: float = 0.1,
+    joint_rest_speed: float = np.radians(0.5),
+    source: str = "joint log",
+) -> SyncResult:
+    """Align a joint log and a plane track in time and pair them into observations.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot (its forward kinematics predicts the track).
+    joints : JointTable
+        Joint log: ``t`` (s) and q (radians), from the controller or the planned trajectory.
+    samples : PlaneSamples
+        The video's plane track (video clock).
+    estimate_rate : bool
+        Also fit the clock rate (otherwise 1).
+    max_offset : float, optional
+        Search only ``|offset − offset_guess| ≤ max_offset`` — s.
+    offset_guess : float
+        Centre of the ``max_offset`` window — s.
+    mode : {"auto", "continuous", "stop-and-go"}
+        ``auto``: stop-and-go when the log has at least three dwells.
+    include_uncertain : bool
+        Use frames with status ``uncertain`` too.
+    loss, f_scale
+        Loss of the position fit (:func:`scipy.optimize.least_squares`); ``f_scale`` in units
+        of the per-frame sigma (mm without sigma).
+    min_overlap : float
+        The spans must overlap by at least this fraction of the shorter one.
+    ambiguity : float
+        Correlation peaks within this relative margin of the best are candidates.
+    smooth : float
+        Smoothing of the speed profiles (Gaussian standard deviation) — s.
+    max_residual : float
+        Refuse an alignment whose residual RMS exceeds this — mm.
+    dwell_speed : float, optional
+        Video rest threshold — mm/s; default 10 % of the 95th-percentile speed.
+    min_dwell : float
+        Shortest dwell — s.
+    dwell_margin : float
+        Frames this close (s) to a dwell's ends are not averaged (settling, timing error).
+    joint_rest_speed : float
+        Log rest threshold on the fastest joint — rad/s.
+    source : str
+        Name of the joint log, for messages.
+
+    Returns
+    -------
+    SyncResult
+
+    Raises
+    ------
+    InputError
+        A log without times or with times that do not increase; a bad option.
+    SyncError
+        No motion, spans that cannot overlap, an ambiguous offset, a residual above
+        ``max_residual``, or (stop-and-go) no dwells to match.
+    ConvergenceError
+        When the position fit fails.
+    """
+    _check_options(mode, loss, max_offset=max_offset, f_scale=f_scale, min_overlap=min_overlap,
+                   ambiguity=ambiguity, smooth=smooth, max_residual=max_residual,
+                   dwell_speed=dwell_speed, min_dwell=min_dwell, dwell_margin=dwell_margin,
+                   joint_rest_speed=joint_rest_speed)  # fmt: skip
+    log = joint_log(joints, chain.n_joints, source)
+    use = samples.usable(include_uncertain)
+    n_excluded = int(samples.n_frames - use.sum())
+    if use.sum() < MIN_FIT_FRAMES:
+        raise SyncError(f"only {int(use.sum())} usable frames in {samples.source} (need "
+                        f"{MIN_FIT_FRAMES}); statuses other than ok/manual are left out unless "
+                        "uncertain frames are included")  # fmt: skip
+    t = samples.t[use]
+    coords = samples.coords[use]
+    sigma = None if samples.sigma is None else samples.sigma[use]
+    cols = samples.axis_index
+    frame_dt = float(np.median(np.diff(t)))
+
+    fit, r_best, video = _align(
+        chain, log, t, coords, cols, sigma, frame_dt=frame_dt, estimate_rate=estimate_rate,
+        max_offset=max_offset, offset_guess=offset_guess, loss=loss, f_scale=f_scale,
+        min_overlap=min_overlap, ambiguity=ambiguity, smooth=smooth,
+    )  # fmt: skip
+    if fit.rms > max_residual:
+        raise SyncError(
+            f"residual RMS {fit.rms:.2f} mm after the best time alignment (offset "
+            f"{fit.offset:.3f} s) exceeds {max_residual:g} mm: the video does not show this "
+            "joint log, or the plane calibration (scale, axes, plane) is wrong; check both, or "
+            "raise the limit (--max-residual) if the robot model is known to be far off"
+        )
+    tau = fit.rate * t + fit.offset
+    inside = log.covers(tau)
+    n_outside = int((~inside).sum())
+    l_iv, l_q = log_dwells(log, joint_rest_speed, min_dwell)
+    resolved = mode
+    if mode == "auto":
+        resolved = "stop-and-go" if len(l_iv) >= _MIN_AUTO_DWELLS else "continuous"
+    common = dict(offset=fit.offset, rate=fit.rate, offset_std=fit.offset_std,
+                  rate_std=fit.rate_std, axes=samples.axes, correlation=r_best,
+                  n_frames=samples.n_frames, n_excluded=n_excluded,
+                  n_outside=n_outside)  # fmt: skip
+    if resolved == "continuous":
+        q, _ = interpolate_joints(log, tau[inside])
+        obs = _observations(q, coords[inside], cols, None if sigma is None else sigma[inside],
+                            t[inside], samples.source)  # fmt: skip
+        return SyncResult(translation=fit.translation, residual_rms=fit.rms, mode=resolved,
+                          n_used=int(inside.sum()), n_transition=0, n_dwells=0,
+                          n_dwells_unmatched=0, dwell_frames=np.empty(0, np.int64),
+                          observations=obs, **common)  # fmt: skip
+
+    return _stop_and_go(
+        chain, fit, video, t, coords, cols, sigma, inside, l_iv, l_q,
+        dwell_speed=dwell_speed, min_dwell=min_dwell, dwell_margin=dwell_margin, smooth=smooth,
+        joint_rest_speed=joint_rest_speed, source=samples.source, common=common,
+    )  # fmt: skip
+
+
+def _stop_and_go(
+    chain: SerialChain,
+    fit: TimeFit,
+    video: SpeedProfile,
+    t: NDArray,
+    coords: NDArray,
+    cols: tuple[int, ...],
+    sigma: NDArray | None,
+    inside: NDArray[np.bool_],
+    l_iv: NDArray,
+    l_q: NDArray,
+    *,
+    dwell_speed: float | None,
+    min_dwell: float,
+    dwell_margin: float,
+    smooth: float,
+    joint_rest_speed: float,
+    source: str,
+    common: dict[str, Any],
+) -> SyncResult:
+    """One observation per log dwell that a video dwell confirms (transits left out)."""
+    if len(l_iv) == 0:
+        raise SyncError(
+            f"stop-and-go mode, but the joint log has no dwell (all joints slower than "
+            f"{np.degrees(joint_rest_speed):g} deg/s for ≥ {min_dwell:g} s); use mode continuous"
+        )
+    speed = video.at(t)
+    threshold = dwell_speed
+    if threshold is None:
+        threshold = 0.1 * float(np.percentile(speed[np.isfinite(speed)], 95))
+    # the speed smoothing pulls a rest's ends in by up to ~1.6 smooth: grow them back
+    v_iv = video_dwells(t, speed, threshold, min_dwell, grow=1.5 * smooth)
+    li, vi = match_dwells(l_iv, v_iv, fit.offset, fit.rate)
+    # the log's stop under the time map, confirmed by the video's rest, less the settling margin
+    mapped = (l_iv[li] - fit.offset) / fit.rate
+    start = np.maximum(mapped[:, 0], v_iv[vi, 0]) + dwell_margin
+    end = np.minimum(mapped[:, 1], v_iv[vi, 1]) - dwell_margin
+    avg = average_dwells(t, coords, sigma, np.column_stack([start, end]))
+    keep = avg.n_frames >= _MIN_DWELL_FRAMES
+    v_span = ((l_iv - fit.offset) / fit.rate >= t[0]) & ((l_iv - fit.offset) / fit.rate <= t[-1])
+    n_expected = int(np.all(v_span, axis=1).sum())
+    if not np.any(keep):
+        raise SyncError(
+            f"stop-and-go mode, but none of the {len(l_iv)} log dwells matches a video dwell "
+            f"with ≥ {_MIN_DWELL_FRAMES} frames (video rest threshold {threshold:.3g} mm/s, "
+            f"{len(v_iv)} video dwells found); check dwell_speed / min_dwell, or use mode "
+            "continuous"
+        )
+    q = l_q[li[keep]]
+    pos = avg.position[keep]
+    diff = pos - tcp_position(chain, q)[:, list(cols)]
+    translation = diff.mean(axis=0)
+    sig = None if avg.sigma is None else avg.sigma[keep]
+    obs = _observations(q, pos, cols, sig, avg.t[keep], source)
+    in_dwell = np.isin(avg.members, np.flatnonzero(keep))
+    return SyncResult(
+        translation=translation,
+        residual_rms=float(np.sqrt(np.mean((diff - translation) ** 2))),
+        mode="stop-and-go",
+        n_used=int(in_dwell.sum()),
+        n_transition=int((inside & ~in_dwell).sum()),
+        n_dwells=int(keep.sum()),
+        n_dwells_unmatched=max(n_expected - int(keep.sum()), 0),
+        dwell_frames=avg.n_frames[keep],
+        observations=obs,
+        **common,
+    )
+
+
+def _check_options(mode: str, loss: str, **values: float | None) -> None:
+    """Refuse bad options with their name, the expected range and the given value."""
+    if mode not in _MODES:
+        raise InputError(f"unknown mode {mode!r}: expected one of {', '.join(_MODES)}",
+                         source="mode")  # fmt: skip
+    if loss not in _LOSSES:
+        raise InputError(f"unknown loss {loss!r}: expected one of {', '.join(_LOSSES)}",
+                         source="loss")  # fmt: skip
+    ranges = {"min_overlap": (0.0, 1.0), "ambiguity": (0.0, 1.0)}
+    for name, value in values.items():
+        if value is None:
+            continue
+        lo, hi = ranges.get(name, (0.0, np.inf))
+        if not (np.isfinite(value) and lo < value <= hi) and not (
+            name in ("dwell_margin", "ambiguity") and value == 0
+        ):
+            expect = f"in ({lo:g}, {hi:g}]" if name in ranges else "a positive number"
+            raise InputError(f"expected {expect}, got {value}", source=name)
+
+
+def _observations(q: NDArray, coords: NDArray, cols: tuple[int, ...],
+                  sigma: NDArray | None, t: NDArray, source: str) -> Observations:  # fmt: skip
+    if len(q) == 0:
+        raise SyncError(f"no frame of {source} falls inside the joint log after alignment")
+    position = np.full((len(q), 3), np.nan)
+    position[:, list(cols)] = coords
+    return Observations(q=q, position=position, sigma=sigma, t=t, source=source)
+
+
+def _align(
+    chain: SerialChain,
+    log: JointLog,
+    t: NDArray,
+    coords: NDArray,
+    cols: tuple[int, ...],
+    sigma: NDArray | None,
+    *,
+    frame_dt: float,
+    estimate_rate: bool,
+    max_offset: float | None,
+    offset_guess: float,
+    loss: str,
+    f_scale: float,
+    min_overlap: float,
+    ambiguity: float,
+    smooth: float,
+) -> tuple[TimeFit, float, SpeedProfile]:
+    """Coarse correlation, candidate refinement and the ambiguity decision."""
+    step = frame_dt / 2
+    video = video_speed_profile(t, coords, step, smooth, max_gap=4 * frame_dt)
+    logp = log_speed_profile(chain, log, cols, step, smooth)
+    for name, prof in (("video track", video), ("joint log", logp)):
+        sp = prof.speed[prof.valid]
+        if sp.size < 3 or np.std(sp) <= 1e-6 * max(float(np.max(sp)), 1e-9) + 1e-9:
+            raise SyncError(
+                f"the {name} shows no change of speed in the measured axes "
+                f"({', '.join('xyz'[c] for c in cols)}): nothing to align in time"
+            )
+    offsets, r, overlap = masked_correlation(video, logp)
+    need = min_overlap * min(int(video.valid.sum()), int(logp.valid.sum()))
+    allowed = overlap >= need
+    window = ""
+    if max_offset is not None:
+        allowed &= np.abs(offsets - offset_guess) <= max_offset
+        window = f" within |offset − {offset_guess:g} s| ≤ {max_offset:g} s"
+    if not np.any(allowed & np.isfinite(r)):
+        raise SyncError(
+            f"the video track ({t[0]:.3f} … {t[-1]:.3f} s) and the joint log "
+            f"({log.t[0]:.3f} … {log.t[-1]:.3f} s) cannot overlap by {100 * min_overlap:g} % "
+            f"of the shorter one{window}; check that they record the same motion, or widen "
+            "max_offset"
+        )
+    separation = max(4 * smooth, 10 * frame_dt)
+    cand, r_cand = peak_candidates(offsets, r, allowed, separation=separation,
+                                   ambiguity=ambiguity)  # fmt: skip
+    margin = min(0.5, 0.05 * (log.t[-1] - log.t[0]))
+    fits: list[tuple[TimeFit, float]] = []
+    for off, rc in zip(cand, r_cand, strict=True):
+        try:
+            fit = fit_time_map(chain, log, t, coords, cols, sigma, offset=float(off),
+                               estimate_rate=estimate_rate, loss=loss, f_scale=f_scale,
+                               margin=margin)  # fmt: skip
+        except SyncError:
+            if len(cand) == 1:
+                raise
+            continue
+        fits.append((fit, float(rc)))
+    if not fits:
+        raise SyncError("no correlation peak leads to a position fit with enough frames "
+                        "inside the joint log")  # fmt: skip
+    fits.sort(key=lambda f: f[0].rms)
+    best, r_best = fits[0]
+    rivals = [(f, rc) for f, rc in fits[1:]
+              if abs(f.offset - best.offset) > 2 * frame_dt
+              and f.rms < _CLEARLY_WORSE * best.rms + _RMS_FLOOR]  # fmt: skip
+    if rivals:
+        other, r_other = rivals[0]
+        raise SyncError(
+            f"ambiguous time offset: the speed profiles correlate almost equally at offsets "
+            f"{best.offset:.3f} s and {other.offset:.3f} s (r = {r_best:.3f} and {r_other:.3f}) "
+            f"and the position fit cannot tell them apart (residual RMS {best.rms:.3f} and "
+            f"{other.rms:.3f} mm) — the trajectory repeats itself; give max_offset "
+            "(--max-offset, with --offset-guess) to restrict the search, or record a "
+            "non-periodic trajectory"
+        )
+    return best, r_best, video

@@ -1,0 +1,220 @@
+"""Sub-frame refinement of the time map ``t_log = rate · t_video + offset``.
+
+Nonlinear least squares on the offset (and the rate) plus an in-plane translation nuisance —
+the nominal robot differs from the true one by its calibration errors, mostly a constant
+shift — minimising ``measured − FK(q(t_log)) − translation`` on the measured axes, with the
+analytic Jacobian ``∂p/∂t_log = J(q) · q̇``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from robocal.errors import ConvergenceError, SyncError
+from robocal.model.chain import SerialChain
+from robocal.model.ik import joint_jacobian
+from robocal.model.kinematics import tcp_position
+from robocal.sync.joints import JointLog, interpolate_joints
+
+__all__ = ["MIN_FIT_FRAMES", "TimeFit", "fit_time_map"]
+
+MIN_FIT_FRAMES = 10
+_MAX_PASSES = 4
+
+
+@dataclass(frozen=True, eq=False)
+class TimeFit:
+    """A fitted time map.
+
+    Attributes
+    ----------
+    offset : float
+        ``t_log − rate · t_video`` — s.
+    rate : float
+        Log seconds per video second.
+    offset_std, rate_std : float
+        Standard deviations from the least-squares Jacobian, scaled by the residual
+        variance (``rate_std`` is 0 when the rate was held at its start value).
+    translation : ndarray of shape (n_axes,)
+        Measured minus nominal position on the measured axes — mm.
+    rms : float
+        Root mean square of the residual coordinates — mm.
+    frames : ndarray of int
+        Indices (into the arrays given) of the frames used in the fit.
+    n_evaluations : int
+    """
+
+    offset: float
+    rate: float
+    offset_std: float
+    rate_std: float
+    translation: NDArray[np.float64]
+    rms: float
+    frames: NDArray[np.int64]
+    n_evaluations: int
+
+
+def fit_time_map(
+    chain: SerialChain,
+    log: JointLog,
+    t: NDArray[np.float64],
+    coords: NDArray[np.float64],
+    axis_index: tuple[int, ...],
+    sigma: NDArray[np.float64] | None,
+    *,
+    offset: float,
+    rate: float = 1.0,
+    estimate_rate: bool = False,
+    loss: str = "linear",
+    f_scale: float = 1.0,
+    margin: float = 0.0,
+) -> TimeFit:
+    """Refine the time map from a start value.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot.
+    log : JointLog
+    t : ndarray of shape (n_frames,)
+        Video times — s.
+    coords : ndarray of shape (n_frames, n_axes)
+        Measured coordinates — mm.
+    axis_index : tuple of int
+        The measured axes (0 = x, 1 = y, 2 = z), one per column of ``coords``.
+    sigma : ndarray of shape (n_frames,) or None
+        Per-frame standard deviation — mm (weights); None: equal weights.
+    offset, rate : float
+        Start values (s, s/s).
+    estimate_rate : bool
+        Fit the rate too (otherwise it stays at ``rate``).
+    loss : str
+        :func:`scipy.optimize.least_squares` loss (``linear``, ``huber``, ``soft_l1``, ...).
+    f_scale : float
+        Inlier scale of a robust loss — in units of ``sigma`` (mm without sigma).
+    margin : float
+        Frames mapped closer than this (s) to either end of the log are left out of the fit,
+        so that the frame set stays inside the log while the offset moves.
+
+    Returns
+    -------
+    TimeFit
+
+    Raises
+    ------
+    SyncError
+        Too few frames inside the log, or a track that does not constrain the offset.
+    ConvergenceError
+        When the least-squares solver fails.
+    """
+    cols = tuple(axis_index)
+    w = 1.0 / (np.ones(t.size) if sigma is None else sigma)
+    lo, hi = log.span[0] + margin, log.span[1] - margin
+    selected = np.empty(0, dtype=np.int64)
+    prob: _Problem | None = None
+    res = None
+    for _ in range(_MAX_PASSES):
+        tau = rate * t + offset
+        now = np.flatnonzero((tau >= lo) & (tau <= hi))
+        if res is not None and np.array_equal(now, selected):
+            break
+        if now.size < MIN_FIT_FRAMES:
+            raise SyncError(
+                f"only {now.size} video frames fall inside the joint log at offset "
+                f"{offset:.3f} s (need {MIN_FIT_FRAMES}): the video and the log hardly overlap"
+            )
+        selected = now
+        tv = t[selected]
+        prob = _Problem(chain, log, cols, tv, coords[selected], w[selected], float(tv.mean()),
+                        None if estimate_rate else rate)  # fmt: skip
+        q0, _ = interpolate_joints(log, np.clip(rate * tv + offset, *log.span))
+        shift0 = np.mean(prob.meas - tcp_position(chain, q0)[:, list(cols)], axis=0)
+        x0 = np.concatenate([[rate * prob.t_ref + offset], [rate] if estimate_rate else [], shift0])
+        res = least_squares(_residual, x0, jac=_jacobian, method="trf", loss=loss,
+                            f_scale=f_scale, x_scale="jac", args=(prob,))  # fmt: skip
+        if res.status < 1:
+            raise ConvergenceError(
+                f"the time-offset fit did not converge after {res.nfev} evaluations: {res.message}"
+            )
+        rate = float(res.x[1]) if estimate_rate else rate
+        offset = float(res.x[0] - rate * prob.t_ref)
+    else:
+        raise ConvergenceError(
+            f"the set of frames inside the joint log kept changing after {_MAX_PASSES} fits "
+            f"(offset now {offset:.4f} s)"
+        )
+    # covariance from the SVD of the Jacobian (no normal equations), scaled by the residual
+    m, p = res.jac.shape
+    _, sv, vt = np.linalg.svd(res.jac, full_matrices=False)
+    if sv[-1] <= 1e-10 * sv[0]:
+        raise SyncError(
+            "the video track does not constrain the time offset: the robot hardly moves in the "
+            "measured plane while the video and the log overlap"
+        )
+    cov = (vt.T / sv**2) @ vt * (2.0 * res.cost / max(m - p, 1))
+    t_ref = prob.t_ref
+    if estimate_rate:
+        var_off = cov[0, 0] + t_ref**2 * cov[1, 1] - 2 * t_ref * cov[0, 1]
+        rate_std = float(np.sqrt(cov[1, 1]))
+    else:
+        var_off, rate_std = cov[0, 0], 0.0
+    n_time = prob.n_time
+    raw = _residual(res.x, prob).reshape(-1, len(cols)) / prob.w[:, None]
+    return TimeFit(
+        offset=offset,
+        rate=float(rate),
+        offset_std=float(np.sqrt(max(var_off, 0.0))),
+        rate_std=rate_std,
+        translation=np.array(res.x[n_time:], dtype=float),
+        rms=float(np.sqrt(np.mean(raw**2))),
+        frames=selected,
+        n_evaluations=int(res.nfev),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """One least-squares problem: fixed frames, parameters ``[b, (rate), shift...]``.
+
+    ``t_log = rate · (t_video − t_ref) + b``: centring on ``t_ref`` decorrelates b and rate.
+    """
+
+    chain: SerialChain
+    log: JointLog
+    cols: tuple[int, ...]
+    tv: NDArray[np.float64]
+    meas: NDArray[np.float64]
+    w: NDArray[np.float64]
+    t_ref: float
+    rate_fixed: float | None
+
+    @property
+    def n_time(self) -> int:
+        return 1 if self.rate_fixed is not None else 2
+
+    def joints(self, x: NDArray) -> tuple[NDArray, NDArray]:
+        rate = self.rate_fixed if self.rate_fixed is not None else x[1]
+        return interpolate_joints(self.log, np.clip(rate * (self.tv - self.t_ref) + x[0],
+                                                    *self.log.span))  # fmt: skip
+
+
+def _residual(x: NDArray, prob: _Problem) -> NDArray:
+    q, _ = prob.joints(x)
+    p = tcp_position(prob.chain, q)[:, list(prob.cols)]
+    return ((prob.meas - p - x[prob.n_time :]) * prob.w[:, None]).ravel()
+
+
+def _jacobian(x: NDArray, prob: _Problem) -> NDArray:
+    q, qdot = prob.joints(x)
+    cols, k, n_time = list(prob.cols), len(prob.cols), prob.n_time
+    vel = np.einsum("nij,nj->ni", joint_jacobian(prob.chain, q)[:, :3, :], qdot)[:, cols]
+    out = np.empty((prob.tv.size, k, n_time + k))
+    out[:, :, 0] = -vel * prob.w[:, None]
+    if n_time == 2:
+        out[:, :, 1] = -vel * ((prob.tv - prob.t_ref) * prob.w)[:, None]
+    out[:, :, n_time:] = -np.eye(k)[None] * prob.w[:, None, None]
+    return out.reshape(prob.tv.size * k, n_time + k)

@@ -1,0 +1,124 @@
+"""`robocal demo --quick`: the paper's experiment from rendered video, checked against the truth."""
+
+from __future__ import annotations
+
+import base64
+import re
+
+import numpy as np
+import pytest
+
+from robocal.demo.paper import PAPER_TABLES
+from robocal.measure.render import read_scene
+
+
+def _scenario(data: dict, name: str) -> dict:
+    return next(s for s in data["scenarios"] if s["name"] == name)
+
+
+def _max_length_error(sc: dict) -> float:
+    return max(
+        abs(p["value"] - p["true"]) for p in sc["parameters"] if not p["name"].startswith("theta")
+    )
+
+
+def test_results_follow_the_interface(quick_demo) -> None:
+    _, data = quick_demo
+    names = [s["name"] for s in data["scenarios"]]
+    assert names[:4] == ["xz-manual", "xz-automatic", "xz+yz-automatic", "clearances-automatic"]
+    for sc in data["scenarios"]:
+        assert sc["measurement"] in ("automatic", "manual")
+        assert set(sc["planes"]) <= {"xz", "yz"}
+        for p in sc["parameters"]:
+            assert {"name", "nominal", "true", "value", "std"} <= set(p)
+        for model in ("nominal", "calibrated"):
+            assert {"rms", "mean_abs", "max_abs", "mean_3d", "max_3d",
+                    "relative_error_percent"} <= set(sc["validation"][model])  # fmt: skip
+
+
+def test_clearance_lengths_within_50_micrometres(quick_demo) -> None:
+    """Issue acceptance: with automatic tracking every length within 0.05 mm of the truth
+    (the paper's Table 4 is off by up to 0.12 mm)."""
+    _, data = quick_demo
+    sc = _scenario(data, "clearances-homography")
+    errors = {p["name"]: p["value"] - p["true"] for p in sc["parameters"]}
+    assert set(errors) == {"d1", "a2", "a3", "d4", "d6"}
+    assert max(abs(e) for e in errors.values()) < 0.05, errors
+    paper = PAPER_TABLES["table4"]["automatic"]
+    truth = [p["true"] for p in sc["parameters"]]
+    assert max(abs(a - b) for a, b in zip(paper, truth, strict=True)) > 0.1  # paper's own error
+    # calibration brings the validation error down to the measurement noise (0.05 mm per axis)
+    val = sc["validation"]
+    assert val["nominal"]["rms"] > 0.3
+    assert val["calibrated"]["rms"] < 0.08
+
+
+def test_homography_removes_the_tilt_error(quick_demo) -> None:
+    """The camera is tilted by 0.5°/0.3°: stick + axes (the paper's method) keeps a
+    perspective error of several tenths of a mm, the homography does not."""
+    _, data = quick_demo
+    stick = _max_length_error(_scenario(data, "clearances-automatic"))
+    homography = _max_length_error(_scenario(data, "clearances-homography"))
+    assert stick > 0.15
+    assert homography < stick / 4
+
+
+def test_manual_clicks_are_worse_than_the_autotracker(quick_demo) -> None:
+    _, data = quick_demo
+    manual, auto = _scenario(data, "xz-manual"), _scenario(data, "xz-automatic")
+    assert manual["rms_residual"] > 5 * auto["rms_residual"]
+    assert np.mean([p["std"] for p in manual["parameters"]]) > 10 * np.mean(
+        [p["std"] for p in auto["parameters"]]
+    )
+
+
+def test_sync_finds_the_clock_offset_within_a_frame(quick_demo) -> None:
+    out, data = quick_demo
+    for sc in data["scenarios"]:
+        robot = "clearances" if sc["name"].startswith("clearances") else "nominal"
+        for plane, s in sc["sync"].items():
+            scene = read_scene(out / "inputs" / f"{robot}-{plane}-scene.yaml")
+            true_offset = scene.settings["time_offset"]
+            assert abs(s["offset_s"] - true_offset) < 1 / scene.settings["fps"] / 10
+
+
+def test_tracking_is_sub_pixel(quick_demo) -> None:
+    _, data = quick_demo
+    for key, v in data["videos"].items():
+        assert v["tracking_rms_px"] < 0.05, key
+
+
+def test_full_parameter_scenario_reports_fixed_or_identified(quick_demo) -> None:
+    _, data = quick_demo
+    sc = _scenario(data, "clearances-full")
+    names = {p["name"] for p in sc["parameters"]} | {f["name"] for f in sc["fixed"]}
+    assert {"d1", "a2", "a3", "d4", "d6"} <= names
+    assert any(n.startswith("theta") for n in names)
+    # more parameters, larger std: the lengths stay within 4 std (+ the measurement's own
+    # ~0.03 mm systematic floor: reference-point and marker-centre errors of ~0.02 px)
+    for p in sc["parameters"]:
+        assert abs(p["value"] - p["true"]) < 0.03 + 4 * p["std"], p["name"]
+
+
+def test_report_is_self_contained(quick_demo) -> None:
+    out, _ = quick_demo
+    page = (out / "report.html").read_text()
+    assert page.startswith("<!doctype html>")
+    assert not re.search(r"(src|href)=['\"]https?:", page)
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert len(images) >= 6
+    assert all(base64.b64decode(i).startswith(b"\x89PNG") for i in images)
+    assert "Table 4" in page
+    md = (out / "report.md").read_text()
+    assert "| scenario |" in md
+    for name in re.findall(r"\]\(figures/([^)]+)\)", md):
+        assert (out / "figures" / name).is_file()
+
+
+@pytest.mark.parametrize("name", ["xz-automatic", "clearances-homography"])
+def test_each_scenario_is_a_project_that_was_run(quick_demo, name: str) -> None:
+    out, _ = quick_demo
+    assert (out / "projects" / f"{name}.yaml").is_file()
+    run = out / "runs" / name
+    for f in ("result.json", "robot-calibrated.yaml", "validation.json"):
+        assert (run / f).is_file()

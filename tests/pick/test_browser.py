@@ -1,0 +1,242 @@
+"""End to end in headless Chromium: a rendered video, clicked set-up and marker, autotracker, save.
+
+The page is driven like a user would: keys choose tools, the wheel zooms at the cursor, clicks
+pick, inputs take the typed values. Pixel targets come from the renderer's ground truth (SCENE
+stick ends and reference crosses, TRUTH marker positions); the saved files must reproduce that
+truth within the click precision, and ``robocal measure`` must work on them.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robocal.measure.plane import PlaneCalibration, read_plane_csv
+from robocal.measure.render import RenderConfig, RenderResult, point_motion, render_video
+from robocal.measure.tracks import read_track_csv
+from robocal.pick.server import PickServer
+from tests.conftest import REPO, run_cli
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+if not Path(CHROMIUM).is_file():
+    pytest.skip(f"Chromium not installed (looked for 'chromium' on PATH and {CHROMIUM}); "
+                "the browser tests need Debian's chromium", allow_module_level=True)  # fmt: skip
+sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+
+ARTIFACTS = REPO / "tests" / "artifacts"
+N_FRAMES = 40
+N_CLICKED = 5  # marker clicked by hand on frames 0..4, autotracker from frame 5
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory: pytest.TempPathFactory) -> RenderResult:
+    """640×360, 40 frames at 30 fps: the marker on a circle in the xz plane, camera 420 mm away,
+    hidden by an occluder from 0.6 to 0.7 s (frames 18–21)."""
+    folder = tmp_path_factory.mktemp("pick-render")
+    t = np.arange(N_FRAMES) / 30.0
+    angle = 2 * np.pi * t / t[-1]
+    xyz = np.column_stack([400 + 60 * np.cos(angle), np.zeros_like(t), 500 + 40 * np.sin(angle)])
+    config = RenderConfig(width=640, height=360, fps=30, distance=420, exposure=0.0, noise=1.0,
+                          occlusions=((0.6, 0.7),), seed=7)  # fmt: skip
+    return render_video(folder / "clip.mp4", point_motion(t, xyz), plane="xz", config=config,
+                        truth_path=folder / "TRUTH.csv",
+                        scene_path=folder / "SCENE.yaml")  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def video(rendered: RenderResult, tmp_path: Path) -> Path:
+    folder = tmp_path / "work"
+    folder.mkdir()
+    return Path(shutil.copy(rendered.video, folder / "clip.mp4"))
+
+
+def open_page(browser: object, server: PickServer) -> tuple[object, list[str]]:
+    page = browser.new_page(viewport={"width": 1280, "height": 760})  # type: ignore[attr-defined]
+    problems: list[str] = []
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.goto(server.url)
+    page.evaluate("window.robocalPick.ready")
+    page.wait_for_function("() => window.robocalPick.shownFrame() === 0")
+    return page, problems
+
+
+def click_image(page: object, uv: np.ndarray) -> None:
+    """Zoom in at ``uv`` (px) with the wheel, click it, zoom back out."""
+    where = "([u, v]) => window.robocalPick.imageToClient(u, v)"
+    x, y = page.evaluate(where, [float(uv[0]), float(uv[1])])  # type: ignore[attr-defined]
+    scale = page.evaluate("window.robocalPick.view().scale")  # type: ignore[attr-defined]
+    page.mouse.move(x, y)  # type: ignore[attr-defined]
+    page.mouse.wheel(0, -900)  # type: ignore[attr-defined]
+    page.wait_for_function("s => window.robocalPick.view().scale > 3 * s", arg=scale)  # type: ignore[attr-defined]
+    x, y = page.evaluate(where, [float(uv[0]), float(uv[1])])  # type: ignore[attr-defined]
+    page.mouse.click(x, y)  # type: ignore[attr-defined]
+    page.mouse.wheel(0, 900)  # type: ignore[attr-defined]
+    page.wait_for_function("s => Math.abs(window.robocalPick.view().scale - s) < 1e-6 * s",
+                           arg=scale)  # type: ignore[attr-defined]  # fmt: skip
+
+
+def wait_message(page: object, text: str) -> str:
+    page.wait_for_function("t => document.querySelector('#message').textContent.includes(t)",
+                           arg=text)  # type: ignore[attr-defined]  # fmt: skip
+    return page.text_content("#message")  # type: ignore[attr-defined]
+
+
+def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderResult,
+                                             video: Path) -> None:  # fmt: skip
+    scene, truth = rendered.scene, rendered.truth
+    calib_path, track_path = video.with_name("clip.calib.yaml"), video.with_name("clip.track.csv")
+    with PickServer(video, close_grace=0.3).start() as server:
+        page, problems = open_page(browser, server)
+
+        # (1) the calibration stick, its length typed
+        page.keyboard.press("1")
+        for end in scene.stick_pixel:
+            click_image(page, end)
+        page.fill("#stick-length", f"{scene.stick_length:g}")
+        page.keyboard.press("Enter")
+        # (2) origin on reference cross 0, first axis through cross 1 (same z, larger x)
+        assert scene.reference_plane[1][1] == scene.reference_plane[0][1]
+        assert scene.reference_plane[1][0] > scene.reference_plane[0][0]
+        page.keyboard.press("2")
+        click_image(page, scene.reference_pixel[0])
+        click_image(page, scene.reference_pixel[1])
+        page.fill("#origin-c1", f"{scene.reference_plane[0][0]:.6f}")
+        page.fill("#origin-c2", f"{scene.reference_plane[0][1]:.6f}")
+        page.keyboard.press("Enter")
+        assert page.input_value("#second-axis") == "up"
+        status = page.text_content("#status")
+        assert re.search(r"cursor \(\d+\.\d, \d+\.\d\) px", status), status
+        assert "frame 0 / 39" in status
+
+        # (4) the marker by hand on frames 0..4 (the view advances after each click)
+        page.keyboard.press("4")
+        for i in range(N_CLICKED):
+            page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=i)
+            click_image(page, truth.uv[i])
+        # (5) the autotracker's start on frame 5, then run it from the page
+        page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=N_CLICKED)
+        page.keyboard.press("5")
+        click_image(page, truth.uv[N_CLICKED])
+        page.click("#run-track")
+        assert "tracked 35 frames" in wait_message(page, "tracked")
+        # the occluded frames are flagged: N jumps to the first, a click corrects it by hand
+        flagged = [f for f, r in page.evaluate("window.robocalPick.state().track")
+                   if r["status"] in ("uncertain", "lost")]  # fmt: skip
+        assert flagged, "the occlusion should leave uncertain or lost frames"
+        assert set(flagged) <= set(np.flatnonzero(truth.occluded)) | {22, 23}
+        page.keyboard.press("4")
+        page.keyboard.press("n")
+        page.wait_for_function("f => window.robocalPick.shownFrame() === f", arg=flagged[0])
+        page.select_option("#advance", "flagged")
+        click_image(page, truth.uv[flagged[0]])
+        corrected = flagged[0]
+        page.keyboard.press("Control+s")
+        saved = wait_message(page, "saved stick calibration")
+        assert "saved 40 track rows" in saved
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        shot = ARTIFACTS / "pick-e2e.png"
+        page.screenshot(path=str(shot))
+        print(f"screenshots: {shot} and {shot.with_name('pick-e2e-homography.png')}")
+
+        # the saved calibration reproduces the rendered plane coordinates (camera parallel to
+        # the plane: the stick method is exact up to the clicks)
+        calib = PlaneCalibration.from_yaml(calib_path)
+        assert (calib.plane, calib.method) == ("xz", "stick")
+        err_mm = np.linalg.norm(calib.to_plane(truth.uv) - truth.plane_uv, axis=1)
+        assert err_mm.max() < 0.05, err_mm.max()
+        # the track: clicked frames manual and at the clicked truth, tracked frames close
+        track = read_track_csv(track_path)
+        np.testing.assert_array_equal(track.frame, np.arange(N_FRAMES))
+        np.testing.assert_allclose(track.t, truth.t, atol=1e-6)
+        manual = np.array([s == "manual" for s in track.status])
+        np.testing.assert_array_equal(np.flatnonzero(manual), [*range(N_CLICKED), corrected])
+        err_px = np.linalg.norm(track.uv - truth.uv, axis=1)
+        assert err_px[manual].max() < 0.02, err_px[manual]
+        ok = np.array([s == "ok" for s in track.status])
+        assert ok.sum() >= 28
+        assert np.sqrt(np.mean(err_px[ok] ** 2)) < 0.1, err_px[ok]
+        # robocal measure on the two saved files
+        plane_csv = video.with_name("clip.plane.csv")
+        result = run_cli("measure", str(track_path), "--calib", str(calib_path),
+                         "--out", str(plane_csv))  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        measured = read_plane_csv(plane_csv)
+        rows = np.searchsorted(truth.frame, measured.frame)
+        assert len(rows) >= 30
+        err = np.linalg.norm(measured.coords - truth.plane_uv[rows], axis=1)
+        assert err.max() < 0.3, err.max()
+        print(f"stick calibration max error {err_mm.max():.4f} mm; clicked marker max error "
+              f"{err_px[manual].max():.4f} px; tracked RMS {np.sqrt(np.mean(err_px[ok] ** 2)):.4f}"
+              f" px over {ok.sum()} ok frames; measure max error {err.max():.4f} mm over "
+              f"{len(rows)} frames")  # fmt: skip
+
+        # (3) the homography from the four reference crosses, typed plane coordinates
+        page.select_option("#method", "homography")
+        page.keyboard.press("3")
+        for i, (px, mm) in enumerate(zip(scene.reference_pixel, scene.reference_plane,
+                                         strict=True)):  # fmt: skip
+            click_image(page, px)
+            page.fill(f"#pt-{i}-0", f"{mm[0]:.6f}")
+            page.fill(f"#pt-{i}-1", f"{mm[1]:.6f}")
+            page.keyboard.press("Enter")
+        page.click("#save")
+        wait_message(page, "saved homography calibration")
+        page.screenshot(path=str(ARTIFACTS / "pick-e2e-homography.png"))
+        homography = PlaneCalibration.from_yaml(calib_path)
+        assert homography.method == "homography"
+        assert len(homography.points_px) == 4
+        err_mm = np.linalg.norm(homography.to_plane(truth.uv) - truth.plane_uv, axis=1)
+        assert err_mm.max() < 0.05, err_mm.max()
+        print(f"homography calibration max error {err_mm.max():.4f} mm")
+
+        # reloading the page keeps the state; "Reload" restores it from the files
+        before = page.evaluate("window.robocalPick.state()")
+        page.reload()
+        page.evaluate("window.robocalPick.ready")
+        assert page.evaluate("window.robocalPick.state()") == before
+        page.click("#reload")
+        wait_message(page, "loaded calibration")
+        after = page.evaluate("window.robocalPick.state()")
+        assert after["picks"]["method"] == "homography"
+        assert len(after["picks"]["points"]) == 4
+        assert after["track"] == before["track"]
+        assert problems == []
+
+        # closing the page stops the server
+        page.close()
+        server._thread.join(timeout=5)  # type: ignore[union-attr]
+        assert server.closed_by_page
+
+
+def test_browser_requests_without_token_or_outside_are_refused(browser: object,
+                                                               video: Path) -> None:  # fmt: skip
+    with PickServer(video).start() as server:
+        page = browser.new_page()  # type: ignore[attr-defined]
+        root = f"http://127.0.0.1:{server.port}"
+        assert page.goto(f"{root}/").status == 403
+        assert page.goto(f"{root}/static/pick.js").status == 403
+        assert page.goto(f"{server.url}static/../state.py").status == 404  # normalised by Chromium
+        assert page.goto(f"{server.url}static/%2e%2e/server.py").status == 404
+        assert page.goto(f"{server.url}clip.mp4").status == 404
+        assert page.goto(server.url).status == 200
+        # a script on the page's own origin without the token gets nothing either
+        assert page.evaluate("fetch('/api/state').then(r => r.status)") == 403
+        assert page.evaluate(
+            "fetch('/api/save', {method: 'POST', body: '{}'}).then(r => r.status)"
+        ) == 403  # fmt: skip
+        page.close()
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]

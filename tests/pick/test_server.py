@@ -1,0 +1,395 @@
+"""The pick server's HTTP API without a browser: token, host and path checks, limits, files."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from robocal.measure.tracks import read_track_csv
+from robocal.measure.video import FrameReader
+from robocal.pick.handler import MAX_BODY
+from robocal.pick.server import PickServer, default_output_paths
+from tests.conftest import run_cli
+from tests.pick.conftest import HEIGHT, N_FRAMES, WIDTH, disc_centre
+
+
+def request(server: PickServer, method: str, path: str, body: bytes | None = None,
+            headers: dict[str, str] | None = None) -> tuple[int, bytes]:  # fmt: skip
+    """Send one raw request (path sent exactly as given) and return status and body."""
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    try:
+        conn.request(method, path, body=body, headers=headers or {})
+        resp = conn.getresponse()
+        return resp.status, resp.read()
+    finally:
+        conn.close()
+
+
+def api(server: PickServer, path: str, data: object = None) -> tuple[int, dict]:
+    """GET (data None) or POST JSON to ``/TOKEN/path``; returns status and decoded JSON."""
+    if data is None:
+        status, body = request(server, "GET", f"/{server.token}/{path}")
+    else:
+        status, body = request(server, "POST", f"/{server.token}/{path}",
+                               json.dumps(data).encode(),
+                               {"Content-Type": "application/json"})  # fmt: skip
+    return status, json.loads(body)
+
+
+@pytest.fixture
+def video(tmp_path: Path, small_video: Path) -> Path:
+    """The small clip copied into its own folder (outputs default next to it)."""
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    return Path(shutil.copy(small_video, folder / "clip.mp4"))
+
+
+@pytest.fixture
+def server(video: Path) -> Iterator[PickServer]:
+    with PickServer(video, close_grace=0.2).start() as s:
+        yield s
+
+
+def test_url_is_loopback_with_a_long_random_token(server: PickServer, video: Path) -> None:
+    assert server.url == f"http://127.0.0.1:{server.port}/{server.token}/"
+    assert len(server.token) >= 32
+    with PickServer(video) as other:
+        assert other.token != server.token
+        assert other.port != server.port
+
+
+@pytest.mark.parametrize(
+    "path",
+    ["/", "/index.html", "/static/pick.js", "/api/info", "/api/state", "/frame/0.jpg",
+     "/WRONGTOKEN/", "/WRONGTOKEN/api/info", "/WRONGTOKEN/static/pick.js"],
+)  # fmt: skip
+def test_requests_without_the_token_are_forbidden(server: PickServer, path: str) -> None:
+    status, body = request(server, "GET", path)
+    assert status == 403
+    assert b"pick.js" not in body
+    assert server.token.encode() not in body
+
+
+def test_token_prefix_or_case_variants_are_forbidden(server: PickServer) -> None:
+    for bad in (server.token[:-1], server.token + "x", server.token.swapcase()):
+        assert request(server, "GET", f"/{bad}/api/info")[0] == 403
+
+
+def test_posts_without_the_token_change_nothing(server: PickServer, video: Path) -> None:
+    body = json.dumps({"frame": 0, "uv": [10, 10]}).encode()
+    hdr = {"Content-Type": "application/json"}
+    assert request(server, "POST", "/api/marker", body, hdr)[0] == 403
+    assert request(server, "POST", "/x/api/save", b"{}", hdr)[0] == 403
+    assert server.session.track() is None
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def test_a_foreign_host_header_is_forbidden(server: PickServer) -> None:
+    """DNS rebinding: a page on evil.example resolving to 127.0.0.1 must not drive the server."""
+    status, _ = request(server, "GET", f"/{server.token}/api/info",
+                        headers={"Host": f"evil.example:{server.port}"})  # fmt: skip
+    assert status == 403
+    status, _ = request(server, "GET", f"/{server.token}/api/info",
+                        headers={"Host": f"localhost:{server.port}"})  # fmt: skip
+    assert status == 200
+
+
+@pytest.mark.parametrize(
+    "rest",
+    ["static/../server.py", "static/%2e%2e/server.py", "static/..%2fstate.py",
+     "static/%2e%2e%2f%2e%2e%2fio.py", "static//etc/passwd", "static/%2fetc%2fpasswd",
+     "static/", "static/.", "clip.mp4", "../clip.mp4", "%2e%2e/clip.mp4",
+     "frame/../../clip.mp4", "api/../../clip.mp4", "static/..\\server.py",
+     "frame/-1.jpg", "frame/1.gif", f"frame/{N_FRAMES}.jpg", "api/nothing"],
+)  # fmt: skip
+def test_paths_outside_the_allowed_set_are_not_served(server: PickServer, rest: str) -> None:
+    status, body = request(server, "GET", f"/{server.token}/{rest}")
+    assert status in (403, 404)
+    assert b"import" not in body
+    assert b"root:" not in body
+    assert b"ftyp" not in body
+
+
+def test_page_and_assets_are_served_with_a_strict_policy(server: PickServer) -> None:
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    conn.request("GET", f"/{server.token}/")
+    resp = conn.getresponse()
+    page = resp.read().decode()
+    assert resp.status == 200
+    assert "script-src 'self'" in resp.getheader("Content-Security-Policy", "")
+    assert resp.getheader("Referrer-Policy") == "no-referrer"
+    conn.close()
+    assert '<script src="static/pick.js">' in page
+    assert "http://" not in page
+    assert "https://" not in page
+    for name in ("pick.js", "pick.css"):
+        status, body = request(server, "GET", f"/{server.token}/static/{name}")
+        assert status == 200
+        assert b"http://" not in body
+        assert b"https://" not in body
+    assert request(server, "GET", f"/{server.token}/static/favicon.svg")[0] == 200
+    # /TOKEN without the slash redirects to the page
+    assert request(server, "GET", f"/{server.token}")[0] == 301
+
+
+def test_info_reports_video_and_times(server: PickServer, video: Path) -> None:
+    status, info = api(server, "api/info")
+    assert status == 200
+    assert (info["width"], info["height"], info["n_frames"]) == (WIDTH, HEIGHT, N_FRAMES)
+    with FrameReader(video) as reader:
+        np.testing.assert_allclose(info["times"], reader.times(), atol=1e-6)
+    np.testing.assert_allclose(np.diff(info["times"]), 0.04, atol=1e-6)  # 25 fps
+    calib, track = default_output_paths(video)
+    assert (info["calib_path"], info["track_path"]) == (str(calib), str(track))
+
+
+def test_frames_are_the_decoded_frames(server: PickServer, video: Path) -> None:
+    with FrameReader(video) as reader:
+        truth = reader.read(5).gray
+    status, png = request(server, "GET", f"/{server.token}/frame/5.png")
+    assert status == 200
+    decoded = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(decoded, truth)
+    status, jpg = request(server, "GET", f"/{server.token}/frame/5.jpg")
+    assert status == 200
+    assert jpg[:3] == b"\xff\xd8\xff"
+    decoded = cv2.imdecode(np.frombuffer(jpg, np.uint8), cv2.IMREAD_GRAYSCALE)
+    assert np.abs(decoded.astype(int) - truth).mean() < 1.5
+
+
+def test_oversized_and_malformed_bodies_are_refused(server: PickServer) -> None:
+    path = f"/{server.token}/api/picks"
+    hdr = {"Content-Type": "application/json"}
+    big = b'{"points": [' + b" " * MAX_BODY + b"]}"
+    assert request(server, "POST", path, big, hdr)[0] == 413
+    assert request(server, "POST", path, b"{not json", hdr)[0] == 400
+    assert request(server, "POST", path, b'{"plane": "xz"}', {"Content-Type": "text/plain"})[0] \
+        == 415  # fmt: skip
+    status, body = api(server, "api/picks", {"plane": "xz", "stick_a": [1e9, 1]})
+    assert status == 400
+    assert "stick_a" in body["error"]
+    assert "inside the 160×120 image" in body["error"]
+    status, body = api(server, "api/marker", {"frame": 99, "uv": [1, 1]})
+    assert status == 400
+    assert "0..11" in body["error"]
+    status, body = api(server, "api/picks", {"method": "laser"})
+    assert status == 400
+    assert "method" in body["error"]
+    assert api(server, "api/state")[1]["picks"]["method"] == "stick"  # nothing changed
+
+
+def test_other_methods_are_not_allowed(server: PickServer) -> None:
+    assert request(server, "PUT", f"/{server.token}/api/picks", b"{}")[0] == 405
+    assert request(server, "DELETE", f"/{server.token}/api/picks")[0] == 405
+    assert request(server, "DELETE", "/api/picks")[0] == 403
+
+
+def stick_picks() -> dict:
+    return {"plane": "xz", "method": "stick", "stick_a": [20.0, 100.0], "stick_b": [140.0, 100.0],
+            "stick_length": 120.0, "origin": [20.0, 100.0], "origin_plane": [0.0, 0.0],
+            "axis_point": [140.0, 100.0], "second_axis": "up"}  # fmt: skip
+
+
+def test_save_writes_only_the_two_files_and_reload_restores(server: PickServer,
+                                                            video: Path) -> None:  # fmt: skip
+    assert api(server, "api/picks", stick_picks())[0] == 200
+    for i in (0, 1, 2):
+        u, v = disc_centre(i)
+        assert api(server, "api/marker", {"frame": i, "uv": [u, v]})[0] == 200
+    status, saved = api(server, "api/save", {})
+    assert status == 200, saved
+    calib, track = default_output_paths(video)
+    assert (saved["calib"], saved["track"]) == (str(calib), str(track))
+    assert sorted(p.name for p in video.parent.iterdir()) == \
+        ["clip.calib.yaml", "clip.mp4", "clip.track.csv"]  # fmt: skip
+    t = read_track_csv(track)
+    assert t.status == ("manual",) * 3
+    np.testing.assert_allclose(t.uv, [disc_centre(i) for i in range(3)])
+    state = api(server, "api/state")[1]
+    with PickServer(video) as again:
+        assert again.load_messages
+        assert len(again.load_messages) == 2
+        restored = api(again.start(), "api/state")[1]
+    assert restored["picks"] == {**state["picks"], "pixel_sigma": 0.05}  # the file's default
+    assert restored["track"] == state["track"]
+
+
+def test_explicit_output_paths_are_the_only_ones_written(tmp_path: Path, video: Path) -> None:
+    out = tmp_path / "results"
+    out.mkdir()
+    with PickServer(video, out / "my.yaml", out / "my.csv").start() as s:
+        api(s, "api/picks", stick_picks())
+        api(s, "api/marker", {"frame": 3, "uv": [50.0, 55.0]})
+        assert api(s, "api/save", {})[0] == 200
+    assert sorted(p.name for p in out.iterdir()) == ["my.csv", "my.yaml"]
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def test_nothing_to_save_is_an_error_and_writes_nothing(server: PickServer, video: Path) -> None:
+    status, body = api(server, "api/save", {})
+    assert status == 400
+    assert "nothing to save" in body["error"]
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def test_closing_the_page_stops_the_server(server: PickServer) -> None:
+    status, _ = request(server, "POST", f"/{server.token}/api/close", b"{}",
+                        {"Content-Type": "text/plain"})  # sendBeacon's type  # fmt: skip
+    assert status == 200
+    thread = server._thread
+    assert thread is not None
+    thread.join(timeout=5)
+    assert not thread.is_alive()
+    assert server.closed_by_page
+
+
+def test_a_request_after_the_close_notice_keeps_it_running(video: Path) -> None:
+    with PickServer(video, close_grace=0.5).start() as s:
+        request(s, "POST", f"/{s.token}/api/close", b"", {"Content-Type": "text/plain"})
+        assert api(s, "api/info")[0] == 200  # e.g. the page was reloaded
+        time.sleep(0.8)
+        assert api(s, "api/info")[0] == 200
+        assert not s.closed_by_page
+
+
+def test_tracking_needs_a_start_point(server: PickServer) -> None:
+    status, body = api(server, "api/track", {})
+    assert status == 400
+    assert "start point" in body["error"]
+
+
+def test_cli_bad_input_exits_2_without_output(tmp_path: Path, video: Path) -> None:
+    missing = run_cli("pick", str(tmp_path / "none.mp4"), "--no-browser")
+    assert missing.returncode == 2
+    assert missing.stderr.startswith("error:")
+    assert len(missing.stderr.strip().splitlines()) == 1
+    nofolder = run_cli(
+        "pick", str(video), "--no-browser", "--calib", str(tmp_path / "x" / "c.yaml")
+    )
+    assert nofolder.returncode == 2
+    assert nofolder.stderr.startswith("error:")
+    assert "--calib" in nofolder.stderr
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def test_autotracker_runs_from_the_api_and_keeps_manual_points(server: PickServer) -> None:
+    u0, v0 = disc_centre(2)
+    assert api(server, "api/marker", {"frame": 5, "uv": [70.0, 60.0]})[0] == 200
+    assert api(server, "api/start", {"frame": 2, "uv": [u0 + 0.4, v0 - 0.3], "radius": 9})[0] == 200
+    status, job = api(server, "api/track", {})
+    assert status == 200
+    assert job["running"]
+    assert job["total"] == N_FRAMES - 2
+    deadline = time.monotonic() + 20
+    while (job := api(server, "api/progress")[1])["running"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert job["error"] is None
+    assert job["done"] == job["total"] == N_FRAMES - 2
+    assert job["message"].startswith(f"tracked {N_FRAMES - 2} frames: {N_FRAMES - 2} ok")
+    assert job["message"].endswith("kept 1 clicked frames")  # frame 5
+    rows = {r[0]: r for r in api(server, "api/state")[1]["track"]}
+    assert sorted(rows) == list(range(2, N_FRAMES))
+    assert rows[5][1:3] == [70.0, 60.0]
+    assert rows[5][4] == "manual"
+    tracked = sorted(set(rows) - {5})
+    assert all(rows[f][4] == "ok" for f in tracked)
+    # the template follows the clicked point: the start row is the click, later rows keep its
+    # offset from the disc centre
+    offset = np.array([[rows[f][1] - disc_centre(f)[0], rows[f][2] - disc_centre(f)[1]]
+                       for f in tracked])  # fmt: skip
+    np.testing.assert_allclose(offset[0], [0.4, -0.3], atol=1e-9)
+    np.testing.assert_allclose(offset, [[0.4, -0.3]] * len(tracked), atol=0.05)
+
+
+def test_cli_refuses_a_broken_calibration_file(video: Path) -> None:
+    calib, _ = default_output_paths(video)
+    calib.write_text("plane: xz\nmethod: stick\nstick: {a: [1, 1], b: [1, 1], length: 100}\n"
+                     "axes: {origin: [5, 5], axis_point: [50, 5], second_axis: up}\n")  # fmt: skip
+    result = run_cli("pick", str(video), "--no-browser")
+    assert result.returncode == 2
+    assert result.stderr.startswith("error:")
+    assert "clip.calib.yaml" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_one_autotracker_run_at_a_time(server: PickServer) -> None:
+    api(server, "api/start", {"frame": 0, "uv": list(disc_centre(0))})
+    with server._job.lock:
+        server._job.running = True  # as if a run were in progress
+    status, body = api(server, "api/track", {})
+    assert status == 400
+    assert "already running" in body["error"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_cli_serves_until_interrupted(video: Path, sig: signal.Signals) -> None:
+    cmd = [sys.executable, "-m", "robocal", "pick", str(video), "--no-browser"]
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          start_new_session=True) as proc:  # fmt: skip
+        try:
+            url = None
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                if m := re.search(r"(http://127\.0\.0\.1:\d+/[\w-]+/)", line):
+                    url = m.group(1)
+                    break
+            assert url is not None
+            with urllib.request.urlopen(url + "api/info", timeout=10) as resp:
+                assert json.load(resp)["n_frames"] == N_FRAMES
+            proc.send_signal(sig)
+            _, stderr = proc.communicate(timeout=10)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stderr
+    assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def test_closing_stops_a_running_autotracker(server: PickServer) -> None:
+    api(server, "api/start", {"frame": 0, "uv": list(disc_centre(0))})
+    server._job.cancel.set()  # as when the server closes mid-run: the next frame stops it
+    assert api(server, "api/track", {})[0] == 200
+    assert server._job.thread is not None
+    server._job.thread.join(timeout=10)
+    job = api(server, "api/progress")[1]
+    assert not job["running"]
+    assert job["error"] == "the autotracker was stopped"
+    assert api(server, "api/state")[1]["track"] == []
+
+
+def test_a_refused_request_closes_its_connection(server: PickServer) -> None:
+    """An unread body must not be parsed as the next request on a kept-alive connection."""
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    try:
+        conn.request("POST", "/api/save", body=b"GET /x HTTP/1.1\r\n\r\n",
+                     headers={"Content-Type": "application/json"})  # fmt: skip
+        resp = conn.getresponse()
+        resp.read()
+        assert resp.status == 403
+        assert resp.getheader("Connection") == "close"
+    finally:
+        conn.close()
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    try:  # a good connection stays open for the next request
+        for _ in range(2):
+            conn.request("GET", f"/{server.token}/api/info")
+            resp = conn.getresponse()
+            resp.read()
+            assert resp.status == 200
+    finally:
+        conn.close()

@@ -1,0 +1,147 @@
+"""`robocal calibrate`: a project built from rendered videos, its cache, and early refusals."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import yaml
+
+from robocal.measure.render import read_scene, read_truth
+from tests.conftest import run_cli
+
+
+def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
+    """The demo's clearances-homography scenario as a project on the videos themselves."""
+    inputs = demo_out / "inputs"
+    planes = []
+    for plane in ("xz", "yz"):
+        key = f"clearances-{plane}"
+        truth = read_truth(inputs / f"{key}-truth.csv")
+        scene = read_scene(inputs / f"{key}-scene.yaml")
+        px_per_mm = scene.camera.focal / scene.distance
+        entry = {
+            "name": plane, "plane": plane, "video": str(inputs / f"{key}.mp4"),
+            "track": {"start": [round(float(truth.uv[0, 0]) + 0.8, 1),
+                                round(float(truth.uv[0, 1]) - 0.6, 1)],
+                      "radius": 9.0, "snap_radius": 0.7 * scene.ring_radius * px_per_mm,
+                      "rest_frames": 16},
+            "calibration": str(inputs / f"{key}-homography.yaml"),
+            "joints": str(inputs / f"{key}-joints.csv"),
+            "sync": {"mode": "continuous"},
+        }  # fmt: skip
+        entry.update(plane_changes.get(plane, {}))
+        planes.append(entry)
+    validation = [{"observations": str(inputs / "clearances-validation.csv")}]
+    data = {"robot": "irb120", "parameters": "lengths", "planes": planes, "validation": validation}
+    path = folder / "project.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) -> None:
+    demo_out, data = quick_demo
+    project = _project(demo_out, tmp_path)
+    out = tmp_path / "out"
+    res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    result = json.loads((out / "result.json").read_text())
+    demo = next(s for s in data["scenarios"] if s["name"] == "clearances-homography")
+    ours = {p["name"]: p["value"] for p in result["parameters"]}
+    for p in demo["parameters"]:
+        # the same videos, another click: the snapped start point makes the result the same
+        assert abs(ours[p["name"]] - p["value"]) < 0.01, p["name"]
+        assert abs(ours[p["name"]] - p["true"]) < 0.05
+    assert (out / "report.html").read_text().startswith("<!doctype html>")
+    assert (out / "robot-calibrated.yaml").is_file()
+    first = json.loads((out / "results.json").read_text())["stages"]
+    assert {s["status"] for s in first if s["stage"].endswith("/track")} == {"ran"}
+    # a second run with nothing changed does no tracking work
+    res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    second = json.loads((out / "results.json").read_text())["stages"]
+    assert {s["status"] for s in second} == {"cached"}
+    # editing the sync settings re-runs sync and identification, not tracking or measuring
+    text = project.read_text().replace("mode: continuous", "mode: auto", 1)
+    project.write_text(text)
+    res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    third = {
+        s["stage"]: s["status"] for s in json.loads((out / "results.json").read_text())["stages"]
+    }
+    assert third["xz/track"] == third["xz/measure"] == "cached"
+    assert third["xz/sync"] == "ran"
+
+
+def _fails_fast(project: Path, out: Path, *fragments: str) -> None:
+    res = run_cli("calibrate", str(project), "--out", str(out))
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error:"), res.stderr
+    for f in fragments:
+        assert f in lines[0]
+    assert not out.exists()
+
+
+def test_missing_video_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
+    project = _project(quick_demo[0], tmp_path, xz={"video": str(tmp_path / "nope.mp4")})
+    _fails_fast(project, tmp_path / "out", "video", "nope.mp4", "not found")
+
+
+def test_wrong_plane_name_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
+    project = _project(quick_demo[0], tmp_path, xz={"plane": "xy"})
+    _fails_fast(project, tmp_path / "out", "planes[1].plane")
+
+
+def test_joint_log_with_wrong_joint_count_fails(quick_demo, tmp_path: Path) -> None:
+    inputs = quick_demo[0] / "inputs"
+    bad = tmp_path / "five-joints.csv"
+    lines = (inputs / "clearances-xz-joints.csv").read_text().splitlines()
+    header_at = next(i for i, ln in enumerate(lines) if ln.startswith("t,"))
+    cut = [",".join(ln.split(",")[:6]) if i >= header_at else ln for i, ln in enumerate(lines)]
+    bad.write_text("\n".join(cut) + "\n")
+    project = _project(quick_demo[0], tmp_path, xz={"joints": str(bad)})
+    _fails_fast(project, tmp_path / "out", "five-joints.csv", "q6")
+
+
+def test_calibration_for_the_other_plane_is_refused(quick_demo, tmp_path: Path) -> None:
+    inputs = quick_demo[0] / "inputs"
+    other = str(inputs / "clearances-yz-homography.yaml")
+    project = _project(quick_demo[0], tmp_path, xz={"calibration": other})
+    _fails_fast(project, tmp_path / "out", "plane yz", "plane xz")
+
+
+def test_init_writes_a_template_that_loads(tmp_path: Path) -> None:
+    path = tmp_path / "p.yaml"
+    res = run_cli("init", str(path))
+    assert res.returncode == 0, res.stderr
+    data = yaml.safe_load(path.read_text())
+    assert data["planes"][0]["plane"] == "xz"
+    res = run_cli("init", str(path))
+    assert res.returncode == 2
+    assert "exists already" in res.stderr
+
+
+def test_stage_cache_reruns_on_changed_input(tmp_path: Path) -> None:
+    from robocal.stage_cache import StageCache
+
+    src = tmp_path / "in.txt"
+    src.write_text("a")
+    dst = tmp_path / "out.txt"
+    calls = []
+
+    def work() -> None:
+        calls.append(1)
+        shutil.copy(src, dst)
+
+    for text, expect in (("a", 1), ("a", 1), ("b", 2)):
+        src.write_text(text)
+        cache = StageCache(tmp_path / "cache")
+        cache.run("copy", cache.fingerprint([src], {"k": 1}), [dst], work)
+        assert len(calls) == expect
+    dst.unlink()  # a missing output re-runs the stage
+    cache = StageCache(tmp_path / "cache")
+    cache.run("copy", cache.fingerprint([src], {"k": 1}), [dst], work)
+    assert len(calls) == 3
