@@ -115,7 +115,7 @@ def _plane_stages(
     key = f"{prefix}{e.name}"
     folder.mkdir(parents=True, exist_ok=True)
     track_csv = folder / "track.csv"
-    if lp.video_path is not None and e.track is not None:
+    if lp.track_csv_path is None and lp.video_path is not None and e.track is not None:
         ts = e.track
         target = TrackTarget(start=ts.start, frame=ts.frame, radius=ts.radius, mode=ts.mode)
         fp_track = cache.fingerprint([lp.video_path], ts.model_dump())

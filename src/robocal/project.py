@@ -141,11 +141,14 @@ def _existing(base: Path, rel: str, what: str, source: str) -> Path:
 
 
 def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -> LoadedPlane:
-    if (entry.video is None) == (entry.track_csv is None):
-        raise InputError("expected exactly one of 'video' (with 'track') or 'track_csv'",
-                         source=where)  # fmt: skip
-    if entry.video is not None and entry.track is None:
-        raise InputError("a plane with a 'video' needs 'track' (start point)", source=where)
+    if entry.video is None and entry.track_csv is None:
+        raise InputError("expected 'video' (with 'track') or 'track_csv'", source=where)
+    if entry.track_csv is None and entry.track is None:
+        raise InputError("a plane with a 'video' needs 'track' (the start point) or a ready "
+                         "'track_csv'", source=where)  # fmt: skip
+    if entry.track_csv is not None and entry.track is not None:
+        raise InputError("give either 'track' (track the video) or 'track_csv' (a ready track), "
+                         "not both", source=where)  # fmt: skip
     joints_path = _existing(base, entry.joints, "joint log", where)
     calib_path = _existing(base, entry.calibration, "calibration file", where)
     calib = PlaneCalibration.from_yaml(calib_path)
@@ -249,7 +252,8 @@ planes:                    # one entry per filmed plane
                            # track's constant offset from the centre (discs, rings, crosses)
       # snap_radius: 6     # px, the symmetry patch (default 0.6 × radius; keep it inside)
       rest_frames: 1       # frames averaged for the snap (more if the robot rests at the start)
-    # track_csv: xz-clicked.csv   # instead of video + track: clicked or imported points
+    # track_csv: xz-clicked.csv   # instead of track: clicked or imported points (the video,
+                                  # if given, then only illustrates the report)
     calibration: xz-calib.yaml    # pixels -> plane mm (robocal measure; stick+axes or homography)
     joints: xz-joints.csv  # the joint log: t (s), q1..qN (deg) — controller log or the plan
     sync:

@@ -3,7 +3,7 @@
 For each filmed plane the robot follows the default plan (:mod:`robocal.plan.defaults`), logged
 at 100 Hz (the log a controller would write). A pinhole "phone" 1.45 m away, nearly parallel to
 the plane (a small tilt, as a handheld set-up on a tripod has), films the TCP marker, a 152 mm
-calibration stick (the paper scales with its 152 mm tool) and four reference crosses at known
+calibration stick (the paper scales with its 152 mm tool) and eight reference crosses at known
 plane coordinates; recording starts a second before the motion (the paper's advice), so video
 and log clocks differ by an unknown offset that the sync stage must find.
 
@@ -12,7 +12,7 @@ the marker), averaged over the frames; from them two calibration files are writt
 
 * ``stick`` — the paper's method (Tracker's): scale from the stick, axes from its two ends,
   origin at its first end (whose robot coordinates are known: the stick is a fixture);
-* ``homography`` — robocal's: the four reference crosses, perspective-correct.
+* ``homography`` — robocal's: the eight reference crosses, perspective-correct.
 
 A manual-mode track imitates a person clicking the marker on every second frame: the true
 position plus about 1 px of scatter, rounded to whole pixels.

@@ -98,7 +98,7 @@ def demo_report(result) -> dict:
     intro = rep.section("what was done")
     intro.add(Text(
         "The robot follows the default XZ and YZ raster plans; a simulated phone films the "
-        "tool marker, a 152 mm calibration stick and four reference crosses; the autotracker "
+        "tool marker, a 152 mm calibration stick and eight reference crosses; the autotracker "
         "follows the marker (a simulated person clicks it, for the manual mode); the video and "
         "the joint log are aligned in time; the link lengths are identified by the paper's "
         "eq. (7) and validated on a different trajectory measured in 3-D. The 'paper' columns "

@@ -11,7 +11,7 @@ xz-manual                  Table 2, manual clicks, XZ only, stick + axes (Tracke
 xz-automatic               Table 2, autotracker, XZ only, stick + axes
 xz+yz-automatic            Table 3, autotracker, XZ + YZ, stick + axes
 clearances-automatic       Table 4, robot with clearances, XZ only, stick + axes
-clearances-homography      robocal: XZ + YZ, homography from four reference crosses
+clearances-homography      robocal: XZ + YZ, homography from eight reference crosses
 clearances-full            robocal: as above, nonlinear fit of lengths and joint offsets
 =========================  =========================================================
 
@@ -179,6 +179,7 @@ def _project(spec: ScenarioSpec, videos: dict[str, PlaneVideo], validation: Path
         track = v.manual_track_csv if spec.measurement == "manual" else v.auto_track_csv
         planes.append({
             "name": plane, "plane": plane, "track_csv": os.path.relpath(track, folder),
+            "video": os.path.relpath(v.video, folder),
             "calibration": os.path.relpath(v.calib[spec.method], folder),
             "joints": os.path.relpath(v.joints_csv, folder),
             "sync": {"mode": "continuous"},

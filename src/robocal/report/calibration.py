@@ -154,9 +154,7 @@ def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Se
         png = plot_frame_overlay(
             frame,
             {"marker": (track.uv, track.status)},
-            _calibration_points(plane.calibration.source_path)
-            if hasattr(plane.calibration, "source_path")
-            else {},
+            _calibration_points(plane.calibration_path),
             f"{plane.name}: first frame, track and calibration points",
         )
         sec.add(Figure(png, "The video's first frame with the whole track (green ok, yellow "
@@ -186,6 +184,13 @@ def calibration_sections(
         if isinstance(exc.get(k), float):
             conds.append([f"{k.upper()} (scaled Jacobian)", f"{exc[k]:.4g}"])
     head.add(TableBlock(["figure", "value"], conds, caption="conditioning and fit", numeric=False))
+    if res.reduced_chi2 is not None and res.reduced_chi2 > 2.0:
+        head.add(Text(
+            f"Reduced χ² is {res.reduced_chi2:.2f}: the residuals are larger than the given "
+            "per-point sigma explains, so something systematic is left (plane calibration, "
+            "lens, parameters not modelled) and the std above — pixel noise only — is too "
+            f"small; multiplied by √χ² it becomes about {math.sqrt(res.reduced_chi2):.1f}× "
+            "larger.", kind="note"))  # fmt: skip
     fixed = getattr(res, "fixed", ())
     if fixed:
         rows = [[f.name, f.reason] for f in fixed]

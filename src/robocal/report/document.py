@@ -106,6 +106,11 @@ p.note{background:#fff8e1;border-left:4px solid #f0b429;padding:.5em .8em}
 """
 
 
+def _numeric(cell: str) -> bool:
+    """Whether a cell reads as a number (right-aligned): digits, signs, arrows, dashes."""
+    return bool(cell) and all(c in "0123456789.+-−→ ±%e—" for c in cell)
+
+
 def _html_block(block: Block) -> str:
     if isinstance(block, Text):
         cls = ' class="note"' if block.kind == "note" else ""
@@ -116,7 +121,7 @@ def _html_block(block: Block) -> str:
         for row in block.rows:
             cells = []
             for i, cell in enumerate(row):
-                cls = ' class="n"' if block.numeric and i > 0 else ""
+                cls = ' class="n"' if block.numeric and i > 0 and _numeric(cell) else ""
                 cells.append(f"<td{cls}>{html.escape(cell)}</td>")
             body.append("<tr>" + "".join(cells) + "</tr>")
         cap = f"<caption>{html.escape(block.caption)}</caption>" if block.caption else ""
