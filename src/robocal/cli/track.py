@@ -14,6 +14,7 @@ from rich.table import Table
 
 from robocal.cli.app import app, out
 from robocal.errors import InputError
+from robocal.measure.snap import recentre_track, snap_targets
 from robocal.measure.track import TrackTarget, track_video
 from robocal.measure.tracks import Track, write_track_csv
 from robocal.measure.video import probe_video
@@ -74,6 +75,19 @@ def track(
         int | None, typer.Option("--stop", help="Stop before this frame (default: the end).")
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    snap: Annotated[
+        bool,
+        typer.Option(
+            "--snap",
+            help="Point-symmetric markers (discs, rings, crosses): centre "
+            "each start point on the marker, then remove the track's constant offset "
+            "from the centre (template mode).",
+        ),
+    ] = False,
+    snap_radius: Annotated[
+        float | None,
+        typer.Option("--snap-radius", help="Symmetry patch radius (px; default 0.6 × --radius)."),
+    ] = None,
 ) -> None:
     """Track a marker (and more points) through a video with sub-pixel precision."""
     if mode not in ("template", "centroid"):
@@ -93,6 +107,9 @@ def track(
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
     info = probe_video(video)
+    sr = 0.6 * radius if snap_radius is None else snap_radius
+    if snap:
+        targets = snap_targets(video, targets, sr)
     end = info.n_frames if stop is None else stop
     total = None if end is None else max(end - frame, 0)
     if quiet:
@@ -106,6 +123,8 @@ def track(
                 video, targets, start=frame, stop=stop,
                 progress=lambda index: bar.update(task, completed=index - frame + 1),
             )  # fmt: skip
+    if snap and mode == "template":
+        tracks = {name: recentre_track(video, trk, sr)[0] for name, trk in tracks.items()}
     for name, trk in tracks.items():
         write_track_csv(paths[name], trk)
     out.print(_summary(tracks, paths))

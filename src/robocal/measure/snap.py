@@ -11,9 +11,10 @@ the guess from the centre — and iterates on sub-pixel resampled patches until 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -24,7 +25,7 @@ from robocal.measure.track import TrackTarget, track_video
 from robocal.measure.tracks import Track
 from robocal.measure.video import iter_frames
 
-__all__ = ["recentre_track", "snap_to_center", "track_symmetric_marker"]
+__all__ = ["recentre_track", "snap_targets", "snap_to_center", "track_symmetric_marker"]
 
 
 def _peak_offset(score: NDArray[np.float32]) -> tuple[float, float, float]:
@@ -246,3 +247,35 @@ def track_symmetric_marker(
         info |= {"recentre_u": float(shift[0]), "recentre_v": float(shift[1]),
                  "recentre_frames": float(n)}  # fmt: skip
     return track, info
+
+
+def snap_targets(
+    path: str | os.PathLike[str], targets: Sequence[TrackTarget], snap_radius: float
+) -> list[TrackTarget]:
+    """The targets with their start points snapped to the centre of symmetry (one decode).
+
+    Parameters
+    ----------
+    path : path-like
+        The video.
+    targets : sequence of TrackTarget
+    snap_radius : float
+        Symmetry patch radius — px.
+
+    Returns
+    -------
+    list of TrackTarget
+        Same targets, ``start`` moved to the centre found in each one's start frame.
+    """
+    wanted = sorted({t.frame for t in targets})
+    images: dict[int, NDArray[np.float32]] = {}
+    for frame in iter_frames(path, wanted[0], wanted[-1] + 1):
+        if frame.index in wanted:
+            images[frame.index] = frame.gray.astype(np.float32)
+    out = []
+    for t in targets:
+        if t.frame not in images:
+            raise TrackingError(f"target '{t.name}': start frame {t.frame} is beyond the video")
+        c, _ = snap_to_center(images[t.frame], t.start, snap_radius)
+        out.append(dataclasses.replace(t, start=(float(c[0]), float(c[1]))))
+    return out
