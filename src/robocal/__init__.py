@@ -1,12 +1,22 @@
 """robocal — kinematic calibration of serial robots from low-cost measurements.
 
-Data flows one way: robot model (:mod:`robocal.model`) → measurements
-(:class:`Observations`, :mod:`robocal.simulate`) → identification (:mod:`robocal.identify`)
-→ validation (:mod:`robocal.validate`). Lengths in mm, angles in radians in the API.
+Data flows one way: robot model (:mod:`robocal.model`) → calibration plan (:mod:`robocal.plan`)
+→ measurement from video (:mod:`robocal.measure`: decode, track, pixels → plane mm) →
+synchronisation with the joint log (:mod:`robocal.sync`) → identification
+(:mod:`robocal.identify`) → validation (:mod:`robocal.validate`) → report
+(:mod:`robocal.report`); :mod:`robocal.pipeline` runs the whole chain for a project and
+:mod:`robocal.simulate` / :mod:`robocal.demo` reproduce the experiment in silico.
+Lengths in mm, angles in radians in the API.
 """
 
 from robocal.errors import IdentifiabilityError, InputError, RobocalError, RobotModelError
-from robocal.identify import IdentificationResult, identify_lengths, resolve_parameters
+from robocal.identify import (
+    IdentificationResult,
+    identify,
+    identify_lengths,
+    predict_uncertainty,
+    resolve_parameters,
+)
 from robocal.io import load_robot, read_observations_csv, read_robot_yaml, write_robot_yaml
 from robocal.model import (
     SerialChain,
@@ -17,12 +27,13 @@ from robocal.model import (
     position_jacobian,
     tcp_position,
 )
-from robocal.observations import Observations, stack_observations
+from robocal.observations import DistanceObservations, Observations, stack_observations
 from robocal.validate import compare_models, metrics
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "DistanceObservations",
     "IdentifiabilityError",
     "IdentificationResult",
     "InputError",
@@ -35,11 +46,13 @@ __all__ = [
     "builtin_robot_names",
     "compare_models",
     "forward_kinematics",
+    "identify",
     "identify_lengths",
     "length_regressor",
     "load_robot",
     "metrics",
     "position_jacobian",
+    "predict_uncertainty",
     "read_observations_csv",
     "read_robot_yaml",
     "resolve_parameters",

@@ -9,6 +9,7 @@ from scipy.spatial.transform import Rotation
 from robocal.errors import InputError
 from robocal.model import builtin_robot, builtin_robot_names, forward_kinematics
 from robocal.model.ik import IKResult, follow_path, irb120_ik, joint_jacobian, solve_ik
+from robocal.model.robots import irb120
 
 TOL_MM, TOL_RAD = 1e-6, 1e-9
 
@@ -305,3 +306,26 @@ def test_follow_path_bad_input():
         follow_path(chain, targets, np.full(6, 3.0))
     with pytest.raises(InputError, match="expected an ABB-type"):
         follow_path(builtin_robot("ur5"), targets, np.zeros(6))
+
+
+def test_closed_form_ik_honours_the_base_frame() -> None:
+    from robocal.model.kinematics import rpy_matrix
+
+    chain = irb120()
+    base = np.eye(4)
+    base[:3, :3] = rpy_matrix(*np.radians([1.0, -2.0, 3.0]))
+    base[:3, 3] = [10.0, -20.0, 5.0]
+    moved = chain.with_base(base)
+    q = chain.random_joints(40, np.random.default_rng(11))
+    frames = forward_kinematics(moved, q)
+    sol, valid = irb120_ik(moved, frames)
+    assert valid.any(axis=1).all()
+    for k in range(sol.shape[1]):
+        ok = valid[:, k]
+        np.testing.assert_allclose(forward_kinematics(moved, sol[ok, k]), frames[ok], atol=1e-8)
+
+
+def test_closed_form_ik_refuses_hayati_angles() -> None:
+    chain = irb120().with_parameters({"beta2": np.radians(0.05)})
+    with pytest.raises(InputError, match="beta"):
+        irb120_ik(chain, forward_kinematics(chain, np.zeros((1, 6))))

@@ -347,6 +347,8 @@ def _irb120_geometry(chain: SerialChain) -> _Irb120Geometry:
                 problems.append(f"{kind}{idx + 1} = {value:g} mm")
         if abs(chain.tool[0]) > tol_len or abs(chain.tool[1]) > tol_len:
             problems.append(f"tool = ({', '.join(f'{v:g}' for v in chain.tool)}) mm")
+        if np.any(np.abs(chain.beta) > tol_ang):
+            problems.append("Hayati beta angles are not zero (use the numerical IK)")
         if abs(chain.a[1]) <= tol_len:
             problems.append("a2 = 0")
         if np.hypot(chain.a[2], chain.d[3]) <= tol_len:
@@ -488,6 +490,12 @@ def irb120_ik(chain: SerialChain, targets: ArrayLike) -> tuple[Array, NDArray[np
         what differs).
     """
     frames = _check_frames(targets)
+    if not np.allclose(chain.base, np.eye(4), atol=1e-12):
+        # targets are in the world frame: express them in the first joint's frame
+        base_inv = np.eye(4)
+        base_inv[:3, :3] = chain.base[:3, :3].T
+        base_inv[:3, 3] = -chain.base[:3, :3].T @ chain.base[:3, 3]
+        frames = base_inv @ frames
     q, _, valid, _ = _irb120_branches(chain, frames)
     return q, valid
 
