@@ -83,8 +83,8 @@ class DemoSettings:
 def demo_settings(quick: bool) -> DemoSettings:
     """The full experiment (1280×720 videos of the default 300 mm rasters) or a quick one."""
     if quick:
-        return DemoSettings(True, 640, 360, 60, 200.0, 45.0, (0.5, 0.3), 600.0, 0.6, 0.3, 8.0,
-                            14.0, 9.0, 2.0, 2, 1.0, 80, 0.05)  # fmt: skip
+        return DemoSettings(True, 800, 450, 60, 200.0, 45.0, (0.5, 0.3), 600.0, 0.6, 0.3, 10.0,
+                            14.0, 13.0, 2.0, 2, 1.0, 80, 0.05)  # fmt: skip
     return DemoSettings(False, 1280, 720, 200, 300.0, 30.0, (0.5, 0.3), 1450.0, 1.0, 0.5, 6.0,
                         12.0, 9.0, 2.0, 2, 1.0, 200, 0.05)  # fmt: skip
 
