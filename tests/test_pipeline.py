@@ -8,8 +8,11 @@ from pathlib import Path
 
 import yaml
 
+from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
 from robocal.measure.render import read_scene, read_truth
 from tests.conftest import run_cli
+
+SETTINGS = demo_settings(quick=True)
 
 
 def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
@@ -25,8 +28,9 @@ def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
             "name": plane, "plane": plane, "video": str(inputs / f"{key}.mp4"),
             "track": {"start": [round(float(truth.uv[0, 0]) + 0.8, 1),
                                 round(float(truth.uv[0, 1]) - 0.6, 1)],
-                      "radius": 9.0, "snap_radius": 0.7 * scene.ring_radius * px_per_mm,
-                      "rest_frames": 16},
+                      "radius": SETTINGS.template_radius,
+                      "snap_radius": SNAP_FRACTION * scene.ring_radius * px_per_mm,
+                      "rest_frames": REST_FRAMES},
             "calibration": str(inputs / f"{key}-homography.yaml"),
             "joints": str(inputs / f"{key}-joints.csv"),
             "sync": {"mode": "continuous"},

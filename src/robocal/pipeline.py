@@ -20,8 +20,7 @@ from typing import Any
 import yaml
 
 from robocal.errors import InputError
-from robocal.identify.linear import identify_lengths
-from robocal.identify.nonlinear import identify
+from robocal.identify.auto import identify_auto
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
     read_json,
@@ -84,10 +83,8 @@ class CalibrationRun:
 def identify_observations(
     chain: Any, obs: list[Observations], params: str, loss: str, strict: bool
 ) -> IdentificationResult:
-    """The paper's linear eq. (7) for ``lengths`` with the linear loss, else nonlinear."""
-    if params.strip() == "lengths" and loss == "linear":
-        return identify_lengths(chain, obs, "lengths")
-    return identify(chain, obs, params, loss=loss, strict=strict)  # type: ignore[arg-type]
+    """The solver rule of ``robocal identify`` (:func:`~robocal.identify.auto.identify_auto`)."""
+    return identify_auto(chain, obs, params, loss=loss, strict=strict)
 
 
 def _camera_file(calib_path: Path) -> list[Path]:
@@ -167,7 +164,7 @@ def _plane_stages(
         samples = read_plane_track(plane_csv)
         res: SyncResult = synchronise(
             chain, lp.joints, samples, estimate_rate=e.sync.rate, max_offset=e.sync.max_offset,
-            mode=e.sync.mode, source=str(lp.joints_path),
+            mode=e.sync.mode, include_uncertain=include_uncertain, source=str(lp.joints_path),
         )  # fmt: skip
         write_observations_csv(obs_csv, res.observations)
         write_json(sync_json, _sync_summary(res))

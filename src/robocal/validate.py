@@ -229,7 +229,8 @@ def cross_validate(
         Number of folds, 2 ≤ k ≤ n_rows.
     seed : int
     **identify_options
-        Passed to :func:`robocal.identify.identify` (``loss``, ``strict``, ...).
+        Passed to :func:`robocal.identify.auto.identify_auto` (``loss``, ``strict``, ...):
+        the same solver rule as ``robocal identify``.
 
     Returns
     -------
@@ -238,30 +239,19 @@ def cross_validate(
         "calibrated": METRICS, "fixed": [names]}], "summary": {"nominal": {"rms": {mean,
         std, max}}, "calibrated": {...}}}``.
     """
-    from robocal.identify.linear import identify_lengths
-    from robocal.identify.nonlinear import identify
-    from robocal.identify.parameters import is_linear_selection, resolve_parameters
+    from robocal.identify.auto import identify_auto
 
     n = observations.n_rows
     if not (isinstance(k, int) and 2 <= k <= n):
         raise InputError(f"--kfold: expected 2 ≤ K ≤ {n} (the number of rows), got {k}")
     order = np.random.default_rng(seed).permutation(n)
     folds = np.array_split(order, k)
-    linear = False
-    if isinstance(observations, Observations) and not identify_options:
-        try:
-            linear = is_linear_selection(resolve_parameters(chain, params), chain.n_joints)
-        except InputError:
-            linear = False  # not a plain length selection: the nonlinear path reports it
     rows = []
     for f, test in enumerate(folds):
         train_mask = np.ones(n, dtype=bool)
         train_mask[test] = False
         train, held = observations.subset(train_mask), observations.subset(test)
-        if linear:
-            result = identify_lengths(chain, train, params)  # type: ignore[arg-type]
-        else:
-            result = identify(chain, train, params, **identify_options)
+        result = identify_auto(chain, train, params, **identify_options)
         if isinstance(held, DistanceObservations):
             nominal = distance_metrics(chain, held)
             calibrated = distance_metrics(result.robot, held, result.pivot, result.distance_offset)

@@ -474,3 +474,18 @@ def test_cli_import_writes_track_csv_with_unit(fixtures, tmp_path):
     for j, col in enumerate("xy"):
         np.testing.assert_allclose(table.numbers(col), exp.xy[:, j], atol=1e-9)
     np.testing.assert_allclose(table.numbers("t"), exp.t, atol=1e-9)
+
+
+def test_imported_track_reads_in_robocal_pixels(shared, tmp_path) -> None:
+    """import-tracker keeps Tracker's stored u, v (pixel centres at +0.5, as the contract
+    says); reading that CSV back as a track shifts them into robocal's convention."""
+    from robocal.measure.tracks import read_track_csv
+
+    out = tmp_path / "ball.csv"
+    res = run_cli("import-tracker", str(shared / "fixtures/tracker/BallToss.trz"), "--out",
+                  str(out))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    table = read_table(out)
+    raw = np.column_stack([table.numbers("u"), table.numbers("v")])
+    track = read_track_csv(out)
+    np.testing.assert_allclose(track.uv, raw - 0.5, atol=1e-9)

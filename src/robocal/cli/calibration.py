@@ -9,10 +9,10 @@ import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
-from robocal.errors import InputError, RobocalError
-from robocal.identify.linear import identify_lengths
-from robocal.identify.nonlinear import LOSSES, identify, split_observations
-from robocal.identify.parameters import is_linear_selection, resolve_parameters
+from robocal.errors import InputError
+from robocal.identify.auto import identify_auto
+from robocal.identify.nonlinear import LOSSES, split_observations
+from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import registrations_from_dict
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
@@ -116,7 +116,7 @@ def identify_command(
     (--strict: error instead). --kfold K prints a K-fold cross-validation too.
     """
     if sigma is not None and not sigma > 0:
-        raise RobocalError(f"--sigma: expected a positive number of mm, got {sigma}")
+        raise InputError(f"expected a positive number of mm, got {sigma}", source="--sigma")
     if loss not in LOSSES:
         raise InputError(f"expected one of {', '.join(LOSSES)}, got {loss!r}", source="--loss")
     if max_nfev is not None and max_nfev < 1:
@@ -125,13 +125,10 @@ def identify_command(
     obs = _read_all(observations, chain, sigma)
     pos, dist = split_observations(obs)
     names = resolve_parameters(chain, params, planes=_planar(pos), distances=dist is not None)
-    linear = dist is None and loss == "linear" and is_linear_selection(names, chain.n_joints)
-    options: dict[str, Any] = {}
-    if linear:
-        result = identify_lengths(chain, obs, names)
-    else:
-        options = {"loss": loss, "strict": strict, "max_nfev": max_nfev}
-        result = identify(chain, obs, names, **options)
+    options: dict[str, Any] = {"loss": loss, "strict": strict}
+    if max_nfev is not None:
+        options["max_nfev"] = max_nfev
+    result = identify_auto(chain, obs, names, **options)
     data = result.to_dict()
     cv = None
     if kfold is not None:
@@ -214,13 +211,13 @@ def validate(
     if calibration is not None:
         data = read_json(calibration)
         if not isinstance(data, dict) or "robot" not in data:
-            raise RobocalError(f"{calibration}: expected a RESULT.json with a 'robot' entry")
+            raise InputError("expected a RESULT.json with a 'robot' entry", source=str(calibration))
         calibrated = robot_from_dict(data["robot"], source=f"{calibration}: robot")
         if calibrated.n_joints != chain.n_joints:
-            raise RobocalError(
-                f"{calibration}: the calibrated robot has {calibrated.n_joints} joints, "
-                f"--robot has {chain.n_joints}"
-            )
+            raise InputError(
+                f"the calibrated robot has {calibrated.n_joints} joints, --robot has "
+                f"{chain.n_joints}", source=str(calibration),
+            )  # fmt: skip
     pos, dist = split_observations(_read_all(observations, chain, None))
     if pos is not None and dist is not None:
         raise InputError("expected position files or distance files, not both: validate each")

@@ -819,6 +819,12 @@ def measure_track(
         No frame of the track is kept.
     """
     keep = track.found if include_uncertain else track.reliable
+    if np.any(~np.isfinite(track.t[keep])):
+        raise InputError(
+            "expected a frame time t (s) on every frame with a position, got empty cells: "
+            "add the t column (the video's presentation times, e.g. from robocal track)",
+            source=track.source, column="t",
+        )  # fmt: skip
     if not np.any(keep):
         what = "a position" if include_uncertain else "status ok or manual"
         hint = "" if include_uncertain else " (--include-uncertain keeps uncertain frames)"

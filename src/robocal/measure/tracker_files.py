@@ -61,6 +61,7 @@ __all__ = [
     "GEOMETRIC_FILTERS",
     "LENGTH_UNIT_MM",
     "MAX_XML_BYTES",
+    "TRACKER_PIXELS_COMMENT",
     "TRACKER_PIXEL_OFFSET",
     "CalibrationPoints",
     "ClipInfo",
@@ -92,6 +93,8 @@ MAX_DEPTH = 64
 MAX_ZIP_ENTRIES = 10_000
 #: Tracker pixel coordinates minus robocal (OpenCV) pixel coordinates — px.
 TRACKER_PIXEL_OFFSET = 0.5
+#: Comment line that marks a CSV whose u, v are Tracker pixels (read_track_csv shifts them).
+TRACKER_PIXELS_COMMENT = "pixels: tracker (robocal px + 0.5)"
 #: Millimetres per length unit, for the units Tracker offers (others map to None).
 LENGTH_UNIT_MM: dict[str, float] = {
     "nm": 1e-6,
@@ -1442,6 +1445,7 @@ def write_tracker_csv(path: str | os.PathLike[str], export: TrackerExport) -> Pa
         f"u, v Tracker px (robocal px + {TRACKER_PIXEL_OFFSET}), x, y in {export.length_unit}"
         f"{ref}, t in s",
         f"length_unit: {export.length_unit}",
+        TRACKER_PIXELS_COMMENT,
     ]
     cols: list[Iterable[Any]] = [export.frame, export.t, *export.uv.T, *export.xy.T]
     return write_csv(path, ["frame", "t", "u", "v", "x", "y"], cols, comments=comments)

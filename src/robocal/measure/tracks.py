@@ -113,14 +113,28 @@ def write_track_csv(path: str | os.PathLike[str], track: Track) -> Path:
     return write_csv(path, header, columns)
 
 
+def _tracker_pixel_shift(path: str | os.PathLike[str]) -> float:
+    """0.5 px for a CSV from ``robocal import-tracker`` (marked in its comments), else 0."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if not line.startswith("#"):
+                break
+            if "pixels: tracker" in line:
+                return 0.5
+    return 0.0
+
+
 def read_track_csv(path: str | os.PathLike[str], name: str = "marker") -> Track:
     """Read TRACK.csv (from ``track``, ``import-tracker`` or clicked points).
 
     Columns ``frame``, ``u``, ``v`` are required; ``t`` (s), ``score``, ``status`` and
     ``sigma`` (px) are optional. A file without ``status`` (e.g. clicked points) marks rows
-    with a position ``manual`` and rows without one ``lost``.
+    with a position ``manual`` and rows without one ``lost``. A file written by
+    ``robocal import-tracker`` holds Tracker's pixel coordinates (pixel centres at +0.5, its
+    comment line says so): they are shifted to robocal's convention here.
     """
     table = read_table(path)
+    shift = _tracker_pixel_shift(path)
     table.require(["frame", "u", "v"])
     frame_f = table.numbers("frame", what="frame index")
     if np.any(np.isnan(frame_f)) or np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):
@@ -132,7 +146,7 @@ def read_track_csv(path: str | os.PathLike[str], name: str = "marker") -> Track:
                          column="frame")  # fmt: skip
     u = table.numbers("u", what="px", allow_empty=True)
     v = table.numbers("v", what="px", allow_empty=True)
-    uv = np.column_stack([u, v])
+    uv = np.column_stack([u, v]) - shift
     n = len(frame)
     t = table.numbers("t", what="s") if "t" in table.header else np.full(n, np.nan)
     score = (table.numbers("score", what="score", allow_empty=True)

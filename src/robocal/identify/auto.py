@@ -1,0 +1,73 @@
+"""One rule for choosing the solver: the paper's linear eq. (7) or the nonlinear fit.
+
+Used by ``robocal identify``, ``robocal calibrate`` and cross-validation alike, so one set of
+data and parameters is always solved the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from robocal.identify.linear import identify_lengths
+from robocal.identify.nonlinear import identify, planar_groups, split_observations
+from robocal.identify.parameters import is_linear_selection, resolve_parameters
+from robocal.identify.result import IdentificationResult
+from robocal.model.chain import SerialChain
+from robocal.observations import DistanceObservations, Observations
+
+__all__ = ["identify_auto", "uses_linear_solver"]
+
+
+def uses_linear_solver(
+    chain: SerialChain,
+    observations: Observations
+    | DistanceObservations
+    | Sequence[Observations | DistanceObservations],
+    params: str | Sequence[str],
+    loss: str = "linear",
+) -> bool:
+    """Whether eq. (7) applies: positions only, robot lengths only, the linear loss."""
+    pos, dist = split_observations(observations)
+    if dist is not None or loss != "linear":
+        return False
+    names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)), distances=False)
+    return is_linear_selection(names, chain.n_joints)
+
+
+def identify_auto(
+    chain: SerialChain,
+    observations: Observations
+    | DistanceObservations
+    | Sequence[Observations | DistanceObservations],
+    params: str | Sequence[str] = "lengths",
+    *,
+    loss: str = "linear",
+    strict: bool = False,
+    **options: Any,
+) -> IdentificationResult:
+    """Identify ``params``: eq. (7) (:func:`identify_lengths`) when it applies, else
+    :func:`identify` (nonlinear, with ``loss``, ``strict`` and ``options``).
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot.
+    observations : Observations, DistanceObservations or a sequence of them
+    params : str or sequence of str
+        Parameter names and groups.
+    loss : {"linear", "huber", "soft_l1"}
+    strict : bool
+        Nonlinear path: refuse unidentifiable parameters instead of fixing them.
+    **options
+        More keyword arguments of :func:`identify` (e.g. ``max_nfev``).
+
+    Returns
+    -------
+    IdentificationResult
+    """
+    if not options and uses_linear_solver(chain, observations, params, loss):
+        pos, _ = split_observations(observations)
+        names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)))
+        return identify_lengths(chain, observations, names)  # type: ignore[arg-type]
+    return identify(chain, observations, params, loss=loss, strict=strict, **options)  # type: ignore[arg-type]
