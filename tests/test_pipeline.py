@@ -149,3 +149,15 @@ def test_stage_cache_reruns_on_changed_input(tmp_path: Path) -> None:
     cache = StageCache(tmp_path / "cache")
     cache.run("copy", cache.fingerprint([src], {"k": 1}), [dst], work)
     assert len(calls) == 3
+
+
+def test_corrupt_manifest_warns_and_reruns(tmp_path: Path) -> None:
+    import pytest
+
+    from robocal.stage_cache import MANIFEST, StageCache, StageCacheWarning
+
+    (tmp_path / MANIFEST).write_text("{not json")
+    with pytest.warns(StageCacheWarning, match="runs again"):
+        cache = StageCache(tmp_path)
+    ran = cache.run("x", cache.fingerprint([], {}), [tmp_path / "none.txt"], lambda: None)
+    assert ran

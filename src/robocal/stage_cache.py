@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +23,12 @@ from typing import Any
 from robocal import __version__
 from robocal.io import atomic_write_text
 
-__all__ = ["StageCache", "StageRecord", "file_digest"]
+__all__ = ["StageCache", "StageCacheWarning", "StageRecord", "file_digest"]
+
+
+class StageCacheWarning(UserWarning):
+    """The stage manifest could not be read; the stages run again."""
+
 
 MANIFEST = ".robocal-stages.json"
 _CHUNK = 1 << 20
@@ -58,10 +64,16 @@ class StageCache:
     def __post_init__(self) -> None:
         self.folder = Path(self.folder)
         self.folder.mkdir(parents=True, exist_ok=True)
+        self._manifest: dict[str, Any] = {}
         try:
-            self._manifest: dict[str, Any] = json.loads((self.folder / MANIFEST).read_text())
-        except (OSError, ValueError):
-            self._manifest = {}
+            self._manifest = json.loads((self.folder / MANIFEST).read_text())
+        except FileNotFoundError:
+            pass  # a new output folder
+        except (OSError, ValueError) as exc:
+            warnings.warn(
+                f"{self.folder / MANIFEST}: unreadable stage manifest ({exc}); every stage "
+                "runs again", StageCacheWarning, stacklevel=2,
+            )  # fmt: skip
 
     def _digest(self, path: Path) -> str:
         key = f"{path}:{path.stat().st_size}:{path.stat().st_mtime_ns}"
