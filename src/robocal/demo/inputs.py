@@ -71,22 +71,25 @@ class DemoSettings:
     lead_in: float  # s of video before the motion
     lead_out: float
     marker_radius: float  # mm
-    reference_size: float  # mm, half size of the reference crosses
+    reference_size: float  # mm, half size of the reference crosses (their arms, 0.19 × that
+    # wide, are drawn an odd number of pixels wide: the rendered thin lines then keep their
+    # centre to 0.005 px; at half-integer widths the renderer's anti-aliasing biases it ~0.05 px)
     template_radius: float  # px
     noise_grey: float
     manual_every: int
     manual_scatter_px: float
     validation_points: int
     validation_noise: float  # mm
+    preset: str = "veryfast"  # libx264 preset of the rendered videos
 
 
 def demo_settings(quick: bool) -> DemoSettings:
     """The full experiment (1280×720 videos of the default 300 mm rasters) or a quick one."""
     if quick:
         return DemoSettings(True, 800, 450, 60, 200.0, 45.0, (0.5, 0.3), 600.0, 0.6, 0.3, 10.0,
-                            14.0, 13.0, 2.0, 2, 1.0, 80, 0.05)  # fmt: skip
+                            16.0, 13.0, 2.0, 2, 1.0, 80, 0.05)  # fmt: skip
     return DemoSettings(False, 1280, 720, 200, 300.0, 30.0, (0.5, 0.3), 1450.0, 1.0, 0.5, 6.0,
-                        12.0, 9.0, 2.0, 2, 1.0, 200, 0.05)  # fmt: skip
+                        8.0, 9.0, 2.0, 2, 1.0, 200, 0.05)  # fmt: skip
 
 
 def dense_log(traj: JointTrajectory, rate: float = LOG_RATE) -> tuple[NDArray, NDArray]:
@@ -142,7 +145,7 @@ def _render(key: str, plane: str, truth_robot: SerialChain, nominal: SerialChain
         width=s.width, height=s.height, distance=s.distance,
         tilt=tuple(math.radians(v) for v in s.tilt_deg),
         marker_radius=s.marker_radius, reference_size=s.reference_size, lead_in=s.lead_in,
-        lead_out=s.lead_out, noise=s.noise_grey, seed=seed, threads=1, preset="veryfast",
+        lead_out=s.lead_out, noise=s.noise_grey, seed=seed, threads=1, preset=s.preset,
     )  # fmt: skip
     config = replace(config, references=_references(truth_robot, q, plane, config))
     video = folder / f"{key}.mp4"
