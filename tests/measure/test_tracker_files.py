@@ -13,7 +13,7 @@ import pytest
 
 from robocal.errors import InputError
 from robocal.io import read_table
-from robocal.measure import tracker_files
+from robocal.measure import osp_xml
 from robocal.measure.tracker_files import (
     TrackerCoords,
     export_tracker_track,
@@ -395,7 +395,7 @@ def test_zip_bomb_is_refused(tmp_path, monkeypatch):
     trz = tmp_path / "bomb.trz"
     with zipfile.ZipFile(trz, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("bomb.trk", " " * 5000)
-    monkeypatch.setattr(tracker_files, "MAX_XML_BYTES", 1000)
+    monkeypatch.setattr(osp_xml, "MAX_XML_BYTES", 1000)
     with pytest.raises(InputError, match="zip bomb"):
         read_tracker_project(trz)
 

@@ -1,0 +1,280 @@
+"""Ground truth (TRUTH.csv) and scene description (SCENE.yaml) of a synthetic video."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from robocal.errors import InputError
+from robocal.io import atomic_write_text, read_table, write_csv
+from robocal.measure.camera_model import Camera
+from robocal.plan.paths import Plane
+
+__all__ = [
+    "TRUTH_COLUMNS",
+    "SceneInfo",
+    "Truth",
+    "read_scene",
+    "read_truth",
+    "write_scene",
+    "write_truth",
+]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Truth:
+    """Ground truth of each frame.
+
+    Attributes
+    ----------
+    frame : ndarray of shape (n,), int
+    t : ndarray of shape (n,)
+        Frame time relative to the first frame (video clock) — s.
+    t_log : ndarray of shape (n,)
+        The same instant on the joint log's clock — s.
+    uv : ndarray of shape (n, 2)
+        Projected TCP (with distortion) at the frame time — px. With a rolling shutter, image
+        row ``v`` shows the scene at ``t + v · row_time``, so the marker appears elsewhere.
+    plane_uv : ndarray of shape (n, 2)
+        TCP plane coordinates (``x, z`` for ``xz``; ``y, z`` for ``yz``) — mm.
+    xyz : ndarray of shape (n, 3)
+        TCP — mm, base frame.
+    occluded : ndarray of shape (n,), bool
+    """
+
+    frame: NDArray[np.int64]
+    t: Array
+    t_log: Array
+    uv: Array
+    plane_uv: Array
+    xyz: Array
+    occluded: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+
+TRUTH_COLUMNS = ("frame", "t", "t_log", "u", "v", "plane_u", "plane_v", "x", "y", "z", "occluded")
+
+
+def write_truth(path: str | os.PathLike[str], truth: Truth) -> Path:
+    """Write TRUTH.csv (atomically)."""
+    cols = [
+        truth.frame, truth.t, truth.t_log, truth.uv[:, 0], truth.uv[:, 1],
+        truth.plane_uv[:, 0], truth.plane_uv[:, 1], *truth.xyz.T, truth.occluded.astype(int),
+    ]  # fmt: skip
+    return write_csv(path, TRUTH_COLUMNS, cols, comments=["robocal render ground truth: px, mm, s"])
+
+
+def read_truth(path: str | os.PathLike[str]) -> Truth:
+    """Read a TRUTH.csv written by :func:`write_truth`."""
+    table = read_table(path)
+    table.require(TRUTH_COLUMNS)
+    num = {c: table.numbers(c) for c in TRUTH_COLUMNS}
+    return Truth(
+        frame=num["frame"].astype(np.int64),
+        t=num["t"],
+        t_log=num["t_log"],
+        uv=np.column_stack([num["u"], num["v"]]),
+        plane_uv=np.column_stack([num["plane_u"], num["plane_v"]]),
+        xyz=np.column_stack([num["x"], num["y"], num["z"]]),
+        occluded=num["occluded"] != 0,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class SceneInfo:
+    """What a synthetic video shows, for tests and for checking measurements.
+
+    Attributes
+    ----------
+    camera : Camera
+    plane_name : str
+        ``xz`` or ``yz``.
+    at : float
+        Plane offset (y for ``xz``, x for ``yz``) — mm.
+    plane : Plane
+    center : ndarray of shape (2,)
+        Plane point on the optical axis (before tilts) — mm.
+    distance : float
+        mm.
+    tilt : ndarray of shape (2,)
+        radians.
+    roll : float
+        radians.
+    marker_radius, ring_radius : float
+        mm.
+    stick_plane, stick_pixel : ndarray of shape (2, 2)
+        Stick end-marker centres — mm (plane) and px.
+    reference_plane, reference_pixel : ndarray of shape (k, 2)
+        Reference-cross centres — mm and px.
+    settings : dict
+        fps, exposure, row_time, noise, crf, preset, supersample, seed, pts_jitter,
+        time_offset (log time of video t = 0, s), n_frames, occlusions, links.
+    """
+
+    camera: Camera
+    plane_name: str
+    at: float
+    plane: Plane
+    center: Array
+    distance: float
+    tilt: Array
+    roll: float
+    marker_radius: float
+    ring_radius: float
+    stick_plane: Array
+    stick_pixel: Array
+    reference_plane: Array
+    reference_pixel: Array
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def stick_length(self) -> float:
+        """Distance between the stick's end markers — mm."""
+        return float(np.hypot(*(self.stick_plane[1] - self.stick_plane[0])))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scene file's content (mm, degrees, s)."""
+
+        def lst(a: Array) -> list:
+            return np.round(np.asarray(a, dtype=float), 9).tolist()
+
+        return {
+            "format": "robocal-scene 1",
+            "camera": {
+                **{
+                    k: (lst(v) if isinstance(v, list) else v)
+                    for k, v in self.camera.to_dict().items()
+                },
+                "distance": float(self.distance),
+                "tilt_deg": lst(np.degrees(self.tilt)),
+                "roll_deg": float(np.degrees(self.roll)),
+            },
+            "plane": {
+                "name": self.plane_name,
+                "at": float(self.at),
+                "origin": lst(self.plane.origin),
+                "u": lst(self.plane.u),
+                "v": lst(self.plane.v),
+                "center": lst(self.center),
+            },
+            "marker": {"radius": float(self.marker_radius), "ring_radius": float(self.ring_radius)},
+            "stick": {
+                "length": round(self.stick_length, 9),
+                "plane": lst(self.stick_plane),
+                "xyz": lst(self.plane.to_base(self.stick_plane)),
+                "pixel": lst(self.stick_pixel),
+            },
+            "references": {
+                "plane": lst(self.reference_plane),
+                "xyz": lst(self.plane.to_base(self.reference_plane)),
+                "pixel": lst(self.reference_pixel),
+            },
+            "render": dict(self.settings),
+        }
+
+
+def write_scene(path: str | os.PathLike[str], scene: SceneInfo) -> Path:
+    """Write SCENE.yaml (or .json by suffix), atomically."""
+    data = scene.to_dict()
+    if str(path).lower().endswith(".json"):
+        import json
+
+        return atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+    return atomic_write_text(
+        path, yaml.safe_dump(data, sort_keys=False, width=100, default_flow_style=None)
+    )
+
+
+def _get(data: Any, keys: str, source: str) -> Any:
+    node = data
+    for key in keys.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise InputError(
+                f"missing field '{keys}' (expected a robocal scene file)", source=source
+            )
+        node = node[key]
+    return node
+
+
+def _array(data: Any, keys: str, shape: tuple[int, ...], source: str) -> Array:
+    value = _get(data, keys, source)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    ok_shape = arr.shape == shape if -1 not in shape else (
+        arr.ndim == len(shape) and all(s in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
+    )  # fmt: skip
+    if not ok_shape or not np.all(np.isfinite(arr)):
+        raise InputError(
+            f"field '{keys}': expected finite numbers of shape {shape}, got {value!r}"[:300],
+            source=source,
+        )
+    return arr
+
+
+def read_scene(path: str | os.PathLike[str]) -> SceneInfo:
+    """Read a scene file written by :func:`write_scene` (YAML or JSON).
+
+    Raises
+    ------
+    InputError
+        Missing file, malformed YAML, or a missing / malformed field (named).
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found (expected a robocal scene file)", source=source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the scene file: {exc}", source=source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise InputError(
+            "not valid YAML/JSON (expected a robocal scene file)", source=source
+        ) from None
+    if not isinstance(data, dict) or data.get("format") != "robocal-scene 1":
+        raise InputError("expected a robocal scene file ('format: robocal-scene 1')", source=source)
+    cam = Camera(
+        width=int(_get(data, "camera.width", source)),
+        height=int(_get(data, "camera.height", source)),
+        K=_array(data, "camera.K", (3, 3), source),
+        dist=_array(data, "camera.distortion", (5,), source),
+        R=_array(data, "camera.R", (3, 3), source),
+        t=_array(data, "camera.t", (3,), source),
+    )
+    plane = Plane(
+        _array(data, "plane.origin", (3,), source),
+        _array(data, "plane.u", (3,), source),
+        _array(data, "plane.v", (3,), source),
+        str(_get(data, "plane.name", source)),
+    )
+    return SceneInfo(
+        camera=cam,
+        plane_name=plane.name,
+        at=float(_get(data, "plane.at", source)),
+        plane=plane,
+        center=_array(data, "plane.center", (2,), source),
+        distance=float(_get(data, "camera.distance", source)),
+        tilt=np.radians(_array(data, "camera.tilt_deg", (2,), source)),
+        roll=math.radians(float(_get(data, "camera.roll_deg", source))),
+        marker_radius=float(_get(data, "marker.radius", source)),
+        ring_radius=float(_get(data, "marker.ring_radius", source)),
+        stick_plane=_array(data, "stick.plane", (2, 2), source),
+        stick_pixel=_array(data, "stick.pixel", (2, 2), source),
+        reference_plane=_array(data, "references.plane", (-1, 2), source),
+        reference_pixel=_array(data, "references.pixel", (-1, 2), source),
+        settings=dict(_get(data, "render", source)),
+    )
