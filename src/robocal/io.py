@@ -47,6 +47,7 @@ __all__ = [
     "read_observations_csv",
     "read_robot_yaml",
     "read_table",
+    "read_text",
     "robot_from_dict",
     "robot_to_dict",
     "robot_to_yaml",
@@ -144,14 +145,15 @@ def write_json(path: str | os.PathLike[str], data: Any) -> Path:
 
 def read_json(path: str | os.PathLike[str]) -> Any:
     """Read a JSON file, with a clear error when it is missing or malformed."""
-    text = _read_text(path)
+    text = read_text(path)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON: {exc.msg}", source=str(path), line=exc.lineno) from None
 
 
-def _read_text(path: str | os.PathLike[str]) -> str:
+def read_text(path: str | os.PathLike[str]) -> str:
+    """A UTF-8 text file's content, with an :class:`InputError` naming the file otherwise."""
     p = Path(path)
     try:
         return p.read_text(encoding="utf-8")
@@ -248,7 +250,7 @@ def read_table(path: str | os.PathLike[str]) -> Table:
     InputError
         Missing file, no header, or no data rows.
     """
-    text = _read_text(path)
+    text = read_text(path)
     source = str(path)
     header: tuple[str, ...] | None = None
     rows: list[list[str]] = []
@@ -682,7 +684,7 @@ def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
 
 def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
     """Read a robot file (INTERFACE.md schema)."""
-    text = _read_text(path)
+    text = read_text(path)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

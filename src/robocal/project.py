@@ -19,7 +19,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from robocal.errors import InputError
-from robocal.io import JointTable, load_robot, read_joints_csv
+from robocal.io import JointTable, load_robot, read_joints_csv, read_text
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.video import probe_video
 from robocal.model.chain import SerialChain
@@ -191,10 +191,7 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
     """
     path = Path(path).resolve()
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the project file: {exc.strerror}", source=source) from None
+    text = read_text(path)
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -39,7 +39,6 @@ import math
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import cv2
@@ -49,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text
+from robocal.io import atomic_write_text, read_text
 
 __all__ = [
     "DIST_NAMES",
@@ -71,17 +70,7 @@ Pattern = Literal["checkerboard", "charuco"]
 # --------------------------------------------------------------------------- YAML helpers
 def load_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a YAML file that must hold a mapping, with errors that name the file and line."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", source=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("expected a file, got a folder", source=str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError("expected a UTF-8 text file", source=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
+    text = read_text(path)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
