@@ -444,12 +444,15 @@ def test_read_plane_track_round_trip(tmp_path, continuous_track):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("frame,x,z\n0,1,2\n", "missing column t"),
+        ("frame,x,z\n0,1,2\n", "row 1.*column 't'.*frame time.*t column missing"),
+        ("frame,t,x,z\n0,0,1,2\n1,,1,2\n", "row 2.*column 't'.*frame time"),
         ("frame,t,z\n0,0,2\n1,0.1,3\n", "expected two robot coordinate columns"),
-        ("t,y,z\n0,1,2\n0.1,1,2\n0.1,1,2\n", "row 3.*strictly increasing"),
-        ("t,y,z,status\n0,1,2,ok\n0.1,1,2,fine\n", "row 2.*status.*'fine'"),
-        ("t,x,z,status\n0,1,2,ok\n0.1,,2,ok\n", "row 2.*column 'x'.*empty cell"),
-        ("t,x,z,sigma\n0,1,2,0.1\n0.1,1,2,0\n", "row 2.*positive sigma"),
+        ("frame,t,x,y,z\n0,0,1,2,3\n", "expected two robot coordinate columns"),
+        ("t,y,z\n0,1,2\n", "missing column frame"),
+        ("frame,t,y,z\n0,0,1,2\n1,0.1,1,2\n2,0.1,1,2\n", "row 3.*strictly increasing"),
+        ("frame,t,y,z,status\n0,0,1,2,ok\n1,0.1,1,2,fine\n", "row 2.*status.*'fine'"),
+        ("frame,t,x,z,status\n0,0,1,2,ok\n1,0.1,,2,ok\n", "row 2.*column 'x'.*empty cell"),
+        ("frame,t,x,z,sigma\n0,0,1,2,0.1\n1,0.1,1,2,0\n", "row 2.*positive sigma"),
     ],
 )
 def test_read_plane_track_refuses_bad_files(tmp_path, text, message):
@@ -461,7 +464,7 @@ def test_read_plane_track_refuses_bad_files(tmp_path, text, message):
 
 def test_lost_rows_may_be_empty(tmp_path):
     path = tmp_path / "plane.csv"
-    path.write_text("t,y,z,status\n0,1,2,ok\n0.1,,,lost\n0.2,1,2,uncertain\n")
+    path.write_text("frame,t,y,z,status\n0,0,1,2,ok\n1,0.1,,,lost\n2,0.2,1,2,uncertain\n")
     track = read_plane_track(path)
     assert track.axes == ("y", "z")
     assert np.isnan(track.coords[1]).all()
@@ -487,6 +490,10 @@ def test_the_measure_stage_plane_files_are_read(tmp_path, continuous_track):
         assert s.usable().sum() == n - 1
     exact = replace(track, sigma=np.zeros(n))
     assert PlaneSamples.from_plane_track(exact).sigma is None
+    assert PlaneSamples.from_plane_track(replace(track, sigma=None)).sigma is None
+    half = replace(track, sigma=np.r_[np.zeros(n - 1), 0.07])
+    with pytest.raises(InputError, match=r"row 1.*positive sigma"):
+        PlaneSamples.from_plane_track(half)
 
 
 # ----------------------------------------------------------------------------- CLI

@@ -27,9 +27,11 @@ from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name,
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.observations import (
     AXES,
+    DEFAULT_SURFACE_LABEL,
     PLANE_LABEL_PATTERN,
     DistanceObservations,
     Observations,
+    PlaneContactObservations,
     default_plane_label,
 )
 
@@ -46,6 +48,7 @@ __all__ = [
     "read_measurements_csv",
     "read_observations_csv",
     "read_robot_yaml",
+    "read_surface_csv",
     "read_table",
     "read_text",
     "robot_from_dict",
@@ -452,6 +455,65 @@ def read_distance_csv(
     return DistanceObservations(
         q=np.radians(q),
         distance=distance,
+        sigma=_row_sigma(table, sigma),
+        t=t,
+        source=table.source,
+        lines=np.asarray(table.lines),
+    )
+
+
+def read_surface_csv(
+    path: str | os.PathLike[str], n_joints: int, *, sigma: float | None = None
+) -> PlaneContactObservations:
+    """Read a plane-contact file: ``q1 … qN`` (deg), ``surface`` (label), ``[sigma]`` (mm).
+
+    Every row is a pose at which the tool point touches a flat surface; rows with the same
+    ``surface`` label (letters and digits, case-insensitive) lie on one plane, rows with an
+    empty ``surface`` cell share the plane :data:`~robocal.observations.DEFAULT_SURFACE_LABEL`.
+    An optional ``t`` column (s) is kept.
+
+    Parameters
+    ----------
+    path : path-like
+    n_joints : int
+        Joint count of the robot the file is for.
+    sigma : float, optional
+        Standard deviation (mm) of the distance from the plane for rows without a ``sigma``
+        cell.
+
+    Returns
+    -------
+    PlaneContactObservations
+        Angles in radians.
+
+    Raises
+    ------
+    InputError
+        A missing ``surface`` or joint column, a measured-coordinate or ``distance`` column
+        (not a plane-contact file), a bad label, angle or sigma (naming row, line, column).
+    """
+    table = read_table(path)
+    names = _joint_columns(table, n_joints)
+    table.require(["surface"])
+    other = [c for c in (*AXES, "distance") if c in table.header]
+    if other:
+        raise InputError(
+            f"a plane-contact file has joint angles and a surface label only, got a column "
+            f"{other[0]!r}: expected positions (x, y, z) or distances in a file of their own",
+            source=table.source, column=other[0],
+        )  # fmt: skip
+    q = np.column_stack([table.numbers(n, what="degrees") for n in names])
+    labels = [c.lower() or DEFAULT_SURFACE_LABEL for c in table.strings("surface")]
+    for r, label in enumerate(labels):
+        if not PLANE_LABEL_PATTERN.match(label):
+            raise InputError(
+                f"expected a surface label of letters and digits, got {label!r}",
+                source=table.source, row=r + 1, line=table.lines[r], column="surface",
+            )  # fmt: skip
+    t = table.numbers("t", what="seconds") if "t" in table.header else None
+    return PlaneContactObservations(
+        q=np.radians(q),
+        surface=np.array(labels),  # type: ignore[arg-type]
         sigma=_row_sigma(table, sigma),
         t=t,
         source=table.source,

@@ -11,6 +11,9 @@ validation:
   or a single axis letter.
 * :class:`DistanceObservations` — distances from the tool point to a fixed pivot
   (draw-wire sensor, ball-bar).
+* :class:`PlaneContactObservations` — poses at which the tool point touches a flat surface
+  of unknown position (a table, a gauge block face); every row carries a *surface label*,
+  rows with the same label lie on one plane.
 """
 
 from __future__ import annotations
@@ -26,18 +29,23 @@ from robocal.errors import InputError
 
 __all__ = [
     "AXES",
+    "DEFAULT_SURFACE_LABEL",
     "PLANE_LABEL_PATTERN",
     "DistanceObservations",
     "Observations",
+    "PlaneContactObservations",
     "default_plane_label",
     "stack_distance_observations",
     "stack_observations",
+    "stack_surface_observations",
 ]
 
 AXES: tuple[str, str, str] = ("x", "y", "z")
 #: Allowed plane labels: lower-case letters and digits (they become parameter names,
 #: ``plane_{label}_rot``).
 PLANE_LABEL_PATTERN = re.compile(r"^[a-z0-9]+$")
+#: Surface label of plane-contact rows that name none (they share one plane).
+DEFAULT_SURFACE_LABEL = "s"
 
 
 def _readonly(arr: NDArray) -> NDArray:
@@ -64,19 +72,21 @@ def default_plane_label(measured_any: ArrayLike) -> str:
     return "".join(a for a, m in zip(AXES, mask, strict=True) if m)
 
 
-def _check_labels(plane: str | ArrayLike, n: int, source: str) -> NDArray[np.str_]:
+def _check_labels(
+    plane: str | ArrayLike, n: int, source: str, what: str = "plane"
+) -> NDArray[np.str_]:
     labels = np.array([plane] * n if isinstance(plane, str) else plane, dtype=str)
     if labels.shape != (n,):
         raise InputError(
-            f"expected plane labels of shape ({n},), got {labels.shape}", source=source
+            f"expected {what} labels of shape ({n},), got {labels.shape}", source=source
         )
     for r, label in enumerate(labels):
         if not PLANE_LABEL_PATTERN.match(label):
             raise InputError(
-                f"plane label must be lower-case letters and digits, got {label!r}",
+                f"{what} label must be lower-case letters and digits, got {label!r}",
                 source=source,
                 row=r + 1,
-                column="plane",
+                column=what,
             )
     return labels
 
@@ -316,7 +326,98 @@ class DistanceObservations:
         return self.n_rows
 
 
-def _common_sigma(parts: Sequence[Observations | DistanceObservations]) -> NDArray | None:
+@dataclass(frozen=True, eq=False)
+class PlaneContactObservations:
+    """Poses at which the tool point touches a flat surface of unknown position.
+
+    The model is ``n · p(q) − d = 0`` for every row, with the unit normal ``n`` and the
+    offset ``d`` (mm) of each surface unknown; :mod:`robocal.identify` estimates both (two
+    tilt angles and ``d`` per surface, ``surface_{label}_a|b|d``). Rows with the same
+    surface label share one plane.
+
+    Parameters
+    ----------
+    q : array_like of shape (n_rows, n_joints)
+        Joint angles — radians.
+    surface : str or array_like of shape (n_rows,) of str, optional
+        Surface label of every row, lower-case letters and digits; default
+        :data:`DEFAULT_SURFACE_LABEL` (one plane for every row).
+    sigma : array_like of shape (n_rows,), optional
+        Standard deviation of each row's distance from its plane — mm.
+    t : array_like of shape (n_rows,), optional
+        Time of each row — s.
+    source : str
+        Where the rows came from, for messages.
+    lines : array_like of shape (n_rows,) of int, optional
+        Line number of each row in its file.
+    """
+
+    q: NDArray[np.float64]
+    surface: NDArray[np.str_] | None = None
+    sigma: NDArray[np.float64] | None = None
+    t: NDArray[np.float64] | None = None
+    source: str = "<plane contacts>"
+    lines: NDArray[np.int64] | None = None
+
+    def __post_init__(self) -> None:
+        q = _check_q(self.q, self.source)
+        n = q.shape[0]
+        object.__setattr__(self, "q", q)
+        for attr in ("sigma", "t"):
+            object.__setattr__(
+                self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
+            )
+        if self.lines is not None:
+            object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+        surface = DEFAULT_SURFACE_LABEL if self.surface is None else self.surface
+        labels = _check_labels(surface, n, self.source, what="surface")  # type: ignore[arg-type]
+        object.__setattr__(self, "surface", _readonly(labels))
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows (poses)."""
+        return int(self.q.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints of each row."""
+        return int(self.q.shape[1])
+
+    @property
+    def n_equations(self) -> int:
+        """Number of measured scalars (one contact condition per row)."""
+        return self.n_rows
+
+    @property
+    def surfaces(self) -> tuple[str, ...]:
+        """The distinct surface labels, in order of first appearance."""
+        labels, first = np.unique(np.asarray(self.surface), return_index=True)
+        return tuple(str(label) for label in labels[np.argsort(first)])
+
+    def with_sigma(self, sigma: float) -> PlaneContactObservations:
+        """A copy where every row has standard deviation ``sigma`` (mm)."""
+        return PlaneContactObservations(
+            self.q, self.surface, np.full(self.n_rows, float(sigma)), self.t, self.source,
+            self.lines,
+        )  # fmt: skip
+
+    def subset(self, rows: ArrayLike) -> PlaneContactObservations:
+        """The rows ``rows`` (indices or a boolean mask of shape (n_rows,)), labels kept."""
+        idx = np.arange(self.n_rows)[np.asarray(rows)]
+        pick = lambda a: None if a is None else a[idx]  # noqa: E731
+        return PlaneContactObservations(
+            self.q[idx], pick(self.surface), pick(self.sigma), pick(self.t), self.source,
+            pick(self.lines),
+        )  # fmt: skip
+
+    def __len__(self) -> int:
+        return self.n_rows
+
+
+_Parts = Sequence[Observations | DistanceObservations | PlaneContactObservations]
+
+
+def _common_sigma(parts: _Parts) -> NDArray | None:
     has_sigma = [p.sigma is not None for p in parts]
     if any(has_sigma) and not all(has_sigma):
         missing = [p.source for p, h in zip(parts, has_sigma, strict=True) if not h]
@@ -327,7 +428,7 @@ def _common_sigma(parts: Sequence[Observations | DistanceObservations]) -> NDArr
     return np.concatenate([p.sigma for p in parts]) if all(has_sigma) else None  # type: ignore[misc]
 
 
-def _check_parts(parts: Sequence[Observations | DistanceObservations]) -> None:
+def _check_parts(parts: _Parts) -> None:
     if not parts:
         raise InputError("expected at least one observation set, got none")
     n_joints = {p.n_joints for p in parts}
@@ -380,6 +481,31 @@ def stack_distance_observations(parts: Sequence[DistanceObservations]) -> Distan
     return DistanceObservations(
         q=np.concatenate([p.q for p in parts]),
         distance=np.concatenate([p.distance for p in parts]),
+        sigma=_common_sigma(parts),
+        source=" + ".join(p.source for p in parts),
+    )
+
+
+def stack_surface_observations(
+    parts: Sequence[PlaneContactObservations],
+) -> PlaneContactObservations:
+    """Concatenate plane-contact sets; rows with the same surface label share one plane.
+
+    Parameters
+    ----------
+    parts : sequence of PlaneContactObservations
+        All with the same number of joints.
+
+    Returns
+    -------
+    PlaneContactObservations
+    """
+    _check_parts(parts)
+    if len(parts) == 1:
+        return parts[0]
+    return PlaneContactObservations(
+        q=np.concatenate([p.q for p in parts]),
+        surface=np.concatenate([p.surface for p in parts]),  # type: ignore[arg-type]
         sigma=_common_sigma(parts),
         source=" + ".join(p.source for p in parts),
     )

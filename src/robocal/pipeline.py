@@ -83,7 +83,26 @@ class CalibrationRun:
 def identify_observations(
     chain: Any, obs: list[Observations], params: str, loss: str, strict: bool
 ) -> IdentificationResult:
-    """The solver rule of ``robocal identify`` (:func:`~robocal.identify.auto.identify_auto`)."""
+    """The solver rule of ``robocal identify`` (:func:`~robocal.identify.auto.identify_auto`).
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot (lengths mm, angles rad).
+    obs : list of Observations
+        The observation sets to fit together (one per filmed plane; joints rad, points mm).
+    params : str
+        Parameter names and groups to identify (e.g. ``"lengths"``).
+    loss : {"linear", "huber", "soft_l1"}
+        Robust loss of the nonlinear solver.
+    strict : bool
+        Nonlinear path: refuse unidentifiable parameters instead of fixing them.
+
+    Returns
+    -------
+    IdentificationResult
+        The identified parameters, their uncertainties and the fit residuals.
+    """
     return identify_auto(chain, obs, params, loss=loss, strict=strict)
 
 

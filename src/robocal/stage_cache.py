@@ -84,7 +84,24 @@ class StageCache:
     def fingerprint(
         self, inputs: Iterable[Path], settings: Any, depends: Sequence[str] = ()
     ) -> str:
-        """The fingerprint of a stage from its input files, settings and upstream stages."""
+        """The fingerprint of a stage from its input files, settings and upstream stages.
+
+        Parameters
+        ----------
+        inputs : iterable of Path
+            Input files, hashed by content (each file's digest is memoised by path, size and
+            modification time).
+        settings : JSON-serialisable object
+            The stage's settings, hashed as canonical JSON (sorted keys; other objects via
+            ``str``).
+        depends : sequence of str
+            Keys of upstream stages whose recorded fingerprints enter this one.
+
+        Returns
+        -------
+        str
+            Hexadecimal SHA-256 (64 characters), robocal's version included.
+        """
         h = hashlib.sha256()
         h.update(__version__.encode())
         for p in inputs:
@@ -101,7 +118,29 @@ class StageCache:
         outputs: Sequence[Path],
         work: Callable[[], object],
     ) -> bool:
-        """Run ``work`` unless the stage is up to date. Returns whether it ran."""
+        """Run ``work`` unless the stage is up to date. Returns whether it ran.
+
+        The stage is up to date when the manifest holds ``fingerprint`` for ``key`` and every
+        path of ``outputs`` exists. After ``work`` succeeds the manifest is rewritten
+        atomically; either way a :class:`StageRecord` (wall time in s) is appended to
+        :attr:`records`.
+
+        Parameters
+        ----------
+        key : str
+            The stage key, e.g. ``"xz/track"``.
+        fingerprint : str
+            From :meth:`fingerprint`.
+        outputs : sequence of Path
+            The files the stage writes (it must write them atomically itself).
+        work : callable
+            Called with no arguments to run the stage; its return value is ignored.
+
+        Returns
+        -------
+        bool
+            True when ``work`` ran, False when the stage was cached.
+        """
         entry = self._manifest.get(key)
         start = time.perf_counter()
         fresh = (

@@ -83,7 +83,25 @@ def metrics(
     obs: Observations,
     registration: Mapping[str, PlaneRegistration] | None = None,
 ) -> dict[str, Any]:
-    """The METRICS object of INTERFACE.md for one model on one observation set."""
+    """The METRICS object of INTERFACE.md for one model on one observation set.
+
+    Parameters
+    ----------
+    robot : SerialChain
+        The model scored (lengths mm, angles rad).
+    obs : Observations
+        Measured positions (mm) at joint angles ``obs.q`` of shape (n_rows, n_joints), rad.
+    registration : mapping of str to PlaneRegistration, optional
+        Registration per plane label, applied to that label's planar predictions.
+
+    Returns
+    -------
+    dict
+        ``rms`` (mm, over all measured coordinates), ``mean_abs`` and ``max_abs`` (mm, per
+        measured axis), ``mean_3d`` and ``max_3d`` (mm, rows measuring all three coordinates;
+        None when there are none), ``relative_error_percent`` (%, None when no row has a
+        non-zero measured norm), ``n_rows`` and ``n_equations``.
+    """
     err = prediction_errors(robot, obs, registration)
     mask = obs.measured
     abs_err = np.abs(err)
@@ -115,6 +133,22 @@ def compare_models(
     """VALIDATION.json: ``{"nominal": METRICS, "calibrated": METRICS or None}``.
 
     ``registration`` (the calibration's) applies to the calibrated model only.
+
+    Parameters
+    ----------
+    nominal : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    calibrated : SerialChain or None
+        The calibrated robot; None scores the nominal one only.
+    obs : Observations
+        Validation positions (mm) at joint angles of shape (n_rows, n_joints), rad.
+    registration : mapping of str to PlaneRegistration, optional
+        The calibration's registration per plane label.
+
+    Returns
+    -------
+    dict
+        ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see :func:`metrics`).
     """
     return {
         "nominal": metrics(nominal, obs),
@@ -125,10 +159,19 @@ def compare_models(
 def fit_pivot(robot: SerialChain, obs: DistanceObservations) -> tuple[NDArray[np.float64], float]:
     """Pivot (mm) and distance offset (mm) that best explain ``obs`` with ``robot`` fixed.
 
+    Parameters
+    ----------
+    robot : SerialChain
+        The robot model, held fixed (lengths mm, angles rad).
+    obs : DistanceObservations
+        Measured distances (mm) at joint angles of shape (n_rows, n_joints), rad.
+
     Returns
     -------
     pivot : ndarray of shape (3,)
+        Pivot point — mm, robot base frame.
     offset : float
+        Constant added to every predicted distance — mm.
     """
     from robocal.identify.nonlinear import identify
 
@@ -154,6 +197,12 @@ def distance_metrics(
         mm; with ``offset``. When either is missing both are fitted to ``obs``.
     offset : float, optional
         mm.
+
+    Returns
+    -------
+    dict
+        METRICS over the distance residuals (mm; see the module docstring) plus ``pivot``
+        (mm, 3 floats), ``distance_offset`` (mm) and ``pivot_from``.
     """
     _check_joints(robot, obs)
     fitted = pivot is None or offset is None
@@ -189,7 +238,27 @@ def compare_distance_models(
     offset: float | None = None,
 ) -> dict[str, Any]:
     """VALIDATION.json for distances: nominal with pivot and offset fitted to ``obs``,
-    calibrated with the calibration's ``pivot`` and ``offset`` (fitted too if not given)."""
+    calibrated with the calibration's ``pivot`` and ``offset`` (fitted too if not given).
+
+    Parameters
+    ----------
+    nominal : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    calibrated : SerialChain or None
+        The calibrated robot; None scores the nominal one only.
+    obs : DistanceObservations
+        Validation distances (mm) at joint angles of shape (n_rows, n_joints), rad.
+    pivot : array_like of shape (3,), optional
+        The calibration's pivot — mm, robot base frame.
+    offset : float, optional
+        The calibration's distance offset — mm.
+
+    Returns
+    -------
+    dict
+        ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
+        :func:`distance_metrics`).
+    """
     return {
         "nominal": distance_metrics(nominal, obs),
         "calibrated": None

@@ -126,6 +126,38 @@ def test_undistort_inverts_opencv_projection() -> None:
     assert np.abs(cv_ideal.reshape(-1, 2) - ideal).max() < 0.05
 
 
+def test_normalized_maps_match_opencv() -> None:
+    """``normalized_to_pixels`` is the lens of ``cv2.projectPoints``; its inverse is exact."""
+    rng = np.random.default_rng(4)
+    k = K_TRUE.copy()
+    k[0, 1] = 1.5  # a skew exercises the back substitution through K
+    for dist in (np.array([-0.12, 0.09, 8e-4, -5e-4, 0.01]), np.zeros(5)):
+        cam = CameraModel(k, dist, (W, H))
+        xy = rng.uniform(-0.55, 0.55, (400, 2))
+        # OpenCV ignores a skew: distort with K = I, then apply K
+        xyd, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3),
+                                   np.zeros(3), np.eye(3), dist)  # fmt: skip
+        observed = xyd.reshape(-1, 2) @ k[:2, :2].T + k[:2, 2]
+        np.testing.assert_allclose(cam.normalized_to_pixels(xy), observed, atol=1e-9)
+        np.testing.assert_allclose(cam.pixels_to_normalized(observed), xy, atol=1e-12)
+        ideal = xy @ k[:2, :2].T + k[:2, 2]
+        np.testing.assert_allclose(cam.undistort_points(observed), ideal, atol=1e-9)
+
+
+def test_pixel_outside_the_invertible_region_is_an_error() -> None:
+    # k1 = -0.5 folds the image over at r = 0.816, where r_d peaks at 0.544: an observed pixel
+    # at normalised radius 0.7 has no ideal preimage
+    cam = CameraModel(K_TRUE, [-0.5, 0.0, 0.0, 0.0, 0.0], (W, H), source="CAMERA.yaml")
+    inside = np.array([[K_TRUE[0, 2] + 0.3 * K_TRUE[0, 0], K_TRUE[1, 2]]])
+    xy = cam.pixels_to_normalized(inside)
+    np.testing.assert_allclose(cam.normalized_to_pixels(xy), inside, atol=1e-9)
+    outside = np.array([[K_TRUE[0, 2] + 0.7 * K_TRUE[0, 0], K_TRUE[1, 2]]])
+    for method in (cam.pixels_to_normalized, cam.undistort_points):
+        with pytest.raises(InputError, match="outside the region") as info:
+            method(np.vstack([inside, outside]))
+        assert "CAMERA.yaml" in str(info.value)
+
+
 def test_undistortion_jacobian_matches_finite_differences() -> None:
     cam = CameraModel(K_TRUE, [-0.12, 0.09, 8e-4, -5e-4, 0.01], (W, H))
     uv = np.array([[10.0, 15.0], [320.0, 240.0], [600.0, 400.0], [100.0, 450.0]])

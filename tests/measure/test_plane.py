@@ -388,8 +388,12 @@ def test_plane_csv_round_trip(tmp_path: Path) -> None:
     [
         ("frame,t,x,y,z,sigma,status\n0,0,1,2,3,0.1,ok\n", "x, z .* or y, z"),
         ("frame,t,x,z,sigma,status\n0,0,1,,0.1,ok\n", "row 1.*column 'z'"),
-        ("frame,t,x,z,sigma,status\n0,0,1,2,0.1,lost\n", "column 'status'"),
-        ("frame,t,x,z,status\n0,0,1,2,ok\n", "sigma"),
+        ("frame,t,x,z,sigma,status\n0,0,1,2,0.1,fine\n", "column 'status'.*'fine'"),
+        ("frame,t,x,z,sigma,status\n0,0,1,2,0.1,lost\n", "row 1.*column 'x'.*lost row"),
+        ("frame,t,x,z,sigma\n0,0,1,2,0.1\n1,0.1,1,2,\n", "row 2.*column 'sigma'.*empty"),
+        ("frame,t,x,z,sigma\n0,0,1,2,0.1\n1,0.1,1,2,-0.1\n", "row 2.*column 'sigma'.*≥ 0"),
+        ("frame,t,x,z\n0,0,1,2\n1.5,0.1,1,2\n", "row 2.*column 'frame'.*integer"),
+        ("t,x,z\n0,1,2\n", "missing column frame"),
     ],
 )
 def test_read_plane_csv_rejects_bad_files(tmp_path: Path, content: str, match: str) -> None:
@@ -398,12 +402,47 @@ def test_read_plane_csv_rejects_bad_files(tmp_path: Path, content: str, match: s
         read_plane_csv(tmp_path / "P.csv")
 
 
+def test_read_plane_csv_accepts_lost_rows_and_optional_columns(tmp_path: Path) -> None:
+    """Lost rows carry no coordinates; t and sigma may be absent; status defaults to ok."""
+    (tmp_path / "P.csv").write_text(
+        "# hand-made\nframe,t,y,z,sigma,status\n3,0.1,1,2,0.2,ok\n4,0.2,,,,lost\n5,,5,6,0,manual\n"
+    )
+    back = read_plane_csv(tmp_path / "P.csv")
+    assert back.plane == "yz"
+    assert back.status == ("ok", "lost", "manual")
+    np.testing.assert_array_equal(back.lost, [False, True, False])
+    np.testing.assert_array_equal(back.frame, [3, 4, 5])
+    np.testing.assert_array_equal(np.isnan(back.t), [False, False, True])
+    np.testing.assert_array_equal(back.coords[[0, 2]], [[1, 2], [5, 6]])
+    assert np.isnan(back.coords[1]).all()
+    assert back.sigma is not None
+    assert back.sigma[2] == 0
+    write_plane_csv(tmp_path / "Q.csv", back)  # a round trip keeps the empty cells
+    again = read_plane_csv(tmp_path / "Q.csv")
+    np.testing.assert_array_equal(again.coords, back.coords)
+    np.testing.assert_array_equal(again.t, back.t)
+    assert again.status == back.status
+    (tmp_path / "R.csv").write_text("frame,x,z\n0,1,2\n1,3,4\n")
+    bare = read_plane_csv(tmp_path / "R.csv")
+    assert bare.sigma is None
+    assert bare.status == ("ok", "ok")
+    assert np.isnan(bare.t).all()
+    write_plane_csv(tmp_path / "S.csv", bare)
+    assert (tmp_path / "S.csv").read_text().splitlines()[1] == "frame,t,x,z,status"
+    assert read_plane_csv(tmp_path / "S.csv").sigma is None
+
+
 def test_plane_track_validates() -> None:
     with pytest.raises(InputError, match="plane"):
         PlaneTrack(frame=[0], t=[0.0], plane="xy", coords=[[0, 0]], sigma=[0.1], status=("ok",))
     with pytest.raises(InputError, match="finite"):
         PlaneTrack(frame=[0], t=[0.0], plane="xz", coords=[[np.nan, 0]], sigma=[0.1],
                    status=("ok",))  # fmt: skip
+    with pytest.raises(InputError, match="lost row"):
+        PlaneTrack(frame=[0], t=[0.0], plane="xz", coords=[[1, 0]], sigma=None, status=("lost",))
+    with pytest.raises(InputError, match="one length"):
+        PlaneTrack(frame=[0, 1], t=[0.0, 0.1], plane="xz", coords=[[1, 0], [1, 1]], sigma=[0.1],
+                   status=("ok", "ok"))  # fmt: skip
 
 
 # --------------------------------------------------------------------------- command line

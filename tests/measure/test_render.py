@@ -21,6 +21,7 @@ from robocal.cli import main as cli_main
 from robocal.errors import InputError
 from robocal.io import write_csv
 from robocal.measure import render as rd
+from robocal.measure.camera import CameraModel
 from robocal.measure.camera_model import (
     Camera,
     camera_matrix,
@@ -111,6 +112,44 @@ def test_plane_intersection(rng: np.random.Generator) -> None:
     ab = rng.uniform(-200, 200, (50, 2)) + np.array([500.0, 400.0])
     xy = project_normalized(cam, plane.to_base(ab))
     np.testing.assert_allclose(normalized_to_plane(cam, plane, xy), ab, atol=1e-9)
+
+
+def test_project_round_trips_through_the_lens_model(rng: np.random.Generator) -> None:
+    """``project`` then ``CameraModel.undistort_points`` of ``camera.lens`` gives the pinhole
+    pixels (``cv2.projectPoints`` without distortion); ``distort_points`` goes back."""
+    cam = random_camera(rng)
+    pts = np.array([500.0, 20.0, 400.0]) + rng.uniform(-300, 300, (300, 3))
+    uv = project(cam, pts)
+    rvec, _ = cv2.Rodrigues(cam.R)
+    pinhole, _ = cv2.projectPoints(pts, rvec, cam.t, cam.K, np.zeros(5))
+    ideal = cam.lens.undistort_points(uv)
+    np.testing.assert_allclose(ideal, pinhole.reshape(-1, 2), atol=1e-9)
+    assert np.abs(ideal - uv).max() > 1.0  # the distortion is not negligible here
+    np.testing.assert_allclose(cam.lens.distort_points(ideal), uv, atol=1e-9)
+    np.testing.assert_allclose(undistort_pixels(cam, uv), project_normalized(cam, pts),
+                               atol=1e-12)  # fmt: skip
+
+
+def test_lens_is_the_camera_yaml_model(tmp_path: Path, rng: np.random.Generator) -> None:
+    cam = random_camera(rng)
+    assert isinstance(cam.lens, CameraModel)
+    assert cam.lens.image_size == (W, H)
+    cam.lens.to_yaml(tmp_path / "CAMERA.yaml")
+    back = CameraModel.from_yaml(tmp_path / "CAMERA.yaml")
+    np.testing.assert_allclose(back.K, cam.K, rtol=1e-11)
+    np.testing.assert_allclose(back.dist, cam.dist, rtol=1e-11)
+    assert back.image_size == (W, H)
+    uv = rng.uniform([0, 0], [W - 1, H - 1], (50, 2))
+    np.testing.assert_allclose(back.undistort_points(uv), cam.lens.undistort_points(uv),
+                               atol=1e-6)  # fmt: skip
+
+
+def test_camera_needs_an_upper_triangular_camera_matrix(rng: np.random.Generator) -> None:
+    cam = random_camera(rng)
+    k = cam.K.copy()
+    k[1, 0] = 0.5
+    with pytest.raises(InputError, match="upper-triangular"):
+        Camera(W, H, k, cam.dist, cam.R, cam.t)
 
 
 @pytest.mark.parametrize(("name", "camera_side"), [("xz", (1, -1)), ("yz", (0, 1))])

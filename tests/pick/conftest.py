@@ -39,3 +39,40 @@ def small_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
             container.mux(stream.encode(frame))
         container.mux(stream.encode())
     return path
+
+
+SUBPIXEL_CENTRES = np.array([[61.37, 47.82], [95.61, 70.26], [80.5, 60.13]])  # px, per frame
+SUBPIXEL_RADIUS = 7.0  # px
+
+
+def subpixel_disc_frame(i: int, rng: np.random.Generator) -> np.ndarray:
+    """Frame i of the snapping clip: a dark anti-aliased disc (radius 7 px, 8×8 supersampled) at a
+    sub-pixel centre on a graded background with grain (σ 1.5 grey levels), (H, W) uint8."""
+    ss = 8
+    offs = (np.arange(ss) + 0.5) / ss - 0.5
+    yy, xx = np.mgrid[0:HEIGHT, 0:WIDTH].astype(float)
+    u, v = SUBPIXEL_CENTRES[i]
+    dx = xx[..., None, None] + offs[None, None, None, :] - u
+    dy = yy[..., None, None] + offs[None, None, :, None] - v
+    cover = (dx**2 + dy**2 < SUBPIXEL_RADIUS**2).mean(axis=(2, 3))
+    background = 170 + 0.3 * xx - 0.2 * yy
+    img = background * (1 - cover) + 40 * cover + rng.normal(0, 1.5, cover.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="session")
+def subpixel_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 160×120 H.264 clip of 3 frames: anti-aliased discs at :data:`SUBPIXEL_CENTRES`."""
+    path = tmp_path_factory.mktemp("pick-snap-video") / "discs.mp4"
+    rng = np.random.default_rng(20240611)
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("libx264", rate=25)
+        stream.width, stream.height, stream.pix_fmt = WIDTH, HEIGHT, "yuv420p"
+        stream.options = {"crf": "10"}
+        for i in range(len(SUBPIXEL_CENTRES)):
+            img = subpixel_disc_frame(i, rng)
+            frame = av.VideoFrame.from_ndarray(np.repeat(img[..., None], 3, axis=2),
+                                               format="rgb24")  # fmt: skip
+            container.mux(stream.encode(frame))
+        container.mux(stream.encode())
+    return path

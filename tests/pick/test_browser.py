@@ -3,7 +3,9 @@
 The page is driven like a user would: keys choose tools, the wheel zooms at the cursor, clicks
 pick, inputs take the typed values. Pixel targets come from the renderer's ground truth (SCENE
 stick ends and reference crosses, TRUTH marker positions); the saved files must reproduce that
-truth within the click precision, and ``robocal measure`` must work on them.
+truth within the click precision, and ``robocal measure`` must work on them. With "snap to
+marker centre" on, clicks 1.5 px beside the stick ends and the marker land on the centres; the
+reference crosses are clicked exactly with snapping off.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not 
 ARTIFACTS = REPO / "tests" / "artifacts"
 N_FRAMES = 40
 N_CLICKED = 5  # marker clicked by hand on frames 0..4, autotracker from frame 5
+OFF = np.array([1.2, -0.9])  # a click 1.5 px beside the target — px
 
 
 @pytest.fixture(scope="module")
@@ -102,15 +105,30 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
     with PickServer(video, close_grace=0.3).start() as server:
         page, problems = open_page(browser, server)
 
-        # (1) the calibration stick, its length typed
+        # (1) the calibration stick, clicked 1.5 px beside its ends: snapping (on by default;
+        # radius 4 px keeps the patch inside the end ring, 5.2 px) centres the clicks
+        assert page.is_checked("#snap")
+        assert page.input_value("#snap-radius") == "6"
+        page.fill("#snap-radius", "4")
+        page.keyboard.press("Enter")
         page.keyboard.press("1")
         for end in scene.stick_pixel:
-            click_image(page, end)
+            click_image(page, end + OFF)
+        page.wait_for_function("() => window.robocalPick.state().picks.stick_b !== null")
+        assert "snapped to the marker centre" in wait_message(page, "snapped")
+        picks = page.evaluate("window.robocalPick.state().picks")
+        snapped = np.array([picks["stick_a"], picks["stick_b"]])
+        stick_err = np.linalg.norm(snapped - scene.stick_pixel, axis=1)
+        assert stick_err.max() < 0.05, stick_err
+        page.screenshot(path=str(ARTIFACTS / "pick-e2e-snap.png"))
         page.fill("#stick-length", f"{scene.stick_length:g}")
         page.keyboard.press("Enter")
-        # (2) origin on reference cross 0, first axis through cross 1 (same z, larger x)
+        # (2) origin on reference cross 0, first axis through cross 1 (same z, larger x), clicked
+        # exactly with snapping off ("S")
         assert scene.reference_plane[1][1] == scene.reference_plane[0][1]
         assert scene.reference_plane[1][0] > scene.reference_plane[0][0]
+        page.keyboard.press("s")
+        assert not page.is_checked("#snap")
         page.keyboard.press("2")
         click_image(page, scene.reference_pixel[0])
         click_image(page, scene.reference_pixel[1])
@@ -122,22 +140,33 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         assert re.search(r"cursor \(\d+\.\d, \d+\.\d\) px", status), status
         assert "frame 0 / 39" in status
 
-        # (4) the marker by hand on frames 0..4 (the view advances after each click)
+        # (4) the marker by hand on frames 0..4 (the view advances after each click), clicked
+        # 1.5 px off with snapping on (radius 6 px: the marker disc is 6.9 px)
+        page.check("#snap")
+        page.fill("#snap-radius", "6")
+        page.keyboard.press("Enter")
         page.keyboard.press("4")
         for i in range(N_CLICKED):
             page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=i)
-            click_image(page, truth.uv[i])
-        # (5) the autotracker's start on frame 5, then run it from the page
+            click_image(page, truth.uv[i] + OFF)
+        # (5) the autotracker's start on frame 5, then run it from the page (with snapping on
+        # the track's constant offset from the marker centre is removed)
         page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=N_CLICKED)
         page.keyboard.press("5")
-        click_image(page, truth.uv[N_CLICKED])
+        click_image(page, truth.uv[N_CLICKED] - OFF)
+        page.wait_for_function("() => window.robocalPick.idle()")
+        start = page.evaluate("window.robocalPick.state().start")
+        assert np.linalg.norm(np.array(start["uv"]) - truth.uv[N_CLICKED]) < 0.05, start
         page.click("#run-track")
-        assert "tracked 35 frames" in wait_message(page, "tracked")
+        tracked = wait_message(page, "tracked")
+        assert "tracked 35 frames" in tracked
+        assert "recentred by" in tracked
         # the occluded frames are flagged: N jumps to the first, a click corrects it by hand
         flagged = [f for f, r in page.evaluate("window.robocalPick.state().track")
                    if r["status"] in ("uncertain", "lost")]  # fmt: skip
         assert flagged, "the occlusion should leave uncertain or lost frames"
         assert set(flagged) <= set(np.flatnonzero(truth.occluded)) | {22, 23}
+        page.uncheck("#snap")  # the marker is (partly) hidden: click it as is
         page.keyboard.press("4")
         page.keyboard.press("n")
         page.wait_for_function("f => window.robocalPick.shownFrame() === f", arg=flagged[0])
@@ -165,7 +194,8 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         manual = np.array([s == "manual" for s in track.status])
         np.testing.assert_array_equal(np.flatnonzero(manual), [*range(N_CLICKED), corrected])
         err_px = np.linalg.norm(track.uv - truth.uv, axis=1)
-        assert err_px[manual].max() < 0.02, err_px[manual]
+        assert err_px[corrected] < 0.02, err_px[corrected]  # clicked exactly, snapping off
+        assert err_px[:N_CLICKED].max() < 0.05, err_px[:N_CLICKED]  # snapped from 1.5 px off
         ok = np.array([s == "ok" for s in track.status])
         assert ok.sum() >= 28
         assert np.sqrt(np.mean(err_px[ok] ** 2)) < 0.1, err_px[ok]
@@ -179,10 +209,11 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         assert len(rows) >= 30
         err = np.linalg.norm(measured.coords - truth.plane_uv[rows], axis=1)
         assert err.max() < 0.3, err.max()
-        print(f"stick calibration max error {err_mm.max():.4f} mm; clicked marker max error "
-              f"{err_px[manual].max():.4f} px; tracked RMS {np.sqrt(np.mean(err_px[ok] ** 2)):.4f}"
-              f" px over {ok.sum()} ok frames; measure max error {err.max():.4f} mm over "
-              f"{len(rows)} frames")  # fmt: skip
+        rms = np.sqrt(np.mean(err_px[ok] ** 2))
+        print(f"snapped stick ends {stick_err.round(4)} px; stick calibration max error "
+              f"{err_mm.max():.4f} mm; snapped marker max error {err_px[:N_CLICKED].max():.4f} "
+              f"px; tracked RMS {rms:.4f} px over {ok.sum()} ok frames; measure max error "
+              f"{err.max():.4f} mm over {len(rows)} frames")  # fmt: skip
 
         # (3) the homography from the four reference crosses, typed plane coordinates
         page.select_option("#method", "homography")
@@ -193,6 +224,17 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
             page.fill(f"#pt-{i}-0", f"{mm[0]:.6f}")
             page.fill(f"#pt-{i}-1", f"{mm[1]:.6f}")
             page.keyboard.press("Enter")
+        # snapping on, a click on the flat background keeps the click and says so
+        page.check("#snap")
+        flat = scene.reference_pixel[:2].mean(axis=0) + np.array([0.0, 25.0])
+        click_image(page, flat)
+        assert "no symmetric marker here — kept the click" in wait_message(page, "no symmetric")
+        page.wait_for_function("() => window.robocalPick.state().picks.points.length === 5")
+        fifth = page.evaluate("window.robocalPick.state().picks.points[4].uv")
+        np.testing.assert_allclose(fifth, flat, atol=0.2)  # the click, to the zoomed view's pixel
+        page.screenshot(path=str(ARTIFACTS / "pick-e2e-nosnap.png"))
+        page.click("#points-table tbody tr:nth-child(5) button")
+        page.wait_for_function("() => window.robocalPick.state().picks.points.length === 4")
         page.click("#save")
         wait_message(page, "saved homography calibration")
         page.screenshot(path=str(ARTIFACTS / "pick-e2e-homography.png"))

@@ -18,12 +18,13 @@ import cv2
 import numpy as np
 import pytest
 
+from robocal.errors import InputError
 from robocal.measure.tracks import read_track_csv
 from robocal.measure.video import FrameReader
 from robocal.pick.handler import MAX_BODY
-from robocal.pick.server import PickServer, default_output_paths
+from robocal.pick.server import NO_MARKER_MESSAGE, PickServer, default_output_paths
 from tests.conftest import run_cli
-from tests.pick.conftest import HEIGHT, N_FRAMES, WIDTH, disc_centre
+from tests.pick.conftest import HEIGHT, N_FRAMES, SUBPIXEL_CENTRES, WIDTH, disc_centre
 
 
 def request(server: PickServer, method: str, path: str, body: bytes | None = None,
@@ -393,3 +394,115 @@ def test_a_refused_request_closes_its_connection(server: PickServer) -> None:
             assert resp.status == 200
     finally:
         conn.close()
+
+
+# ---------------------------------------------------------------------- snapping clicks
+
+
+@pytest.fixture
+def snap_server(tmp_path: Path, subpixel_video: Path) -> Iterator[PickServer]:
+    video = Path(shutil.copy(subpixel_video, tmp_path / "discs.mp4"))
+    with PickServer(video, close_grace=0.2).start() as s:
+        yield s
+
+
+@pytest.mark.parametrize("offset", [(1.5, 0.0), (0.0, -1.5), (-1.2, 0.9), (1.06, 1.06)])
+def test_snap_centres_a_click_on_the_disc(snap_server: PickServer,
+                                          offset: tuple[float, float]) -> None:  # fmt: skip
+    revision = snap_server.session.revision
+    for frame, truth in enumerate(SUBPIXEL_CENTRES):
+        click = truth + np.array(offset)
+        status, r = api(snap_server, "api/snap", {"frame": frame, "uv": list(click), "radius": 6})
+        assert status == 200, r
+        assert r["snapped"] is True
+        err = np.linalg.norm(np.array(r["uv"]) - truth)
+        assert err < 0.05, (frame, offset, r)
+        assert r["score"] > 0.9
+        assert abs(r["shift"] - np.hypot(*offset)) < 0.06
+    assert snap_server.session.revision == revision  # snapping changes no state
+
+
+def test_snap_on_flat_background_keeps_the_click(snap_server: PickServer) -> None:
+    for uv in ([30.0, 95.0], [135.0, 25.0]):  # graded background with grain, no marker near
+        status, r = api(snap_server, "api/snap", {"frame": 1, "uv": uv, "radius": 6})
+        assert status == 200, r
+        assert r["snapped"] is False
+        assert r["uv"] == uv
+        assert r["message"] == NO_MARKER_MESSAGE == "no symmetric marker here — kept the click"
+        assert r["reason"]  # robocal's TrackingError text
+    # too near the border to centre a patch: the same answer, with the reason
+    status, r = api(snap_server, "api/snap", {"frame": 0, "uv": [3.0, 3.0], "radius": 6})
+    assert (status, r["snapped"]) == (200, False)
+    assert "border" in r["reason"]
+
+
+def test_snap_requests_are_checked(snap_server: PickServer) -> None:
+    s = snap_server
+    bad = [({"frame": 3, "uv": [60, 50]}, "0..2"),
+           ({"frame": 0, "uv": [500, 50]}, "inside the 160×120 image"),
+           ({"frame": 0, "uv": [60, 50], "radius": 1}, "radius"),
+           ({"frame": 0, "uv": [60, 50], "radius": 80}, "radius"),
+           ({"frame": 0, "uv": [60, 50], "search": 20}, "search"),
+           ({"frame": 0}, "uv")]  # fmt: skip
+    for body, text in bad:
+        status, r = api(s, "api/snap", body)
+        assert status == 400, body
+        assert text in r["error"], (body, r)
+    hdr = {"Content-Type": "application/json"}
+    ok = json.dumps({"frame": 0, "uv": [60, 50]}).encode()
+    assert request(s, "POST", "/api/snap", ok, hdr)[0] == 403
+    assert request(s, "POST", f"/{s.token[:-1]}/api/snap", ok, hdr)[0] == 403
+    assert request(s, "POST", f"/{s.token}/api/snap", ok, {"Content-Type": "text/plain"})[0] \
+        == 415  # fmt: skip
+    big = b'{"frame": 0, "uv": [60, 50], "x": "' + b" " * MAX_BODY + b'"}'
+    assert request(s, "POST", f"/{s.token}/api/snap", big, hdr)[0] == 413
+    assert request(s, "GET", f"/{s.token}/api/snap")[0] == 404
+
+
+def test_info_gives_the_initial_snap_radius(video: Path) -> None:
+    with PickServer(video, snap_radius=4.5).start() as s:
+        assert api(s, "api/info")[1]["snap_radius"] == 4.5
+    with pytest.raises(InputError, match="snap radius"):
+        PickServer(video, snap_radius=0.5)
+
+
+def wait_for_job(server: PickServer) -> dict:
+    deadline = time.monotonic() + 20
+    while (job := api(server, "api/progress")[1])["running"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return job
+
+
+def test_autotracker_with_snapping_removes_the_offset(server: PickServer) -> None:
+    u0, v0 = disc_centre(0)
+    assert api(server, "api/start", {"frame": 0, "uv": [u0 + 0.4, v0 - 0.3], "radius": 9})[0] \
+        == 200  # fmt: skip
+    status, job = api(server, "api/track", {"snap_radius": 5})
+    assert status == 200, job
+    job = wait_for_job(server)
+    assert job["error"] is None
+    assert job["message"].startswith(f"tracked {N_FRAMES} frames: {N_FRAMES} ok")
+    m = re.search(r"recentred by \(([-+.\d]+), ([-+.\d]+)\) px over (\d+) frames", job["message"])
+    assert m, job["message"]
+    np.testing.assert_allclose([float(m.group(1)), float(m.group(2))], [-0.4, 0.3], atol=0.05)
+    assert int(m.group(3)) == N_FRAMES
+    rows = api(server, "api/state")[1]["track"]
+    err = [np.hypot(r[1] - disc_centre(r[0])[0], r[2] - disc_centre(r[0])[1]) for r in rows]
+    assert len(rows) == N_FRAMES
+    assert max(err) < 0.05, err
+
+
+def test_autotracker_recentring_failure_is_reported_and_changes_nothing(server: PickServer) -> None:
+    # on the disc's edge: the template tracks it, but the centre of symmetry is 6 px away (beyond
+    # the 2 px that recentring searches)
+    u0, v0 = disc_centre(0)
+    api(server, "api/start", {"frame": 0, "uv": [u0 + 6.0, v0], "radius": 9})
+    assert api(server, "api/track", {"snap_radius": 5})[0] == 200
+    job = wait_for_job(server)
+    assert job["error"] is not None
+    assert "could not centre the track on the marker" in job["error"]
+    assert "turn snapping off" in job["error"]
+    assert api(server, "api/state")[1]["track"] == []
+    status, r = api(server, "api/track", {"snap_radius": 1})
+    assert status == 400
+    assert "snap_radius" in r["error"]

@@ -11,7 +11,7 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, out
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
-from robocal.identify.nonlinear import LOSSES, split_observations
+from robocal.identify.nonlinear import LOSSES, identify, split_measurements
 from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import registrations_from_dict
 from robocal.identify.result import IdentificationResult
@@ -19,12 +19,14 @@ from robocal.io import (
     load_robot,
     read_json,
     read_measurements_csv,
+    read_surface_csv,
+    read_table,
     robot_from_dict,
     write_json,
     write_robot_yaml,
 )
 from robocal.model.chain import SerialChain
-from robocal.observations import DistanceObservations, Observations
+from robocal.observations import AXES, DistanceObservations, Observations
 from robocal.validate import compare_distance_models, compare_models, cross_validate
 
 
@@ -52,8 +54,17 @@ def _fixed_table(result: IdentificationResult) -> Table:
     return table
 
 
+def _read_one(path: Path, chain: SerialChain, sigma: float | None) -> Any:
+    """A position, distance or (a ``surface`` column and no x, y, z, distance) plane-contact
+    file."""
+    header = read_table(path).header
+    if "surface" in header and not any(c in header for c in (*AXES, "distance")):
+        return read_surface_csv(path, chain.n_joints, sigma=sigma)
+    return read_measurements_csv(path, chain.n_joints, sigma=sigma)
+
+
 def _read_all(paths: list[Path], chain: SerialChain, sigma: float | None) -> list[Any]:
-    return [read_measurements_csv(p, chain.n_joints, sigma=sigma) for p in paths]
+    return [_read_one(p, chain, sigma) for p in paths]
 
 
 def _cv_table(report: dict[str, Any]) -> Table:
@@ -72,7 +83,8 @@ def _cv_table(report: dict[str, Any]) -> Table:
 @app.command("identify")
 def identify_command(
     observations: Annotated[
-        list[Path], typer.Argument(help="Observation CSV files: positions or distances.")
+        list[Path],
+        typer.Argument(help="Observation CSV files: positions, distances or plane contacts."),
     ],
     robot: RobotOpt,
     out_path: Annotated[Path, typer.Option("--out", help="RESULT.json to write.")],
@@ -83,7 +95,8 @@ def identify_command(
             help="Names and groups, comma-separated: lengths (eq. 7, the default), offsets, "
             "twists, betas, joints, base, tool, plane, scale, all, or theta{i}, d{i}, a{i}, "
             "alpha{i}, beta{i}, tool_x|y|z, base_x|y|z, base_rx|ry|rz, "
-            "plane_{label}_rot|u|v|scale. Anything but lengths goes nonlinear.",
+            "plane_{label}_rot|u|v|scale (surface_{label}_a|b|d of plane-contact files are "
+            "always added). Anything but lengths, or plane-contact files, goes nonlinear.",
         ),
     ] = "lengths",
     loss: Annotated[
@@ -111,7 +124,9 @@ def identify_command(
 ) -> None:
     """Identify geometric parameters: eq. (7) for lengths, else nonlinear least squares.
 
-    Distance files (a 'distance' column) always estimate pivot_x|y|z and distance_offset.
+    Distance files (a 'distance' column) always estimate pivot_x|y|z and distance_offset;
+    plane-contact files (a 'surface' column, no x/y/z/distance) always estimate
+    surface_{label}_a|b|d of every surface and use the nonlinear fit.
     Parameters the data cannot determine are fixed at nominal and listed with the reason
     (--strict: error instead). --kfold K prints a K-fold cross-validation too.
     """
@@ -123,12 +138,23 @@ def identify_command(
         raise InputError(f"expected a positive count, got {max_nfev}", source="--max-nfev")
     chain = load_robot(robot)
     obs = _read_all(observations, chain, sigma)
-    pos, dist = split_observations(obs)
-    names = resolve_parameters(chain, params, planes=_planar(pos), distances=dist is not None)
+    pos, dist, surf = split_measurements(obs)
+    if kfold is not None and surf is not None:
+        raise InputError(
+            "--kfold: cross-validation of plane-contact files is not supported: expected "
+            "position files or distance files"
+        )
+    names = resolve_parameters(
+        chain, params, planes=_planar(pos), distances=dist is not None,
+        surfaces=() if surf is None else surf.surfaces,
+    )  # fmt: skip
     options: dict[str, Any] = {"loss": loss, "strict": strict}
     if max_nfev is not None:
         options["max_nfev"] = max_nfev
-    result = identify_auto(chain, obs, names, **options)
+    if surf is not None:  # eq. (7) has no plane-contact form: always the nonlinear fit
+        result = identify(chain, obs, names, **options)
+    else:
+        result = identify_auto(chain, obs, names, **options)
     data = result.to_dict()
     cv = None
     if kfold is not None:
@@ -218,7 +244,13 @@ def validate(
                 f"the calibrated robot has {calibrated.n_joints} joints, --robot has "
                 f"{chain.n_joints}", source=str(calibration),
             )  # fmt: skip
-    pos, dist = split_observations(_read_all(observations, chain, None))
+    pos, dist, surf = split_measurements(_read_all(observations, chain, None))
+    if surf is not None:
+        raise InputError(
+            "validate: plane-contact files are not supported yet: expected position or "
+            "distance files",
+            source=surf.source,
+        )
     if pos is not None and dist is not None:
         raise InputError("expected position files or distance files, not both: validate each")
     if isinstance(dist, DistanceObservations):

@@ -27,6 +27,13 @@ def pick(
         typer.Option("--track", help="Track CSV to load and save (default VIDEO.track.csv)."),
     ] = None,
     port: Annotated[int, typer.Option("--port", help="Port on 127.0.0.1 (0: a free one).")] = 0,
+    snap_radius: Annotated[
+        float,
+        typer.Option(
+            "--snap-radius",
+            help="Initial snap radius of the page, px (about the marker's radius; 2..50).",
+        ),
+    ] = 6.0,
     no_browser: Annotated[
         bool, typer.Option("--no-browser", help="Print the address only; do not open a browser.")
     ] = False,
@@ -34,7 +41,10 @@ def pick(
     """Pick calibration points and the marker in a browser page served on 127.0.0.1.
 
     Click the stick ends and axes (or ≥ 4 reference points), click the marker frame by frame or
-    run the autotracker from the page, and save: the calibration (YAML) and the track (CSV,
+    run the autotracker from the page, and save. With "snap to marker centre" on (the default),
+    every click is centred on the disc, ring, cross or stick-end marker under it (to ~0.02 px) and
+    the autotracker's track is recentred on the marker; a click with no symmetric marker near
+    is kept as clicked. Saving: the calibration (YAML) and the track (CSV,
     clicked points marked ``manual``) are written atomically; existing files are loaded.
     Ctrl-C or closing the page stops the server.
     """
@@ -45,7 +55,7 @@ def pick(
     for option, path in (("--calib", calib), ("--track", track)):
         if path is not None and not path.parent.resolve().is_dir():
             raise InputError(f"output folder does not exist: {path.parent}", source=option)
-    server = PickServer(video, calib, track, port=port)
+    server = PickServer(video, calib, track, port=port, snap_radius=snap_radius)
     try:
         for line in server.load_messages:
             out.print(line)

@@ -92,11 +92,28 @@ def demo_settings(quick: bool) -> DemoSettings:
                         8.0, 9.0, 2.0, 2, 1.0, 200, 0.05)  # fmt: skip
 
 
-def dense_log(traj: JointTrajectory, rate: float = LOG_RATE) -> tuple[NDArray, NDArray]:
+def dense_log(
+    traj: JointTrajectory, rate: float = LOG_RATE
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The planned trajectory sampled as a controller log: ``t`` (s) and ``q`` (rad).
 
     Joints are interpolated linearly between the planned points (the motion the renderer and
     the sync stage both assume).
+
+    Parameters
+    ----------
+    traj : JointTrajectory
+        The plan: ``t`` of shape (n_rows,) in s from 0, ``q`` of shape (n_rows, n_joints) in
+        radians.
+    rate : float
+        Log sampling rate — Hz.
+
+    Returns
+    -------
+    t : ndarray of shape (n_samples,)
+        Log times — s, from 0 every ``1 / rate`` s, the last clipped to the plan's end.
+    q : ndarray of shape (n_samples, n_joints)
+        Joint angles — radians.
     """
     t = np.arange(0.0, traj.t[-1] + 0.5 / rate, 1.0 / rate)
     t[-1] = min(t[-1], traj.t[-1])
@@ -105,7 +122,23 @@ def dense_log(traj: JointTrajectory, rate: float = LOG_RATE) -> tuple[NDArray, N
 
 
 def plan_plane(nominal: SerialChain, plane: str, s: DemoSettings) -> JointTrajectory:
-    """The default plan of ``plane`` at the demo's size and speed."""
+    """The default plan of ``plane`` at the demo's size and speed.
+
+    Parameters
+    ----------
+    nominal : SerialChain
+        The nominal robot the plan is solved for (lengths mm, angles rad).
+    plane : {"xz", "yz", "validation"}
+        Which default plan (:func:`~robocal.plan.defaults.default_spec`).
+    s : DemoSettings
+        Supplies the path size (``path_size``, mm, both width and height), the number of
+        points and the largest joint speed (``max_speed_deg``, deg/s).
+
+    Returns
+    -------
+    JointTrajectory
+        ``t`` in s, ``q`` of shape (n_rows, n_joints) in radians.
+    """
     spec = default_spec(nominal, plane)
     spec = type(spec)(spec.plane, spec.q_start, spec.center, s.path_size, s.path_size, spec.shape)
     return plan_from_spec(nominal, spec, s.n_points, max_speed=math.radians(s.max_speed_deg))
@@ -189,8 +222,18 @@ def make_plane_video(
     nominal : SerialChain
         The robot the plan is made for.
     s : DemoSettings
+        Video size (px), camera distance (mm) and tilt (deg), plan size (mm) and speed,
+        noise and manual-click settings.
     folder : Path
+        Where the video, joint log, truth, tracks and calibration files are written.
     seed : int
+        Seed of the rendering noise and of the simulated clicks.
+
+    Returns
+    -------
+    PlaneVideo
+        The written files' paths, the true marker positions (px and plane mm), the true clock
+        offset (s), the render and tracking wall times (s) and the autotracker's track.
     """
     joints_csv, res = _render(key, plane, truth_robot, nominal, s, folder, seed)
     rng = np.random.default_rng(seed + 7)
@@ -253,7 +296,27 @@ def make_plane_video(
 def manual_track(
     frame: NDArray, t: NDArray, uv: NDArray, s: DemoSettings, rng: np.random.Generator
 ) -> Track:
-    """A person clicking the marker: every ``manual_every``-th frame, ~1 px scatter, whole px."""
+    """A person clicking the marker: every ``manual_every``-th frame, ~1 px scatter, whole px.
+
+    Parameters
+    ----------
+    frame : ndarray of shape (n_frames,) of int
+        Frame indices.
+    t : ndarray of shape (n_frames,)
+        Frame times — s.
+    uv : ndarray of shape (n_frames, 2)
+        True marker image positions — px.
+    s : DemoSettings
+        Supplies ``manual_every`` (frames between clicks) and ``manual_scatter_px`` (px).
+    rng : numpy.random.Generator
+        Source of the click scatter.
+
+    Returns
+    -------
+    Track
+        The clicked frames: ``uv`` rounded to whole px, status ``manual``, ``sigma`` (px) the
+        scatter combined with the rounding's 1/√12 px, ``score`` NaN.
+    """
     sel = np.arange(0, len(frame), s.manual_every)
     clicked = np.round(uv[sel] + rng.normal(0.0, s.manual_scatter_px, (len(sel), 2)))
     # a click is good to about ±0.5 px of quantisation on top of the scatter
@@ -270,7 +333,26 @@ def write_validation(
     path: Path,
     rng: np.random.Generator,
 ) -> Path:
-    """The validation trajectory (a third plane, Fig. 10's role) measured in 3-D, written as CSV."""
+    """The validation trajectory (a third plane, Fig. 10's role) measured in 3-D, written as CSV.
+
+    Parameters
+    ----------
+    truth_robot : SerialChain
+        The robot as built, which the simulated measurement sees (lengths mm, angles rad).
+    nominal : SerialChain
+        The nominal robot the validation path is planned with.
+    s : DemoSettings
+        Supplies ``validation_points`` and ``validation_noise`` (mm, per coordinate).
+    path : Path
+        The observations CSV to write (atomically).
+    rng : numpy.random.Generator
+        Source of the measurement noise.
+
+    Returns
+    -------
+    Path
+        The written file: one row per path point, ``q1..qN`` in degrees, ``x, y, z`` in mm.
+    """
     spec = default_spec(nominal, "validation")
     q = plan_from_spec(nominal, spec, s.validation_points).poses
     obs = simulate_observations(truth_robot, q, "3d", s.validation_noise, rng,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -11,6 +12,11 @@ from robocal.report.calibration import calibration_sections, metrics_table
 from robocal.report.document import Figure, Report, Section, TableBlock, Text, write_report
 from robocal.report.plots import plot_parameter_errors
 
+if TYPE_CHECKING:  # robocal.demo.run imports this module
+    from pathlib import Path
+
+    from robocal.demo.run import DemoResult, DemoScenario
+
 __all__ = ["demo_report", "scenario_table"]
 
 
@@ -18,8 +24,21 @@ def _f(v: float | None, d: int = 4) -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
 
 
-def scenario_table(sc) -> TableBlock:
-    """One scenario's parameters: nominal, true, ours (± std, error) and the paper's."""
+def scenario_table(sc: DemoScenario) -> TableBlock:
+    """One scenario's parameters: nominal, true, ours (± std, error) and the paper's.
+
+    Parameters
+    ----------
+    sc : DemoScenario
+        The scenario; its :meth:`~robocal.demo.run.DemoScenario.parameters` supply the rows.
+
+    Returns
+    -------
+    TableBlock
+        One row per identified parameter (mm, or degrees for angles): nominal, true,
+        robocal's estimate, its std and error, the paper's value and its error (``—`` when
+        the scenario has no paper table).
+    """
     rows = []
     names = sc.nominal.length_names
     for p in sc.parameters():
@@ -36,7 +55,7 @@ def scenario_table(sc) -> TableBlock:
     )  # fmt: skip
 
 
-def _summary(result) -> TableBlock:
+def _summary(result: DemoResult) -> TableBlock:
     rows = []
     for sc in result.scenarios:
         ps = sc.parameters()
@@ -62,7 +81,7 @@ def _summary(result) -> TableBlock:
     )  # fmt: skip
 
 
-def _budget(result) -> TableBlock:
+def _budget(result: DemoResult) -> TableBlock:
     rows = []
     for key, v in result.videos.items():
         tr = v.auto_track
@@ -74,7 +93,7 @@ def _budget(result) -> TableBlock:
                       rows, caption="measurement quality per video")  # fmt: skip
 
 
-def _sync_table(result) -> TableBlock:
+def _sync_table(result: DemoResult) -> TableBlock:
     rows = []
     for sc in result.scenarios:
         for p in sc.run.planes:
@@ -86,8 +105,20 @@ def _sync_table(result) -> TableBlock:
                        "residual RMS (mm)"], rows, caption="time synchronisation")  # fmt: skip
 
 
-def demo_report(result) -> dict:
-    """Write ``report.html`` / ``report.md`` / ``figures/`` into the demo's folder."""
+def demo_report(result: DemoResult) -> dict[str, Path]:
+    """Write ``report.html`` / ``report.md`` / ``figures/`` into the demo's folder.
+
+    Parameters
+    ----------
+    result : DemoResult
+        The demo's videos, scenarios, settings and timings; written into ``result.out_dir``.
+
+    Returns
+    -------
+    dict
+        ``{"html": path, "markdown": path, "figures": folder}`` (see
+        :func:`robocal.report.document.write_report`).
+    """
     s = result.settings
     rep = Report(
         "robocal demo — the paper's IRB 120 experiment in silico",

@@ -142,6 +142,8 @@ class DemoResult:
     timings: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The results.json of the demo: per-video frames, timings (s), tracking RMS (px) and
+        the scenarios (:meth:`DemoScenario.to_dict`)."""
         return {
             "quick": self.settings.quick,
             "videos": {

@@ -10,13 +10,20 @@ from collections.abc import Sequence
 from typing import Any
 
 from robocal.identify.linear import identify_lengths
-from robocal.identify.nonlinear import identify, planar_groups, split_observations
+from robocal.identify.nonlinear import identify, planar_groups, split_measurements
 from robocal.identify.parameters import is_linear_selection, resolve_parameters
 from robocal.identify.result import IdentificationResult
 from robocal.model.chain import SerialChain
-from robocal.observations import DistanceObservations, Observations
+from robocal.observations import DistanceObservations, Observations, PlaneContactObservations
 
 __all__ = ["identify_auto", "uses_linear_solver"]
+
+Measurements = (
+    Observations
+    | DistanceObservations
+    | PlaneContactObservations
+    | Sequence[Observations | DistanceObservations | PlaneContactObservations]
+)
 
 
 def uses_linear_solver(
@@ -27,9 +34,10 @@ def uses_linear_solver(
     params: str | Sequence[str],
     loss: str = "linear",
 ) -> bool:
-    """Whether eq. (7) applies: positions only, robot lengths only, the linear loss."""
-    pos, dist = split_observations(observations)
-    if dist is not None or loss != "linear":
+    """Whether eq. (7) applies: positions only (no distances or plane contacts), robot lengths
+    only, the linear loss."""
+    pos, dist, contacts = split_measurements(observations)
+    if dist is not None or contacts is not None or loss != "linear":
         return False
     names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)), distances=False)
     return is_linear_selection(names, chain.n_joints)
@@ -67,7 +75,7 @@ def identify_auto(
     IdentificationResult
     """
     if not options and uses_linear_solver(chain, observations, params, loss):
-        pos, _ = split_observations(observations)
+        pos, _, _ = split_measurements(observations)
         names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)))
         return identify_lengths(chain, observations, names)  # type: ignore[arg-type]
     return identify(chain, observations, params, loss=loss, strict=strict, **options)  # type: ignore[arg-type]

@@ -2,23 +2,27 @@
 
 Any subset of the parameters of :mod:`robocal.identify.parameters` — joint offsets, lengths,
 twists, Hayati angles, base frame, tool, plane registrations, pivot and offset of distance
-measurements — is fitted with :func:`scipy.optimize.least_squares` (``trf`` or ``lm``) to
-three kinds of measurement, in any mix:
+measurements, contact planes — is fitted with :func:`scipy.optimize.least_squares` (``trf``
+or ``lm``) to four kinds of measurement, in any mix:
 
 * 3-D positions (``Observations`` rows measuring x, y and z): residual ``p(q) − m``;
 * planar positions (rows of one plane label measuring two coordinates): residual
   ``s R(rot) (p_i, p_j) + (u, v) − (m_i, m_j)`` (:mod:`robocal.identify.registration`);
-* distances to a pivot (``DistanceObservations``): residual ``‖p(q) − c‖ + o − d``.
-
+* distances to a pivot (``DistanceObservations``): residual ``‖p(q) − c‖ + o − d``;
+* contacts with flat surfaces (``PlaneContactObservations``): residual ``n · p(q) − d`` per
+  surface label, with the plane's unit normal ``n(a, b)`` and offset ``d`` always estimated
+  (their nominal and start value: the plane fitted to the nominal robot's tool points).
 Every residual is divided by its row's sigma when given. The Jacobian is analytic
-(:func:`robocal.model.kinematics.walk_jacobian`, chained through registration and distance)
+(:func:`robocal.model.kinematics.walk_jacobian`, chained through registration, distance and
+contact plane)
 and vectorised over poses. The solver works in column-scaled variables (``x_scale`` = the
 inverse column norms of the weighted Jacobian at the start), so mm and radians mix.
 
 Before the fit, and again at the solution, :func:`~robocal.identify.identifiability.
 select_identifiable` finds the identifiable (base) parameter set; the rest are fixed at
 nominal and reported with the reason (``strict=True`` refuses instead). Measurement
-nuisance parameters (registration, pivot, offset) are kept in preference to the base frame,
+nuisance parameters (registration, pivot, offset, contact planes) are kept in preference to
+the base frame,
 the base frame in preference to joint parameters, joint parameters in preference to the
 tool. A fit that does not converge raises :class:`~robocal.errors.ConvergenceError`.
 """
@@ -26,7 +30,7 @@ tool. A fit that does not converge raises :class:`~robocal.errors.ConvergenceErr
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -38,26 +42,41 @@ from robocal.errors import ConvergenceError, IdentifiabilityError, InputError
 from robocal.identify.identifiability import (
     DEFAULT_RANK_TOLERANCE,
     FixedParameter,
+    ParameterSelection,
     select_identifiable,
 )
 from robocal.identify.parameters import (
     DISTANCE_NAMES,
+    SURFACE_FIELDS,
+    is_measurement_name,
+    parameter_unit,
     parse_registration_name,
+    parse_surface_name,
     resolve_parameters,
 )
 from robocal.identify.registration import PlaneRegistration, fit_similarity
-from robocal.identify.result import IdentificationResult
+from robocal.identify.result import ContactSurface, IdentificationResult
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain, rpy_matrix
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
 from robocal.observations import (
+    AXES,
     DistanceObservations,
     Observations,
+    PlaneContactObservations,
     stack_distance_observations,
     stack_observations,
+    stack_surface_observations,
 )
 from robocal.plan.excitation import excitation_measures
 
-__all__ = ["LOSSES", "identify", "planar_groups", "predict_uncertainty", "split_observations"]
+__all__ = [
+    "LOSSES",
+    "identify",
+    "planar_groups",
+    "predict_uncertainty",
+    "split_measurements",
+    "split_observations",
+]
 
 Array = NDArray[np.float64]
 Loss = Literal["linear", "huber", "soft_l1"]
@@ -65,7 +84,44 @@ LOSSES: tuple[str, ...] = ("linear", "huber", "soft_l1")
 #: Default robust-loss scale in units of the weighted residual (multiples of sigma).
 DEFAULT_F_SCALE_SIGMAS = 2.0
 _MAD_TO_SIGMA = 1.4826
-Measurements = Observations | DistanceObservations
+Measurements = Observations | DistanceObservations | PlaneContactObservations
+#: Smallest accepted ratio of the second to the first singular value of a surface's centred
+#: contact points (below it the points lie on a line and span no plane).
+_MIN_SURFACE_SPREAD = 1e-6
+
+
+def split_measurements(
+    observations: Measurements | Sequence[Measurements],
+) -> tuple[Observations | None, DistanceObservations | None, PlaneContactObservations | None]:
+    """Stack position sets, distance sets and plane-contact sets separately.
+
+    Returns
+    -------
+    positions : Observations or None
+    distances : DistanceObservations or None
+    contacts : PlaneContactObservations or None
+    """
+    parts = (
+        [observations]
+        if isinstance(observations, Measurements)  # type: ignore[misc, arg-type]
+        else list(observations)  # type: ignore[arg-type]
+    )
+    if not parts:
+        raise InputError("expected at least one observation set, got none")
+    pos = [p for p in parts if isinstance(p, Observations)]
+    dist = [p for p in parts if isinstance(p, DistanceObservations)]
+    surf = [p for p in parts if isinstance(p, PlaneContactObservations)]
+    if len(pos) + len(dist) + len(surf) != len(parts):
+        bad = next(p for p in parts if not isinstance(p, Measurements))  # type: ignore[misc, arg-type]
+        raise InputError(
+            "expected Observations, DistanceObservations or PlaneContactObservations, got "
+            f"{type(bad).__name__}"
+        )
+    return (
+        stack_observations(pos) if pos else None,
+        stack_distance_observations(dist) if dist else None,
+        stack_surface_observations(surf) if surf else None,
+    )
 
 
 def split_observations(
@@ -73,27 +129,27 @@ def split_observations(
 ) -> tuple[Observations | None, DistanceObservations | None]:
     """Stack position sets and distance sets separately.
 
+    Plane-contact sets are refused here (callers that handle them use
+    :func:`split_measurements`), so that no caller drops them silently.
+
     Returns
     -------
     positions : Observations or None
     distances : DistanceObservations or None
+
+    Raises
+    ------
+    InputError
+        If any set is a :class:`~robocal.observations.PlaneContactObservations`.
     """
-    parts = (
-        [observations]
-        if isinstance(observations, Observations | DistanceObservations)
-        else list(observations)
-    )
-    if not parts:
-        raise InputError("expected at least one observation set, got none")
-    pos = [p for p in parts if isinstance(p, Observations)]
-    dist = [p for p in parts if isinstance(p, DistanceObservations)]
-    if len(pos) + len(dist) != len(parts):
-        bad = next(p for p in parts if not isinstance(p, Observations | DistanceObservations))
-        raise InputError(f"expected Observations or DistanceObservations, got {type(bad).__name__}")
-    return (
-        stack_observations(pos) if pos else None,
-        stack_distance_observations(dist) if dist else None,
-    )
+    pos, dist, surf = split_measurements(observations)
+    if surf is not None:
+        raise InputError(
+            "plane-contact observations (a 'surface' file) are fitted only by the nonlinear "
+            "robocal.identify.identify: expected positions or distances here",
+            source=surf.source,
+        )
+    return pos, dist
 
 
 def planar_groups(obs: Observations | None) -> dict[str, tuple[int, int]]:
@@ -115,7 +171,7 @@ def _tier(name: str) -> int:
     joint angles (offsets, twists, β), then the tool: with constant-orientation planar data
     ``d1`` and ``theta5`` both shift the tool vertically, and the length is the one kept.
     """
-    if name in DISTANCE_NAMES or parse_registration_name(name) is not None:
+    if is_measurement_name(name):
         return 0
     if name.startswith("base_"):
         return 1
@@ -128,7 +184,7 @@ def _tier(name: str) -> int:
 
 @dataclass
 class _Data:
-    q: Array  # (n_pos + n_dist, n_joints)
+    q: Array  # (n_pos + n_dist + n_surf, n_joints)
     n_pos: int
     target: Array  # (n_pos, 3), NaN unmeasured
     mask: NDArray[np.bool_]  # (n_pos, 3)
@@ -136,12 +192,24 @@ class _Data:
     planes: dict[str, tuple[NDArray[np.intp], tuple[int, int]]]
     distance: Array  # (n_dist,)
     w_dist: Array  # (n_dist,)
+    surfaces: dict[str, NDArray[np.intp]] = field(default_factory=dict)  # rows in the block
+    w_surf: Array = field(default_factory=lambda: np.zeros(0))  # (n_surf,)
+
+    @property
+    def n_surf(self) -> int:
+        """Number of plane-contact rows."""
+        return int(self.w_surf.size)
+
+    @property
+    def n_equations(self) -> int:
+        """Number of measured scalars."""
+        return int(self.mask.sum()) + self.distance.size + self.n_surf
 
     @property
     def row_weights(self) -> Array:
         """Weight of every equation, shape (n_equations,)."""
         wp = np.broadcast_to(self.w_pos[:, None], self.mask.shape)[self.mask]
-        return np.concatenate([wp, self.w_dist])
+        return np.concatenate([wp, self.w_dist, self.w_surf])
 
 
 class _Model:
@@ -153,11 +221,14 @@ class _Model:
         data: _Data,
         names: tuple[str, ...],
         registration: Mapping[str, PlaneRegistration],
+        surface_axes: Mapping[str, int] | None = None,
     ) -> None:
         self.chain = chain
         self.data = data
         self.names = names
         self.registration = dict(registration)
+        # reference axis k (0 = x … 2 = z) of each surface's tilt angles; default z
+        self.surface_axes = {label: 2 for label in data.surfaces} | dict(surface_axes or {})
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [
             n for n in names if _tier(n) in (1, 2, 3, 4) and n not in BASE_ROTATION_NAMES
@@ -198,6 +269,15 @@ class _Model:
         """Pivot (mm) and distance offset (mm) at ``values``."""
         c = np.array([values[self.col[n]] for n in DISTANCE_NAMES[:3]])
         return c, float(values[self.col["distance_offset"]])
+
+    def surface_planes(self, values: Array) -> dict[str, tuple[Array, float, Array, Array]]:
+        """Every contact surface at ``values``: unit normal, offset d (mm), ∂n/∂a, ∂n/∂b."""
+        out = {}
+        for label in self.data.surfaces:
+            a, b, d = (float(values[self.col[f"surface_{label}_{f}"]]) for f in SURFACE_FIELDS)
+            normal, dn_da, dn_db = _surface_normal(a, b, self.surface_axes[label])
+            out[label] = (normal, d, dn_da, dn_db)
+        return out
 
     # -------------------------------------------------------------- evaluation
     def evaluate(self, values: Array, *, jac: bool) -> tuple[Array, Array | None]:
@@ -266,8 +346,93 @@ class _Model:
                     jd[:, self.col[name]] = -unit[:, k]
                 jd[:, self.col["distance_offset"]] = 1.0
                 jac_parts.append(jd * d.w_dist[:, None])
+        if d.n_surf:
+            p = tcp[d.n_pos + d.distance.size :]
+            jcs = None if jc is None else jc[d.n_pos + d.distance.size :]
+            rs = np.zeros(d.n_surf)
+            js = np.zeros((d.n_surf, n_names)) if jac else None
+            for label, (normal, offset, dn_da, dn_db) in self.surface_planes(values).items():
+                rows = d.surfaces[label]
+                rs[rows] = p[rows] @ normal - offset
+                if js is None or jcs is None:
+                    continue
+                js[np.ix_(rows, robot_cols)] = np.einsum("i,nik->nk", normal, jcs[rows])
+                js[rows, self.col[f"surface_{label}_a"]] = p[rows] @ dn_da
+                js[rows, self.col[f"surface_{label}_b"]] = p[rows] @ dn_db
+                js[rows, self.col[f"surface_{label}_d"]] = -1.0
+            res_parts.append(rs * d.w_surf)
+            if js is not None:
+                jac_parts.append(js * d.w_surf[:, None])
         residual = np.concatenate(res_parts)
         return residual, (np.concatenate(jac_parts) if jac else None)
+
+
+def _surface_normal(a: float, b: float, axis: int) -> tuple[Array, Array, Array]:
+    """Unit normal of tilt angles ``(a, b)`` about reference axis ``axis``, and ∂n/∂a, ∂n/∂b.
+
+    In the cyclic order ``(i, j, k)`` with ``k = axis``: ``n_i = cos a sin b``,
+    ``n_j = −sin a``, ``n_k = cos a cos b``.
+
+    Returns
+    -------
+    normal, dn_da, dn_db : ndarray of shape (3,)
+    """
+    i, j, k = (axis + 1) % 3, (axis + 2) % 3, axis
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    normal, dn_da, dn_db = np.zeros(3), np.zeros(3), np.zeros(3)
+    normal[[i, j, k]] = ca * sb, -sa, ca * cb
+    dn_da[[i, j, k]] = -sa * sb, -ca, -sa * cb
+    dn_db[[i, j, k]] = ca * cb, 0.0, -ca * sb
+    return normal, dn_da, dn_db
+
+
+def _fit_surfaces(
+    tcp: Array, data: _Data, contacts: PlaneContactObservations | None
+) -> tuple[dict[str, int], dict[str, tuple[float, float, float]]]:
+    """The plane through each surface's tool points (SVD of the centred points).
+
+    Parameters
+    ----------
+    tcp : ndarray of shape (n_surf, 3)
+        Tool points of the plane-contact rows at the nominal robot — mm.
+
+    Returns
+    -------
+    axes : dict of str to int
+        Reference axis of each surface: the base axis closest to its normal.
+    angles : dict of str to (a, b, d)
+        Tilt angles (rad) and offset (mm) of the fitted plane.
+
+    Raises
+    ------
+    InputError
+        A surface with fewer than three contact rows, or whose points lie on a line.
+    """
+    axes, angles = {}, {}
+    source = contacts.source if contacts is not None else None
+    for label, rows in data.surfaces.items():
+        pts = tcp[rows]
+        centre = pts.mean(axis=0)
+        s, vt = (np.zeros(3), np.eye(3))
+        if rows.size >= 3:
+            _, s, vt = np.linalg.svd(pts - centre, full_matrices=False)
+        if rows.size < 3 or not s[1] > _MIN_SURFACE_SPREAD * max(float(s[0]), 1.0):
+            raise InputError(
+                f"surface '{label}': expected at least 3 contact points spanning a plane, got "
+                f"{rows.size} point{'s' if rows.size != 1 else ''}"
+                + (" on a line" if rows.size >= 3 else ""),
+                source=source,
+                column="surface",
+            )
+        normal = vt[2]
+        k = int(np.argmax(np.abs(normal)))
+        normal = normal if normal[k] > 0 else -normal
+        i, j = (k + 1) % 3, (k + 2) % 3
+        a = float(np.arcsin(np.clip(-normal[j], -1.0, 1.0)))
+        b = float(np.arctan2(normal[i], normal[k]))
+        axes[label] = k
+        angles[label] = (a, b, float(normal @ centre))
+    return axes, angles
 
 
 def _initial_pivot(p: Array, distance: Array) -> tuple[Array, float]:
@@ -278,7 +443,7 @@ def _initial_pivot(p: Array, distance: Array) -> tuple[Array, float]:
     return sol[:3], float(sol[3])
 
 
-def _weights(obs: Observations | DistanceObservations | None) -> Array:
+def _weights(obs: Measurements | None) -> Array:
     if obs is None:
         return np.zeros(0)
     return np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma
@@ -286,21 +451,21 @@ def _weights(obs: Observations | DistanceObservations | None) -> Array:
 
 def _check_inputs(
     chain: SerialChain,
-    pos: Observations | None,
-    dist: DistanceObservations | None,
+    parts: Sequence[Measurements | None],
     loss: str,
     method: str,
     f_scale: float | None,
 ) -> None:
-    for obs in (pos, dist):
-        if obs is not None and obs.n_joints != chain.n_joints:
+    present = [obs for obs in parts if obs is not None]
+    for obs in present:
+        if obs.n_joints != chain.n_joints:
             raise InputError(
                 f"the robot has {chain.n_joints} joints, the observations {obs.n_joints}",
                 source=obs.source,
             )
-    if pos is not None and dist is not None and (pos.sigma is None) != (dist.sigma is None):
+    if len({obs.sigma is None for obs in present}) > 1:
         raise InputError(
-            "position files and distance files must both give sigma or both not "
+            "position, distance and plane-contact files must all give sigma or all not "
             "(give --sigma to set it for all)"
         )
     if loss not in LOSSES:
@@ -315,9 +480,14 @@ def _check_inputs(
         raise InputError(f"f_scale must be positive, got {f_scale}")
 
 
-def _data(pos: Observations | None, dist: DistanceObservations | None, n_joints: int) -> _Data:
+def _data(
+    pos: Observations | None,
+    dist: DistanceObservations | None,
+    n_joints: int,
+    surf: PlaneContactObservations | None = None,
+) -> _Data:
     planes = planar_groups(pos)
-    q = [x.q for x in (pos, dist) if x is not None]
+    q = [x.q for x in (pos, dist, surf) if x is not None]
     plane_rows = {}
     if pos is not None:
         for label, axes in planes.items():
@@ -331,6 +501,10 @@ def _data(pos: Observations | None, dist: DistanceObservations | None, n_joints:
         planes=plane_rows,
         distance=np.zeros(0) if dist is None else np.asarray(dist.distance),
         w_dist=_weights(dist),
+        surfaces={}
+        if surf is None
+        else {label: np.flatnonzero(surf.surface == label) for label in surf.surfaces},
+        w_surf=_weights(surf),
     )
 
 
@@ -338,11 +512,15 @@ def _nominal_values(
     chain: SerialChain,
     names: tuple[str, ...],
     registration: Mapping[str, PlaneRegistration],
+    surfaces: Mapping[str, tuple[float, float, float]] | None = None,
 ) -> Array:
     out = np.zeros(len(names))
     for k, name in enumerate(names):
         reg = parse_registration_name(name)
-        if reg is not None:
+        surf = parse_surface_name(name)
+        if surf is not None:
+            out[k] = (surfaces or {})[surf[0]][SURFACE_FIELDS.index(surf[1])]
+        elif reg is not None:
             out[k] = registration.get(reg[0], PlaneRegistration()).get(reg[1])
         elif name in DISTANCE_NAMES or name in BASE_ROTATION_NAMES:
             out[k] = 0.0
@@ -483,15 +661,17 @@ def identify(
     ----------
     chain : SerialChain
         Nominal robot; parameters not identified keep its values.
-    observations : Observations, DistanceObservations or a sequence of them
+    observations : Observations, DistanceObservations, PlaneContactObservations or a sequence
         Position sets are stacked (each row keeps its plane label), distance sets are
-        stacked and share one pivot and offset. When they carry ``sigma`` (mm) every
+        stacked and share one pivot and offset, plane-contact sets are stacked and rows
+        with one surface label share one plane. When they carry ``sigma`` (mm) every
         residual is divided by it and ``std`` follows from it; otherwise ``std`` follows
         from the residual scatter.
     params : str or sequence of str
         Names and groups (:mod:`robocal.identify.parameters`), e.g. ``"all"``,
         ``"joints,base"`` or ``["d1", "beta2"]``. With distance data ``pivot_x|y|z`` and
-        ``distance_offset`` are always added.
+        ``distance_offset`` are always added, with plane-contact data
+        ``surface_{label}_a|b|d`` of every surface.
     loss : {"linear", "huber", "soft_l1"}
         Robust losses reduce the pull of outliers (tracking glitches).
     f_scale : float, optional
@@ -519,14 +699,15 @@ def identify(
     Raises
     ------
     InputError
-        Unknown names, joint-count mismatch, bad options.
+        Unknown names, joint-count mismatch, bad options, a contact surface with fewer than
+        three points or points on a line.
     IdentifiabilityError
         Every requested parameter unidentifiable; any, with ``strict``; too few equations.
     ConvergenceError
         The solver stopped without meeting its tolerances.
     """
-    pos, dist = split_observations(observations)
-    _check_inputs(chain, pos, dist, loss, method, f_scale)
+    pos, dist, surf = split_measurements(observations)
+    _check_inputs(chain, (pos, dist, surf), loss, method, f_scale)
     planes = planar_groups(pos)
     registration = dict(registration or {})
     unknown = sorted(set(registration) - set(planes))
@@ -535,19 +716,34 @@ def identify(
             f"registration given for {', '.join(unknown)}, but the planar groups present are "
             f"{', '.join(planes) or 'none'}"
         )
-    requested = resolve_parameters(chain, params, planes=tuple(planes), distances=dist is not None)
-    auto = tuple(n for n in DISTANCE_NAMES if dist is not None and n not in requested)
+    surfaces = () if surf is None else surf.surfaces
+    requested = resolve_parameters(
+        chain, params, planes=tuple(planes), distances=dist is not None, surfaces=surfaces
+    )
+    nuisance = (*(DISTANCE_NAMES if dist is not None else ()),
+                *(f"surface_{s}_{f}" for s in surfaces for f in SURFACE_FIELDS))  # fmt: skip
+    auto = tuple(n for n in nuisance if n not in requested)
     names = (*requested, *auto)
-    data = _data(pos, dist, chain.n_joints)
-    model = _Model(chain, data, names, registration)
-    nominal = _nominal_values(chain, names, registration)
+    data = _data(pos, dist, chain.n_joints, surf)
+    if data.n_equations < len(names):
+        raise IdentifiabilityError(
+            f"{data.n_equations} measured quantities for {len(names)} parameters "
+            f"({len(requested)} requested, {len(auto)} of the measurements): expected at least "
+            "as many measured quantities as parameters; add measurements or request fewer"
+        )
+    surface_axes, surface_start = ({}, {})
+    if surf is not None:
+        tcp_nominal = walk_chain(chain, surf.q, record=False).tcp.T
+        surface_axes, surface_start = _fit_surfaces(tcp_nominal, data, surf)
+    model = _Model(chain, data, names, registration, surface_axes)
+    nominal = _nominal_values(chain, names, registration, surface_start)
     start = _start_values(model, nominal, pos)
-    has_sigma = (pos if pos is not None else dist).sigma is not None  # type: ignore[union-attr]
+    has_sigma = next(x for x in (pos, dist, surf) if x is not None).sigma is not None
 
-    n_eq = int(data.mask.sum()) + data.distance.size
+    n_eq = data.n_equations
     tiers = [_tier(n) for n in names]
-    _, j0 = model.evaluate(start, jac=True)
-    selection = select_identifiable(j0, names, tiers, tolerance=rank_tolerance)  # type: ignore[arg-type]
+    r0, j0 = model.evaluate(start, jac=True)
+    selection = _select(j0, r0, start, names, tiers, chain.n_joints, rank_tolerance)  # type: ignore[arg-type]
     fixed = list(selection.fixed)
     free = np.array(selection.keep, dtype=np.intp)
     _refuse(fixed, requested, strict, "at the nominal")
@@ -579,9 +775,8 @@ def identify(
     nfev_total += nfev
 
     # identifiability again at the solution: fix what became inseparable and refit
-    _, js = model.evaluate(values, jac=True)
-    again = select_identifiable(js[:, free], [names[k] for k in free], [tiers[k] for k in free],  # type: ignore[index]
-                                tolerance=rank_tolerance)  # fmt: skip
+    rs, js = model.evaluate(values, jac=True)
+    again = _select(js, rs, values, names, tiers, chain.n_joints, rank_tolerance, free)  # type: ignore[arg-type]
     if again.fixed:
         extra = [
             FixedParameter(f.name, f.reason.replace("fixed at nominal", "fixed at nominal "
@@ -618,6 +813,12 @@ def identify(
     robot = model.robot(values)
     regs = model.registrations(values)
     pivot, offset = model.pivot(values) if dist is not None else (None, None)
+    contact = {
+        label: ContactSurface(normal, offset_d, AXES[surface_axes[label]], int(rows.size))
+        for (label, (normal, offset_d, _, _)), rows in zip(
+            model.surface_planes(values).items(), data.surfaces.values(), strict=True
+        )
+    }
     return IdentificationResult(
         names=free_names,
         nominal=nominal[free],
@@ -637,11 +838,60 @@ def identify(
         registration=regs,
         pivot=pivot,
         distance_offset=offset,
+        surfaces=contact,
         base_correction=model.base_correction(values),
         loss=loss,
         method=method,
         nfev=nfev_total,
     )
+
+
+def _select(
+    jac: Array,
+    residual: Array,
+    values: Array,
+    names: tuple[str, ...],
+    tiers: list[int],
+    n_joints: int,
+    tolerance: float,
+    free: NDArray[np.intp] | None = None,
+) -> ParameterSelection:
+    """:func:`select_identifiable` on the columns ``free`` (default all), with the global
+    scale direction removed when the residual is scale-invariant.
+
+    Plane contacts alone never fix the overall size: scaling every length (robot, base,
+    tool, plane offsets) by ``λ`` scales every residual ``n · p − d`` by ``λ``, so by
+    homogeneity ``J v = r`` for ``v`` = the length values (angles 0). At the start ``r`` is
+    the nominal error, so that direction looks measurable, and at the solution its effect
+    is noise only. When ``J v = r`` holds, every column is projected orthogonal to the
+    equation-space direction ``u = J v / ‖J v‖`` before the selection (``J − u uᵀ J``:
+    ``v`` becomes a null direction and every null direction of ``J`` stays one), so one
+    length is fixed and reported with the reason.
+    """
+    cols = np.arange(len(names)) if free is None else free
+    v = np.array([values[k] if parameter_unit(n, n_joints) == "mm" else 0.0
+                  for k, n in enumerate(names)])  # fmt: skip
+    jv = jac @ v
+    scale_free = bool(np.any(jv)) and float(np.linalg.norm(jv - residual)) <= 1e-9 * (
+        float(np.linalg.norm(jv) + np.linalg.norm(residual)) + 1e-300
+    )
+    sub_names, sub_tiers = [names[k] for k in cols], [tiers[k] for k in cols]
+    plain = select_identifiable(jac[:, cols], sub_names, sub_tiers, tolerance=tolerance)
+    if not scale_free:
+        return plain
+    u = jv / np.linalg.norm(jv)
+    projected = jac - np.outer(u, u @ jac)
+    sel = select_identifiable(projected[:, cols], sub_names, sub_tiers, tolerance=tolerance)
+    plain_fixed = {f.name for f in plain.fixed}
+    note = (
+        " (plane contacts do not fix the overall scale: keep one length at a known value, "
+        "e.g. a gauge block's, or add position or distance measurements)"
+    )
+    fixed = tuple(
+        f if f.name in plain_fixed else FixedParameter(f.name, f.reason + note, f.confounded_with)
+        for f in sel.fixed
+    )
+    return ParameterSelection(sel.keep, fixed, sel.rank)
 
 
 def _refuse(
@@ -668,8 +918,9 @@ def _refuse(
 def predict_uncertainty(result: IdentificationResult, q: ArrayLike) -> Array:
     """Standard deviation of the predicted tool position from the estimate's covariance.
 
-    ``diag(J Σ Jᵀ)`` per pose over the identified robot parameters (registration, pivot and
-    offset excluded: the prediction is in the world frame), to compare with the error
+    ``diag(J Σ Jᵀ)`` per pose over the identified robot parameters (registration, pivot,
+    offset and contact planes excluded: the prediction is in the world frame), to compare
+    with the error
     measured at validation poses.
 
     Parameters

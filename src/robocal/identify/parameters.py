@@ -20,6 +20,15 @@ of the measurement:
 ``pivot_x``, ``pivot_y``, ``pivot_z``, ``distance_offset``
     pivot (mm, world frame) and zero offset (mm) of distance measurements; always
     estimated when distances are given.
+``surface_{label}_a``, ``surface_{label}_b``, ``surface_{label}_d``
+    plane of the contact surface ``label`` (see
+    :class:`robocal.observations.PlaneContactObservations`): the tool point satisfies
+    ``n · p = d`` with the unit normal ``n`` of components ``n_i = cos a sin b``,
+    ``n_j = −sin a``, ``n_k = cos a cos b`` (radians) about a reference axis ``k`` (the
+    base axis closest to the normal of the plane fitted at the nominal robot, with
+    ``(i, j, k)`` a cyclic order of ``(x, y, z)``; the result reports it) and the offset
+    ``d`` (mm, base frame). Always estimated with plane-contact data; their "nominal" is
+    the plane fitted to the nominal robot's tool points.
 
 Groups expand to names:
 
@@ -63,11 +72,14 @@ __all__ = [
     "DISTANCE_NAMES",
     "GROUPS",
     "REGISTRATION_FIELDS",
+    "SURFACE_FIELDS",
     "file_unit_factor",
     "is_length",
     "is_linear_selection",
+    "is_measurement_name",
     "parameter_unit",
     "parse_registration_name",
+    "parse_surface_name",
     "resolve_parameters",
 ]
 
@@ -76,6 +88,9 @@ DISTANCE_NAMES: tuple[str, ...] = ("pivot_x", "pivot_y", "pivot_z", "distance_of
 #: Fields of one plane registration, in the order of ``plane_{label}_{field}``.
 REGISTRATION_FIELDS: tuple[str, ...] = ("rot", "u", "v", "scale")
 _PLANE_RE = re.compile(r"^plane_([a-z0-9]+)_(rot|u|v|scale)$")
+#: Fields of one contact surface, in the order of ``surface_{label}_{field}``.
+SURFACE_FIELDS: tuple[str, ...] = ("a", "b", "d")
+_SURFACE_RE = re.compile(r"^surface_([a-z0-9]+)_(a|b|d)$")
 
 Unit = Literal["mm", "rad", "1"]
 
@@ -84,6 +99,22 @@ def parse_registration_name(name: str) -> tuple[str, str] | None:
     """``"plane_xz_rot"`` → ``("xz", "rot")``; ``None`` if not a registration name."""
     match = _PLANE_RE.match(name)
     return None if match is None else (match.group(1), match.group(2))
+
+
+def parse_surface_name(name: str) -> tuple[str, str] | None:
+    """``"surface_table_d"`` → ``("table", "d")``; ``None`` if not a surface name."""
+    match = _SURFACE_RE.match(name)
+    return None if match is None else (match.group(1), match.group(2))
+
+
+def is_measurement_name(name: str) -> bool:
+    """Whether ``name`` is a nuisance parameter of a measurement (registration, pivot and
+    offset, contact surface) rather than of the robot."""
+    return (
+        name in DISTANCE_NAMES
+        or parse_registration_name(name) is not None
+        or parse_surface_name(name) is not None
+    )
 
 
 def parameter_unit(name: str, n_joints: int) -> Unit:
@@ -99,6 +130,9 @@ def parameter_unit(name: str, n_joints: int) -> Unit:
     reg = parse_registration_name(name)
     if reg is not None:
         return {"rot": "rad", "u": "mm", "v": "mm", "scale": "1"}[reg[1]]  # type: ignore[return-value]
+    surf = parse_surface_name(name)
+    if surf is not None:
+        return "mm" if surf[1] == "d" else "rad"
     return "mm" if parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS else "rad"
 
 
@@ -116,7 +150,7 @@ def is_linear_selection(names: Sequence[str], n_joints: int) -> bool:
     """Whether every name is a robot length (``d``, ``a``, tool, base translation): the
     position is then linear in them and eq. (7) applies."""
     for name in names:
-        if name in DISTANCE_NAMES or parse_registration_name(name) is not None:
+        if is_measurement_name(name):
             return False
         if parse_parameter_name(name, n_joints)[0] not in LENGTH_KINDS:
             return False
@@ -156,7 +190,22 @@ GROUPS: dict[str, GroupFn] = {
 }
 
 
-def _check_name(name: str, chain: SerialChain, planes: Sequence[str], distances: bool) -> None:
+def _check_name(
+    name: str,
+    chain: SerialChain,
+    planes: Sequence[str],
+    distances: bool,
+    surfaces: Sequence[str] = (),
+) -> None:
+    surf = parse_surface_name(name)
+    if surf is not None:
+        if surf[0] not in surfaces:
+            have = ", ".join(surfaces) or "none"
+            raise InputError(
+                f"'{name}': no contact surface '{surf[0]}' in the observations (surfaces: {have})",
+                source="--params",
+            )
+        return
     if name in DISTANCE_NAMES:
         if not distances:
             raise InputError(
@@ -178,7 +227,7 @@ def _check_name(name: str, chain: SerialChain, planes: Sequence[str], distances:
         parse_parameter_name(name, chain.n_joints)
     except InputError as exc:
         groups = ", ".join(GROUPS)
-        extra = "plane_{label}_rot|u|v|scale, pivot_x|y|z, distance_offset"
+        extra = "plane_{label}_rot|u|v|scale, pivot_x|y|z, distance_offset, surface_{label}_a|b|d"
         raise InputError(
             f"{exc.message}, {extra} (or a group: {groups})", source="--params"
         ) from None
@@ -190,6 +239,7 @@ def resolve_parameters(
     *,
     planes: Sequence[str] = (),
     distances: bool = False,
+    surfaces: Sequence[str] = (),
 ) -> tuple[str, ...]:
     """Expand a parameter specification into unique names, in the order given.
 
@@ -204,6 +254,8 @@ def resolve_parameters(
         Labels of the planar measurement groups present (for ``plane_*`` names).
     distances : bool
         Whether distance measurements are present (for ``pivot_*``, ``distance_offset``).
+    surfaces : sequence of str
+        Labels of the contact surfaces present (for ``surface_*`` names).
 
     Returns
     -------
@@ -212,8 +264,8 @@ def resolve_parameters(
     Raises
     ------
     InputError
-        On an unknown name or group, a registration name for an absent plane, or an empty
-        selection.
+        On an unknown name or group, a registration or surface name for an absent plane
+        or surface, or an empty selection.
     """
     items = spec.split(",") if isinstance(spec, str) else list(spec)
     names: list[str] = []
@@ -223,7 +275,7 @@ def resolve_parameters(
             continue
         expanded = GROUPS[item](chain, planes) if item in GROUPS else (item,)
         for name in expanded:
-            _check_name(name, chain, planes, distances)
+            _check_name(name, chain, planes, distances, surfaces)
             if name not in names:
                 names.append(name)
     if not names:

@@ -15,7 +15,39 @@ from robocal.identify.registration import PlaneRegistration
 from robocal.io import robot_to_dict
 from robocal.model.chain import SerialChain
 
-__all__ = ["IdentificationResult"]
+__all__ = ["ContactSurface", "IdentificationResult"]
+
+
+@dataclass(frozen=True)
+class ContactSurface:
+    """A contact plane estimated from plane-contact measurements: ``normal · p = d``.
+
+    Attributes
+    ----------
+    normal : ndarray of shape (3,)
+        Unit normal — base frame.
+    d : float
+        Offset of the plane along ``normal`` — mm.
+    axis : {"x", "y", "z"}
+        Reference axis of the tilt angles ``surface_{label}_a|b``
+        (:mod:`robocal.identify.parameters`).
+    n_rows : int
+        Number of contact rows on the surface.
+    """
+
+    normal: NDArray[np.float64]
+    d: float
+    axis: str
+    n_rows: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (normal unitless, d mm)."""
+        return {
+            "normal": [float(v) for v in self.normal],
+            "d": float(self.d),
+            "axis": self.axis,
+            "n_rows": int(self.n_rows),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +94,8 @@ class IdentificationResult:
         Pivot of the distance measurements — mm.
     distance_offset : float or None
         Offset of the distance measurements — mm.
+    surfaces : dict of str to ContactSurface
+        Every contact surface of plane-contact measurements at the solution, by label.
     base_correction : ndarray of shape (3,)
         Base rotation correction ``(rx, ry, rz)`` — radians (zeros when not estimated).
     loss : str
@@ -90,6 +124,7 @@ class IdentificationResult:
     registration: Mapping[str, PlaneRegistration] = field(default_factory=dict)
     pivot: NDArray[np.float64] | None = None
     distance_offset: float | None = None
+    surfaces: Mapping[str, ContactSurface] = field(default_factory=dict)
     base_correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     loss: str = "linear"
     method: str = "eq7"
@@ -125,7 +160,8 @@ class IdentificationResult:
         ``correlation`` (rows and columns in ``parameters`` order), ``fixed`` (name,
         nominal in file units, reason, confounded_with), ``excitation`` (O1–O5 ...),
         ``registration`` (per plane: rot deg, u, v mm, scale), ``distance`` (pivot mm,
-        offset mm), ``loss``, ``method``, ``nfev``.
+        offset mm), ``surfaces`` (per label: unit normal, d mm, reference axis, row count),
+        ``loss``, ``method``, ``nfev``.
         """
         n = self.robot.n_joints
         out: dict[str, Any] = {
@@ -167,6 +203,8 @@ class IdentificationResult:
                 "pivot": [float(v) for v in self.pivot],
                 "offset": float(self.distance_offset or 0.0),
             }
+        if self.surfaces:
+            out["surfaces"] = {k: sf.to_dict() for k, sf in self.surfaces.items()}
         return out
 
 

@@ -191,6 +191,26 @@ def _distortion_jacobian(xy: NDArray, dist: NDArray) -> NDArray:
     return jac
 
 
+def _det2(m: NDArray) -> NDArray:
+    """Determinants, shape (n,), of 2 × 2 matrices, shape (n, 2, 2)."""
+    return m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+
+
+def _normalized_to_pixels(xy: NDArray, K: NDArray) -> NDArray:
+    """Pixels ``K · (x, y, 1)``, shape (n, 2) — px, of normalised points (n, 2); K upper
+    triangular."""
+    x, y = xy[:, 0], xy[:, 1]
+    return np.column_stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]])
+
+
+def _pixels_to_normalized(uv: NDArray, K: NDArray) -> NDArray:
+    """Normalised points (n, 2) of pixels (n, 2) — px, by back substitution through the upper
+    triangular K (no distortion)."""
+    y = (uv[:, 1] - K[1, 2]) / K[1, 1]
+    x = (uv[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+    return np.column_stack([x, y])
+
+
 def _as_points(uv: ArrayLike, what: str = "uv") -> NDArray:
     arr = np.asarray(uv, dtype=float)
     if arr.ndim == 1 and arr.shape == (2,):
@@ -271,17 +291,97 @@ class CameraModel:
 
     def _normalize(self, uv: NDArray) -> NDArray:
         """Normalised coordinates (n, 2) of pixels (n, 2) through K (no distortion)."""
-        K2 = self.K[:2, :2]
-        return np.linalg.solve(K2, (uv - self.K[:2, 2]).T).T
+        return _pixels_to_normalized(uv, self.K)
 
     def _pixels(self, xy: NDArray) -> NDArray:
-        return xy @ self.K[:2, :2].T + self.K[:2, 2]
+        """Pixels (n, 2) of normalised coordinates (n, 2) through K (no distortion)."""
+        return _normalized_to_pixels(xy, self.K)
+
+    def normalized_to_pixels(self, xy: ArrayLike) -> NDArray[np.float64]:
+        """Observed pixels of ideal normalised coordinates: distortion, then K.
+
+        This is the lens part of ``cv2.projectPoints``.
+
+        Parameters
+        ----------
+        xy : array_like of shape (n, 2)
+            Ideal (undistorted) normalised image coordinates ``X_c[:2] / X_c[2]``
+            (dimensionless).
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            Pixel coordinates as the camera records them — px.
+        """
+        xy = _as_points(xy, "xy")
+        if self.has_distortion:
+            xy = _distort_normalized(xy, self.dist)
+        return self._pixels(xy)
+
+    def pixels_to_normalized(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """Ideal normalised coordinates of observed pixels (the inverse of
+        :meth:`normalized_to_pixels`).
+
+        ``cv2.undistortPoints`` gives the start; Newton steps on the exact distortion model
+        then converge to machine precision, and every point is checked to re-project onto its
+        pixel within 1e-6 px.
+
+        Parameters
+        ----------
+        uv : array_like of shape (n, 2)
+            Observed pixel coordinates — px.
+
+        Returns
+        -------
+        ndarray of shape (n, 2)
+            Normalised coordinates ``(x, y)``: the ray ``(x, y, 1)`` (camera frame) is seen
+            at ``uv``.
+
+        Raises
+        ------
+        InputError
+            A point lies where the distortion model cannot be inverted (far outside the
+            calibrated field).
+        """
+        uv = _as_points(uv)
+        if not self.has_distortion or len(uv) == 0:
+            return self._normalize(uv)
+        criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+        xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist, criteria=criteria)
+        xy = xy.reshape(-1, 2).astype(float)
+        target = self._normalize(uv)
+        # Newton steps on the points not yet at machine precision (the start is close: one
+        # step usually suffices, later ones touch few points); points where the Jacobian is
+        # orientation-reversing (det <= 0) or not finite are left to the check below
+        tol = 4 * np.finfo(float).eps * (1 + np.abs(target).max(axis=1))
+        resid = _distort_normalized(xy, self.dist) - target
+        for _ in range(4):
+            active = np.flatnonzero(~(np.abs(resid).max(axis=1) <= tol))
+            if len(active) == 0:
+                break
+            jac = _distortion_jacobian(xy[active], self.dist)
+            ok = _det2(jac) > 0  # False for NaN too
+            active, jac = active[ok], jac[ok]
+            if len(active) == 0:
+                break
+            xy[active] -= np.linalg.solve(jac, resid[active][..., None])[..., 0]
+            resid[active] = _distort_normalized(xy[active], self.dist) - target[active]
+        resid_px = resid @ self.K[:2, :2].T
+        det = _det2(_distortion_jacobian(xy, self.dist))
+        bad = ~np.isfinite(resid_px).all(axis=1) | (np.hypot(*resid_px.T) > 1e-6) | ~(det > 0)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise InputError(
+                f"pixel ({uv[i, 0]:g}, {uv[i, 1]:g}) lies outside the region where the lens "
+                "model can be inverted (far outside the calibrated field?)",
+                source=self.source,
+            )
+        return xy
 
     def undistort_points(self, uv: ArrayLike) -> NDArray[np.float64]:
         """Ideal (undistorted) pixel coordinates of observed ones.
 
-        ``cv2.undistortPoints`` (with ``P = K``) gives the start; Newton steps on the exact
-        distortion model then converge to machine precision.
+        :meth:`pixels_to_normalized` (exact to machine precision) mapped back through K.
 
         Parameters
         ----------
@@ -302,26 +402,7 @@ class CameraModel:
         uv = _as_points(uv)
         if not self.has_distortion or len(uv) == 0:
             return uv.copy()
-        criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-10)
-        start = cv2.undistortPoints(
-            uv.reshape(-1, 1, 2), self.K, self.dist, P=self.K, criteria=criteria
-        ).reshape(-1, 2)
-        target = self._normalize(uv)
-        xy = self._normalize(start)
-        for _ in range(4):
-            resid = _distort_normalized(xy, self.dist) - target
-            xy = xy - np.linalg.solve(_distortion_jacobian(xy, self.dist), resid[..., None])[..., 0]
-        resid = self._pixels(_distort_normalized(xy, self.dist)) - uv
-        det = np.linalg.det(_distortion_jacobian(xy, self.dist))
-        bad = ~np.isfinite(resid).all(axis=1) | (np.hypot(*resid.T) > 1e-6) | (det <= 0)
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            raise InputError(
-                f"pixel ({uv[i, 0]:g}, {uv[i, 1]:g}) lies outside the region where the lens "
-                "model can be inverted (far outside the calibrated field?)",
-                source=self.source,
-            )
-        return self._pixels(xy)
+        return self._pixels(self.pixels_to_normalized(uv))
 
     def distort_points(self, uv_ideal: ArrayLike) -> NDArray[np.float64]:
         """Observed pixel coordinates of ideal (undistorted) ones — the forward lens model.

@@ -9,19 +9,23 @@ the image centre of a ``W × H`` image is ``((W - 1) / 2, (H - 1) / 2)``.
 :func:`look_at_plane` places the camera at a distance along the plane normal from a point of
 the plane, upright: image ``u`` along the plane's ``u`` axis (``+x`` for the ``xz`` plane) and
 image ``v`` along ``-v`` (down, ``-z``), then applies small tilts and a roll.
+
+The lens (K and the distortion) is :class:`robocal.measure.camera.CameraModel`, the model
+``robocal measure`` reads from CAMERA.yaml: :attr:`Camera.lens` gives it, and
+:func:`project` / :func:`undistort_pixels` are its forward map and its exact inverse.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
+from robocal.measure.camera import CameraModel
 from robocal.plan.paths import Plane
 
 __all__ = [
@@ -69,6 +73,15 @@ class Camera:
         Rotation base → camera: ``X_c = R X + t``.
     t : ndarray of shape (3,)
         Translation — mm.
+    lens : CameraModel
+        K and the distortion as the lens model of ``robocal measure`` (read only).
+
+    Raises
+    ------
+    InputError
+        An image smaller than 2 × 2 px, non-finite or wrongly shaped arrays, a rotation that
+        is not proper orthonormal, or a K that is not upper triangular with positive focal
+        lengths and last row ``[0, 0, 1]``.
     """
 
     width: int
@@ -77,6 +90,7 @@ class Camera:
     dist: Array
     R: Array
     t: Array
+    _lens: CameraModel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if int(self.width) < 2 or int(self.height) < 2:
@@ -91,6 +105,22 @@ class Camera:
             raise InputError("rotation R: expected an orthonormal matrix with determinant +1")
         if self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
             raise InputError(f"camera matrix K: expected positive focal lengths, got {self.K}")
+        lens = CameraModel(
+            K=self.K,
+            dist=self.dist,
+            image_size=(int(self.width), int(self.height)),
+            source="rendered camera",
+        )
+        object.__setattr__(self, "_lens", lens)
+
+    @property
+    def lens(self) -> CameraModel:
+        """The lens (K, distortion, image size) as a :class:`CameraModel`.
+
+        ``camera.lens.to_yaml(path)`` writes the CAMERA.yaml that ``robocal measure`` reads
+        for a rendered video.
+        """
+        return self._lens
 
     @property
     def center(self) -> Array:
@@ -105,7 +135,7 @@ class Camera:
     @property
     def has_distortion(self) -> bool:
         """Whether any distortion coefficient is non-zero."""
-        return bool(np.any(self.dist != 0))
+        return self._lens.has_distortion
 
     def to_dict(self) -> dict[str, object]:
         """Plain lists (mm, px) for a scene file."""
@@ -232,16 +262,6 @@ def project_normalized(camera: Camera, points: ArrayLike) -> Array:
     return pc[:, :2] / pc[:, 2:3]
 
 
-def _distort(camera: Camera, xy: Array) -> Array:
-    k1, k2, p1, p2, k3 = camera.dist
-    x, y = xy[:, 0], xy[:, 1]
-    r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.column_stack([xd, yd])
-
-
 def project(camera: Camera, points_robot: ArrayLike) -> Array:
     """Pixel positions of base-frame points, with lens distortion (as ``cv2.projectPoints``).
 
@@ -255,14 +275,13 @@ def project(camera: Camera, points_robot: ArrayLike) -> Array:
     -------
     uv : ndarray of shape (n, 2)
         px (u right, v down, (0, 0) the centre of the top-left pixel).
+
+    Raises
+    ------
+    InputError
+        When a point is not in front of the camera.
     """
-    xy = project_normalized(camera, points_robot)
-    if camera.has_distortion:
-        xy = _distort(camera, xy)
-    k = camera.K
-    return np.column_stack(
-        [k[0, 0] * xy[:, 0] + k[0, 1] * xy[:, 1] + k[0, 2], k[1, 1] * xy[:, 1] + k[1, 2]]
-    )
+    return camera.lens.normalized_to_pixels(project_normalized(camera, points_robot))
 
 
 def undistort_pixels(camera: Camera, uv: ArrayLike) -> Array:
@@ -277,19 +296,15 @@ def undistort_pixels(camera: Camera, uv: ArrayLike) -> Array:
     Returns
     -------
     ndarray of shape (n, 2)
-        ``(x, y)`` with ``project`` of the ray ``(x, y, 1)`` landing on ``uv`` (to ~1e-9 px).
+        ``(x, y)`` with ``project`` of the ray ``(x, y, 1)`` landing on ``uv`` (to 1e-6 px,
+        in practice ~1e-12 px): :meth:`CameraModel.pixels_to_normalized` of ``camera.lens``.
+
+    Raises
+    ------
+    InputError
+        Non-finite pixels, or a pixel where the distortion cannot be inverted.
     """
-    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-    if not camera.has_distortion:
-        k = camera.K
-        y = (uv[:, 1] - k[1, 2]) / k[1, 1]
-        x = (uv[:, 0] - k[0, 2] - k[0, 1] * y) / k[0, 0]
-        return np.column_stack([x, y])
-    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-11)
-    out = cv2.undistortPoints(
-        uv.reshape(-1, 1, 2), camera.K, camera.dist, None, None, None, criteria
-    )
-    return out.reshape(-1, 2).astype(float)
+    return camera.lens.pixels_to_normalized(np.asarray(uv, dtype=float).reshape(-1, 2))
 
 
 def pixel_rays(camera: Camera, xy: ArrayLike) -> Array:

@@ -1007,6 +1007,17 @@ def write_urdf(
 ) -> Path:
     """Write :func:`serial_chain_to_urdf` atomically (no partial file on failure).
 
+    Parameters
+    ----------
+    chain : SerialChain
+        The (calibrated) robot; written in metres and radians.
+    path : path-like
+        The URDF file to write.
+    name : str, optional
+        Robot name (default ``chain.name``).
+    link_prefix : str
+        Prefix of every link and joint name.
+
     Returns
     -------
     Path

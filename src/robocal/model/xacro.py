@@ -801,6 +801,24 @@ def expand_xacro_file(path: str | Path, *, args: Mapping[str, str] | None = None
     """Read, safely parse and expand a ``.xacro`` (or plain ``.urdf``) file.
 
     Includes resolve only inside the file's folder.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.xacro`` or ``.urdf`` file (at most :data:`MAX_FILE_BYTES`).
+    args : mapping of str to str, optional
+        Values of ``xacro:arg`` arguments.
+
+    Returns
+    -------
+    XacroResult
+        The expanded ``robot`` element and the notes on what was skipped.
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable or not safe, well-formed XML, or its expansion fails
+        (see :func:`expand_xacro`).
     """
     p = Path(path)
     root = read_xml_file(p)

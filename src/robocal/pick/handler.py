@@ -14,7 +14,8 @@ API (under ``/TOKEN/``)::
     GET  frame/N.jpg|png         frame N (grey)      GET  api/info       video facts
     GET  api/state               picks + track       GET  api/progress   autotracker job
     POST api/picks   CalibrationPicks                POST api/marker     MarkerEdit
-    POST api/start   TrackStart                      POST api/track      run the autotracker
+    POST api/start   TrackStart                      POST api/track      TrackRun: autotracker
+    POST api/snap    SnapRequest: centre a click on the symmetric marker under it
     POST api/save    write both files                POST api/load       re-read both files
     POST api/clear-track                             POST api/close      the page was closed
 """
@@ -33,7 +34,14 @@ from typing import TYPE_CHECKING, Any
 from urllib.parse import unquote, urlsplit
 
 from robocal.errors import RobocalError
-from robocal.pick.picks import CalibrationPicks, MarkerEdit, TrackStart, parse_model
+from robocal.pick.picks import (
+    CalibrationPicks,
+    MarkerEdit,
+    SnapRequest,
+    TrackRun,
+    TrackStart,
+    parse_model,
+)
 
 if TYPE_CHECKING:
     from robocal.pick.server import PickServer
@@ -140,7 +148,8 @@ class Handler(BaseHTTPRequestHandler):
                 ctype = "image/jpeg" if m.group(2) == "jpg" else "image/png"
                 self._send(200, data, ctype, cache=True)
             elif rest == "api/info":
-                self._json({**self.pick.session.info(), "messages": self.pick.load_messages})
+                self._json({**self.pick.session.info(), "messages": self.pick.load_messages,
+                            "snap_radius": self.pick.snap_radius})  # fmt: skip
             elif rest == "api/state":
                 self._json(self.pick.session.snapshot())
             elif rest == "api/progress":
@@ -160,7 +169,8 @@ class Handler(BaseHTTPRequestHandler):
             "api/picks": self._post_picks,
             "api/marker": self._post_marker,
             "api/start": self._post_start,
-            "api/track": lambda _: self.pick.start_tracking(),
+            "api/track": self._post_track,
+            "api/snap": self._post_snap,
             "api/save": lambda _: self.pick.session.save(),
             "api/load": lambda _: {"messages": self.pick.session.load()},
             "api/clear-track": self._post_clear,
@@ -234,6 +244,12 @@ class Handler(BaseHTTPRequestHandler):
     def _post_start(self, data: Any) -> dict[str, Any]:
         self.pick.session.set_start(parse_model(TrackStart, data))
         return {"revision": self.pick.session.revision}
+
+    def _post_track(self, data: Any) -> dict[str, Any]:
+        return self.pick.start_tracking(parse_model(TrackRun, data))
+
+    def _post_snap(self, data: Any) -> dict[str, Any]:
+        return self.pick.snap(parse_model(SnapRequest, data))
 
     def _post_clear(self, _: Any) -> dict[str, Any]:
         self.pick.session.clear_track()

@@ -17,6 +17,8 @@ __all__ = [
     "CalibrationPicks",
     "MarkerEdit",
     "ReferencePoint",
+    "SnapRequest",
+    "TrackRun",
     "TrackStart",
     "parse_model",
 ]
@@ -112,6 +114,22 @@ class TrackStart(_Model):
     uv: Pixel
     radius: Annotated[Finite, Field(ge=2, le=200)] = 10.0
     mode: Literal["template", "centroid"] = "template"
+
+
+class SnapRequest(_Model):
+    """A click to centre on the symmetric marker under it: frame, image position (px) and the
+    symmetry patch's radius (px, about the marker's radius — keep it inside the marker)."""
+
+    frame: Annotated[int, Field(ge=0)]
+    uv: Pixel
+    radius: Annotated[Finite, Field(ge=2, le=50)] = 6.0
+
+
+class TrackRun(_Model):
+    """How to run the autotracker: ``snap_radius`` (px) removes the track's constant offset from
+    the marker's centre of symmetry afterwards (template mode); ``None`` keeps the raw track."""
+
+    snap_radius: Annotated[Finite, Field(ge=2, le=50)] | None = None
 
 
 def parse_model(model: type[M], data: Any, *, source: str = "request") -> M:

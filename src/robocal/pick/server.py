@@ -2,7 +2,10 @@
 
 :class:`PickServer` binds to 127.0.0.1 (a free port by default), creates the session token,
 loads existing output files, serves the page through :mod:`robocal.pick.handler` (whose docstring
-lists the API and the security checks) and runs the autotracker in a background thread.
+lists the API and the security checks), snaps clicks to the centre of the point-symmetric marker
+under them (:func:`robocal.measure.snap.snap_to_center`, on the server-side decoded grey frame) and
+runs the autotracker in a background thread (recentred on the marker's centre of symmetry,
+:func:`robocal.measure.snap.recentre_track`, when snapping is on).
 """
 
 from __future__ import annotations
@@ -15,15 +18,18 @@ from typing import Any
 
 import numpy as np
 
-from robocal.errors import InputError, RobocalError
+from robocal.errors import InputError, RobocalError, TrackingError
+from robocal.measure.snap import recentre_track, snap_to_center
 from robocal.measure.track import TrackTarget, track_video
 from robocal.measure.video import FrameReader
 from robocal.pick.frames import FrameCache
 from robocal.pick.handler import Handler, LoopbackHTTPServer
-from robocal.pick.picks import TrackStart
+from robocal.pick.picks import SnapRequest, TrackRun, TrackStart
 from robocal.pick.state import PickSession
 
-__all__ = ["PickServer", "default_output_paths"]
+__all__ = ["NO_MARKER_MESSAGE", "PickServer", "default_output_paths"]
+
+NO_MARKER_MESSAGE = "no symmetric marker here — kept the click"
 
 
 def default_output_paths(video: str | os.PathLike[str]) -> tuple[Path, Path]:
@@ -72,6 +78,8 @@ class PickServer:
     close_grace : float
         Seconds between the page's "closed" notice and the server stopping (a reload within
         that time keeps it running) — s.
+    snap_radius : float
+        The page's initial snap radius (symmetry patch radius, about the marker's radius) — px.
 
     Attributes
     ----------
@@ -98,7 +106,12 @@ class PickServer:
         port: int = 0,
         token: str | None = None,
         close_grace: float = 2.0,
+        snap_radius: float = 6.0,
     ) -> None:
+        if not 2.0 <= snap_radius <= 50.0:
+            raise InputError(f"expected a snap radius in 2..50 px, got {snap_radius:g}",
+                             source="--snap-radius")  # fmt: skip
+        self.snap_radius = float(snap_radius)
         self.video = Path(video)
         default_calib, default_track = default_output_paths(self.video)
         self.token = token or secrets.token_urlsafe(24)
@@ -192,13 +205,57 @@ class PickServer:
         self._closed_by_page.set()
         self._httpd.shutdown()
 
+    # ------------------------------------------------------------------ snapping
+    def snap(self, request: SnapRequest) -> dict[str, Any]:
+        """Centre a click on the point-symmetric marker under it, on that frame's grey image.
+
+        Parameters
+        ----------
+        request : SnapRequest
+            Frame, clicked point (px) and symmetry patch radius (px). The search reaches
+            ``max(4, radius / 2)`` px from the click.
+
+        Returns
+        -------
+        dict
+            ``snapped`` (bool), ``uv`` (the centre to 0.001 px, or the click itself when
+            nothing symmetric is near), and either ``score`` (symmetry NCC in [-1, 1]) and
+            ``shift`` (click → centre distance, px) or ``message`` and ``reason``.
+
+        Raises
+        ------
+        InputError
+            Frame outside the video or point outside the image.
+        """
+        self.session.check_frame(request.frame)
+        self.session.check_pixel(request.uv, "uv")
+        gray = self.frames.gray(request.frame)
+        try:
+            center, score = snap_to_center(gray, request.uv, request.radius,
+                                           search=max(4.0, request.radius / 2))  # fmt: skip
+        except TrackingError as exc:
+            return {"snapped": False, "uv": list(request.uv), "message": NO_MARKER_MESSAGE,
+                    "reason": str(exc)}  # fmt: skip
+        uv = [round(float(center[0]), 3), round(float(center[1]), 3)]
+        shift = float(np.hypot(center[0] - request.uv[0], center[1] - request.uv[1]))
+        return {"snapped": True, "uv": uv, "score": round(float(score), 4),
+                "shift": round(shift, 3)}  # fmt: skip
+
     # ------------------------------------------------------------------ autotracker
     def tracking_status(self) -> dict[str, Any]:
         """The autotracker job: ``running``, ``done``/``total`` frames, ``error``, ``message``."""
         return self._job.status()
 
-    def start_tracking(self) -> dict[str, Any]:
-        """Run the autotracker from the session's start point in a background thread."""
+    def start_tracking(self, run: TrackRun | None = None) -> dict[str, Any]:
+        """Run the autotracker from the session's start point in a background thread.
+
+        Parameters
+        ----------
+        run : TrackRun, optional
+            With ``snap_radius`` (px), a template track's constant offset from the marker's
+            centre of symmetry is removed (:func:`robocal.measure.snap.recentre_track`).
+        """
+        run = run or TrackRun()
         start = self.session.start
         if start is None:
             raise InputError("set the autotracker's start point first (tool 5)",
@@ -209,12 +266,13 @@ class PickServer:
                 raise InputError("the autotracker is already running", source="request")
             job.running, job.done, job.total = True, 0, self.session.n_frames - start.frame
             job.error, job.message = None, "tracking…"
-        job.thread = threading.Thread(target=self._track, args=(start,), daemon=True,
+        job.thread = threading.Thread(target=self._track, args=(start, run.snap_radius),
+                                      daemon=True,
                                       name="robocal-pick-track")  # fmt: skip
         job.thread.start()
         return job.status()
 
-    def _track(self, start: TrackStart) -> None:
+    def _track(self, start: TrackStart, snap_radius: float | None) -> None:
         job = self._job
 
         def progress(index: int) -> None:  # called with each tracked frame's index
@@ -227,13 +285,29 @@ class PickServer:
             target = TrackTarget(start=start.uv, name="marker", frame=start.frame,
                                  radius=start.radius, mode=start.mode)  # fmt: skip
             tracks = track_video(self.video, [target], start=start.frame, progress=progress)
-            n = self.session.merge_track(tracks["marker"])
-            statuses = tracks["marker"].status
+            track = tracks["marker"]
+            recentred = ""
+            if snap_radius is not None and start.mode == "template":
+                with job.lock:
+                    job.message = "removing the track's offset from the marker centre…"
+                n_ok = sum(s == "ok" for s in track.status)
+                try:
+                    track, shift, n_used = recentre_track(self.video, track, snap_radius,
+                                                          every=max(1, n_ok // 200))  # fmt: skip
+                except TrackingError as exc:
+                    raise TrackingError(f"tracked, but could not centre the track on the marker "
+                                        f"({exc}); turn snapping off to keep the raw "
+                                        f"track") from None  # fmt: skip
+                recentred = (f"; recentred by ({shift[0]:+.3f}, {shift[1]:+.3f}) px over "
+                             f"{n_used} frames")  # fmt: skip
+            n = self.session.merge_track(track)
+            statuses = track.status
             counts = {s: statuses.count(s) for s in ("ok", "uncertain", "lost")}
             message = (f"tracked {len(statuses)} frames: {counts['ok']} ok, "
                        f"{counts['uncertain']} uncertain, {counts['lost']} lost")  # fmt: skip
             if n < len(statuses):
                 message += f"; kept {len(statuses) - n} clicked frames"
+            message += recentred
             with job.lock:
                 job.message = message
         except _Cancelled:

@@ -81,13 +81,15 @@ class PickSession:
         return len(self.times)
 
     # ------------------------------------------------------------------ validation helpers
-    def _check_pixel(self, uv: tuple[float, float], field: str) -> None:
+    def check_pixel(self, uv: tuple[float, float], field: str) -> None:
+        """Refuse (:class:`InputError` naming ``field``) a pixel (px) outside the image."""
         u, v = uv
         if not (-0.5 <= u <= self.width - 0.5 and -0.5 <= v <= self.height - 0.5):
             raise InputError(f"expected a pixel inside the {self.width}×{self.height} image, "
                              f"got ({u:.2f}, {v:.2f})", source="request", column=field)  # fmt: skip
 
-    def _check_frame(self, frame: int) -> None:
+    def check_frame(self, frame: int) -> None:
+        """Refuse (:class:`InputError`) a frame index outside the video."""
         if not 0 <= frame < self.n_frames:
             raise InputError(f"expected a frame index in 0..{self.n_frames - 1}, got {frame}",
                              source="request", column="frame")  # fmt: skip
@@ -100,7 +102,7 @@ class PickSession:
         point the server at another file.
         """
         for name, uv in picks.pixels():
-            self._check_pixel(uv, name)
+            self.check_pixel(uv, name)
         if picks.camera != self.picks.camera:
             raise InputError("expected the camera of the loaded calibration file (it is not set "
                              "from the page)", source="request", column="camera")  # fmt: skip
@@ -110,9 +112,9 @@ class PickSession:
 
     def set_marker(self, edit: MarkerEdit) -> None:
         """Set (status ``manual``) or delete the marker position on one frame."""
-        self._check_frame(edit.frame)
+        self.check_frame(edit.frame)
         if edit.uv is not None:
-            self._check_pixel(edit.uv, "uv")
+            self.check_pixel(edit.uv, "uv")
         with self._lock:
             if edit.uv is None:
                 self._uv[edit.frame] = np.nan
@@ -126,8 +128,8 @@ class PickSession:
 
     def set_start(self, start: TrackStart) -> None:
         """Set the autotracker's start point."""
-        self._check_frame(start.frame)
-        self._check_pixel(start.uv, "uv")
+        self.check_frame(start.frame)
+        self.check_pixel(start.uv, "uv")
         with self._lock:
             self.start = start
             self.revision += 1
@@ -259,7 +261,7 @@ class PickSession:
             picks = picks_from_calibration_file(self.calib_path)
             for name, uv in picks.pixels():
                 try:
-                    self._check_pixel(uv, name)
+                    self.check_pixel(uv, name)
                 except InputError as exc:
                     raise InputError(exc.message, source=str(self.calib_path),
                                      column=name) from None  # fmt: skip

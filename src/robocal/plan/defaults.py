@@ -57,6 +57,27 @@ def default_spec(chain: SerialChain, plane: str, at: float = 0.0) -> PlanSpec:
     out, 450 mm up, 300 mm square). For another robot the path is centred on the tool's
     position at the start pose, with a quarter of its reach as size — give ``center`` and
     sizes explicitly when that does not suit.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    plane : {"xz", "yz", "validation"}
+        Which plan: XZ at y = ``at``, YZ at x = ``at`` (joint 1 at +90°), or the validation
+        path in the vertical plane at azimuth 45° (joint 1 at +45°).
+    at : float
+        Offset of the XZ or YZ plane along its normal — mm (ignored for ``validation``).
+
+    Returns
+    -------
+    PlanSpec
+        Plane, start pose (rad), centre (mm, plane coordinates), width and height (mm) and
+        shape (``raster``; ``lissajous`` for validation).
+
+    Raises
+    ------
+    InputError
+        On another plane name.
     """
     q0 = np.zeros(chain.n_joints)
     if plane == "yz":
@@ -90,7 +111,34 @@ def plan_from_spec(
     dwell: float = 0.0,
     points: NDArray[np.float64] | None = None,
 ) -> JointTrajectory:
-    """Plan the path a :class:`PlanSpec` describes (see :func:`plan_planar`)."""
+    """Plan the path a :class:`PlanSpec` describes (see :func:`plan_planar`).
+
+    Parameters
+    ----------
+    chain : SerialChain
+        The robot the path is solved for (lengths mm, angles rad).
+    spec : PlanSpec
+        Plane, start pose, centre, sizes and shape of the path.
+    n : int
+        Number of path points, ≥ 2.
+    max_speed : float
+        Largest joint speed — rad/s.
+    dwell : float
+        Stop time at each point — s (0: continuous motion, for video).
+    points : ndarray of shape (k, 2), optional
+        Vertices for ``shape="polyline"`` — mm, plane coordinates.
+
+    Returns
+    -------
+    JointTrajectory
+        ``t`` in s, ``q`` of shape (n_rows, n_joints) in radians.
+
+    Raises
+    ------
+    InputError
+        From :func:`plan_planar`: an unreachable point, a joint-limit violation, bad sizes,
+        speed or counts.
+    """
     return plan_planar(
         chain,
         spec.plane,

@@ -268,5 +268,23 @@ def excitation(
     names: Sequence[str] | None = None,
     measured: str | ArrayLike = "3d",
 ) -> Excitation:
-    """:func:`excitation_measures` of :func:`observation_matrix` (same parameters)."""
+    """:func:`excitation_measures` of :func:`observation_matrix` (same parameters).
+
+    Parameters
+    ----------
+    chain : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    q : array_like of shape (n_poses, n_joints)
+        Joint angles — radians.
+    names : sequence of str, optional
+        Parameters (columns); default :attr:`SerialChain.parameter_names`.
+    measured : {"xz", "yz", "3d"} or array_like of bool, shape (n_poses, 3)
+        Measured coordinates of each pose.
+
+    Returns
+    -------
+    Excitation
+        Rank, condition numbers, singular values and observability indices of the
+        observation matrix (mm per mm for lengths, mm per radian for angles).
+    """
     return excitation_measures(observation_matrix(chain, q, names, measured))

@@ -59,7 +59,30 @@ class Plane:
     def from_normal(
         cls, origin: ArrayLike, normal: ArrayLike, up: ArrayLike = (0, 0, 1), name: str = "plane"
     ) -> Plane:
-        """A plane through ``origin`` with ``normal``; ``v`` is ``up`` projected into it."""
+        """A plane through ``origin`` with ``normal``; ``v`` is ``up`` projected into it.
+
+        Parameters
+        ----------
+        origin : array_like of shape (3,)
+            The point with plane coordinates (0, 0) — mm, base frame.
+        normal : array_like of shape (3,)
+            Plane normal (any length, not zero); ``u × v`` equals it normalised.
+        up : array_like of shape (3,)
+            Direction whose projection into the plane becomes ``v`` (must not be parallel to
+            ``normal``).
+        name : str
+            The plane's name.
+
+        Returns
+        -------
+        Plane
+            With unit ``u = v × n`` and ``v``.
+
+        Raises
+        ------
+        InputError
+            A normal that is not 3 finite numbers or is zero, or ``up`` parallel to it.
+        """
         n = _unit(normal, "plane normal")
         up_in = np.asarray(up, dtype=float) - np.dot(up, n) * n
         v = _unit(up_in, "up direction projected into the plane (up ∥ normal?)")
@@ -80,6 +103,18 @@ class Plane:
 def named_plane(name: str, at: float = 0.0) -> Plane:
     """The paper's planes: ``xz`` (at y = ``at``; u = x, v = z) or ``yz`` (at x = ``at``; u = y).
 
+    Parameters
+    ----------
+    name : {"xz", "yz"}
+        Which plane.
+    at : float
+        Offset along the plane's normal (y for ``xz``, x for ``yz``) — mm.
+
+    Returns
+    -------
+    Plane
+        Named ``name``, v = +z.
+
     Raises
     ------
     InputError
@@ -96,6 +131,18 @@ def vertical_plane(azimuth: float, name: str = "vertical") -> Plane:
     """The vertical plane through the base z axis at ``azimuth`` (radians from x toward y).
 
     ``u`` points outward along the azimuth, ``v`` up.
+
+    Parameters
+    ----------
+    azimuth : float
+        Angle of the plane from the base x axis toward y — radians.
+    name : str
+        The plane's name.
+
+    Returns
+    -------
+    Plane
+        Through the base origin, ``u = (cos azimuth, sin azimuth, 0)``, ``v = (0, 0, 1)``.
     """
     u = np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
     return Plane(np.zeros(3), u, np.array([0.0, 0.0, 1.0]), name)

@@ -231,8 +231,24 @@ def rapid_module(
 def write_rapid(path: str | os.PathLike[str], q: ArrayLike, **kwargs: object) -> Path:
     """Write :func:`rapid_module` ``(q, **kwargs)`` to ``path`` atomically (a ``.mod`` file).
 
+    Parameters
+    ----------
+    path : path-like
+        The ``.mod`` file to write.
+    q : array_like of shape (n_poses, 6)
+        Joint angles — radians (written in degrees).
+    **kwargs
+        Keyword arguments of :func:`rapid_module` (``t`` in s, ``name``, ``mode``, ``speed``,
+        ``zone``, ``wait`` in s, ``robot``, ``decimals``).
+
     Returns
     -------
     Path
+        The written file.
+
+    Raises
+    ------
+    InputError
+        As :func:`rapid_module`.
     """
     return atomic_write_text(path, rapid_module(q, **kwargs))  # type: ignore[arg-type]

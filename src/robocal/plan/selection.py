@@ -347,6 +347,34 @@ def subset_criterion(
 
     Returns O1 for ``"O1"`` and the condition number for ``"condition"``, exactly as in
     :attr:`Selection.history`.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    candidates : array_like of shape (N, n_joints)
+        Candidate poses — radians; the column scale is taken over all of them.
+    subset : array_like of shape (k,) of int
+        Indices into ``candidates`` of the poses in the design (a repeated index counts
+        once).
+    names : sequence of str, optional
+        Parameters; default :attr:`SerialChain.parameter_names`.
+    measured : {"xz", "yz", "3d"}
+        Measured coordinates of every pose (2 or 3 rows per pose).
+    criterion : {"O1", "condition"}
+        Which criterion to evaluate.
+
+    Returns
+    -------
+    float
+        O1 (dimensionless, column-scaled; 0 for a singular design) or the condition number of
+        the column-scaled observation matrix of the subset (with the ridge of the module).
+
+    Raises
+    ------
+    InputError
+        Bad candidates, too few poses in ``subset`` for full rank or more than ``N``, unknown
+        plane or criterion.
     """
     subset = np.asarray(subset, dtype=np.intp)
     q, blocks, r = _validate(chain, candidates, max(len(subset), 1), names, measured, criterion)

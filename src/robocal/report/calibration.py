@@ -43,7 +43,23 @@ def _f(v: float | None, digits: int = 4) -> str:
 def parameter_table(
     run: CalibrationRun, truth: SerialChain | None = None, caption: str = ""
 ) -> TableBlock:
-    """Nominal, identified, std (and true, error) per parameter, in mm / degrees."""
+    """Nominal, identified, std (and true, error) per parameter, in mm / degrees.
+
+    Parameters
+    ----------
+    run : CalibrationRun
+        Supplies the identification result.
+    truth : SerialChain, optional
+        The true robot (known in the demo): adds ``true``, ``error`` (mm or degrees) and
+        ``|error|/std`` columns.
+    caption : str
+        Table caption; default ``"identified parameters (mm, degrees)"``.
+
+    Returns
+    -------
+    TableBlock
+        One row per identified parameter, values in file units (mm, degrees), 4 decimals.
+    """
     res = run.result
     n = res.robot.n_joints
     header = ["parameter", "nominal", "identified", "std"]
@@ -61,7 +77,22 @@ def parameter_table(
 
 
 def metrics_table(validation: dict[str, Any], caption: str) -> TableBlock:
-    """VALIDATION.json as a table: one row per metric, nominal and calibrated columns."""
+    """VALIDATION.json as a table: one row per metric, nominal and calibrated columns.
+
+    Parameters
+    ----------
+    validation : dict
+        ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
+        :func:`robocal.validate.compare_models`); lengths mm.
+    caption : str
+        Table caption.
+
+    Returns
+    -------
+    TableBlock
+        Rows RMS, mean and max |error| per measured axis, mean and max 3-D error (mm) and
+        relative error (%); a ``calibrated`` column only when that model was scored.
+    """
     models = [k for k in ("nominal", "calibrated") if validation.get(k) is not None]
     first = validation["nominal"]
     rows = [["RMS (mm)", *(_f(validation[m]["rms"]) for m in models)]]
@@ -166,7 +197,23 @@ def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Se
 def calibration_sections(
     run: CalibrationRun, truth: SerialChain | None = None, name_prefix: str = ""
 ) -> list[Section]:
-    """The report sections of one calibration run (see the module docstring)."""
+    """The report sections of one calibration run (see the module docstring).
+
+    Parameters
+    ----------
+    run : CalibrationRun
+        The run to report (its identification result, planes and validation).
+    truth : SerialChain, optional
+        The true robot, when known (the demo): added to the parameter table.
+    name_prefix : str
+        Prefix of the figure file names, so several runs can share one figure folder.
+
+    Returns
+    -------
+    list of Section
+        Identified parameters and conditioning, one section per plane, and the validation
+        section when the run has validation data.
+    """
     res = run.result
     sections = []
     head = Section("identified parameters")
@@ -224,7 +271,21 @@ def calibration_sections(
 
 
 def calibration_report(run: CalibrationRun, truth: SerialChain | None = None) -> Report:
-    """A whole report for ``robocal calibrate``."""
+    """A whole report for ``robocal calibrate``.
+
+    Parameters
+    ----------
+    run : CalibrationRun
+        The run to report; its project supplies the title and the subtitle (robot, number of
+        planes, parameters, loss).
+    truth : SerialChain, optional
+        The true robot, when known: added to the parameter table.
+
+    Returns
+    -------
+    Report
+        With the sections of :func:`calibration_sections`.
+    """
     r = Report(run.project.data.title,
                f"robot {run.project.robot.name} · {len(run.planes)} plane(s) · parameters "
                f"{run.project.data.parameters} · loss {run.project.data.loss}")  # fmt: skip

@@ -66,6 +66,7 @@ class Section:
     blocks: list[Block] = field(default_factory=list)
 
     def add(self, *blocks: Block) -> Section:
+        """Append ``blocks`` in order and return this section (so calls can be chained)."""
         self.blocks.extend(blocks)
         return self
 
@@ -156,7 +157,21 @@ def _md_cell(text: str) -> str:
 
 
 def render_markdown(report: Report, figure_dir: str = "figures") -> str:
-    """The report as Markdown; figures are referenced as ``figure_dir/NAME``."""
+    """The report as Markdown; figures are referenced as ``figure_dir/NAME``.
+
+    Parameters
+    ----------
+    report : Report
+        The report to render.
+    figure_dir : str
+        Folder of the PNG files, relative to the Markdown file.
+
+    Returns
+    -------
+    str
+        Markdown text: title, subtitle, a ``##`` heading per section, notes as quotes, tables
+        with their captions in bold, figures as image links.
+    """
     lines = [f"# {report.title}", ""]
     if report.subtitle:
         lines += [report.subtitle, ""]
@@ -180,6 +195,15 @@ def render_markdown(report: Report, figure_dir: str = "figures") -> str:
 
 def write_report(report: Report, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
     """Write ``report.html`` (self-contained), ``report.md`` and ``figures/*.png``.
+
+    Every file is written atomically (a figure through a temporary file and a rename).
+
+    Parameters
+    ----------
+    report : Report
+        The report to write.
+    out_dir : path-like
+        Output folder; it and its ``figures`` folder are created when missing.
 
     Returns
     -------

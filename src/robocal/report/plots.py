@@ -49,6 +49,12 @@ def plot_paths(
     axis_names : sequence of two str
         E.g. ``("x", "z")``.
     title : str
+        Title of the path panel.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (the path beside the error magnitude along it, mm).
     """
     m, n, c = (np.asarray(a, dtype=float) for a in (measured, nominal, calibrated))
     fig = MplFigure(figsize=(9.6, 4.2))
@@ -95,7 +101,14 @@ def plot_residuals(
     before, after : array_like of shape (n_points, n_axes)
         Model minus measured — mm; NaN where an axis is not measured.
     axis_names : sequence of str, length n_axes
+        Name of each axis (``"x"``, ...), for the panel labels.
     title : str
+        Title of the top panel.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (one panel per axis, mm against s).
     """
     t = np.asarray(t, dtype=float)
     b, a = np.asarray(before, dtype=float), np.asarray(after, dtype=float)
@@ -120,8 +133,14 @@ def plot_error_histogram(before: ArrayLike, after: ArrayLike, title: str) -> byt
     Parameters
     ----------
     before, after : array_like of shape (n_points,)
-        Error magnitudes — mm.
+        Error magnitudes — mm; non-finite values are left out.
     title : str
+        Figure title.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (40 shared bins from 0 mm).
     """
     b, a = np.asarray(before, dtype=float), np.asarray(after, dtype=float)
     b, a = b[np.isfinite(b)], a[np.isfinite(a)]
@@ -157,6 +176,12 @@ def plot_frame_overlay(
     points : mapping of label → array_like of shape (2,)
         Calibration points (stick ends, origin, reference markers) — px.
     title : str
+        Figure title.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (the frame at its pixel aspect, axes in px).
     """
     img = np.asarray(gray)
     h, w = img.shape[:2]
@@ -201,8 +226,14 @@ def plot_parameter_errors(
     errors : mapping of method label → array_like of shape (n_params,)
         mm (or deg).
     std : array_like of shape (n_params,), optional
-        Reported std of the first method, drawn as ±2σ whiskers.
+        Reported std of the first method, drawn as ±2σ whiskers — mm (or deg).
     title : str
+        Figure title.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (one bar group per parameter).
     """
     fig = MplFigure(figsize=(7.2, 3.4))
     ax = fig.subplots()

@@ -41,6 +41,21 @@ class JointLog:
 def joint_log(joints: JointTable, n_joints: int, source: str = "joint log") -> JointLog:
     """Check a :class:`~robocal.io.JointTable` for synchronisation.
 
+    Parameters
+    ----------
+    joints : JointTable
+        The joint log as read: ``q`` of shape (n_rows, n_joints) in radians and ``t`` of
+        shape (n_rows,) in s.
+    n_joints : int
+        The robot's number of joints.
+    source : str
+        Where the log came from (a file name), for messages.
+
+    Returns
+    -------
+    JointLog
+        ``t`` (s, strictly increasing) and ``q`` (rad) as float arrays.
+
     Raises
     ------
     InputError

@@ -145,6 +145,14 @@ def masked_correlation(
     At lag ``k`` video sample ``i`` pairs with log sample ``i + k``, i.e. the offset
     ``t_log − t_video = log.t0 − video.t0 + k · step``. Only samples valid in both count.
 
+    Parameters
+    ----------
+    video : SpeedProfile
+        Speed of the tracked target (mm/s) on the video clock; its ``step`` (s) is the lag
+        step.
+    log : SpeedProfile
+        Speed predicted from the joint log (mm/s) on the log clock, on the same grid step.
+
     Returns
     -------
     offsets : ndarray of shape (n_lags,)

@@ -1,27 +1,24 @@
-"""The plane track a video gives (PLANE.csv) as a typed value, and its reader.
+"""The plane track a video gives (PLANE.csv) on the video's clock, as the synchronisation sees it.
 
-PLANE.csv (written by ``robocal measure``): ``frame, t`` and the two robot coordinates the
-video measures — ``x, z`` for an XZ video, ``y, z`` for a YZ video (mm, robot base frame) —
-with optional ``sigma`` (mm) and ``status`` (``ok``, ``uncertain``, ``manual``; ``lost`` rows,
-if present, carry no coordinates and are never used). ``t`` is the frame's presentation time.
+The file format is described once, in :mod:`robocal.measure.plane` (its module docstring), and
+read there by :func:`~robocal.measure.plane.read_plane_csv`; :func:`read_plane_track` only turns
+that :class:`~robocal.measure.plane.PlaneTrack` into :class:`PlaneSamples` (which needs a time
+on every row, strictly increasing, and a positive sigma — or none).
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-from robocal.io import read_table
+from robocal.measure.plane import PLANE_STATUSES, PlaneTrack, read_plane_csv
 from robocal.observations import AXES
 
 __all__ = ["PLANE_STATUSES", "PlaneSamples", "read_plane_track"]
-
-PLANE_STATUSES: tuple[str, ...] = ("ok", "uncertain", "manual", "lost")
 
 
 def _readonly(arr: NDArray) -> NDArray:
@@ -121,21 +118,33 @@ class PlaneSamples:
             object.__setattr__(self, "sigma", _readonly(sigma))
 
     @classmethod
-    def from_plane_track(cls, track: Any) -> PlaneSamples:
-        """From a :class:`robocal.measure.plane.PlaneTrack` (what ``measure`` computes).
+    def from_plane_track(cls, track: PlaneTrack) -> PlaneSamples:
+        """From a :class:`~robocal.measure.plane.PlaneTrack` (what ``measure`` computes or
+        :func:`~robocal.measure.plane.read_plane_csv` reads).
 
-        A zero sigma (an exact measurement) is not a usable weight: such a track gives no
-        sigma here, and the fit weighs its frames equally.
+        A sigma of exactly zero on every row that is not lost (exact data) is not a usable
+        weight: such a track — like one without sigma — gives no sigma here, and the fit weighs
+        its frames equally. A zero sigma on only some rows is refused.
 
         Raises
         ------
         InputError
-            Frames without a time, or times that do not increase.
+            A frame without a time (naming its row), times that do not increase, or a sigma
+            that is not positive on a row that is not lost.
         """
-        sigma = np.asarray(track.sigma, dtype=float)
-        return cls(t=track.t, coords=track.coords, axes=tuple(track.axis_names),
-                   frame=track.frame, sigma=sigma if np.all(sigma > 0) else None,
-                   status=track.status, source=track.source)  # fmt: skip
+        t = np.asarray(track.t, dtype=float)
+        missing = np.flatnonzero(~np.isfinite(t))
+        if missing.size:
+            hint = " (no row has one: is the t column missing?)" if missing.size == t.size else ""
+            raise InputError(
+                f"expected a frame time t (s) on every row, got an empty cell{hint}",
+                source=track.source, row=int(missing[0]) + 1, column="t",
+            )  # fmt: skip
+        sigma = track.sigma
+        if sigma is not None and not np.any(sigma[~track.lost] != 0):
+            sigma = None
+        return cls(t=t, coords=track.coords, axes=tuple(track.axis_names), frame=track.frame,
+                   sigma=sigma, status=track.status, source=track.source)  # fmt: skip
 
     @property
     def n_frames(self) -> int:
@@ -154,7 +163,9 @@ class PlaneSamples:
 
 
 def read_plane_track(path: str | os.PathLike[str]) -> PlaneSamples:
-    """Read PLANE.csv: ``frame, t`` and two of ``x, y, z`` (mm), optional ``sigma``, ``status``.
+    """Read PLANE.csv (format: :mod:`robocal.measure.plane`) for the synchronisation.
+
+    ``PlaneSamples.from_plane_track(read_plane_csv(path))``.
 
     Returns
     -------
@@ -163,44 +174,8 @@ def read_plane_track(path: str | os.PathLike[str]) -> PlaneSamples:
     Raises
     ------
     InputError
-        A missing ``t`` column, not exactly two or three coordinate columns, bad cells
-        (naming row, line and column), times that do not increase, or unknown statuses.
+        What :func:`~robocal.measure.plane.read_plane_csv` refuses (naming row, line and
+        column), and what :meth:`PlaneSamples.from_plane_track` refuses: rows without a time,
+        times that do not increase, sigma that is not positive.
     """
-    table = read_table(path)
-    source = str(path)
-    table.require(["t"])
-    axes = tuple(a for a in AXES if a in table.header)
-    if len(axes) < 2:
-        raise InputError(
-            "expected two robot coordinate columns (x, z for an XZ video or y, z for a YZ "
-            f"video), got {', '.join(axes) or 'none'} (header has: {', '.join(table.header)})",
-            source=source,
-        )
-    status = (tuple(table.strings("status")) if "status" in table.header
-              else ("ok",) * len(table.rows))  # fmt: skip
-    unknown = [i for i, s in enumerate(status) if s not in PLANE_STATUSES]
-    if unknown:
-        i = unknown[0]
-        raise InputError(
-            f"expected status one of {', '.join(PLANE_STATUSES)}, got {status[i]!r}",
-            source=source, row=i + 1, line=table.lines[i], column="status",
-        )  # fmt: skip
-    lost = np.array([s == "lost" for s in status], dtype=bool)
-    coords = np.column_stack([table.numbers(a, what="mm", allow_empty=True) for a in axes])
-    missing = np.flatnonzero(~lost & np.any(np.isnan(coords), axis=1))
-    if missing.size:
-        i = int(missing[0])
-        col = axes[int(np.flatnonzero(np.isnan(coords[i]))[0])]
-        raise InputError("expected a number (mm), got an empty cell", source=source,
-                         row=i + 1, line=table.lines[i], column=col)  # fmt: skip
-    t = table.numbers("t", what="s")
-    frame = None
-    if "frame" in table.header:
-        f = table.numbers("frame", what="frame index")
-        if np.any(f != np.round(f)):
-            raise InputError("expected integer frame indices", source=source, column="frame")
-        frame = f.astype(np.int64)
-    sigma = (table.numbers("sigma", what="mm", allow_empty=True)
-             if "sigma" in table.header else None)  # fmt: skip
-    return PlaneSamples(t=t, coords=coords, axes=axes, frame=frame, sigma=sigma, status=status,
-                        source=source)  # fmt: skip
+    return PlaneSamples.from_plane_track(read_plane_csv(path))

@@ -27,6 +27,7 @@
     cursor: null, // image px
     dirty: false,
     pending: 0,
+    busy: 0, // clicks waiting for their snapped point
   };
   const canvas = $("#view");
   const ctx = canvas.getContext("2d");
@@ -400,45 +401,80 @@
   }
 
   // ------------------------------------------------------------------ picking
+  // snapping: the server centres a click on the point-symmetric marker under it, on the frame's
+  // decoded grey image; nothing symmetric near keeps the click (and says so)
+  const SNAP_TOOLS = new Set(["stick", "axes", "points", "marker", "start"]);
+  function snapOn() { return $("#snap").checked; }
+  function snapRadius() {
+    const r = Number($("#snap-radius").value);
+    return $("#snap-radius").value !== "" && r >= 2 && r <= 50 ? r : null;
+  }
+  async function snapClick(frame, uv) {
+    const radius = snapRadius();
+    if (radius === null) throw new Error(`expected a snap radius of 2–50 px, got "${$("#snap-radius").value}"`);
+    const r = await call("api/snap", { frame, uv, radius });
+    if (r.snapped) message(`snapped to the marker centre (${fmt(r.uv[0], 2)}, ${fmt(r.uv[1], 2)}) px — moved ${r.shift.toFixed(2)} px, symmetry ${r.score.toFixed(2)}`, "ok");
+    else { message(r.message, "warn"); $("#message").title = r.reason; }
+    return r.uv;
+  }
+  function setSnap(on) {
+    $("#snap").checked = on;
+    $("#snap-card").classList.toggle("off", !on);
+    message(on ? "snapping clicks to the marker centre" : "snapping off: clicks are kept as clicked");
+  }
+
   function nearerOf(p, a, b) { return dist(p, a) <= dist(p, b) ? 0 : 1; }
-  function pick(uv) {
-    const p = S.picks;
+  async function pick(uv) {
     const inside = uv[0] >= -0.5 && uv[1] >= -0.5 && uv[0] <= S.info.width - 0.5 && uv[1] <= S.info.height - 0.5;
     if (!inside) { message("click inside the image", "error"); return; }
     const r2 = [Math.round(uv[0] * 100) / 100, Math.round(uv[1] * 100) / 100];
-    switch (S.tool) {
+    const tool = S.tool, frame = S.frame;
+    const snapping = snapOn() && SNAP_TOOLS.has(tool);
+    if ((snapping || tool === "marker") && S.shown !== frame) { message("wait for the frame to load", "error"); return; }
+    $("#message").title = "";
+    S.busy += 1;
+    try {
+      const where = snapping ? snapClick(frame, r2) : Promise.resolve(r2);
+      if (tool === "marker") advanceFrom(frame); // step on at once; the point lands when snapped
+      let at;
+      try { at = await where; } catch (e) { fail(e); return; } // the click is not used
+      applyPick(tool, frame, at);
+    } finally { S.busy -= 1; }
+  }
+  function advanceFrom(frame) {
+    const advance = $("#advance").value;
+    if (advance === "next" && frame < S.info.n_frames - 1) goto(frame + Math.max(1, Number($("#advance-step").value) || 1));
+    else if (advance === "flagged") nextFlagged(1);
+  }
+  function applyPick(tool, frame, at) {
+    const p = S.picks;
+    switch (tool) {
       case "stick":
-        if (!p.stick_a) p.stick_a = r2;
-        else if (!p.stick_b) p.stick_b = r2;
-        else if (nearerOf(r2, p.stick_a, p.stick_b) === 0) p.stick_a = r2; else p.stick_b = r2;
+        if (!p.stick_a) p.stick_a = at;
+        else if (!p.stick_b) p.stick_b = at;
+        else if (nearerOf(at, p.stick_a, p.stick_b) === 0) p.stick_a = at; else p.stick_b = at;
         sendPicks();
         if (p.stick_a && p.stick_b && !p.stick_length) $("#stick-length").focus();
         break;
       case "axes":
-        if (!p.origin) p.origin = r2;
-        else if (!p.axis_point) p.axis_point = r2;
-        else if (nearerOf(r2, p.origin, p.axis_point) === 0) p.origin = r2; else p.axis_point = r2;
+        if (!p.origin) p.origin = at;
+        else if (!p.axis_point) p.axis_point = at;
+        else if (nearerOf(at, p.origin, p.axis_point) === 0) p.origin = at; else p.axis_point = at;
         sendPicks();
         break;
       case "points":
-        p.points.push({ uv: r2, plane: null, name: null });
+        p.points.push({ uv: at, plane: null, name: null });
         sendPicks();
         $(`#pt-${p.points.length - 1}-0`).focus(); // type its plane coordinates next
         break;
-      case "marker": {
-        if (S.shown !== S.frame) { message("wait for the frame to load", "error"); return; }
-        const frame = S.frame;
-        S.track.set(frame, { u: r2[0], v: r2[1], score: null, status: "manual" });
+      case "marker":
+        S.track.set(frame, { u: at[0], v: at[1], score: null, status: "manual" });
         S.dirty = true;
-        call("api/marker", { frame, uv: r2 }).catch(async (e) => { fail(e); await loadState(); });
-        const advance = $("#advance").value;
-        if (advance === "next" && frame < S.info.n_frames - 1) goto(frame + Math.max(1, Number($("#advance-step").value) || 1));
-        else if (advance === "flagged") nextFlagged(1);
+        call("api/marker", { frame, uv: at }).catch(async (e) => { fail(e); await loadState(); });
         refresh();
         break;
-      }
       case "start": {
-        const start = { frame: S.frame, uv: r2, radius: Number($("#start-radius").value) || 10, mode: $("#start-mode").value };
+        const start = { frame, uv: at, radius: Number($("#start-radius").value) || 10, mode: $("#start-mode").value };
         S.start = start;
         S.dirty = true;
         call("api/start", start).catch(async (e) => { fail(e); await loadState(); });
@@ -459,9 +495,13 @@
   // ------------------------------------------------------------------ autotracker, save, load
   async function runTracker() {
     if (!S.start) { message("set the start point first (tool 5)", "error"); setTool("start"); return; }
+    // with snapping on, the track's constant offset from the marker centre is removed afterwards
+    const radius = snapRadius();
+    if (snapOn() && radius === null) { message(`expected a snap radius of 2–50 px, got "${$("#snap-radius").value}"`, "error"); return; }
+    const run = snapOn() ? { snap_radius: radius } : {};
     const bar = $("#track-progress"), label = $("#track-progress-text");
     try {
-      await call("api/track", {});
+      await call("api/track", run);
       bar.hidden = false;
       $("#run-track").disabled = true;
       message("autotracker running…");
@@ -470,6 +510,7 @@
         bar.max = Math.max(1, st.total);
         bar.value = st.done;
         label.textContent = `${st.done} / ${st.total}`;
+        if (st.running && st.message) message(st.message);
         if (!st.running) {
           S.dirty = true;
           await loadState();
@@ -547,6 +588,7 @@
   $("#save").addEventListener("click", save);
   $("#reload").addEventListener("click", reload);
   $("#delete-marker").addEventListener("click", deleteMarker);
+  $("#snap").addEventListener("change", (e) => setSnap(e.target.checked));
   const numOrNull = (s) => (s === "" ? null : Number(s));
   $("#stick-length").addEventListener("change", (e) => { S.picks.stick_length = numOrNull(e.target.value); sendPicks(); });
   $("#origin-c1").addEventListener("change", (e) => { S.picks.origin_plane = [Number(e.target.value) || 0, S.picks.origin_plane[1]]; sendPicks(); });
@@ -567,7 +609,7 @@
   });
 
   document.addEventListener("keydown", (e) => {
-    const inField = e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement;
+    const inField = (e.target instanceof HTMLInputElement && e.target.type !== "checkbox") || e.target instanceof HTMLSelectElement;
     if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === "s") { e.preventDefault(); if (inField) e.target.blur(); save(); return; }
     if (inField) {
       if (e.key === "Escape" || e.key === "Enter") e.target.blur();
@@ -588,6 +630,7 @@
     else if (e.key === "N") nextFlagged(-1);
     else if (e.key === "Delete" || e.key === "Backspace") deleteMarker();
     else if (e.key === "t" || e.key === "T") runTracker();
+    else if (e.key === "s" || e.key === "S") setSnap(!snapOn());
     else handled = false;
     if (handled) { e.preventDefault(); updateStatus(); }
   });
@@ -614,6 +657,7 @@
     document.title = `robocal pick — ${S.info.video}`;
     $("#video-name").textContent = `${S.info.video} · ${S.info.width}×${S.info.height} · ${S.info.n_frames} frames`;
     $("#slider").max = S.info.n_frames - 1;
+    $("#snap-radius").value = S.info.snap_radius;
     await loadState();
     resize();
     fit();
@@ -625,7 +669,7 @@
   // a small hook for scripted use and tests: geometry, readiness, the shown frame
   window.robocalPick = {
     ready,
-    idle: () => queue.then(() => S.pending === 0),
+    idle: () => queue.then(() => S.pending === 0 && S.busy === 0),
     pending: () => S.pending,
     shownFrame: () => S.shown,
     frame: () => S.frame,
