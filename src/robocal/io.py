@@ -103,7 +103,7 @@ def format_number(value: float) -> str:
 
 def _text_cell(value: str) -> str:
     if any(ch in value for ch in ',"\n\r'):
-        raise ValueError(f"a text cell may not hold a comma, quote or newline: {value!r}")
+        raise InputError(f"a text cell may not hold a comma, quote or newline: {value!r}")
     return value
 
 

@@ -177,7 +177,7 @@ def fit_pivot(robot: SerialChain, obs: DistanceObservations) -> tuple[NDArray[np
 
     result = identify(robot, obs, "pivot_x,pivot_y,pivot_z,distance_offset")
     if result.pivot is None or result.distance_offset is None:  # pragma: no cover - by design
-        raise InputError("internal: the pivot fit returned no pivot")
+        raise RuntimeError("internal: the pivot fit returned no pivot")
     return result.pivot, result.distance_offset
 
 

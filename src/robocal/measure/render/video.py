@@ -270,16 +270,26 @@ def render_video(
             raise InputError(f"output folder does not exist: {Path(p).parent}", source=str(p))
     renderer, truth, scene = prepare_scene(motion, plane, at, config)
     frames = _quantize_frames(renderer, truth, config, progress)
-    write_frames_video(
-        path, frames, truth.t, crf=config.crf, preset=config.preset, threads=config.threads
-    )
+    # the video goes to a temporary name first and is renamed last, so a failure anywhere
+    # (encoding, truth or scene file) leaves no new file behind
+    staging = path.with_name(f".{path.stem}.staging{path.suffix}")
+    created: list[Path] = []
     try:
-        if truth_path is not None:
-            write_truth(truth_path, truth)
-        if scene_path is not None:
-            write_scene(scene_path, scene)
+        write_frames_video(
+            staging, frames, truth.t, crf=config.crf, preset=config.preset, threads=config.threads
+        )
+        for side, write, value in ((truth_path, write_truth, truth),
+                                   (scene_path, write_scene, scene)):  # fmt: skip
+            if side is not None:
+                existed = Path(side).exists()
+                write(side, value)
+                if not existed:
+                    created.append(Path(side))
+        os.replace(staging, path)
     except BaseException:
-        path.unlink(missing_ok=True)
+        staging.unlink(missing_ok=True)
+        for f in created:
+            f.unlink(missing_ok=True)
         raise
     return RenderResult(
         video=path,
