@@ -9,6 +9,13 @@ For distance observations the same keys hold the distance residuals: ``rms``,
 ``mean_abs``/``max_abs`` under the key ``distance``, ``relative_error_percent`` the mean of
 |error| / distance × 100, ``mean_3d``/``max_3d`` null; the pivot and offset used are added.
 
+For plane-contact observations the keys hold the contact residuals n · p − d (mm, signed
+distance of the predicted tool point from its surface's plane): ``rms``,
+``mean_abs``/``max_abs`` under the key ``surface``, ``mean_3d``/``max_3d`` and
+``relative_error_percent`` null (a contact has no measured magnitude); the planes used are
+added under ``surfaces``. A plane missing from the calibration is fitted to the file itself
+(:func:`fit_surfaces`, with the robot scored).
+
 Planar rows are compared through the plane registration of their label when one is given
 (a calibration's estimated registration); otherwise the prediction is used as is.
 
@@ -26,22 +33,38 @@ from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 from robocal.identify.registration import PlaneRegistration, apply_registration
+from robocal.identify.result import ContactSurface
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
-from robocal.observations import AXES, DistanceObservations, Observations
+from robocal.observations import (
+    AXES,
+    DistanceObservations,
+    Observations,
+    PlaneContactObservations,
+)
 
 __all__ = [
     "compare_distance_models",
     "compare_models",
+    "compare_surface_models",
     "cross_validate",
     "distance_metrics",
     "fit_pivot",
+    "fit_surfaces",
     "metrics",
     "prediction_errors",
+    "surface_metrics",
+    "surfaces_from_dict",
 ]
 
+#: Smallest accepted ratio of the second to the first singular value of a surface's centred
+#: tool points (the rule of the identification's plane fit: below it they lie on a line).
+_MIN_SURFACE_SPREAD = 1e-6
 
-def _check_joints(robot: SerialChain, obs: Observations | DistanceObservations) -> None:
+
+def _check_joints(
+    robot: SerialChain, obs: Observations | DistanceObservations | PlaneContactObservations
+) -> None:
     if obs.n_joints != robot.n_joints:
         raise InputError(
             f"the robot has {robot.n_joints} joints, the observations {obs.n_joints}",
@@ -267,6 +290,214 @@ def compare_distance_models(
     }
 
 
+def _surface_index(obs: PlaneContactObservations) -> tuple[tuple[str, ...], NDArray[np.intp]]:
+    """The labels in order of first appearance and each row's index into them."""
+    uniq, first, inverse = np.unique(
+        np.asarray(obs.surface), return_index=True, return_inverse=True
+    )
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return tuple(str(v) for v in uniq[order]), rank[inverse.ravel()]
+
+
+def fit_surfaces(robot: SerialChain, obs: PlaneContactObservations) -> dict[str, ContactSurface]:
+    """The plane through each surface's predicted tool points, ``robot`` fixed.
+
+    A total-least-squares fit per label: the normal is the singular vector of the centred
+    points' scatter matrix with the smallest singular value (all labels in one batched SVD),
+    oriented so that its largest component is positive; ``d = normal · centroid``.
+
+    Parameters
+    ----------
+    robot : SerialChain
+        The robot model, held fixed (lengths mm, angles rad).
+    obs : PlaneContactObservations
+        Contact poses, joint angles of shape (n_rows, n_joints) — rad.
+
+    Returns
+    -------
+    dict of str to ContactSurface
+        By label, in order of first appearance: unit normal (base frame), ``d`` (mm), the
+        reference axis (the base axis closest to the normal) and the row count.
+
+    Raises
+    ------
+    InputError
+        Joint-count mismatch, or a surface with fewer than three contact rows or whose
+        points lie on a line.
+    """
+    _check_joints(robot, obs)
+    labels, inverse = _surface_index(obs)
+    p = tcp_position(robot, obs.q)
+    count = np.bincount(inverse, minlength=len(labels))
+    centre = (
+        np.stack([np.bincount(inverse, p[:, i], minlength=len(labels)) for i in range(3)], axis=1)
+        / count[:, None]
+    )
+    c = p - centre[inverse]
+    scatter = np.zeros((len(labels), 3, 3))
+    np.add.at(scatter, inverse, c[:, :, None] * c[:, None, :])
+    _, s2, vt = np.linalg.svd(scatter)  # s2: squared singular values of the centred points
+    s = np.sqrt(np.maximum(s2, 0.0))
+    bad = (count < 3) | ~(s[:, 1] > _MIN_SURFACE_SPREAD * np.maximum(s[:, 0], 1.0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        n = int(count[k])
+        raise InputError(
+            f"surface '{labels[k]}': expected at least 3 contact points spanning a plane, got "
+            f"{n} point{'s' if n != 1 else ''}" + (" on a line" if n >= 3 else ""),
+            source=obs.source,
+            column="surface",
+        )
+    normal = vt[:, 2, :]
+    axis = np.argmax(np.abs(normal), axis=1)
+    normal = normal * np.sign(normal[np.arange(len(labels)), axis])[:, None]
+    d = np.einsum("li,li->l", normal, centre)
+    return {
+        label: ContactSurface(normal[k].copy(), float(d[k]), AXES[int(axis[k])], int(count[k]))
+        for k, label in enumerate(labels)
+    }
+
+
+def surfaces_from_dict(data: Any, source: str | None = None) -> dict[str, ContactSurface]:
+    """The ``surfaces`` entry of RESULT.json back as :class:`ContactSurface` objects.
+
+    Parameters
+    ----------
+    data : dict
+        ``{label: {"normal": [3 floats], "d": mm, "axis": "x"|"y"|"z", "n_rows": int}}``;
+        ``axis`` and ``n_rows`` are optional.
+    source : str, optional
+        Where it came from, for messages.
+
+    Returns
+    -------
+    dict of str to ContactSurface
+        The normal renormalised to unit length.
+
+    Raises
+    ------
+    InputError
+        Not a mapping, a normal that is not 3 finite non-zero numbers, a non-finite ``d``.
+    """
+    if not isinstance(data, Mapping):
+        raise InputError(f"surfaces: expected a mapping of label to plane, got {data!r}",
+                         source=source)  # fmt: skip
+    out = {}
+    for label, entry in data.items():
+        where = f"surfaces.{label}"
+        try:
+            normal = np.asarray(entry["normal"], dtype=np.float64)
+            d = float(entry["d"])
+        except (TypeError, KeyError, ValueError) as exc:
+            raise InputError(
+                f"{where}: expected {{'normal': [nx, ny, nz], 'd': mm}}, got {entry!r}",
+                source=source,
+            ) from exc
+        norm = float(np.linalg.norm(normal)) if normal.shape == (3,) else 0.0
+        if not (np.isfinite(norm) and norm > 0 and np.isfinite(d)):
+            raise InputError(
+                f"{where}: expected a finite non-zero 3-vector normal and a finite d (mm), "
+                f"got normal {normal.tolist()}, d {d}",
+                source=source,
+            )
+        normal = normal / norm
+        axis = entry.get("axis", AXES[int(np.argmax(np.abs(normal)))])
+        out[str(label)] = ContactSurface(normal, d, str(axis), int(entry.get("n_rows", 0)))
+    return out
+
+
+def surface_metrics(
+    robot: SerialChain,
+    obs: PlaneContactObservations,
+    surfaces: Mapping[str, ContactSurface] | None = None,
+) -> dict[str, Any]:
+    """METRICS over contact residuals ``n · p − d`` (mm).
+
+    Parameters
+    ----------
+    robot : SerialChain
+        The model scored (lengths mm, angles rad).
+    obs : PlaneContactObservations
+        Contact poses, joint angles of shape (n_rows, n_joints) — rad.
+    surfaces : mapping of str to ContactSurface, optional
+        Planes by label (e.g. a calibration's). Labels of ``obs`` missing here get a plane
+        fitted to ``obs`` with ``robot`` (:func:`fit_surfaces`); labels not in ``obs`` are
+        ignored.
+
+    Returns
+    -------
+    dict
+        METRICS over the contact residuals (mm; see the module docstring) plus
+        ``surfaces``: per label of ``obs``, ``normal`` (unit, base frame), ``d`` (mm),
+        ``n_rows`` and ``from`` (``"calibration"`` or ``"validation file"``).
+    """
+    _check_joints(robot, obs)
+    given = dict(surfaces or {})
+    labels, order = _surface_index(obs)
+    planes = dict(given)
+    if any(label not in given for label in labels):
+        fitted = fit_surfaces(robot, obs)
+        planes |= {k: v for k, v in fitted.items() if k not in given}
+    normal = np.array([planes[label].normal for label in labels], dtype=np.float64)
+    d = np.array([planes[label].d for label in labels], dtype=np.float64)
+    err = np.einsum("ni,ni->n", tcp_position(robot, obs.q), normal[order]) - d[order]
+    abs_err = np.abs(err)
+    count = np.bincount(order, minlength=len(labels))
+    return {
+        "rms": float(np.sqrt(np.mean(err**2))),
+        "mean_abs": {"surface": float(np.mean(abs_err))},
+        "max_abs": {"surface": float(np.max(abs_err))},
+        "mean_3d": None,
+        "max_3d": None,
+        "relative_error_percent": None,
+        "n_rows": obs.n_rows,
+        "n_equations": obs.n_equations,
+        "surfaces": {
+            label: {
+                "normal": [float(v) for v in normal[k]],
+                "d": float(d[k]),
+                "n_rows": int(count[k]),
+                "from": "calibration" if label in given else "validation file",
+            }
+            for k, label in enumerate(labels)
+        },
+    }
+
+
+def compare_surface_models(
+    nominal: SerialChain,
+    calibrated: SerialChain | None,
+    obs: PlaneContactObservations,
+    surfaces: Mapping[str, ContactSurface] | None = None,
+) -> dict[str, Any]:
+    """VALIDATION.json for plane contacts: nominal with planes fitted to ``obs``, calibrated
+    with the calibration's ``surfaces`` (by label; planes of other labels fitted to ``obs``).
+
+    Parameters
+    ----------
+    nominal : SerialChain
+        The nominal robot (lengths mm, angles rad).
+    calibrated : SerialChain or None
+        The calibrated robot; None scores the nominal one only.
+    obs : PlaneContactObservations
+        Validation contacts, joint angles of shape (n_rows, n_joints) — rad.
+    surfaces : mapping of str to ContactSurface, optional
+        The calibration's planes (unit normal, d mm), by surface label.
+
+    Returns
+    -------
+    dict
+        ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
+        :func:`surface_metrics`).
+    """
+    return {
+        "nominal": surface_metrics(nominal, obs),
+        "calibrated": None if calibrated is None else surface_metrics(calibrated, obs, surfaces),
+    }
+
+
 def _summary(values: Sequence[float]) -> dict[str, float]:
     arr = np.asarray(values, dtype=float)
     return {"mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
@@ -275,7 +506,7 @@ def _summary(values: Sequence[float]) -> dict[str, float]:
 
 def cross_validate(
     chain: SerialChain,
-    observations: Observations | DistanceObservations,
+    observations: Observations | DistanceObservations | PlaneContactObservations,
     params: str | Sequence[str],
     k: int = 5,
     seed: int = 0,
@@ -286,13 +517,15 @@ def cross_validate(
     Rows are shuffled with ``numpy.random.default_rng(seed)`` and split into ``k`` folds;
     each fold is held out once, the parameters are identified on the rest
     (:func:`robocal.identify.identify`, or eq. (7) for a lengths-only request on positions)
-    and both models are scored on the held-out fold.
+    and both models are scored on the held-out fold. Plane contacts: the nominal model with
+    planes fitted to the fold, the calibrated one with the planes fitted in training
+    (:func:`surface_metrics`).
 
     Parameters
     ----------
     chain : SerialChain
         Nominal robot.
-    observations : Observations or DistanceObservations
+    observations : Observations, DistanceObservations or PlaneContactObservations
     params : str or sequence of str
     k : int
         Number of folds, 2 ≤ k ≤ n_rows.
@@ -324,6 +557,9 @@ def cross_validate(
         if isinstance(held, DistanceObservations):
             nominal = distance_metrics(chain, held)
             calibrated = distance_metrics(result.robot, held, result.pivot, result.distance_offset)
+        elif isinstance(held, PlaneContactObservations):
+            nominal = surface_metrics(chain, held)
+            calibrated = surface_metrics(result.robot, held, result.surfaces)
         else:
             nominal = metrics(chain, held)
             calibrated = metrics(result.robot, held, result.registration)

@@ -19,6 +19,12 @@ from robocal.observations import (
     PlaneContactObservations,
     stack_surface_observations,
 )
+from robocal.validate import (
+    compare_surface_models,
+    cross_validate,
+    fit_surfaces,
+    surface_metrics,
+)
 from tests.conftest import run_cli
 
 NOISE = 0.01  # mm
@@ -256,6 +262,98 @@ def test_cli_identify_round_trip(tmp_path, three_planes):
     assert data["n_equations"] == 3 * N_PER_PLANE
     res = run_cli("identify", "--robot", "irb120", str(paths[0]), "--kfold", "3",
                   "--out", str(tmp_path / "r2.json"))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    cv = json.loads((tmp_path / "r2.json").read_text())["cross_validation"]
+    assert cv["k"] == 3
+    assert sum(f["n_test"] for f in cv["folds"]) == N_PER_PLANE
+    for fold in cv["folds"]:
+        assert set(fold["calibrated"]["mean_abs"]) == {"surface"}
+        assert fold["calibrated"]["surfaces"]["table"]["from"] == "calibration"
+        assert fold["nominal"]["surfaces"]["table"]["from"] == "validation file"
+        assert fold["calibrated"]["rms"] < fold["nominal"]["rms"]
+
+
+# ------------------------------------------------------------------ validation
+@pytest.fixture(scope="module")
+def fitted(irb120, three_planes):
+    return identify(irb120, three_planes, "lengths,offsets")
+
+
+@pytest.fixture(scope="module")
+def validation_planes(perturbed):
+    """Other poses on the same three planes (60 per plane)."""
+    rng = np.random.default_rng(21)
+    return stack_surface_observations([
+        PlaneContactObservations(_touch(perturbed, normal, d, 60, rng, NOISE), label,
+                                 np.full(60, NOISE), source="validation.csv")
+        for label, (normal, d) in PLANES.items()
+    ])  # fmt: skip
+
+
+def test_validate_on_other_poses(irb120, fitted, validation_planes):
+    report = compare_surface_models(irb120, fitted.robot, validation_planes, fitted.surfaces)
+    cal, nom = report["calibrated"], report["nominal"]
+    assert cal["rms"] == pytest.approx(NOISE, rel=0.3)
+    assert nom["rms"] > 10 * NOISE
+    for m in (cal, nom):
+        assert set(m["mean_abs"]) == set(m["max_abs"]) == {"surface"}
+        assert m["mean_abs"]["surface"] <= m["rms"] <= m["max_abs"]["surface"]
+        assert m["mean_3d"] is None
+        assert m["max_3d"] is None
+        assert m["relative_error_percent"] is None
+        assert m["n_rows"] == m["n_equations"] == 180
+        assert list(m["surfaces"]) == list(PLANES)
+    assert {v["from"] for v in cal["surfaces"].values()} == {"calibration"}
+    assert {v["from"] for v in nom["surfaces"].values()} == {"validation file"}
+    assert cal["surfaces"]["ramp"]["d"] == pytest.approx(fitted.surfaces["ramp"].d)
+    assert json.loads(json.dumps(report)) == report
+
+
+def test_validate_fits_planes_the_calibration_lacks(irb120, perturbed, fitted, validation_planes):
+    # the true robot on noise-free-ish contacts: the fitted planes are the true ones
+    planes = fit_surfaces(perturbed, validation_planes)
+    assert list(planes) == list(PLANES)
+    for label, (normal, d) in PLANES.items():
+        assert np.degrees(np.arccos(planes[label].normal @ _unit(normal))) < 0.01
+        assert planes[label].d == pytest.approx(d, abs=0.01)
+        assert planes[label].n_rows == 60
+    assert planes["wall"].axis == "y"
+    # labels missing from the calibration get planes fitted with the calibrated robot
+    partial = {k: v for k, v in fitted.surfaces.items() if k != "wall"}
+    m = surface_metrics(fitted.robot, validation_planes, partial)
+    assert m["surfaces"]["wall"]["from"] == "validation file"
+    assert m["surfaces"]["table"]["from"] == "calibration"
+    assert m["rms"] == pytest.approx(NOISE, rel=0.3)
+    with pytest.raises(InputError, match="surface 'x': expected at least 3 contact points"):
+        fit_surfaces(irb120, PlaneContactObservations(validation_planes.q[:2], "x"))
+
+
+def test_cross_validate_contacts(irb120, validation_planes):
+    cv = cross_validate(irb120, validation_planes, "lengths,offsets", k=3, seed=1)
+    assert [f["n_test"] for f in cv["folds"]] == [60, 60, 60]
+    assert cv["summary"]["calibrated"]["rms"]["mean"] < 2 * NOISE
+    assert cv["summary"]["nominal"]["rms"]["mean"] > 10 * NOISE
+
+
+def test_cli_validate_contacts(tmp_path, fitted, validation_planes):
+    result, surf = tmp_path / "RESULT.json", tmp_path / "SURF.csv"
+    result.write_text(json.dumps(fitted.to_dict()))
+    _write_surface_csv(surf, validation_planes)
+    out = tmp_path / "V.json"
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result), str(surf),
+                  "--out", str(out))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    report = json.loads(out.read_text())
+    assert set(report["calibrated"]["mean_abs"]) == {"surface"}
+    assert report["calibrated"]["rms"] == pytest.approx(NOISE, rel=0.3)
+    assert report["nominal"]["rms"] > 10 * NOISE
+    assert "|surface|" in res.stdout
+    # a RESULT.json with a broken surface entry is a clear error
+    data = fitted.to_dict()
+    data["surfaces"]["table"]["normal"] = [0, 0]
+    result.write_text(json.dumps(data))
+    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result), str(surf),
+                  "--out", str(tmp_path / "V2.json"))  # fmt: skip
     assert res.returncode == 2
-    assert "--kfold" in res.stderr
-    assert not (tmp_path / "r2.json").exists()
+    assert "surfaces.table" in res.stderr
+    assert not (tmp_path / "V2.json").exists()

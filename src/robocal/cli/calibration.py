@@ -27,7 +27,13 @@ from robocal.io import (
 )
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, DistanceObservations, Observations
-from robocal.validate import compare_distance_models, compare_models, cross_validate
+from robocal.validate import (
+    compare_distance_models,
+    compare_models,
+    compare_surface_models,
+    cross_validate,
+    surfaces_from_dict,
+)
 
 
 def _parameter_table(result: IdentificationResult, title: str) -> Table:
@@ -128,7 +134,8 @@ def identify_command(
     plane-contact files (a 'surface' column, no x/y/z/distance) always estimate
     surface_{label}_a|b|d of every surface and use the nonlinear fit.
     Parameters the data cannot determine are fixed at nominal and listed with the reason
-    (--strict: error instead). --kfold K prints a K-fold cross-validation too.
+    (--strict: error instead). --kfold K prints a K-fold cross-validation too (one kind of
+    file: positions, distances or plane contacts).
     """
     if sigma is not None and not sigma > 0:
         raise InputError(f"expected a positive number of mm, got {sigma}", source="--sigma")
@@ -139,11 +146,6 @@ def identify_command(
     chain = load_robot(robot)
     obs = _read_all(observations, chain, sigma)
     pos, dist, surf = split_measurements(obs)
-    if kfold is not None and surf is not None:
-        raise InputError(
-            "--kfold: cross-validation of plane-contact files is not supported: expected "
-            "position files or distance files"
-        )
     names = resolve_parameters(
         chain, params, planes=_planar(pos), distances=dist is not None,
         surfaces=() if surf is None else surf.surfaces,
@@ -158,9 +160,13 @@ def identify_command(
     data = result.to_dict()
     cv = None
     if kfold is not None:
-        if pos is not None and dist is not None:
-            raise InputError("--kfold: expected position files or distance files, not both")
-        single = pos if pos is not None else dist
+        kinds = [x for x in (pos, dist, surf) if x is not None]
+        if len(kinds) > 1:
+            raise InputError(
+                "--kfold: expected position files, distance files or plane-contact files, "
+                "not a mix: cross-validate each kind on its own"
+            )
+        single = kinds[0]
         cv = cross_validate(chain, single, names, kfold, seed, **options)  # type: ignore[arg-type]
         data["cross_validation"] = cv
     write_json(out_path, data)
@@ -200,7 +206,7 @@ def _metrics_table(report: dict[str, Any]) -> Table:
     first = report["nominal"]
     rows: list[tuple[str, Any]] = [("rms", lambda m: m["rms"])]
     for axis in first["mean_abs"]:
-        label = "distance" if axis == "distance" else f"e{axis}"
+        label = axis if axis in ("distance", "surface") else f"e{axis}"
         rows.append((f"mean |{label}|", lambda m, a=axis: m["mean_abs"][a]))
         rows.append((f"max |{label}|", lambda m, a=axis: m["max_abs"][a]))
     rows += [
@@ -217,7 +223,8 @@ def _metrics_table(report: dict[str, Any]) -> Table:
 @app.command()
 def validate(
     observations: Annotated[
-        list[Path], typer.Argument(help="Observation CSV file(s): positions or distances.")
+        list[Path],
+        typer.Argument(help="Observation CSV file(s): positions, distances or plane contacts."),
     ],
     robot: RobotOpt,
     out_path: Annotated[Path, typer.Option("--out", help="VALIDATION.json to write.")],
@@ -225,11 +232,14 @@ def validate(
         Path | None, typer.Option("--calibration", help="RESULT.json from identify.")
     ] = None,
 ) -> None:
-    """Compare nominal and calibrated predictions with measured positions or distances.
+    """Compare nominal and calibrated predictions with measured positions, distances or
+    plane contacts.
 
     Planar rows use the calibration's plane registration (by label) for the calibrated
     model. Distances: nominal gets a pivot and offset fitted to the file itself, calibrated
-    those of RESULT.json (fitted too if it has none).
+    those of RESULT.json (fitted too if it has none). Plane contacts (residual n·p − d, mm):
+    nominal gets planes fitted to the file itself, calibrated the surfaces of RESULT.json of
+    the same label (planes of other labels fitted to the file with the calibrated robot).
     """
     chain = load_robot(robot)
     calibrated = None
@@ -245,15 +255,16 @@ def validate(
                 f"{chain.n_joints}", source=str(calibration),
             )  # fmt: skip
     pos, dist, surf = split_measurements(_read_all(observations, chain, None))
-    if surf is not None:
+    if sum(x is not None for x in (pos, dist, surf)) > 1:
         raise InputError(
-            "validate: plane-contact files are not supported yet: expected position or "
-            "distance files",
-            source=surf.source,
+            "expected position files, distance files or plane-contact files, not a mix: "
+            "validate each kind on its own"
         )
-    if pos is not None and dist is not None:
-        raise InputError("expected position files or distance files, not both: validate each")
-    if isinstance(dist, DistanceObservations):
+    if surf is not None:
+        s = data.get("surfaces") if calibrated is not None else None
+        planes = None if s is None else surfaces_from_dict(s, source=str(calibration))
+        report = compare_surface_models(chain, calibrated, surf, planes)
+    elif isinstance(dist, DistanceObservations):
         d = data.get("distance") if calibrated is not None else None
         pivot, offset = (None, None)
         if isinstance(d, dict) and "pivot" in d and "offset" in d:
