@@ -179,6 +179,29 @@ def compare_models(
     }
 
 
+def _scalar_metrics(err: NDArray[np.float64], key: str, relative: float | None) -> dict[str, Any]:
+    """METRICS keys for one scalar residual per row (distances, contacts).
+
+    Parameters
+    ----------
+    err : ndarray of shape (n_rows,)
+        Model minus measurement — mm.
+    key : str
+        Name under which ``mean_abs`` / ``max_abs`` report it.
+    relative : float or None
+        ``relative_error_percent`` (None where a row has no size to divide by).
+    """
+    abs_err = np.abs(err)
+    return {
+        "rms": float(np.sqrt(np.mean(err**2))),
+        "mean_abs": {key: float(np.mean(abs_err))},
+        "max_abs": {key: float(np.max(abs_err))},
+        "mean_3d": None,
+        "max_3d": None,
+        "relative_error_percent": relative,
+    }
+
+
 def fit_pivot(robot: SerialChain, obs: DistanceObservations) -> tuple[NDArray[np.float64], float]:
     """Pivot (mm) and distance offset (mm) that best explain ``obs`` with ``robot`` fixed.
 
@@ -234,17 +257,11 @@ def distance_metrics(
     c = np.asarray(pivot, dtype=np.float64)
     pred = np.linalg.norm(tcp_position(robot, obs.q) - c, axis=1) + float(offset)  # type: ignore[arg-type]
     err = pred - obs.distance
-    abs_err = np.abs(err)
     ok = np.abs(obs.distance) > 0
+    relative = (float(np.mean(np.abs(err[ok]) / np.abs(obs.distance[ok])) * 100)
+                if ok.any() else None)  # fmt: skip
     return {
-        "rms": float(np.sqrt(np.mean(err**2))),
-        "mean_abs": {"distance": float(np.mean(abs_err))},
-        "max_abs": {"distance": float(np.max(abs_err))},
-        "mean_3d": None,
-        "max_3d": None,
-        "relative_error_percent": (
-            float(np.mean(abs_err[ok] / np.abs(obs.distance[ok])) * 100) if ok.any() else None
-        ),
+        **_scalar_metrics(err, "distance", relative),
         "n_rows": obs.n_rows,
         "n_equations": obs.n_equations,
         "pivot": [float(v) for v in c],
@@ -443,15 +460,9 @@ def surface_metrics(
     normal = np.array([planes[label].normal for label in labels], dtype=np.float64)
     d = np.array([planes[label].d for label in labels], dtype=np.float64)
     err = np.einsum("ni,ni->n", tcp_position(robot, obs.q), normal[order]) - d[order]
-    abs_err = np.abs(err)
     count = np.bincount(order, minlength=len(labels))
     return {
-        "rms": float(np.sqrt(np.mean(err**2))),
-        "mean_abs": {"surface": float(np.mean(abs_err))},
-        "max_abs": {"surface": float(np.max(abs_err))},
-        "mean_3d": None,
-        "max_3d": None,
-        "relative_error_percent": None,
+        **_scalar_metrics(err, "surface", None),
         "n_rows": obs.n_rows,
         "n_equations": obs.n_equations,
         "surfaces": {
