@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "ConvergenceError",
+    "DataWarning",
     "IdentifiabilityError",
     "InputError",
     "RobocalError",
@@ -102,3 +103,8 @@ class SyncError(RobocalError):
 
 class ConvergenceError(RobocalError):
     """A nonlinear fit did not converge; the message says why and after how many steps."""
+
+
+class DataWarning(UserWarning):
+    """The data are usable but suspicious (outlier rows, a calibration that validates worse
+    than the nominal robot); the message says what and where."""

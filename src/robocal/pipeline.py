@@ -12,15 +12,17 @@ the tracking.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
+from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
     read_json,
@@ -40,7 +42,13 @@ from robocal.sync.align import SyncResult, synchronise
 from robocal.sync.samples import read_plane_track
 from robocal.validate import compare_models
 
-__all__ = ["CalibrationRun", "PlaneRun", "identify_observations", "run_project"]
+__all__ = [
+    "CalibrationRun",
+    "PlaneRun",
+    "identify_observations",
+    "mapping_uncertainties",
+    "run_project",
+]
 
 #: progress(stage label, done, total) — total 0 when unknown
 Progress = Callable[[str, int, int], None]
@@ -80,8 +88,50 @@ class CalibrationRun:
         return any(s.key.endswith("/track") and s.status == "ran" for s in self.stages)
 
 
+def mapping_uncertainties(planes: Sequence[PlaneRun]) -> dict[str, MappingUncertainty]:
+    """The plane-mapping uncertainty of every filmed plane, by observation plane label.
+
+    Each calibration fixes its video's pixel → mm map once, so its error is common to all
+    the video's samples (:class:`~robocal.identify.registration.MappingUncertainty`). The
+    error of one calibration point is taken as the larger of its stated pixel noise
+    (``pixel_sigma`` × mm per px) and what its points show: the RMS residual of the
+    homography's reference points (per degree of freedom), or of the stick method's check
+    points — which also measures what the stick and axes ignore, such as camera tilt.
+
+    Returns
+    -------
+    dict of str to MappingUncertainty
+        By plane label; of planes sharing a label (two videos of one plane) the larger.
+    """
+    out: dict[str, MappingUncertainty] = {}
+    for p in planes:
+        cal = p.calibration
+        pts = np.asarray(cal.points_mm, dtype=float)
+        res = np.asarray(cal.residuals, dtype=float)
+        if cal.stick is not None:
+            stick_mm = cal.to_plane(np.array([cal.stick["a"], cal.stick["b"]], dtype=float))
+            pts = np.vstack([pts, stick_mm]) if len(pts) else stick_mm
+        if len(np.unique(pts, axis=0)) < 2:
+            continue
+        error = cal.pixel_sigma * float(cal.describe()["scale_mm_per_px"])
+        if len(res):
+            dof = 2 * len(res) - (8 if cal.method == "homography" else 0)
+            if dof > 0:
+                error = max(error, float(np.sqrt(np.sum(res**2) / dof)))
+        unc = MappingUncertainty.from_points(pts, error)
+        for label in p.observations.planes:
+            if label not in out or np.trace(unc.covariance) > np.trace(out[label].covariance):
+                out[label] = unc
+    return out
+
+
 def identify_observations(
-    chain: Any, obs: list[Observations], params: str, loss: str, strict: bool
+    chain: Any,
+    obs: list[Observations],
+    params: str,
+    loss: str,
+    strict: bool,
+    mapping: Mapping[str, MappingUncertainty] | None = None,
 ) -> IdentificationResult:
     """The solver rule of ``robocal identify`` (:func:`~robocal.identify.auto.identify_auto`).
 
@@ -96,14 +146,16 @@ def identify_observations(
     loss : {"linear", "huber", "soft_l1"}
         Robust loss of the nonlinear solver.
     strict : bool
-        Nonlinear path: refuse unidentifiable parameters instead of fixing them.
+        Refuse parameters the data do not determine instead of fixing them at nominal.
+    mapping : mapping of str to MappingUncertainty, optional
+        :func:`mapping_uncertainties` of the filmed planes, propagated into the std.
 
     Returns
     -------
     IdentificationResult
         The identified parameters, their uncertainties and the fit residuals.
     """
-    return identify_auto(chain, obs, params, loss=loss, strict=strict)
+    return identify_auto(chain, obs, params, loss=loss, strict=strict, mapping=mapping)
 
 
 def _camera_file(calib_path: Path) -> list[Path]:
@@ -256,9 +308,11 @@ def run_project(
     )
     holder: dict[str, IdentificationResult] = {}
 
+    mapping = mapping_uncertainties(planes)
+
     def do_identify() -> None:
         result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict)  # fmt: skip
+                                       d.loss, d.strict, mapping)  # fmt: skip
         holder["result"] = result
         write_json(result_json, result.to_dict())
         write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_yaml)
@@ -267,7 +321,7 @@ def run_project(
     result = holder.get("result")
     if result is None:  # cached: recompute (cheap) so the report has the full result object
         result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict)  # fmt: skip
+                                       d.loss, d.strict, mapping)  # fmt: skip
 
     val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
     val_parts += [

@@ -19,6 +19,9 @@ added under ``surfaces``. A plane missing from the calibration is fitted to the 
 Planar rows are compared through the plane registration of their label when one is given
 (a calibration's estimated registration); otherwise the prediction is used as is.
 
+Every comparison with a calibrated model adds ``verdict`` (:func:`verdict`): whether the
+calibration lowered the validation RMS, and a warning when it did not.
+
 :func:`cross_validate` splits the rows into k folds (seeded), identifies on k − 1 and
 validates on the held-out fold, nominal against calibrated.
 """
@@ -55,6 +58,7 @@ __all__ = [
     "prediction_errors",
     "surface_metrics",
     "surfaces_from_dict",
+    "verdict",
 ]
 
 #: Smallest accepted ratio of the second to the first singular value of a surface's centred
@@ -173,10 +177,54 @@ def compare_models(
     dict
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see :func:`metrics`).
     """
-    return {
+    return _with_verdict({
         "nominal": metrics(nominal, obs),
         "calibrated": None if calibrated is None else metrics(calibrated, obs, registration),
-    }
+    })  # fmt: skip
+
+
+#: Calibrated RMS above this multiple of the nominal counts as "worse" (not just noise).
+WORSE_RATIO = 1.02
+
+
+def verdict(report: Mapping[str, Any]) -> dict[str, Any] | None:
+    """Did calibration make the validation better? ``None`` without a calibrated model.
+
+    Parameters
+    ----------
+    report : mapping
+        ``{"nominal": METRICS, "calibrated": METRICS}``.
+
+    Returns
+    -------
+    dict or None
+        ``improved`` (bool: calibrated RMS below nominal), ``rms_ratio`` (calibrated /
+        nominal), ``warning`` (a sentence when the calibrated RMS exceeds the nominal by
+        more than 2 %, else None).
+
+    Examples
+    --------
+    >>> v = verdict({"nominal": {"rms": 0.052}, "calibrated": {"rms": 0.197}})
+    >>> v["improved"], round(v["rms_ratio"], 2), v["warning"][:40]
+    (False, 3.79, 'calibration made the validation worse: R')
+    """
+    cal, nom = report.get("calibrated"), report.get("nominal")
+    if not cal or not nom:
+        return None
+    ratio = float(cal["rms"]) / float(nom["rms"]) if float(nom["rms"]) > 0 else float("inf")
+    warning = None
+    if ratio > WORSE_RATIO:
+        warning = (
+            f"calibration made the validation worse: RMS {cal['rms']:.3g} mm calibrated vs "
+            f"{nom['rms']:.3g} mm nominal ({ratio:.2g}×); do not use this calibration — look "
+            "for systematic errors (camera tilt, the marker leaving the plane, sync)"
+        )
+    return {"improved": bool(ratio < 1.0), "rms_ratio": ratio, "warning": warning}
+
+
+def _with_verdict(report: dict[str, Any]) -> dict[str, Any]:
+    v = verdict(report)
+    return report if v is None else {**report, "verdict": v}
 
 
 def _scalar_metrics(err: NDArray[np.float64], key: str, relative: float | None) -> dict[str, Any]:
@@ -299,12 +347,12 @@ def compare_distance_models(
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
         :func:`distance_metrics`).
     """
-    return {
+    return _with_verdict({
         "nominal": distance_metrics(nominal, obs),
         "calibrated": None
         if calibrated is None
         else distance_metrics(calibrated, obs, pivot, offset),
-    }
+    })  # fmt: skip
 
 
 def _surface_index(obs: PlaneContactObservations) -> tuple[tuple[str, ...], NDArray[np.intp]]:
@@ -503,10 +551,10 @@ def compare_surface_models(
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
         :func:`surface_metrics`).
     """
-    return {
+    return _with_verdict({
         "nominal": surface_metrics(nominal, obs),
         "calibrated": None if calibrated is None else surface_metrics(calibrated, obs, surfaces),
-    }
+    })  # fmt: skip
 
 
 def _summary(values: Sequence[float]) -> dict[str, float]:

@@ -67,9 +67,37 @@ def test_manual_clicks_are_worse_than_the_autotracker(quick_demo) -> None:
     _, data = quick_demo
     manual, auto = _scenario(data, "xz-manual"), _scenario(data, "xz-automatic")
     assert manual["rms_residual"] > 5 * auto["rms_residual"]
-    assert np.mean([p["std"] for p in manual["parameters"]]) > 10 * np.mean(
-        [p["std"] for p in auto["parameters"]]
+    # the noise-only std: the autotracker's systematic misfit inflates its reported std
+    assert np.mean([p["std_sigma"] for p in manual["parameters"]]) > 10 * np.mean(
+        [p["std_sigma"] for p in auto["parameters"]]
     )
+    # clicks scattered by ~1 px cannot fix every length to 0.5 mm: those are held at nominal
+    assert {f["name"] for f in manual["fixed"]} <= {"d1", "a2", "a3", "d4", "d6"}
+    assert all(p["std"] <= 0.5 for p in manual["parameters"])
+
+
+def test_every_length_within_3_reported_std(quick_demo) -> None:
+    """Issue 11: the reported std is honest — misfit, correlation along the video and the
+    plane calibration's own uncertainty included — in every scenario of the demo."""
+    _, data = quick_demo
+    for sc in data["scenarios"]:
+        for p in sc["parameters"]:
+            z = abs(p["value"] - p["true"]) / p["std"]
+            assert z < 3.5, (sc["name"], p["name"], round(z, 2))
+
+
+def test_a_calibration_that_validates_worse_is_flagged(quick_demo) -> None:
+    """The nominal robot calibrated from biased measurements gets worse on validation data:
+    the verdict says so (the CLI and the report print it as a warning)."""
+    out, data = quick_demo
+    manual = _scenario(data, "xz-manual")["validation"]
+    assert manual["calibrated"]["rms"] > manual["nominal"]["rms"]
+    assert manual["verdict"]["improved"] is False
+    assert "calibration made the validation worse" in manual["verdict"]["warning"]
+    clearances = _scenario(data, "clearances-homography")["validation"]["verdict"]
+    assert clearances["improved"] is True
+    assert clearances["warning"] is None
+    assert "calibration made the validation worse" in (out / "report.md").read_text()
 
 
 def test_sync_finds_the_clock_offset_within_a_frame(quick_demo) -> None:

@@ -114,12 +114,18 @@ def test_one_plane_with_tool_pointing_down_names_the_inseparable_pair(nominal, r
     q = irb120_plane_joints("xz", 100)
     q[:, 4] += np.pi / 2  # tool vertical: d1 and d6 both only shift z
     obs = simulate_observations(nominal, q, "xz", SIGMA, rng)
-    with pytest.raises(IdentifiabilityError, match="d1, d6 cannot be separated") as info:
-        identify_lengths(nominal, obs)
+    with pytest.raises(IdentifiabilityError, match="d6 and d1 act identically") as info:
+        identify_lengths(nominal, obs, strict=True)
     (combo,) = info.value.combinations
     assert set(combo) == {"d1", "d6"}
     assert abs(combo["d1"]) == pytest.approx(1.0)
     assert abs(combo["d6"]) == pytest.approx(1.0)
+    # by default the later one (d6) is held at nominal and reported, the rest identified
+    fit = identify_lengths(nominal, obs)
+    assert fit.names == ("d1", "a2", "a3", "d4")
+    assert [f.name for f in fit.fixed] == ["d6"]
+    assert fit.fixed[0].confounded_with == {"d1": pytest.approx(-1.0)}  # d6 ↑ = z ↓ = d1 ↓
+    assert fit.robot.get("d6") == nominal.get("d6")
     # without one of them the rest is identifiable
     assert identify_lengths(nominal, obs, "d1,a2,a3,d4").names == ("d1", "a2", "a3", "d4")
 
@@ -127,7 +133,9 @@ def test_one_plane_with_tool_pointing_down_names_the_inseparable_pair(nominal, r
 def test_parameter_without_effect_is_named(nominal, planes, rng):
     obs = simulate_observations(nominal, planes["xz"], "xz", SIGMA, rng)
     with pytest.raises(IdentifiabilityError, match="d2 has no effect"):
-        identify_lengths(nominal, obs, "d1,d2,a2")
+        identify_lengths(nominal, obs, "d1,d2,a2", strict=True)
+    fit = identify_lengths(nominal, obs, "d1,d2,a2")
+    assert [f.name for f in fit.fixed] == ["d2"]
 
 
 def test_too_few_equations(nominal, planes, rng):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robocal.errors import ConvergenceError, IdentifiabilityError, InputError
+from robocal.errors import ConvergenceError, DataWarning, IdentifiabilityError, InputError
 from robocal.identify import PlaneRegistration, identify, predict_uncertainty
 from robocal.identify.nonlinear import _data, _Model, split_observations
 from robocal.identify.registration import apply_registration
@@ -135,7 +135,8 @@ def test_validation_reaches_the_noise_floor(irb120, perturbed, full_fit):
 
 def test_reported_std_matches_monte_carlo(irb120, perturbed):
     """100 fits of fresh noise: the spread of the estimates and of the predicted positions
-    matches the reported std and ``predict_uncertainty`` within 25 %."""
+    matches the reported std and ``predict_uncertainty`` within 25 % (the model fits: the
+    std is the one from sigma)."""
     true, _ = perturbed
     rng = np.random.default_rng(11)
     q = irb120.random_joints(40, rng)
@@ -144,11 +145,13 @@ def test_reported_std_matches_monte_carlo(irb120, perturbed):
     estimates, predicted, stds, pstd = [], [], None, None
     for _ in range(100):
         obs = Observations(q, p_true + rng.normal(0, NOISE, p_true.shape), np.full(40, NOISE))
-        res = identify(irb120, obs, "joints,base")
+        res = identify(irb120, obs, "joints,base,tool")
         estimates.append(res.value)
         predicted.append(tcp_position(res.robot, q_val))
         if stds is None:
             stds, pstd = res.std, predict_uncertainty(res, q_val)
+            assert res.std_from == "sigma"
+            np.testing.assert_array_equal(res.std, res.std_sigma)
     ratio = np.std(estimates, axis=0, ddof=1) / stds
     assert np.all(np.abs(ratio - 1) < 0.25), np.round(ratio, 2)
     pratio = np.std(predicted, axis=0, ddof=1) / pstd
@@ -251,8 +254,9 @@ def test_huber_loss_resists_tracking_outliers(irb120):
     true = irb120.shifted({"d1": 0.5, "a2": -0.3, "a3": 0.4})
     obs = simulate_observations(true, irb120.random_joints(300, rng), "3d", NOISE, rng,
                                 outlier_fraction=0.05, outlier_scale=5.0)  # fmt: skip
-    plain = identify(irb120, obs, "d1,a2,a3")
-    robust = identify(irb120, obs, "d1,a2,a3", loss="huber")
+    with pytest.warns(DataWarning, match=r"rows \(\d+, .*residuals over 10 robust std"):
+        plain = identify(irb120, obs, "d1,a2,a3")
+    robust = identify(irb120, obs, "d1,a2,a3", loss="huber")  # expects outliers: no warning
     err = lambda r: np.abs(r.value - [true.get(n) for n in r.names])  # noqa: E731
     assert np.all(err(robust) < 4 * robust.std)
     assert err(robust).max() < err(plain).max()

@@ -5,13 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.app import RobotOpt, app, err, out
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
-from robocal.identify.nonlinear import LOSSES, identify, split_measurements
+from robocal.identify.identifiability import DeterminabilityRule
+from robocal.identify.nonlinear import LOSSES, identify, planar_groups, split_measurements
 from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import registrations_from_dict
 from robocal.identify.result import IdentificationResult
@@ -36,18 +38,24 @@ from robocal.validate import (
 )
 
 
-def _parameter_table(result: IdentificationResult, title: str) -> Table:
+def parameter_table(result: IdentificationResult, title: str) -> Table:
+    """The identified parameters for the terminal: nominal, identified, difference, std."""
+    noise = result.std_sigma is not None and result.std_from == "misfit"
     table = Table(title=title)
-    for col in ("parameter", "nominal", "identified", "difference", "std"):
+    cols = ["parameter", "nominal", "identified", "difference", "std"]
+    for col in cols + (["std (noise only)"] if noise else []):
         table.add_column(col, justify="right")
     for row in result.file_units():
-        table.add_row(
+        cells = [
             row["name"],
             f"{row['nominal']:.4f}",
             f"{row['value']:.4f}",
             f"{row['value'] - row['nominal']:+.4f}",
             f"{row['std']:.4g}",
-        )
+        ]
+        if noise:
+            cells.append(f"{row['std_sigma']:.4g}")
+        table.add_row(*cells)
     return table
 
 
@@ -127,6 +135,22 @@ def identify_command(
     max_nfev: Annotated[
         int | None, typer.Option("--max-nfev", help="Cap on solver evaluations (nonlinear).")
     ] = None,
+    max_std: Annotated[
+        str,
+        typer.Option(
+            "--max-std",
+            help="MM,DEG: largest std of a length and of an angle the data must determine "
+            "a parameter to; parameters they cannot are held at nominal (--strict: error).",
+        ),
+    ] = "0.5,0.05",
+    max_change: Annotated[
+        str,
+        typer.Option(
+            "--max-change",
+            help="MM,DEG: largest plausible change from nominal of a length and an angle; "
+            "a larger estimate is an error, not a result.",
+        ),
+    ] = "50,10",
 ) -> None:
     """Identify geometric parameters: eq. (7) for lengths, else nonlinear least squares.
 
@@ -143,6 +167,9 @@ def identify_command(
         raise InputError(f"expected one of {', '.join(LOSSES)}, got {loss!r}", source="--loss")
     if max_nfev is not None and max_nfev < 1:
         raise InputError(f"expected a positive count, got {max_nfev}", source="--max-nfev")
+    std_mm, std_deg = _pair(max_std, "--max-std")
+    change_mm, change_deg = _pair(max_change, "--max-change")
+    rule = DeterminabilityRule(std_mm, std_deg, change_mm, change_deg)
     chain = load_robot(robot)
     obs = _read_all(observations, chain, sigma)
     pos, dist, surf = split_measurements(obs)
@@ -150,7 +177,7 @@ def identify_command(
         chain, params, planes=_planar(pos), distances=dist is not None,
         surfaces=() if surf is None else surf.surfaces,
     )  # fmt: skip
-    options: dict[str, Any] = {"loss": loss, "strict": strict}
+    options: dict[str, Any] = {"loss": loss, "strict": strict, "rule": rule}
     if max_nfev is not None:
         options["max_nfev"] = max_nfev
     if surf is not None:  # eq. (7) has no plane-contact form: always the nonlinear fit
@@ -172,13 +199,13 @@ def identify_command(
     write_json(out_path, data)
     if robot_out is not None:
         write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_out)
-    out.print(_parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
+    out.print(parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
     if result.fixed:
         out.print(_fixed_table(result))
     line = (
         f"condition number {result.condition_number:.4g} · scaled "
         f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} mm · "
-        f"{result.n_equations} equations · std from {result.std_from}"
+        f"{result.n_equations} equations · {result.std_note()}"
     )
     if result.reduced_chi2 is not None:
         line += f" · reduced χ² {result.reduced_chi2:.3f}"
@@ -192,9 +219,19 @@ def identify_command(
 
 
 def _planar(pos: Observations | None) -> tuple[str, ...]:
-    from robocal.identify.nonlinear import planar_groups
-
     return tuple(planar_groups(pos))
+
+
+def _pair(text: str, option: str) -> tuple[float, float]:
+    """``"0.5,0.05"`` → (0.5, 0.05): two positive numbers (mm, deg)."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(np.isfinite(v) and v > 0 for v in values):
+        raise InputError(f"expected MM,DEG (two positive numbers), got {text!r}", source=option)
+    return values  # type: ignore[return-value]
 
 
 def _metrics_table(report: dict[str, Any]) -> Table:
@@ -275,4 +312,7 @@ def validate(
         report = compare_models(chain, calibrated, pos, regs)  # type: ignore[arg-type]
     write_json(out_path, report)
     out.print(_metrics_table(report))
+    warning = (report.get("verdict") or {}).get("warning")
+    if warning:
+        err.print(f"[bold red]warning:[/] {warning}")
     out.print(f"wrote {out_path}")

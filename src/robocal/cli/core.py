@@ -116,8 +116,11 @@ def demo(
             + f" · residual RMS {sc.run.result.rms_residual:.3f} mm · validation RMS "
             f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f} mm, relative error "
             f"{v['nominal']['relative_error_percent']:.4f} → "
-            f"{v['calibrated']['relative_error_percent']:.4f} %\n"
+            f"{v['calibrated']['relative_error_percent']:.4f} % · {sc.run.result.std_note()}\n"
         )  # fmt: skip
+        warning = (v.get("verdict") or {}).get("warning")
+        if warning:
+            err.print(f"[bold red]warning:[/] {sc.spec.name}: {warning}")
     times = " · ".join(f"{k.replace('_', ' ')} {t:.1f} s" for k, t in result.timings.items())
     out.print(f"time: {times}")
     out.print(f"wrote {out_dir / 'results.json'}, {out_dir / 'report.html'} and "

@@ -10,6 +10,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from robocal.cli.app import app, err, out
+from robocal.cli.calibration import parameter_table
 from robocal.errors import InputError
 from robocal.io import atomic_write_text, write_json
 from robocal.pipeline import run_project
@@ -66,18 +67,16 @@ def calibrate(
     for s in run.stages:
         stages.add_row(s.key, s.status, f"{s.seconds:.2f}")
     out.print(stages)
-    params = Table(title=f"identified parameters ({loaded.robot.name}; mm, deg)")
-    for col in ("parameter", "nominal", "identified", "difference", "std"):
-        params.add_column(col, justify="right")
-    for r in run.result.file_units():
-        params.add_row(r["name"], f"{r['nominal']:.4f}", f"{r['value']:.4f}",
-                       f"{r['value'] - r['nominal']:+.4f}", f"{r['std']:.4f}")  # fmt: skip
-    out.print(params)
+    out.print(parameter_table(run.result, f"identified parameters ({loaded.robot.name}; mm, deg)"))
+    out.print(run.result.std_note())
     for f in getattr(run.result, "fixed", ()):
         out.print(f"fixed at nominal: {f.name} — {f.reason}")
     if run.validation is not None:
         v = run.validation
         out.print(f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
                   f"{v['calibrated']['rms']:.4f} mm (calibrated)")  # fmt: skip
+        warning = (v.get("verdict") or {}).get("warning")
+        if warning:
+            err.print(f"[bold red]warning:[/] {warning}")
     out.print(f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
               f"{paths['html']} and {paths['markdown']}")  # fmt: skip

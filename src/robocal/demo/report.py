@@ -135,6 +135,10 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         "eq. (7) and validated on a different trajectory measured in 3-D. The 'paper' columns "
         "are the published values of Tables 2–4 (from Tracker, on the authors' own videos)."
     ))  # fmt: skip
+    for sc in result.scenarios:
+        warning = (sc.run.validation.get("verdict") or {}).get("warning")
+        if warning:
+            intro.add(Text(f"{sc.spec.name}: {warning}.", kind="warning"))
     intro.add(_summary(result))
     timing = [[k.replace("_", " "), f"{v:.2f}"] for k, v in result.timings.items()]
     intro.add(TableBlock(["stage", "wall time (s)"], timing, caption="time"))

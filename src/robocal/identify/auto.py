@@ -6,12 +6,14 @@ data and parameters is always solved the same way.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.linear import identify_lengths
 from robocal.identify.nonlinear import identify, planar_groups, split_measurements
 from robocal.identify.parameters import is_linear_selection, resolve_parameters
+from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
 from robocal.model.chain import SerialChain
 from robocal.observations import DistanceObservations, Observations, PlaneContactObservations
@@ -52,6 +54,8 @@ def identify_auto(
     *,
     loss: str = "linear",
     strict: bool = False,
+    rule: DeterminabilityRule | None = None,
+    mapping: Mapping[str, MappingUncertainty] | None = None,
     **options: Any,
 ) -> IdentificationResult:
     """Identify ``params``: eq. (7) (:func:`identify_lengths`) when it applies, else
@@ -66,7 +70,11 @@ def identify_auto(
         Parameter names and groups.
     loss : {"linear", "huber", "soft_l1"}
     strict : bool
-        Nonlinear path: refuse unidentifiable parameters instead of fixing them.
+        Refuse parameters the data do not determine instead of fixing them at nominal.
+    rule : DeterminabilityRule, optional
+        Precision bounds and plausible changes, the same for both solvers.
+    mapping : mapping of str to MappingUncertainty, optional
+        Plane-mapping uncertainty per plane label, propagated into ``std`` by both solvers.
     **options
         More keyword arguments of :func:`identify` (e.g. ``max_nfev``).
 
@@ -77,5 +85,7 @@ def identify_auto(
     if not options and uses_linear_solver(chain, observations, params, loss):
         pos, _, _ = split_measurements(observations)
         names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)))
-        return identify_lengths(chain, observations, names)  # type: ignore[arg-type]
-    return identify(chain, observations, params, loss=loss, strict=strict, **options)  # type: ignore[arg-type]
+        return identify_lengths(chain, observations, names, strict=strict, rule=rule,  # type: ignore[arg-type]
+                                mapping=mapping)  # fmt: skip
+    return identify(chain, observations, params, loss=loss, strict=strict, rule=rule,  # type: ignore[arg-type]
+                    mapping=mapping, **options)  # fmt: skip

@@ -1,35 +1,52 @@
-"""Rank and conditioning checks: which parameter combinations the measurements cannot see.
+"""Which parameters the measurements determine: rank, then precision against a physical bound.
 
-Two uses: :func:`scaled_svd` refuses an unidentifiable linear (eq. (7)) problem and names
-the inseparable combinations; :func:`select_identifiable` picks the identifiable (base)
-parameter subset of a nonlinear problem's Jacobian, so that the others can be fixed at
-nominal with a reason ("d1 and plane_xz_v act identically: d1 fixed at nominal").
+One rule for the linear eq. (7) path, the nonlinear fit and cross-validation
+(:func:`select_determined`):
 
-The check works on the weighted observation matrix with unit-norm columns (equilibrated), so
-that its singular values compare parameters of different sizes fairly. A singular value
-below ``1 / max_condition`` of the largest marks a direction of parameter space that leaves
-every measured coordinate (almost) unchanged; that direction is reported by name.
+1. **Rank.** :func:`select_identifiable` picks an independent (base) subset of the columns
+   of the weighted Jacobian, scaled to unit norm, preferring low tiers (measurement
+   nuisances, then the base, lengths, angles, the tool), and names what each dropped column
+   is confounded with ("d1 and plane_xz_v act identically: d1 fixed at nominal").
+2. **Precision.** Column equilibration makes a column of rounding noise (a parameter that
+   acts along an unmeasured axis, seen only through joint angles rounded to 1e-6°) look as
+   independent as any other. So the kept set is then judged on the *unscaled* weighted
+   Jacobian: the predicted standard deviation of each robot parameter (from sigma, or the
+   residual scatter, and the Jacobian) must stay below a physical bound
+   (:class:`DeterminabilityRule`: 0.5 mm for lengths, 0.05° for angles by default).
+   While one does not, :func:`weakest_parameter` fixes the least-preferred parameter of its
+   weakest combination and the covariance is recomputed.
+
+Fixed parameters stay at nominal and are reported with the reason and the combination they
+form (:class:`FixedParameter`); ``strict`` callers refuse them instead
+(:func:`refuse_fixed`). :func:`scaled_svd` solves the final, determined linear problem.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import qr
 
-from robocal.errors import IdentifiabilityError
+from robocal.errors import IdentifiabilityError, InputError
+from robocal.identify.parameters import file_unit_factor, is_measurement_name, parameter_unit
 
 __all__ = [
     "DEFAULT_MAX_CONDITION",
     "DEFAULT_RANK_TOLERANCE",
+    "DeterminabilityRule",
     "FixedParameter",
     "ParameterSelection",
     "ScaledSVD",
     "format_combination",
+    "normal_covariance",
+    "refuse_fixed",
     "scaled_svd",
+    "select_determined",
     "select_identifiable",
+    "weakest_parameter",
 ]
 
 #: Largest accepted condition number of the column-equilibrated matrix. Beyond it the
@@ -241,8 +258,6 @@ def select_identifiable(
     -------
     ParameterSelection
     """
-    from scipy.linalg import qr
-
     m, n = a.shape
     tiers = [0] * n if tiers is None else list(tiers)
     norms = np.linalg.norm(a, axis=0)
@@ -281,3 +296,282 @@ def select_identifiable(
             identical = big.size == 1 and abs(abs(coef[big[0]]) - 1.0) < 1e-6
         fixed.append(FixedParameter(names[j], _reason(names[j], partners, identical), partners))
     return ParameterSelection(keep_sorted, tuple(fixed), len(keep_sorted))
+
+
+# --------------------------------------------------------------------------- determinability
+@dataclass(frozen=True)
+class DeterminabilityRule:
+    """What "the data determine a parameter" means, and what a plausible result is.
+
+    Attributes
+    ----------
+    max_std_mm : float
+        Largest accepted standard deviation of a length (robot, base, tool) — mm.
+    max_std_deg : float
+        Largest accepted standard deviation of an angle (offset, twist, β, base rotation)
+        — degrees.
+    max_change_mm : float
+        Largest plausible change of a length from its nominal value — mm. A larger
+        estimate is refused, not reported: the model or the data are wrong.
+    max_change_deg : float
+        Largest plausible change of an angle — degrees.
+
+    Measurement nuisances (plane registration, pivot, distance offset, contact surfaces)
+    have no bound: they are estimated whatever their precision and never reported as
+    robot parameters.
+
+    Examples
+    --------
+    >>> rule = DeterminabilityRule()
+    >>> rule.std_bounds(["d1", "theta2", "plane_xz_u"], 6).round(6).tolist()
+    [0.5, 0.000873, inf]
+    """
+
+    max_std_mm: float = 0.5
+    max_std_deg: float = 0.05
+    max_change_mm: float = 50.0
+    max_change_deg: float = 10.0
+
+    def __post_init__(self) -> None:
+        for field_name in ("max_std_mm", "max_std_deg", "max_change_mm", "max_change_deg"):
+            value = getattr(self, field_name)
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise InputError(f"{field_name}: expected a positive number, got {value!r}")
+
+    def _bounds(self, names: Sequence[str], n_joints: int, mm: float, deg: float) -> NDArray:
+        out = np.full(len(names), np.inf)
+        for k, name in enumerate(names):
+            if is_measurement_name(name):
+                continue
+            unit = parameter_unit(name, n_joints)
+            out[k] = mm if unit == "mm" else (np.radians(deg) if unit == "rad" else np.inf)
+        return out
+
+    def std_bounds(self, names: Sequence[str], n_joints: int) -> NDArray[np.float64]:
+        """Largest accepted std of each parameter, shape (n_params,) — mm or radians
+        (``inf`` for measurement nuisances)."""
+        return self._bounds(names, n_joints, self.max_std_mm, self.max_std_deg)
+
+    def change_bounds(self, names: Sequence[str], n_joints: int) -> NDArray[np.float64]:
+        """Largest plausible change from nominal, shape (n_params,) — mm or radians."""
+        return self._bounds(names, n_joints, self.max_change_mm, self.max_change_deg)
+
+
+def normal_covariance(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(Aᵀ A)⁻¹`` of a weighted Jacobian, without forming or inverting ``Aᵀ A``.
+
+    The tall matrix is reduced to its triangular QR factor (same singular values and right
+    singular vectors), whose columns are equilibrated before the SVD.
+
+    Parameters
+    ----------
+    a : ndarray of shape (n_equations, n_params)
+        Weighted Jacobian (rows divided by their sigma), full column rank.
+
+    Returns
+    -------
+    ndarray of shape (n_params, n_params)
+        Parameter units squared per unit weighted residual squared.
+
+    Examples
+    --------
+    >>> a = np.array([[2.0, 0.0], [0.0, 0.5], [0.0, 0.0]])
+    >>> normal_covariance(a).round(6).tolist()
+    [[0.25, 0.0], [0.0, 4.0]]
+    """
+    norms = np.linalg.norm(a, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    r = qr(a / scale, mode="r")[0][: a.shape[1]]
+    _, s, vt = np.linalg.svd(r, full_matrices=False)
+    with np.errstate(divide="ignore"):
+        v_over_s = vt.T / s
+    return (v_over_s @ v_over_s.T) / np.outer(scale, scale)
+
+
+def _display(name: str, value: float, n_joints: int) -> str:
+    """A parameter value in file units with its unit (``'0.51 mm'``, ``'0.12°'``)."""
+    unit = parameter_unit(name, n_joints)
+    text = f"{value * file_unit_factor(name, n_joints):.3g}"
+    return text + (" mm" if unit == "mm" else "°" if unit == "rad" else "")
+
+
+def weakest_parameter(
+    covariance: NDArray[np.float64],
+    names: Sequence[str],
+    tiers: Sequence[int],
+    bounds: NDArray[np.float64],
+    n_joints: int,
+    *,
+    what: str = "",
+) -> FixedParameter | None:
+    """The parameter to fix because the data do not determine it to its bound, or None.
+
+    The worst parameter is the one whose std exceeds its bound the most. It and the
+    parameters strongly correlated with it (``|ρ| > 0.5``) that exceed their bounds too
+    form its weak combination; of these the highest tier (least preferred: the tool
+    before angles before lengths) is fixed, the largest excess breaking ties.
+
+    Parameters
+    ----------
+    covariance : ndarray of shape (n_params, n_params)
+        Covariance of the estimate of ``names`` — API units (mm, radians).
+    names : sequence of str
+    tiers : sequence of int
+        Preference of each parameter (lower = kept first).
+    bounds : ndarray of shape (n_params,)
+        Largest accepted std of each (``inf``: never fixed).
+    n_joints : int
+    what : str
+        Which std this is (e.g. ``"predicted from sigma"``), for the reason text.
+
+    Returns
+    -------
+    FixedParameter or None
+        ``confounded_with`` gives ``{other: c}``: to first order the measurements change
+        as little when ``name`` changes by ``t`` and each ``other`` by ``−c · t``, i.e.
+        the effect of ``name`` is that of ``other`` times ``c``.
+    """
+    var = np.clip(np.diag(covariance), 0.0, None)
+    std = np.sqrt(var)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        excess = np.where(np.isfinite(bounds), std / bounds, 0.0)
+    excess = np.where(np.isfinite(excess), excess, np.inf)
+    worst = int(np.argmax(excess))
+    if not excess[worst] > 1.0:
+        return None
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = covariance[:, worst] / (std * std[worst])
+    group = [
+        k for k in range(len(names))
+        if excess[k] > 1.0 and (k == worst or abs(rho[k]) > 0.5 or not np.isfinite(rho[k]))
+    ]  # fmt: skip
+    pick = max(group, key=lambda k: (tiers[k], excess[k]))
+    partners: dict[str, float] = {}
+    if np.isfinite(var[pick]) and var[pick] > 0:
+        slope = covariance[:, pick] / var[pick]  # how the others move along the weak line
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rho_pick = covariance[:, pick] / (std * std[pick])
+        for k in np.argsort(-np.abs(np.nan_to_num(rho_pick))):
+            if k != pick and abs(rho_pick[k]) > 0.3 and len(partners) < 4:
+                partners[names[k]] = float(f"{-slope[k]:.4g}")
+    name = names[pick]
+    shown = "unbounded" if not np.isfinite(std[pick]) else _display(name, std[pick], n_joints)
+    reason = (
+        f"{name} is not determined by these measurements: its std{' ' + what if what else ''} "
+        f"is {shown} (bound {_display(name, bounds[pick], n_joints)})"
+    )
+    if partners:  # shown in file units: mm and degrees
+        f_pick = file_unit_factor(name, n_joints)
+        combo = {name: 1.0}
+        combo |= {k: -c * file_unit_factor(k, n_joints) / f_pick for k, c in partners.items()}
+        reason += f"; the data see it only in the combination {format_combination(combo)}"
+    return FixedParameter(name, reason + f": {name} fixed at nominal", partners)
+
+
+def select_determined(
+    a: NDArray[np.float64],
+    names: Sequence[str],
+    tiers: Sequence[int],
+    bounds: NDArray[np.float64],
+    n_joints: int,
+    *,
+    noise: float = 1.0,
+    tolerance: float = DEFAULT_RANK_TOLERANCE,
+    covariance: Callable[[NDArray[np.intp]], NDArray[np.float64]] | None = None,
+    what: str = "predicted from sigma",
+) -> ParameterSelection:
+    """The parameters the data determine: rank (:func:`select_identifiable`), then
+    precision (:func:`weakest_parameter`) until every kept std is within its bound.
+
+    Parameters
+    ----------
+    a : ndarray of shape (n_equations, n_params)
+        Weighted Jacobian (rows divided by their sigma) — per API unit of each parameter.
+    names : sequence of str
+    tiers : sequence of int
+    bounds : ndarray of shape (n_params,)
+        :meth:`DeterminabilityRule.std_bounds`.
+    n_joints : int
+    noise : float
+        Std of a weighted residual: 1 when ``a`` is divided by the true sigma, else the
+        residual scatter (mm).
+    tolerance : float
+        Rank tolerance of :func:`select_identifiable`.
+    covariance : callable, optional
+        ``covariance(keep)`` → covariance of the parameters ``keep`` (indices into
+        ``names``); default ``noise² · (A_keepᵀ A_keep)⁻¹``.
+    what : str
+        Which std this is, for the reason text.
+
+    Returns
+    -------
+    ParameterSelection
+
+    Examples
+    --------
+    A parameter seen only through rounding noise (column ~1e-8) passes the rank test of
+    the equilibrated matrix but not the precision test:
+
+    >>> rng = np.random.default_rng(0)
+    >>> a = np.column_stack([rng.normal(size=50), rng.normal(size=50), 1e-8 * rng.normal(size=50)])
+    >>> sel = select_determined(a / 0.05, ["d1", "a2", "d6"], [2, 2, 2], np.full(3, 0.5), 6)
+    >>> sel.keep, [f.name for f in sel.fixed]
+    ((0, 1), ['d6'])
+    """
+    names = list(names)
+    rank = select_identifiable(a, names, tiers, tolerance=tolerance)
+    keep = list(rank.keep)
+    fixed = list(rank.fixed)
+
+    def default(idx: NDArray[np.intp]) -> NDArray[np.float64]:
+        return noise**2 * normal_covariance(a[:, idx])
+
+    cov_of = covariance or default
+    while keep:
+        idx = np.array(keep, dtype=np.intp)
+        weak = weakest_parameter(
+            cov_of(idx), [names[k] for k in idx], [tiers[k] for k in idx], bounds[idx],
+            n_joints, what=what,
+        )  # fmt: skip
+        if weak is None:
+            break
+        keep.remove(names.index(weak.name))
+        fixed.append(weak)
+    return ParameterSelection(tuple(sorted(keep)), tuple(fixed), len(keep))
+
+
+def refuse_fixed(
+    fixed: Sequence[FixedParameter],
+    requested: Sequence[str],
+    strict: bool,
+    where: str,
+    hint: str = "",
+) -> None:
+    """Raise when every requested parameter is fixed, or (``strict``) when any is.
+
+    ``hint`` (e.g. named outlier rows) is appended to the message.
+
+    Raises
+    ------
+    IdentifiabilityError
+        Naming every fixed parameter with its reason; ``combinations`` holds one
+        ``{name: 1, other: −c, ...}`` direction per fixed parameter.
+    """
+    combos = [{f.name: 1.0, **{k: -c for k, c in f.confounded_with.items()}} for f in fixed]
+    fixed_names = {f.name for f in fixed}
+    if requested and all(n in fixed_names for n in requested):
+        reasons = "; ".join(f.reason for f in fixed if f.name in requested)
+        raise IdentifiabilityError(
+            f"none of the requested parameters is identifiable from these measurements "
+            f"({where}): {reasons}" + (f"; {hint}" if hint else ""),
+            combos,
+        )
+    if strict and fixed:
+        reasons = "; ".join(f.reason for f in fixed)
+        raise IdentifiabilityError(
+            f"{len(fixed)} requested parameter{'s are' if len(fixed) > 1 else ' is'} not "
+            f"identifiable ({where}; strict mode): {reasons}. Remove "
+            f"{'them' if len(fixed) > 1 else 'it'} from --params or add measurements"
+            + (f"; {hint}" if hint else ""),
+            combos,
+        )

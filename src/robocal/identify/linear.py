@@ -10,14 +10,32 @@ rank check that refuses — and names — inseparable combinations.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from robocal.errors import IdentifiabilityError, InputError
-from robocal.identify.identifiability import DEFAULT_MAX_CONDITION, scaled_svd
-from robocal.identify.parameters import is_length, resolve_parameters
+from robocal.errors import DataWarning, IdentifiabilityError, InputError
+from robocal.identify.identifiability import (
+    DEFAULT_MAX_CONDITION,
+    DeterminabilityRule,
+    FixedParameter,
+    refuse_fixed,
+    scaled_svd,
+    select_determined,
+    select_identifiable,
+    weakest_parameter,
+)
+from robocal.identify.parameters import is_length, parameter_tier, resolve_parameters
+from robocal.identify.plausibility import (
+    check_changes,
+    check_units,
+    describe_outliers,
+    outlier_rows,
+)
+from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
+from robocal.identify.uncertainty import estimate_uncertainty, mapping_sensitivity
 from robocal.model.chain import BASE_TRANSLATION_NAMES, SerialChain
 from robocal.model.kinematics import all_length_names, length_regressor
 from robocal.observations import Observations, stack_observations
@@ -30,6 +48,9 @@ def identify_lengths(
     observations: Observations | Sequence[Observations],
     params: str | Sequence[str] = "lengths",
     *,
+    strict: bool = False,
+    rule: DeterminabilityRule | None = None,
+    mapping: Mapping[str, MappingUncertainty] | None = None,
     max_condition: float = DEFAULT_MAX_CONDITION,
 ) -> IdentificationResult:
     """Identify length parameters from measured positions (eq. (7)).
@@ -40,26 +61,52 @@ def identify_lengths(
         Nominal robot; parameters not identified keep its values.
     observations : Observations or sequence of Observations
         Measured positions (any of x, y, z per row); several sets are stacked. When they
-        carry ``sigma`` (mm) the problem is weighted and ``std`` follows from it; otherwise
-        ``std`` follows from the residual scatter.
+        carry ``sigma`` (mm) the problem is weighted and ``std`` follows from it (scaled up
+        by the misfit, :mod:`robocal.identify.uncertainty`); otherwise from the residual
+        scatter.
     params : str or sequence of str
         Length parameters (``d{i}``, ``a{i}``, ``tool_x|y|z``, ``base_x|y|z``) or the group
         ``lengths``.
+    strict : bool
+        Refuse parameters the data do not determine instead of fixing them at nominal.
+    rule : DeterminabilityRule, optional
+        Precision bounds and plausible changes (default :class:`DeterminabilityRule`).
+    mapping : mapping of str to MappingUncertainty, optional
+        Per plane label, the uncertainty of that video's plane mapping, common to all its
+        rows; propagated into ``std``.
     max_condition : float
-        Largest accepted condition number of the weighted, column-equilibrated matrix.
+        Largest accepted condition number of the weighted, column-equilibrated matrix of
+        the parameters kept.
 
     Returns
     -------
     IdentificationResult
+        ``fixed`` lists requested lengths left at nominal, with the reason.
 
     Raises
     ------
     InputError
-        Unknown or non-length parameter names, or a joint-count mismatch.
+        Unknown or non-length parameter names, a joint-count mismatch, positions in the
+        wrong unit.
     IdentifiabilityError
-        When the measurements cannot separate the parameters; the message names the
-        combinations.
+        No requested parameter determined; any not determined with ``strict``; too few
+        equations; an implausible estimate.
+
+    Examples
+    --------
+    >>> import robocal
+    >>> from robocal.simulate import simulate_observations
+    >>> from robocal.simulate.poses import irb120_plane_joints
+    >>> robot = robocal.builtin_robot("irb120")
+    >>> true = robot.shifted({"d1": 0.5})
+    >>> rng = np.random.default_rng(0)
+    >>> obs = [simulate_observations(true, irb120_plane_joints(p, 80), p, 0.05, rng)
+    ...        for p in ("xz", "yz")]
+    >>> fit = identify_lengths(robot, obs)
+    >>> fit.names, round(fit.estimate("d1") - 290.0, 1)
+    (('d1', 'a2', 'a3', 'd4', 'd6'), 0.5)
     """
+    rule = rule or DeterminabilityRule()
     obs = (
         observations if isinstance(observations, Observations) else stack_observations(observations)
     )
@@ -77,52 +124,109 @@ def identify_lengths(
             "robocal.identify.identify",
             source="--params",
         )
+    check_units(chain, obs)
 
     every = (*all_length_names(chain), *BASE_TRANSLATION_NAMES)  # p = A L + t_b: t_b is one too
     regressor = length_regressor(chain, obs.q, every)  # (n_rows, 3, n_lengths)
     sel = np.array([every.index(n) for n in names])
-    fixed = np.setdiff1d(np.arange(len(every)), sel)
+    others = np.setdiff1d(np.arange(len(every)), sel)
     lengths = np.array([chain.get(n) for n in every])
-    known = regressor[:, :, fixed] @ lengths[fixed]  # (n_rows, 3)
+    known = regressor[:, :, others] @ lengths[others]  # (n_rows, 3)
 
     mask = obs.measured
     a = regressor[:, :, sel][mask]  # (n_equations, n_params)
     b = (obs.position - known)[mask]  # (n_equations,)
+    row = np.nonzero(mask)[0]
+    sequence = np.unique(np.asarray(obs.plane), return_inverse=True)[1]
     n_eq, n_par = a.shape
-    if obs.sigma is not None:
-        weight = (1.0 / np.broadcast_to(obs.sigma[:, None], mask.shape))[mask]
-    else:
-        weight = np.ones(n_eq)
-        if n_eq <= n_par:
-            raise IdentifiabilityError(
-                f"{n_eq} measured coordinates for {n_par} parameters leave no residual to "
-                "estimate the noise from: expected more rows, or give --sigma"
-            )
-
-    svd = scaled_svd(a * weight[:, None], names, max_condition=max_condition)
-    value = svd.solve(b * weight)
-    residuals = b - a @ value
-    covariance = svd.covariance()
-    dof = n_eq - n_par
-    if obs.sigma is not None:
-        std_from = "sigma"
-        reduced_chi2 = float(np.sum((residuals * weight) ** 2) / dof) if dof > 0 else None
-    else:
-        std_from = "residuals"
-        reduced_chi2 = None
-        covariance = covariance * (np.sum(residuals**2) / dof)
+    has_sigma = obs.sigma is not None
+    if not has_sigma and n_eq <= n_par:
+        raise IdentifiabilityError(
+            f"{n_eq} measured coordinates for {n_par} parameters leave no residual to "
+            "estimate the noise from: expected more rows, or give --sigma"
+        )
+    if n_eq < n_par:
+        raise IdentifiabilityError(
+            f"{n_eq} measured coordinates cannot determine {n_par} parameters "
+            f"({', '.join(names)}): expected at least {n_par}"
+        )
+    weight = np.ones(n_eq)
+    if has_sigma:
+        weight = (1.0 / np.broadcast_to(obs.sigma[:, None], mask.shape))[mask]  # type: ignore[index]
+    aw, bw = a * weight[:, None], b * weight
     nominal = lengths[sel]
+    tiers = [parameter_tier(n) for n in names]
+    bounds = rule.std_bounds(names, chain.n_joints)
+
+    planes = {label: (np.flatnonzero(np.asarray(obs.plane) == label), axes)
+              for label in obs.planes if len(axes := obs.plane_axes(label)) == 2}  # fmt: skip
+    systematic = mapping_sensitivity(
+        np.asarray(obs.position), mask,
+        np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma, planes, mapping or {},
+    )  # fmt: skip
+    noise = 1.0 if has_sigma else _residual_scatter(aw, bw, nominal, names, tiers)
+    what = "predicted from sigma" if has_sigma else "predicted from the residual scatter"
+    selection = select_determined(aw, names, tiers, bounds, chain.n_joints, noise=noise, what=what)
+    fixed: list[FixedParameter] = list(selection.fixed)
+    refuse_fixed(fixed, names, strict, "eq. (7)")
+    keep = list(selection.keep)
+    while True:
+        k = np.array(keep, dtype=np.intp)
+        free = np.setdiff1d(np.arange(n_par), k)
+        target = bw - aw[:, free] @ nominal[free]  # fixed lengths stay at nominal
+        svd = scaled_svd(aw[:, k], [names[j] for j in k], max_condition=max_condition)
+        value = svd.solve(target)
+        wres = target - aw[:, k] @ value
+        kept = tuple(names[j] for j in k)
+        outliers = outlier_rows(wres, row)
+        hint = describe_outliers(outliers, obs.source) if outliers.size else ""
+        check_changes(kept, value, nominal[k], chain.n_joints, rule, hint=hint)
+        unc = estimate_uncertainty(aw[:, k], wres, row, sequence, has_sigma=has_sigma,
+                                   systematic=systematic)  # fmt: skip
+        weak = weakest_parameter(
+            unc.covariance, [names[j] for j in k], [tiers[j] for j in k], bounds[k],
+            chain.n_joints, what="with the misfit",
+        )  # fmt: skip
+        if weak is None:
+            break
+        fixed.append(weak)
+        refuse_fixed(fixed, names, strict, "eq. (7), at the solution", hint)
+        keep.remove(names.index(weak.name))
+    if outliers.size:
+        warnings.warn(hint, DataWarning, stacklevel=2)
+    full = nominal.copy()
+    full[k] = value
     return IdentificationResult(
-        names=names,
-        nominal=nominal,
+        names=kept,
+        nominal=nominal[k],
         value=value,
-        std=np.sqrt(np.diag(covariance)),
-        covariance=covariance,
-        robot=chain.with_parameters(dict(zip(names, value, strict=True))),
-        condition_number=float(np.linalg.cond(a)),
+        std=unc.std,
+        covariance=unc.covariance,
+        robot=chain.with_parameters(dict(zip(names, full, strict=True))),
+        condition_number=float(np.linalg.cond(a[:, k])),
         scaled_condition_number=svd.condition_number,
-        residuals=residuals,
+        residuals=wres / weight,
         n_equations=n_eq,
-        std_from=std_from,
-        reduced_chi2=reduced_chi2,
+        std_from=unc.std_from,
+        reduced_chi2=unc.reduced_chi2,
+        fixed=tuple(fixed),
+        fixed_nominal={f.name: float(nominal[names.index(f.name)]) for f in fixed},
+        std_sigma=unc.std_sigma,
+        uncertainty=unc.to_dict(),
     )
+
+
+def _residual_scatter(
+    aw: np.ndarray, bw: np.ndarray, nominal: np.ndarray, names: Sequence[str],
+    tiers: Sequence[int],
+) -> float:  # fmt: skip
+    """Robust residual std of a fit on a rank-selected subset: the noise when sigma is
+    unknown. Equations far off at the nominal (≥ 10 robust std: outliers) are left out of
+    that fit, so that one bad row cannot make every parameter look undetermined."""
+    keep = list(select_identifiable(aw, names, tiers).keep)
+    mad = lambda r: 1.4826 * float(np.median(np.abs(r - np.median(r))))  # noqa: E731
+    r0 = bw - aw @ nominal
+    good = np.abs(r0 - np.median(r0)) <= 10.0 * max(mad(r0), 1e-12)
+    sub, rhs = aw[good][:, keep], bw[good]
+    res = rhs - sub @ np.linalg.lstsq(sub, rhs, rcond=None)[0] if keep else rhs
+    return max(mad(res), 1e-12)

@@ -29,6 +29,7 @@ tool. A fit that does not converge raises :class:`~robocal.errors.ConvergenceErr
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -38,24 +39,36 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import qr
 from scipy.optimize import least_squares
 
-from robocal.errors import ConvergenceError, IdentifiabilityError, InputError
+from robocal.errors import ConvergenceError, DataWarning, IdentifiabilityError, InputError
 from robocal.identify.identifiability import (
     DEFAULT_RANK_TOLERANCE,
+    DeterminabilityRule,
     FixedParameter,
     ParameterSelection,
+    normal_covariance,
+    refuse_fixed,
+    select_determined,
     select_identifiable,
+    weakest_parameter,
 )
 from robocal.identify.parameters import (
     DISTANCE_NAMES,
     SURFACE_FIELDS,
-    is_measurement_name,
+    parameter_tier,
     parameter_unit,
     parse_registration_name,
     parse_surface_name,
     resolve_parameters,
 )
-from robocal.identify.registration import PlaneRegistration, fit_similarity
+from robocal.identify.plausibility import (
+    check_changes,
+    check_units,
+    describe_outliers,
+    outlier_rows,
+)
+from robocal.identify.registration import MappingUncertainty, PlaneRegistration, fit_similarity
 from robocal.identify.result import ContactSurface, IdentificationResult
+from robocal.identify.uncertainty import Uncertainty, estimate_uncertainty, mapping_sensitivity
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain, rpy_matrix
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
 from robocal.observations import (
@@ -164,24 +177,6 @@ def planar_groups(obs: Observations | None) -> dict[str, tuple[int, int]]:
     return out
 
 
-def _tier(name: str) -> int:
-    """Which of two parameters that act alike is kept: the lower tier.
-
-    Measurement nuisances (registration, pivot) first, then the base, then link lengths, then
-    joint angles (offsets, twists, β), then the tool: with constant-orientation planar data
-    ``d1`` and ``theta5`` both shift the tool vertically, and the length is the one kept.
-    """
-    if is_measurement_name(name):
-        return 0
-    if name.startswith("base_"):
-        return 1
-    if name.startswith("tool_"):
-        return 4
-    if name.startswith(("theta", "alpha", "beta")):
-        return 3
-    return 2
-
-
 @dataclass
 class _Data:
     q: Array  # (n_pos + n_dist + n_surf, n_joints)
@@ -231,9 +226,9 @@ class _Model:
         self.surface_axes = {label: 2 for label in data.surfaces} | dict(surface_axes or {})
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [
-            n for n in names if _tier(n) in (1, 2, 3, 4) and n not in BASE_ROTATION_NAMES
+            n for n in names if parameter_tier(n) in (1, 2, 3, 4) and n not in BASE_ROTATION_NAMES
         ]
-        self.all_robot = [n for n in names if _tier(n) in (1, 2, 3, 4)]
+        self.all_robot = [n for n in names if parameter_tier(n) in (1, 2, 3, 4)]
 
     # -------------------------------------------------------------- unpacking
     def base_correction(self, values: Array) -> Array:
@@ -570,6 +565,14 @@ def _start_values(model: _Model, nominal: Array, pos: Observations | None) -> Ar
     return start
 
 
+@dataclass
+class _Fit:
+    values: Array
+    nfev: int
+    njev: int
+    termination: str
+
+
 def _solve(
     model: _Model,
     values: Array,
@@ -580,8 +583,17 @@ def _solve(
     method: str,
     max_nfev: int | None,
     x_scale: Array,
-) -> tuple[Array, int]:
-    cache: dict[str, Array] = {}
+    step_tol: Array,
+) -> _Fit:
+    """``least_squares`` on the free parameters, stopped by criteria tied to the data.
+
+    With ``trf`` the fit stops when a whole step moves every parameter by less than
+    ``step_tol`` (a hundredth of its predicted std) or the cost changes by less than
+    1e-10 relative: past that point the data cannot tell the iterates apart. A fit that
+    runs out of evaluations with a cost that changed by less than 1e-6 over its last three
+    iterations has reached a stable cost and is accepted as such.
+    """
+    history: list[tuple[Array, float]] = []
 
     def full(x: Array) -> Array:
         v = values.copy()
@@ -592,9 +604,15 @@ def _solve(
         return model.evaluate(full(x), jac=False)[0]
 
     def jac(x: Array) -> Array:
-        _, j = model.evaluate(full(x), jac=True)
-        cache["j"] = j  # type: ignore[assignment]
-        return j[:, free]  # type: ignore[index]
+        return model.evaluate(full(x), jac=True)[1][:, free]  # type: ignore[index]
+
+    def small_step(intermediate_result: object) -> None:
+        x = np.array(intermediate_result.x)  # type: ignore[attr-defined]
+        cost = float(intermediate_result.cost)  # type: ignore[attr-defined]
+        if history and np.all(np.abs(x - history[-1][0]) <= step_tol):
+            history.append((x, cost))
+            raise StopIteration
+        history.append((x, cost))
 
     res = least_squares(
         fun,
@@ -605,18 +623,28 @@ def _solve(
         f_scale=f_scale,
         x_scale=x_scale,
         max_nfev=max_nfev,
-        ftol=1e-12,
-        xtol=1e-12,
-        gtol=1e-12,
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
+        callback=small_step if method == "trf" else None,
     )
-    if res.status <= 0 or not res.success or not np.all(np.isfinite(res.x)):
+    njev = int(res.njev or 0)
+    if not np.all(np.isfinite(res.x)):
         raise ConvergenceError(
-            f"the fit did not converge after {res.nfev} residual evaluations"
-            + (f" (max_nfev={max_nfev})" if max_nfev is not None else "")
-            + f": {res.message}. Check the observations for outliers (try --loss huber), "
-            "fix ill-determined parameters, or allow more evaluations"
+            f"the fit diverged after {res.nfev} residual evaluations: {res.message}. Check the "
+            "observations for outliers (try --loss huber) and the robot model (--robot)"
         )
-    return full(res.x), int(res.nfev)
+    if res.status == -2 or (res.success and res.status > 0):
+        return _Fit(full(res.x), int(res.nfev), njev, "converged")
+    costs = [c for _, c in history[-4:]]
+    if len(costs) >= 4 and (max(costs) - min(costs)) <= 1e-6 * max(costs[-1], 1e-300):
+        return _Fit(full(res.x), int(res.nfev), njev, "stable cost")
+    raise ConvergenceError(
+        f"the fit did not converge after {res.nfev} residual evaluations"
+        + (f" (max_nfev={max_nfev})" if max_nfev is not None else "")
+        + f": {res.message}. Check the observations for outliers (try --loss huber), "
+        "fix ill-determined parameters, or allow more evaluations"
+    )
 
 
 def _robust_sigma(residual: Array) -> float:
@@ -624,22 +652,22 @@ def _robust_sigma(residual: Array) -> float:
     return _MAD_TO_SIGMA * float(np.median(np.abs(residual - np.median(residual))))
 
 
+def _linearised_scatter(
+    jac: Array, residual: Array, names: Sequence[str], tiers: Sequence[int], tolerance: float
+) -> float:
+    """Robust scatter of the residuals after one linearised least-squares step on a
+    rank-selected set of columns: the noise level when sigma is not given."""
+    keep = list(select_identifiable(jac, names, tiers, tolerance=tolerance).keep)
+    left = residual
+    if keep:
+        sub = jac[:, keep] / _column_norms(jac[:, keep])
+        left = residual - sub @ np.linalg.lstsq(sub, residual, rcond=None)[0]
+    return max(_robust_sigma(left), 1e-12)
+
+
 def _column_norms(j: Array) -> Array:
     norms = np.linalg.norm(j, axis=0)
     return np.where(norms > 0, norms, 1.0)
-
-
-def _covariance(jw: Array) -> Array:
-    """``(Jᵀ J)⁻¹`` from the SVD of the column-equilibrated matrix (no normal equations).
-
-    The tall matrix is first reduced to its triangular QR factor (same singular values
-    and right singular vectors), which keeps the SVD small.
-    """
-    scale = _column_norms(jw)
-    r = qr(jw / scale, mode="r")[0]
-    _, s, vt = np.linalg.svd(r, full_matrices=False)
-    v_over_s = vt.T / s
-    return (v_over_s @ v_over_s.T) / np.outer(scale, scale)
 
 
 def identify(
@@ -654,6 +682,8 @@ def identify(
     method: Literal["trf", "lm"] = "trf",
     max_nfev: int | None = None,
     rank_tolerance: float = DEFAULT_RANK_TOLERANCE,
+    rule: DeterminabilityRule | None = None,
+    mapping: Mapping[str, MappingUncertainty] | None = None,
 ) -> IdentificationResult:
     """Identify geometric parameters by nonlinear least squares (see the module docstring).
 
@@ -689,6 +719,13 @@ def identify(
         Cap on residual evaluations; reaching it raises ``ConvergenceError``.
     rank_tolerance : float
         See :func:`~robocal.identify.identifiability.select_identifiable`.
+    rule : DeterminabilityRule, optional
+        Precision bounds (a robot parameter whose std, predicted before the fit and again
+        with the misfit at the solution, exceeds its bound is fixed at nominal) and the
+        plausible change from nominal (a larger estimate is refused).
+    mapping : mapping of str to MappingUncertainty, optional
+        Per plane label, the uncertainty of that video's plane mapping, common to all its
+        rows; propagated into ``std`` (what a free registration absorbs goes to it).
 
     Returns
     -------
@@ -704,10 +741,11 @@ def identify(
     IdentifiabilityError
         Every requested parameter unidentifiable; any, with ``strict``; too few equations.
     ConvergenceError
-        The solver stopped without meeting its tolerances.
+        The solver diverged, or ran out of evaluations before its cost settled.
     """
     pos, dist, surf = split_measurements(observations)
     _check_inputs(chain, (pos, dist, surf), loss, method, f_scale)
+    check_units(chain, pos, dist)
     planes = planar_groups(pos)
     registration = dict(registration or {})
     unknown = sorted(set(registration) - set(planes))
@@ -741,12 +779,21 @@ def identify(
     has_sigma = next(x for x in (pos, dist, surf) if x is not None).sigma is not None
 
     n_eq = data.n_equations
-    tiers = [_tier(n) for n in names]
+    rule = rule or DeterminabilityRule()
+    n_joints = chain.n_joints
+    tiers = [parameter_tier(n) for n in names]
+    bounds = rule.std_bounds(names, n_joints)
+    robust = loss != "linear"
+    row, sequence = _equation_rows(data, pos, surf)
     r0, j0 = model.evaluate(start, jac=True)
-    selection = _select(j0, r0, start, names, tiers, chain.n_joints, rank_tolerance)  # type: ignore[arg-type]
+    # without sigma, the scatter left by one linearised (Gauss–Newton) step from the start
+    noise = 1.0 if has_sigma else _linearised_scatter(j0, r0, names, tiers, rank_tolerance)
+    what = "predicted from sigma" if has_sigma else "predicted from the residual scatter"
+    selection = _select(j0, r0, start, names, tiers, n_joints, rank_tolerance,  # type: ignore[arg-type]
+                        bounds=bounds, noise=noise, what=what)  # fmt: skip
     fixed = list(selection.fixed)
     free = np.array(selection.keep, dtype=np.intp)
-    _refuse(fixed, requested, strict, "at the nominal")
+    refuse_fixed(fixed, requested, strict, "at the nominal")
     values = start.copy()
     for f in fixed:
         values[names.index(f.name)] = nominal[names.index(f.name)]
@@ -756,60 +803,75 @@ def identify(
             "equations than parameters (or give sigma)"
         )
 
-    x_scale = 1.0 / _column_norms(j0[:, free])  # type: ignore[index]
-    kwargs = {"method": method, "max_nfev": max_nfev, "x_scale": x_scale}
-    nfev_total = 0
+    def predicted_std(jac: Array, cols: NDArray[np.intp], scatter: float) -> Array:
+        return scatter * np.sqrt(np.clip(np.diag(normal_covariance(jac[:, cols])), 0, None))
+
+    kwargs = {"method": method, "max_nfev": max_nfev}
+    nfev_total = njev_total = 0
     scale = f_scale
-    if loss != "linear" and scale is None:
+    if robust and scale is None:
         if has_sigma:
             scale = DEFAULT_F_SCALE_SIGMAS
         else:
-            values, nfev = _solve(model, values, free, loss="linear", f_scale=1.0, **kwargs)  # type: ignore[arg-type]
-            nfev_total += nfev
+            fit = _solve(model, values, free, loss="linear", f_scale=1.0,  # type: ignore[arg-type]
+                         x_scale=1.0 / _column_norms(j0[:, free]),  # type: ignore[index]
+                         step_tol=0.01 * predicted_std(j0, free, noise), **kwargs)  # type: ignore[index, arg-type]  # fmt: skip
+            values, nfev_total, njev_total = fit.values, fit.nfev, fit.njev
             r = model.evaluate(values, jac=False)[0]
-            scale = (
-                DEFAULT_F_SCALE_SIGMAS * _MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
-            )
-            scale = max(scale, 1e-9)
-    values, nfev = _solve(model, values, free, loss=loss, f_scale=scale or 1.0, **kwargs)  # type: ignore[arg-type]
-    nfev_total += nfev
-
-    # identifiability again at the solution: fix what became inseparable and refit
-    rs, js = model.evaluate(values, jac=True)
-    again = _select(js, rs, values, names, tiers, chain.n_joints, rank_tolerance, free)  # type: ignore[arg-type]
-    if again.fixed:
-        extra = [
-            FixedParameter(f.name, f.reason.replace("fixed at nominal", "fixed at nominal "
-                           "(at the solution)"), f.confounded_with)
-            for f in again.fixed
-        ]  # fmt: skip
-        fixed += extra
-        _refuse(fixed, requested, strict, "at the solution")
-        for f in extra:
+            scale = max(DEFAULT_F_SCALE_SIGMAS * _robust_sigma(r), 1e-9)
+    jac_now = j0
+    termination = "converged"
+    for attempt in range(4):
+        fit = _solve(model, values, free, loss=loss, f_scale=scale or 1.0,  # type: ignore[arg-type]
+                     x_scale=1.0 / _column_norms(jac_now[:, free]),  # type: ignore[index]
+                     step_tol=0.01 * predicted_std(jac_now, free, noise), **kwargs)  # type: ignore[index, arg-type]  # fmt: skip
+        values, termination = fit.values, fit.termination
+        nfev_total += fit.nfev
+        njev_total += fit.njev
+        residual, jac_now = model.evaluate(values, jac=True)
+        # determinability again at the solution, now with the honest covariance
+        unc = _uncertainty(model, values, free, jac_now, residual, row, sequence,
+                           has_sigma, robust, mapping)  # fmt: skip
+        again = _select(jac_now, residual, values, names, tiers, n_joints, rank_tolerance,  # type: ignore[arg-type]
+                        free, bounds=bounds, noise=unc.noise_scale,
+                        what="at the solution, with the misfit")  # fmt: skip
+        new = list(again.fixed)
+        sub = free[list(again.keep)]
+        if not new and unc.std_mapping is not None:  # the plane calibrations' share too
+            pick = [int(np.flatnonzero(free == k)[0]) for k in sub]
+            weak = weakest_parameter(
+                unc.covariance[np.ix_(pick, pick)], [names[k] for k in sub],
+                [tiers[k] for k in sub], bounds[sub], n_joints,
+                what="with the misfit and the plane calibrations' uncertainty",
+            )  # fmt: skip
+            if weak is not None:
+                new = [weak]
+                sub = np.array([k for k in sub if names[k] != weak.name], dtype=np.intp)
+        if not new or attempt == 3:
+            break
+        fixed += new
+        bad = outlier_rows(residual, row)
+        refuse_fixed(fixed, requested, strict, "at the solution",
+                     describe_outliers(bad) if bad.size else "")  # fmt: skip
+        for f in new:
             values[names.index(f.name)] = nominal[names.index(f.name)]
-        free = free[list(again.keep)]
-        kwargs["x_scale"] = 1.0 / _column_norms(js[:, free])  # type: ignore[index]
-        values, nfev = _solve(model, values, free, loss=loss, f_scale=scale or 1.0, **kwargs)  # type: ignore[arg-type]
-        nfev_total += nfev
-        _, js = model.evaluate(values, jac=True)
+        free = sub
 
     residual, jw = model.evaluate(values, jac=True)
     jw = jw[:, free]  # type: ignore[index]
     weights = data.row_weights
-    covariance = _covariance(jw)
-    dof = n_eq - free.size
-    reduced_chi2 = float(np.sum(residual**2) / dof) if has_sigma and dof > 0 else None
-    if not has_sigma:
-        if loss == "linear":
-            s2 = float(np.sum(residual**2) / dof)
-        else:
-            s2 = _robust_sigma(residual) ** 2
-        covariance = covariance * s2
+    unc = _uncertainty(model, values, free, None, residual, row, sequence, has_sigma, robust,
+                       mapping, jw)  # fmt: skip
     exc_w = excitation_measures(jw)
     raw_cond = exc_w.condition_number  # unweighted = weighted when every sigma is equal
     if np.ptp(weights) > 0:
         raw_cond = float(np.linalg.cond(qr(jw / weights[:, None], mode="r")[0]))
     free_names = tuple(names[k] for k in free)
+    outliers = outlier_rows(residual, row)
+    hint = describe_outliers(outliers) if outliers.size else ""
+    check_changes(free_names, values[free], nominal[free], n_joints, rule, hint=hint)
+    if outliers.size and not robust:  # a robust loss expects them
+        warnings.warn(hint, DataWarning, stacklevel=2)
     robot = model.robot(values)
     regs = model.registrations(values)
     pivot, offset = model.pivot(values) if dist is not None else (None, None)
@@ -823,15 +885,15 @@ def identify(
         names=free_names,
         nominal=nominal[free],
         value=values[free],
-        std=np.sqrt(np.diag(covariance)),
-        covariance=covariance,
+        std=unc.std,
+        covariance=unc.covariance,
         robot=robot,
         condition_number=raw_cond,
         scaled_condition_number=exc_w.scaled_condition_number,
         residuals=-residual / weights,
         n_equations=n_eq,
-        std_from="sigma" if has_sigma else "residuals",
-        reduced_chi2=reduced_chi2,
+        std_from=unc.std_from,
+        reduced_chi2=unc.reduced_chi2,
         fixed=tuple(fixed),
         fixed_nominal={f.name: float(nominal[names.index(f.name)]) for f in fixed},
         excitation=exc_w.to_dict(),
@@ -843,7 +905,56 @@ def identify(
         loss=loss,
         method=method,
         nfev=nfev_total,
+        njev=njev_total,
+        std_sigma=unc.std_sigma,
+        uncertainty=unc.to_dict(),
+        termination=termination,
     )
+
+
+def _uncertainty(
+    model: _Model,
+    values: Array,
+    free: NDArray[np.intp],
+    jac: Array | None,
+    residual: Array,
+    row: NDArray[np.intp],
+    sequence: NDArray[np.intp],
+    has_sigma: bool,
+    robust: bool,
+    mapping: Mapping[str, MappingUncertainty] | None,
+    jac_free: Array | None = None,
+) -> Uncertainty:
+    """:func:`estimate_uncertainty` at ``values``, with the plane mappings' share."""
+    jw = jac_free if jac_free is not None else jac[:, free]  # type: ignore[index]
+    systematic = None
+    data = model.data
+    if mapping and data.n_pos:
+        j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
+        j_sys = np.zeros((data.n_equations, j_pos.shape[1]))
+        j_sys[: j_pos.shape[0]] = j_pos
+        systematic = (j_sys, cov)
+    return estimate_uncertainty(jw, residual, row, sequence, has_sigma=has_sigma,
+                                robust=robust, systematic=systematic)  # fmt: skip
+
+
+def _equation_rows(
+    data: _Data, pos: Observations | None, surf: PlaneContactObservations | None
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Data row of every equation, and the sequence (video, file, surface) of every row."""
+    n_dist = data.distance.size
+    row = np.concatenate([
+        np.nonzero(data.mask)[0],
+        data.n_pos + np.arange(n_dist),
+        data.n_pos + n_dist + np.arange(data.n_surf),
+    ]).astype(np.intp)  # fmt: skip
+    labels = [
+        *([] if pos is None else [f"p:{p}" for p in pos.plane]),
+        *(["distance"] * n_dist),
+        *([] if surf is None else [f"s:{x}" for x in surf.surface]),
+    ]
+    sequence = np.unique(np.array(labels, dtype=object).astype(str), return_inverse=True)[1]
+    return row, sequence.astype(np.intp)
 
 
 def _select(
@@ -855,9 +966,14 @@ def _select(
     n_joints: int,
     tolerance: float,
     free: NDArray[np.intp] | None = None,
+    *,
+    bounds: Array,
+    noise: float,
+    what: str,
 ) -> ParameterSelection:
-    """:func:`select_identifiable` on the columns ``free`` (default all), with the global
-    scale direction removed when the residual is scale-invariant.
+    """:func:`~robocal.identify.identifiability.select_determined` on the columns ``free``
+    (default all), with the global scale direction removed when the residual is
+    scale-invariant.
 
     Plane contacts alone never fix the overall size: scaling every length (robot, base,
     tool, plane offsets) by ``λ`` scales every residual ``n · p − d`` by ``λ``, so by
@@ -876,12 +992,16 @@ def _select(
         float(np.linalg.norm(jv) + np.linalg.norm(residual)) + 1e-300
     )
     sub_names, sub_tiers = [names[k] for k in cols], [tiers[k] for k in cols]
-    plain = select_identifiable(jac[:, cols], sub_names, sub_tiers, tolerance=tolerance)
+
+    def select(matrix: Array) -> ParameterSelection:
+        return select_determined(matrix[:, cols], sub_names, sub_tiers, bounds[cols], n_joints,
+                                 noise=noise, tolerance=tolerance, what=what)  # fmt: skip
+
+    plain = select(jac)
     if not scale_free:
         return plain
     u = jv / np.linalg.norm(jv)
-    projected = jac - np.outer(u, u @ jac)
-    sel = select_identifiable(projected[:, cols], sub_names, sub_tiers, tolerance=tolerance)
+    sel = select(jac - np.outer(u, u @ jac))
     plain_fixed = {f.name for f in plain.fixed}
     note = (
         " (plane contacts do not fix the overall scale: keep one length at a known value, "
@@ -892,27 +1012,6 @@ def _select(
         for f in sel.fixed
     )
     return ParameterSelection(sel.keep, fixed, sel.rank)
-
-
-def _refuse(
-    fixed: list[FixedParameter], requested: tuple[str, ...], strict: bool, where: str
-) -> None:
-    fixed_names = {f.name for f in fixed}
-    if all(n in fixed_names for n in requested):
-        reasons = "; ".join(f.reason for f in fixed if f.name in requested)
-        raise IdentifiabilityError(
-            f"none of the requested parameters is identifiable from these measurements "
-            f"({where}): {reasons}",
-            [dict(f.confounded_with) for f in fixed],
-        )
-    if strict and fixed:
-        reasons = "; ".join(f.reason for f in fixed)
-        raise IdentifiabilityError(
-            f"{len(fixed)} requested parameter{'s are' if len(fixed) > 1 else ' is'} not "
-            f"identifiable ({where}; strict mode): {reasons}. Remove "
-            f"{'them' if len(fixed) > 1 else 'it'} from --params or add measurements",
-            [dict(f.confounded_with) for f in fixed],
-        )
 
 
 def predict_uncertainty(result: IdentificationResult, q: ArrayLike) -> Array:
@@ -935,7 +1034,7 @@ def predict_uncertainty(result: IdentificationResult, q: ArrayLike) -> Array:
         mm, per coordinate x, y, z.
     """
     robot = result.robot
-    idx = [k for k, n in enumerate(result.names) if _tier(n) in (1, 2, 3, 4)]
+    idx = [k for k, n in enumerate(result.names) if parameter_tier(n) in (1, 2, 3, 4)]
     walk = walk_chain(robot, q, record=True)
     n_poses = walk.tcp.shape[1]
     if not idx:

@@ -77,6 +77,7 @@ __all__ = [
     "is_length",
     "is_linear_selection",
     "is_measurement_name",
+    "parameter_tier",
     "parameter_unit",
     "parse_registration_name",
     "parse_surface_name",
@@ -134,6 +135,30 @@ def parameter_unit(name: str, n_joints: int) -> Unit:
     if surf is not None:
         return "mm" if surf[1] == "d" else "rad"
     return "mm" if parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS else "rad"
+
+
+def parameter_tier(name: str) -> int:
+    """Which of two parameters that act alike is kept: the lower tier.
+
+    Measurement nuisances (registration, pivot, contact surfaces) first (0), then the base
+    (1), then link lengths (2), then joint angles — offsets, twists, β (3) — then the tool
+    (4): with constant-orientation planar data ``d1`` and ``theta5`` both shift the tool
+    vertically, and the length is the one kept.
+
+    Examples
+    --------
+    >>> [parameter_tier(n) for n in ("plane_xz_u", "base_x", "d1", "theta2", "tool_z")]
+    [0, 1, 2, 3, 4]
+    """
+    if is_measurement_name(name):
+        return 0
+    if name.startswith("base_"):
+        return 1
+    if name.startswith("tool_"):
+        return 4
+    if name.startswith(("theta", "alpha", "beta")):
+        return 3
+    return 2
 
 
 def is_length(name: str, n_joints: int) -> bool:

@@ -18,11 +18,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 
-__all__ = ["PlaneRegistration", "apply_registration", "fit_similarity", "registrations_from_dict"]
+__all__ = [
+    "MappingUncertainty",
+    "PlaneRegistration",
+    "apply_registration",
+    "fit_similarity",
+    "registrations_from_dict",
+]
 
 
 @dataclass(frozen=True)
@@ -163,3 +169,82 @@ def fit_similarity(
         u = np.mean(measured[ok, i] - (c * pi - s * pj))
         v = np.mean(measured[ok, j] - (s * pi + c * pj))
     return PlaneRegistration(rot=rot, u=float(u), v=float(v), scale=scale)
+
+
+@dataclass(frozen=True)
+class MappingUncertainty:
+    """Uncertainty of one video's pixel → plane-mm map, common to all its samples.
+
+    A plane calibration (stick and axes, or a homography through reference points) is
+    fitted once and then maps every frame: its error does not average out over the frames.
+    To first order the error of a plane projective map is itself a small projective map,
+    ``δm = B(p) θ`` with the eight columns of an affine change (``x``, 1 per coordinate)
+    and a perspective change (``−x (g · x)``) in normalised coordinates
+    ``x = (p − centre) / radius`` (mm per unit θ, :meth:`basis`). With independent errors of
+    ``point_error_mm`` at the calibration points, ``θ`` has the covariance of such a map
+    fitted to those points, ``e² (Bᵀ B)⁻¹`` (:meth:`from_points`); with fewer than four
+    points in general position only the similarity part (4 columns) is kept.
+
+    Attributes
+    ----------
+    centre : ndarray of shape (2,)
+        Centroid of the calibration points — plane mm.
+    radius : float
+        Their RMS distance from it — mm.
+    covariance : ndarray of shape (k, k)
+        Of ``θ``, k = 8 (projective) or 4 (similarity).
+
+    Examples
+    --------
+    >>> pts = np.array([[300.0, 500.0], [500.0, 500.0], [300.0, 700.0], [500.0, 700.0]])
+    >>> m = MappingUncertainty.from_points(pts, 0.02)
+    >>> m.covariance.shape, bool(np.all(m.std_at(pts) < 0.03))
+    ((8, 8), True)
+    """
+
+    centre: NDArray[np.float64]
+    radius: float
+    covariance: NDArray[np.float64]
+
+    @classmethod
+    def from_points(cls, points_mm: ArrayLike, point_error_mm: float) -> MappingUncertainty:
+        """From the calibration points' plane coordinates (m, 2) and their error (mm)."""
+        pts = np.asarray(points_mm, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(np.unique(pts, axis=0)) < 2:
+            raise InputError(
+                f"expected at least two distinct calibration points (m, 2), got {pts.shape}"
+            )
+        if not (np.isfinite(point_error_mm) and point_error_mm >= 0):
+            raise InputError(f"expected a point error ≥ 0 mm, got {point_error_mm}")
+        centre = pts.mean(axis=0)
+        radius = float(np.sqrt(np.mean(np.sum((pts - centre) ** 2, axis=1))))
+        full = _basis(pts, centre, radius, 8).reshape(-1, 8)
+        k = 8 if len(pts) >= 4 and np.linalg.matrix_rank(full, tol=1e-9 * radius) == 8 else 4
+        design = full[:, :k]
+        _, s, vt = np.linalg.svd(design, full_matrices=False)  # (Bᵀ B)⁻¹ = V S⁻² Vᵀ
+        v_over_s = vt.T / s
+        return cls(centre, radius, point_error_mm**2 * (v_over_s @ v_over_s.T))
+
+    @property
+    def n_params(self) -> int:
+        """8 (projective) or 4 (similarity)."""
+        return int(self.covariance.shape[0])
+
+    def basis(self, p: ArrayLike) -> NDArray[np.float64]:
+        """``B(p)``, shape (n, 2, n_params) — mm per unit θ, at plane points ``p`` (n, 2)."""
+        return _basis(np.asarray(p, dtype=np.float64), self.centre, self.radius, self.n_params)
+
+    def std_at(self, p: ArrayLike) -> NDArray[np.float64]:
+        """Std of the mapping error at plane points ``p`` (n, 2), shape (n, 2) — mm."""
+        b = self.basis(p)
+        return np.sqrt(np.einsum("nik,kl,nil->ni", b, self.covariance, b))
+
+
+def _basis(p: NDArray, centre: NDArray, radius: float, k: int) -> NDArray[np.float64]:
+    x = (p - centre) / radius
+    xu, xv = x[:, 0], x[:, 1]
+    one, zero = np.ones(len(p)), np.zeros(len(p))
+    # similarity first (scale·x, rotation, two shifts), then the rest of affine, perspective
+    cols_u = [xu, -xv, one, zero, xu, xv, -xu * xu, -xu * xv]
+    cols_v = [xv, xu, zero, one, -xv, xu, -xv * xu, -xv * xv]
+    return radius * np.stack([np.column_stack(cols_u[:k]), np.column_stack(cols_v[:k])], axis=1)

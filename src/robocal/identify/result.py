@@ -76,8 +76,10 @@ class IdentificationResult:
         Measured minus predicted quantities at the estimate — mm.
     n_equations : int
         Number of measured scalars used.
-    std_from : {"sigma", "residuals"}
-        Whether ``std`` comes from the given sigma or from the residual scatter.
+    std_from : {"sigma", "residuals", "misfit"}
+        Whether ``std`` comes from the given sigma, from the residual scatter, or includes
+        the misfit (reduced χ² > 1) and the residuals' correlation along each video
+        (:mod:`robocal.identify.uncertainty`).
     reduced_chi2 : float or None
         Weighted residual sum of squares per degree of freedom, when sigma is given
         (≈ 1 when the sigma is right).
@@ -104,6 +106,16 @@ class IdentificationResult:
         ``"eq7"`` (linear least squares), ``"trf"`` or ``"lm"``.
     nfev : int or None
         Residual evaluations of the nonlinear solver.
+    njev : int or None
+        Jacobian evaluations of the nonlinear solver.
+    std_sigma : ndarray of shape (n_params,) or None
+        Std from the given sigma alone (pixel or sensor noise, no misfit); None without
+        sigma. ``std`` is never smaller.
+    uncertainty : dict
+        How ``std`` was obtained (:meth:`robocal.identify.uncertainty.Uncertainty.to_dict`).
+    termination : str
+        Why the nonlinear solver stopped (``"converged"``, ``"stable cost"``); ``"direct"``
+        for eq. (7).
     """
 
     names: tuple[str, ...]
@@ -116,7 +128,7 @@ class IdentificationResult:
     scaled_condition_number: float
     residuals: NDArray[np.float64]
     n_equations: int
-    std_from: Literal["sigma", "residuals"]
+    std_from: Literal["sigma", "residuals", "misfit"]
     reduced_chi2: float | None
     fixed: tuple[FixedParameter, ...] = ()
     fixed_nominal: Mapping[str, float] = field(default_factory=dict)
@@ -129,6 +141,32 @@ class IdentificationResult:
     loss: str = "linear"
     method: str = "eq7"
     nfev: int | None = None
+    njev: int | None = None
+    std_sigma: NDArray[np.float64] | None = None
+    uncertainty: Mapping[str, Any] = field(default_factory=dict)
+    termination: str = "direct"
+
+    def std_note(self) -> str:
+        """How ``std`` was obtained, in one phrase (CLI and reports).
+
+        Examples
+        --------
+        ``'std from sigma'``; ``'std includes the misfit (reduced χ² 14.2 × residuals
+        correlated over 17 rows) and the plane calibrations' uncertainty'``.
+        """
+        u = self.uncertainty
+        parts = []
+        if u.get("chi2_factor", 1.0) > 1.0:
+            parts.append(f"reduced χ² {u['chi2_factor']:.3g}")
+        if u.get("correlation_factor", 1.0) > 1.0:
+            parts.append(f"residuals correlated over {u['correlation_factor']:.3g} rows")
+        if parts:
+            text = "std includes the misfit (" + " × ".join(parts) + ")"
+        else:
+            text = f"std from {'sigma' if self.std_from == 'misfit' else self.std_from}"
+        if u.get("mapping"):
+            text += " and the plane calibrations' uncertainty"
+        return text
 
     @property
     def rms_residual(self) -> float:
@@ -148,9 +186,15 @@ class IdentificationResult:
         """Parameters in file units (mm, degrees) as RESULT.json lists them."""
         n = self.robot.n_joints
         rows = []
-        for name, nom, val, sd in zip(self.names, self.nominal, self.value, self.std, strict=True):
+        noise = [None] * len(self.names) if self.std_sigma is None else list(self.std_sigma)
+        for name, nom, val, sd, sn in zip(
+            self.names, self.nominal, self.value, self.std, noise, strict=True
+        ):
             f = file_unit_factor(name, n)
-            rows.append({"name": name, "nominal": nom * f, "value": val * f, "std": sd * f})
+            rows.append({
+                "name": name, "nominal": nom * f, "value": val * f, "std": sd * f,
+                "std_sigma": None if sn is None else sn * f,
+            })  # fmt: skip
         return rows
 
     def to_dict(self) -> dict[str, Any]:
@@ -161,13 +205,14 @@ class IdentificationResult:
         nominal in file units, reason, confounded_with), ``excitation`` (O1–O5 ...),
         ``registration`` (per plane: rot deg, u, v mm, scale), ``distance`` (pivot mm,
         offset mm), ``surfaces`` (per label: unit normal, d mm, reference axis, row count),
-        ``loss``, ``method``, ``nfev``.
+        ``loss``, ``method``, ``nfev``, ``njev``, ``termination``, ``uncertainty`` (how
+        ``std`` was obtained), and per parameter ``std_sigma`` (from sigma alone, or null).
         """
         n = self.robot.n_joints
         out: dict[str, Any] = {
             "robot": robot_to_dict(self.robot),
             "parameters": [
-                {k: (v if k == "name" else float(v)) for k, v in row.items()}
+                {k: (v if k == "name" or v is None else float(v)) for k, v in row.items()}
                 for row in self.file_units()
             ],
             "condition_number": _finite_or_none(self.condition_number),
@@ -187,9 +232,12 @@ class IdentificationResult:
                 }
                 for f in self.fixed
             ],
+            "uncertainty": dict(self.uncertainty),
             "loss": self.loss,
             "method": self.method,
             "nfev": self.nfev,
+            "njev": self.njev,
+            "termination": self.termination,
         }
         if self.excitation is not None:
             out["excitation"] = {

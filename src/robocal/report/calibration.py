@@ -43,7 +43,10 @@ def _f(v: float | None, digits: int = 4) -> str:
 def parameter_table(
     run: CalibrationRun, truth: SerialChain | None = None, caption: str = ""
 ) -> TableBlock:
-    """Nominal, identified, std (and true, error) per parameter, in mm / degrees.
+    """Nominal, identified, difference, std (and true, error) per parameter, mm / degrees.
+
+    ``std`` is the honest one (:meth:`~robocal.identify.result.IdentificationResult.std_note`);
+    when it includes the misfit, the noise-only std is shown beside it.
 
     Parameters
     ----------
@@ -62,12 +65,17 @@ def parameter_table(
     """
     res = run.result
     n = res.robot.n_joints
-    header = ["parameter", "nominal", "identified", "std"]
+    noise = res.std_sigma is not None and res.std_from == "misfit"
+    header = ["parameter", "nominal", "identified", "difference", "std"]
+    header += ["std (noise only)"] if noise else []
     if truth is not None:
         header += ["true", "error", "|error|/std"]
     rows = []
     for r in res.file_units():
-        row = [r["name"], _f(r["nominal"]), _f(r["value"]), _f(r["std"])]
+        row = [r["name"], _f(r["nominal"]), _f(r["value"]), f"{r['value'] - r['nominal']:+.4f}",
+               _f(r["std"])]  # fmt: skip
+        if noise:
+            row.append(_f(r["std_sigma"]))
         if truth is not None:
             t = truth.get(r["name"]) * file_unit_factor(r["name"], n)
             err = r["value"] - t
@@ -217,13 +225,16 @@ def calibration_sections(
     res = run.result
     sections = []
     head = Section("identified parameters")
+    warning = ((run.validation or {}).get("verdict") or {}).get("warning")
+    if warning:
+        head.add(Text(warning[0].upper() + warning[1:] + ".", kind="warning"))
     head.add(parameter_table(run, truth))
     conds = [["condition number (unscaled, the paper's figure)", _f(res.condition_number, 3)],
              ["condition number (scaled, decides identifiability)",
               _f(res.scaled_condition_number, 3)],
              ["residual RMS (mm)", _f(res.rms_residual)],
              ["equations", str(res.n_equations)],
-             ["std from", res.std_from]]  # fmt: skip
+             ["uncertainty", res.std_note()]]  # fmt: skip
     if res.reduced_chi2 is not None:
         conds.append(["reduced χ²", _f(res.reduced_chi2, 3)])
     exc = getattr(res, "excitation", None) or {}
@@ -231,13 +242,12 @@ def calibration_sections(
         if isinstance(exc.get(k), float):
             conds.append([f"{k.upper()} (scaled Jacobian)", f"{exc[k]:.4g}"])
     head.add(TableBlock(["figure", "value"], conds, caption="conditioning and fit", numeric=False))
-    if res.reduced_chi2 is not None and res.reduced_chi2 > 2.0:
+    if res.std_from == "misfit":
         head.add(Text(
-            f"Reduced χ² is {res.reduced_chi2:.2f}: the residuals are larger than the given "
-            "per-point sigma explains, so something systematic is left (plane calibration, "
-            "lens, parameters not modelled) and the std above — pixel noise only — is too "
-            f"small; multiplied by √χ² it becomes about {math.sqrt(res.reduced_chi2):.1f}× "
-            "larger.", kind="note"))  # fmt: skip
+            f"The fit leaves more than the measurement noise ({res.std_note()}): something "
+            "systematic is left (plane calibration, camera tilt, the marker leaving the plane, "
+            "lens, sync, parameters not modelled). The std includes it; the noise-only std "
+            "would be too small.", kind="note"))  # fmt: skip
     fixed = getattr(res, "fixed", ())
     if fixed:
         rows = [[f.name, f.reason] for f in fixed]

@@ -21,7 +21,8 @@ __all__ = ["Figure", "Report", "Section", "TableBlock", "Text", "write_report"]
 
 @dataclass(frozen=True)
 class Text:
-    """A paragraph; ``kind`` ``note`` renders as a highlighted box."""
+    """A paragraph; ``kind`` ``note`` renders as a highlighted box, ``warning`` as a red one
+    (a result the reader must not miss, e.g. a calibration that validates worse)."""
 
     text: str
     kind: str = "plain"
@@ -104,6 +105,7 @@ figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
 figure img{max-width:100%;border:1px solid #e3e7ee;border-radius:4px}
 figcaption{font-size:.88em;color:#4a5568;margin-top:.3em;max-width:46em}
 p.note{background:#fff8e1;border-left:4px solid #f0b429;padding:.5em .8em}
+p.warning{background:#fdecea;border-left:4px solid #c62828;padding:.5em .8em;font-weight:600}
 """
 
 
@@ -114,7 +116,7 @@ def _numeric(cell: str) -> bool:
 
 def _html_block(block: Block) -> str:
     if isinstance(block, Text):
-        cls = ' class="note"' if block.kind == "note" else ""
+        cls = f' class="{block.kind}"' if block.kind in ("note", "warning") else ""
         return f"<p{cls}>{html.escape(block.text)}</p>"
     if isinstance(block, TableBlock):
         head = "".join(f"<th>{html.escape(h)}</th>" for h in block.header)
@@ -179,7 +181,8 @@ def render_markdown(report: Report, figure_dir: str = "figures") -> str:
         lines += [f"## {s.title}", ""]
         for b in s.blocks:
             if isinstance(b, Text):
-                lines += [("> " if b.kind == "note" else "") + b.text, ""]
+                prefix = {"note": "> ", "warning": "> **Warning:** "}.get(b.kind, "")
+                lines += [prefix + b.text, ""]
             elif isinstance(b, TableBlock):
                 if b.caption:
                     lines += [f"**{b.caption}**", ""]

@@ -1,0 +1,114 @@
+"""Data like a real robot's, which the identification model cannot fit exactly.
+
+A test of identification on data that robocal's own model generated is a test of algebra.
+:func:`draw_wire_session` builds what a real calibration session with a draw-wire length
+sensor looks like (the case of the IRB 120 measured with a draw-wire sensor whose
+identification did not converge in robocal before): joints 1–3 moved over 55–65°, the
+wrist nearly still (q4 over 10°, q5 over 17°, q6 over 140°), 1–2 mm of sensor noise, an
+unknown tool offset, an unknown pivot and zero offset, and an effect no kinematic model has
+— joint-2 compliance, a deflection proportional to the gravity torque (the horizontal
+reach of the tool).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robocal.model.chain import SerialChain
+from robocal.model.kinematics import tcp_position
+from robocal.model.robots import builtin_robot
+from robocal.observations import DistanceObservations
+
+__all__ = ["DrawWireSession", "draw_wire_session"]
+
+#: Joint ranges of the session (degrees): shoulder and elbow wide, the wrist nearly still.
+_LOW = np.array([-30.0, -20.0, -40.0, -5.0, 20.0, -70.0])
+_HIGH = np.array([30.0, 40.0, 20.0, 5.0, 37.0, 70.0])
+
+
+@dataclass(frozen=True)
+class DrawWireSession:
+    """A simulated draw-wire calibration session.
+
+    Attributes
+    ----------
+    nominal, true : SerialChain
+        The robot as specified and as built (kinematic errors and an unknown tool offset).
+    calibration, validation : DistanceObservations
+        Two independent sets of poses with their measured distances — mm.
+    pivot : ndarray of shape (3,)
+        The wire's fixed end — mm, base frame.
+    offset : float
+        What the sensor reads less than the true distance — mm.
+    compliance_deg : float
+        Joint-2 deflection at 500 mm of horizontal reach — degrees (not in the model).
+    """
+
+    nominal: SerialChain
+    true: SerialChain
+    calibration: DistanceObservations
+    validation: DistanceObservations
+    pivot: NDArray[np.float64]
+    offset: float
+    compliance_deg: float
+
+
+def draw_wire_session(
+    seed: int = 0,
+    *,
+    n_poses: int = 700,
+    n_validation: int = 341,
+    noise_mm: float = 1.8,
+    compliance_deg: float = 0.03,
+) -> DrawWireSession:
+    """Simulate a draw-wire session on an IRB 120 (see the module docstring).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the robot's errors, the poses and the noise.
+    n_poses, n_validation : int
+        Number of calibration and validation poses.
+    noise_mm : float
+        Sensor noise (std) — mm.
+    compliance_deg : float
+        Joint-2 deflection at 500 mm of horizontal reach — degrees.
+
+    Returns
+    -------
+    DrawWireSession
+
+    Examples
+    --------
+    >>> s = draw_wire_session(1, n_poses=50, n_validation=10)
+    >>> s.calibration.n_rows, s.validation.n_rows, s.true.get("tool_x") != 0
+    (50, 10, True)
+    """
+    rng = np.random.default_rng(seed)
+    nominal = builtin_robot("irb120")
+    deltas: dict[str, float] = {}
+    for i in range(nominal.n_joints):
+        deltas[f"theta{i + 1}"] = float(np.radians(rng.uniform(-0.1, 0.1)))
+        deltas[f"alpha{i + 1}"] = float(np.radians(rng.uniform(-0.05, 0.05)))
+    deltas |= {n: float(rng.uniform(-0.5, 0.5)) for n in nominal.length_names}
+    deltas |= {"tool_x": float(rng.uniform(2, 4)), "tool_y": float(rng.uniform(-3, -1)),
+               "tool_z": float(rng.uniform(0, 2))}  # fmt: skip
+    true = nominal.shifted(deltas)
+    pivot = np.array([450.0, 700.0, -150.0]) + rng.uniform(-50, 50, 3)
+    offset = float(rng.uniform(300.0, 400.0))
+    low, high = np.radians(_LOW), np.radians(_HIGH)
+
+    def measure(n: int) -> DistanceObservations:
+        q = low + (high - low) * rng.random((n, nominal.n_joints))
+        reach = np.hypot(*tcp_position(nominal, q)[:, :2].T)
+        deflected = q.copy()
+        deflected[:, 1] += np.radians(compliance_deg) * reach / 500.0
+        p = tcp_position(true, deflected)
+        distance = np.linalg.norm(p - pivot, axis=1) - offset + rng.normal(0.0, noise_mm, n)
+        return DistanceObservations(q, distance, source="<draw-wire session>")
+
+    return DrawWireSession(nominal, true, measure(n_poses), measure(n_validation), pivot,
+                           offset, compliance_deg)  # fmt: skip
