@@ -128,9 +128,15 @@ def test_identify_unidentifiable_names_the_combination(tmp_path):
         tmp_path / "down.csv", simulate_observations(builtin_robot("irb120"), q, "xz", 0.05, rng)
     )
     out = tmp_path / "result.json"
-    res = run_cli("identify", "--robot", "irb120", str(obs), "--out", str(out))
-    _assert_one_line_error(res, "d1, d6 cannot be separated")
+    res = run_cli("identify", "--robot", "irb120", str(obs), "--strict", "--out", str(out))
+    _assert_one_line_error(res, "d6 and d1 act identically", "strict")
     assert not out.exists()
+    # without --strict d6 is held at nominal, reported with the reason, and d1 identified
+    res = run_cli("identify", "--robot", "irb120", str(obs), "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    data = json.loads(out.read_text())
+    assert [(f["name"], f["confounded_with"]) for f in data["fixed"]] == [("d6", {"d1": -1.0})]
+    assert "d1" in [p["name"] for p in data["parameters"]]
 
 
 def test_validate_bad_calibration_file(tmp_path, obs_files):

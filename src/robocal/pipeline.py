@@ -89,14 +89,8 @@ class CalibrationRun:
 
 
 def mapping_uncertainties(planes: Sequence[PlaneRun]) -> dict[str, MappingUncertainty]:
-    """The plane-mapping uncertainty of every filmed plane, by observation plane label.
-
-    Each calibration fixes its video's pixel → mm map once, so its error is common to all
-    the video's samples (:class:`~robocal.identify.registration.MappingUncertainty`). The
-    error of one calibration point is taken as the larger of its stated pixel noise
-    (``pixel_sigma`` × mm per px) and what its points show: the RMS residual of the
-    homography's reference points (per degree of freedom), or of the stick method's check
-    points — which also measures what the stick and axes ignore, such as camera tilt.
+    """The plane-calibration uncertainty of every filmed plane, by observation plane label
+    (:meth:`~robocal.identify.registration.MappingUncertainty.from_calibration`).
 
     Returns
     -------
@@ -105,20 +99,9 @@ def mapping_uncertainties(planes: Sequence[PlaneRun]) -> dict[str, MappingUncert
     """
     out: dict[str, MappingUncertainty] = {}
     for p in planes:
-        cal = p.calibration
-        pts = np.asarray(cal.points_mm, dtype=float)
-        res = np.asarray(cal.residuals, dtype=float)
-        if cal.stick is not None:
-            stick_mm = cal.to_plane(np.array([cal.stick["a"], cal.stick["b"]], dtype=float))
-            pts = np.vstack([pts, stick_mm]) if len(pts) else stick_mm
-        if len(np.unique(pts, axis=0)) < 2:
+        unc = MappingUncertainty.from_calibration(p.calibration)
+        if unc is None:
             continue
-        error = cal.pixel_sigma * float(cal.describe()["scale_mm_per_px"])
-        if len(res):
-            dof = 2 * len(res) - (8 if cal.method == "homography" else 0)
-            if dof > 0:
-                error = max(error, float(np.sqrt(np.sum(res**2) / dof)))
-        unc = MappingUncertainty.from_points(pts, error)
         for label in p.observations.planes:
             if label not in out or np.trace(unc.covariance) > np.trace(out[label].covariance):
                 out[label] = unc

@@ -111,7 +111,7 @@ def test_the_mapping_share_enters_the_std(nominal):
     plain = identify_lengths(nominal, obs)
     with_map = identify_lengths(nominal, obs, mapping=mapping)
     np.testing.assert_allclose(with_map.value, plain.value)  # the estimate is the same
-    assert with_map.uncertainty["mapping"]
-    assert not plain.uncertainty["mapping"]
+    assert with_map.uncertainty["systematic"] == ["the plane calibrations' error"]
+    assert not plain.uncertainty["systematic"]
     assert np.all(with_map.std > 1.5 * plain.std)
     np.testing.assert_array_equal(with_map.std_sigma, plain.std_sigma)

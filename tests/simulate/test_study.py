@@ -117,7 +117,7 @@ def test_unidentifiable_trials_are_recorded(nominal) -> None:
     res = run_study(nominal, {"xz": q}, tolerance=0.5, n_trials=4, seed=0)
     assert res.n_failed == 4
     assert res.failed.all()
-    assert all("d1, d6 cannot be separated" in m for m in res.messages)
+    assert all("d6 and d1 act identically" in m for m in res.messages)
     assert np.isnan(res.errors).all()
     assert np.isnan(res.rms_calibrated).all()
     assert np.isfinite(res.rms_nominal).all()  # the nominal validation does not need it

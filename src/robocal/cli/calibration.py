@@ -15,7 +15,7 @@ from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.nonlinear import LOSSES, identify, planar_groups, split_measurements
 from robocal.identify.parameters import resolve_parameters
-from robocal.identify.registration import registrations_from_dict
+from robocal.identify.registration import MappingUncertainty, registrations_from_dict
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
     load_robot,
@@ -27,6 +27,7 @@ from robocal.io import (
     write_json,
     write_robot_yaml,
 )
+from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, DistanceObservations, Observations
 from robocal.validate import (
@@ -151,6 +152,14 @@ def identify_command(
             "a larger estimate is an error, not a result.",
         ),
     ] = "50,10",
+    calib: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--calib",
+            help="CALIB.yaml the planar files were measured with (repeatable, one per plane): "
+            "its own uncertainty, common to every frame, enters the std.",
+        ),
+    ] = None,
 ) -> None:
     """Identify geometric parameters: eq. (7) for lengths, else nonlinear least squares.
 
@@ -178,6 +187,9 @@ def identify_command(
         surfaces=() if surf is None else surf.surfaces,
     )  # fmt: skip
     options: dict[str, Any] = {"loss": loss, "strict": strict, "rule": rule}
+    mapping = _mapping(calib or [], _planar(pos))
+    if mapping:
+        options["mapping"] = mapping
     if max_nfev is not None:
         options["max_nfev"] = max_nfev
     if surf is not None:  # eq. (7) has no plane-contact form: always the nonlinear fit
@@ -202,6 +214,8 @@ def identify_command(
     out.print(parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
     if result.fixed:
         out.print(_fixed_table(result))
+        if result.held_note():
+            out.print(f"note: {result.held_note()}")
     line = (
         f"condition number {result.condition_number:.4g} · scaled "
         f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} mm · "
@@ -220,6 +234,23 @@ def identify_command(
 
 def _planar(pos: Observations | None) -> tuple[str, ...]:
     return tuple(planar_groups(pos))
+
+
+def _mapping(paths: list[Path], planes: tuple[str, ...]) -> dict[str, MappingUncertainty]:
+    """--calib files → plane-mapping uncertainty by plane label (xz, yz)."""
+    out: dict[str, MappingUncertainty] = {}
+    for path in paths:
+        cal = PlaneCalibration.from_yaml(path)
+        if cal.plane not in planes:
+            have = ", ".join(planes) or "none"
+            raise InputError(f"a calibration of plane {cal.plane}, but the planar observation "
+                             f"groups are {have}", source=str(path))  # fmt: skip
+        if cal.plane in out:
+            raise InputError(f"a second calibration of plane {cal.plane}", source=str(path))
+        unc = MappingUncertainty.from_calibration(cal)
+        if unc is not None:
+            out[cal.plane] = unc
+    return out
 
 
 def _pair(text: str, option: str) -> tuple[float, float]:

@@ -35,7 +35,13 @@ from robocal.identify.plausibility import (
 )
 from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
-from robocal.identify.uncertainty import estimate_uncertainty, mapping_sensitivity
+from robocal.identify.uncertainty import (
+    MAPPING_SOURCE,
+    estimate_uncertainty,
+    mapping_sensitivity,
+    robust_std,
+    stack_systematic,
+)
 from robocal.model.chain import BASE_TRANSLATION_NAMES, SerialChain
 from robocal.model.kinematics import all_length_names, length_regressor
 from robocal.observations import Observations, stack_observations
@@ -160,10 +166,11 @@ def identify_lengths(
 
     planes = {label: (np.flatnonzero(np.asarray(obs.plane) == label), axes)
               for label in obs.planes if len(axes := obs.plane_axes(label)) == 2}  # fmt: skip
-    systematic = mapping_sensitivity(
+    mapped = mapping_sensitivity(
         np.asarray(obs.position), mask,
         np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma, planes, mapping or {},
     )  # fmt: skip
+    systematic = stack_systematic(mapped)
     noise = 1.0 if has_sigma else _residual_scatter(aw, bw, nominal, names, tiers)
     what = "predicted from sigma" if has_sigma else "predicted from the residual scatter"
     selection = select_determined(aw, names, tiers, bounds, chain.n_joints, noise=noise, what=what)
@@ -172,8 +179,8 @@ def identify_lengths(
     keep = list(selection.keep)
     while True:
         k = np.array(keep, dtype=np.intp)
-        free = np.setdiff1d(np.arange(n_par), k)
-        target = bw - aw[:, free] @ nominal[free]  # fixed lengths stay at nominal
+        held = np.setdiff1d(np.arange(n_par), k)
+        target = bw - aw[:, held] @ nominal[held]  # fixed lengths stay at nominal
         svd = scaled_svd(aw[:, k], [names[j] for j in k], max_condition=max_condition)
         value = svd.solve(target)
         wres = target - aw[:, k] @ value
@@ -182,7 +189,8 @@ def identify_lengths(
         hint = describe_outliers(outliers, obs.source) if outliers.size else ""
         check_changes(kept, value, nominal[k], chain.n_joints, rule, hint=hint)
         unc = estimate_uncertainty(aw[:, k], wres, row, sequence, has_sigma=has_sigma,
-                                   systematic=systematic)  # fmt: skip
+                                   systematic=systematic,
+                                   sources=(MAPPING_SOURCE,))  # fmt: skip
         weak = weakest_parameter(
             unc.covariance, [names[j] for j in k], [tiers[j] for j in k], bounds[k],
             chain.n_joints, what="with the misfit",
@@ -194,6 +202,12 @@ def identify_lengths(
         keep.remove(names.index(weak.name))
     if outliers.size:
         warnings.warn(hint, DataWarning, stacklevel=2)
+    # a length held at nominal because it cannot be separated leaves its error in the others
+    held = [names.index(f.name) for f in fixed if f.confounded_with]
+    if held:
+        unc = estimate_uncertainty(aw[:, k], wres, row, sequence, has_sigma=has_sigma,
+                                   systematic=systematic, sources=(MAPPING_SOURCE,),
+                                   held=(aw[:, held], np.diag(bounds[held] ** 2)))  # fmt: skip
     full = nominal.copy()
     full[k] = value
     return IdentificationResult(
@@ -212,6 +226,7 @@ def identify_lengths(
         fixed=tuple(fixed),
         fixed_nominal={f.name: float(nominal[names.index(f.name)]) for f in fixed},
         std_sigma=unc.std_sigma,
+        std_held=unc.std_held,
         uncertainty=unc.to_dict(),
     )
 
@@ -224,9 +239,8 @@ def _residual_scatter(
     unknown. Equations far off at the nominal (≥ 10 robust std: outliers) are left out of
     that fit, so that one bad row cannot make every parameter look undetermined."""
     keep = list(select_identifiable(aw, names, tiers).keep)
-    mad = lambda r: 1.4826 * float(np.median(np.abs(r - np.median(r))))  # noqa: E731
     r0 = bw - aw @ nominal
-    good = np.abs(r0 - np.median(r0)) <= 10.0 * max(mad(r0), 1e-12)
+    good = np.abs(r0 - np.median(r0)) <= 10.0 * max(robust_std(r0), 1e-12)
     sub, rhs = aw[good][:, keep], bw[good]
     res = rhs - sub @ np.linalg.lstsq(sub, rhs, rcond=None)[0] if keep else rhs
-    return max(mad(res), 1e-12)
+    return max(robust_std(res), 1e-12)

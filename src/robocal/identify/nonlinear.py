@@ -68,7 +68,13 @@ from robocal.identify.plausibility import (
 )
 from robocal.identify.registration import MappingUncertainty, PlaneRegistration, fit_similarity
 from robocal.identify.result import ContactSurface, IdentificationResult
-from robocal.identify.uncertainty import Uncertainty, estimate_uncertainty, mapping_sensitivity
+from robocal.identify.uncertainty import (
+    MAPPING_SOURCE,
+    Uncertainty,
+    estimate_uncertainty,
+    mapping_sensitivity,
+    robust_std,
+)
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain, rpy_matrix
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
 from robocal.observations import (
@@ -96,7 +102,6 @@ Loss = Literal["linear", "huber", "soft_l1"]
 LOSSES: tuple[str, ...] = ("linear", "huber", "soft_l1")
 #: Default robust-loss scale in units of the weighted residual (multiples of sigma).
 DEFAULT_F_SCALE_SIGMAS = 2.0
-_MAD_TO_SIGMA = 1.4826
 Measurements = Observations | DistanceObservations | PlaneContactObservations
 #: Smallest accepted ratio of the second to the first singular value of a surface's centred
 #: contact points (below it the points lie on a line and span no plane).
@@ -647,11 +652,6 @@ def _solve(
     )
 
 
-def _robust_sigma(residual: Array) -> float:
-    """Standard deviation from the median absolute deviation (Gaussian-consistent)."""
-    return _MAD_TO_SIGMA * float(np.median(np.abs(residual - np.median(residual))))
-
-
 def _linearised_scatter(
     jac: Array, residual: Array, names: Sequence[str], tiers: Sequence[int], tolerance: float
 ) -> float:
@@ -662,7 +662,7 @@ def _linearised_scatter(
     if keep:
         sub = jac[:, keep] / _column_norms(jac[:, keep])
         left = residual - sub @ np.linalg.lstsq(sub, residual, rcond=None)[0]
-    return max(_robust_sigma(left), 1e-12)
+    return max(robust_std(left), 1e-12)
 
 
 def _column_norms(j: Array) -> Array:
@@ -818,7 +818,7 @@ def identify(
                          step_tol=0.01 * predicted_std(j0, free, noise), **kwargs)  # type: ignore[index, arg-type]  # fmt: skip
             values, nfev_total, njev_total = fit.values, fit.nfev, fit.njev
             r = model.evaluate(values, jac=False)[0]
-            scale = max(DEFAULT_F_SCALE_SIGMAS * _robust_sigma(r), 1e-9)
+            scale = max(DEFAULT_F_SCALE_SIGMAS * robust_std(r), 1e-9)
     jac_now = j0
     termination = "converged"
     for attempt in range(4):
@@ -837,7 +837,7 @@ def identify(
                         what="at the solution, with the misfit")  # fmt: skip
         new = list(again.fixed)
         sub = free[list(again.keep)]
-        if not new and unc.std_mapping is not None:  # the plane calibrations' share too
+        if not new and unc.std_systematic is not None:  # the plane calibrations' share too
             pick = [int(np.flatnonzero(free == k)[0]) for k in sub]
             weak = weakest_parameter(
                 unc.covariance[np.ix_(pick, pick)], [names[k] for k in sub],
@@ -857,11 +857,13 @@ def identify(
             values[names.index(f.name)] = nominal[names.index(f.name)]
         free = sub
 
-    residual, jw = model.evaluate(values, jac=True)
-    jw = jw[:, free]  # type: ignore[index]
+    residual, jac_all = model.evaluate(values, jac=True)
+    jw = jac_all[:, free]  # type: ignore[index]
     weights = data.row_weights
-    unc = _uncertainty(model, values, free, None, residual, row, sequence, has_sigma, robust,
-                       mapping, jw)  # fmt: skip
+    held = [(k, float(bounds[k])) for k in (names.index(f.name) for f in fixed if f.confounded_with)
+            if np.isfinite(bounds[k])]  # fmt: skip
+    unc = _uncertainty(model, values, free, jac_all, residual, row, sequence, has_sigma,  # type: ignore[arg-type]
+                       robust, mapping, held)  # fmt: skip
     exc_w = excitation_measures(jw)
     raw_cond = exc_w.condition_number  # unweighted = weighted when every sigma is equal
     if np.ptp(weights) > 0:
@@ -907,6 +909,7 @@ def identify(
         nfev=nfev_total,
         njev=njev_total,
         std_sigma=unc.std_sigma,
+        std_held=unc.std_held,
         uncertainty=unc.to_dict(),
         termination=termination,
     )
@@ -916,26 +919,29 @@ def _uncertainty(
     model: _Model,
     values: Array,
     free: NDArray[np.intp],
-    jac: Array | None,
+    jac: Array,
     residual: Array,
     row: NDArray[np.intp],
     sequence: NDArray[np.intp],
     has_sigma: bool,
     robust: bool,
     mapping: Mapping[str, MappingUncertainty] | None,
-    jac_free: Array | None = None,
+    held: Sequence[tuple[int, float]] = (),
 ) -> Uncertainty:
-    """:func:`estimate_uncertainty` at ``values``, with the plane mappings' share."""
-    jw = jac_free if jac_free is not None else jac[:, free]  # type: ignore[index]
-    systematic = None
+    """:func:`estimate_uncertainty` at ``values``, with the plane mappings' share and that of
+    the parameters ``held`` at nominal (column of ``jac``, std in API units)."""
     data = model.data
+    mapped = None
     if mapping and data.n_pos:
         j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
         j_sys = np.zeros((data.n_equations, j_pos.shape[1]))
         j_sys[: j_pos.shape[0]] = j_pos
-        systematic = (j_sys, cov)
-    return estimate_uncertainty(jw, residual, row, sequence, has_sigma=has_sigma,
-                                robust=robust, systematic=systematic)  # fmt: skip
+        mapped = (j_sys, cov)
+    return estimate_uncertainty(
+        jac[:, free], residual, row, sequence, has_sigma=has_sigma, robust=robust,
+        systematic=mapped, sources=(MAPPING_SOURCE,),
+        held=(jac[:, [k for k, _ in held]], np.diag([s**2 for _, s in held])) if held else None,
+    )  # fmt: skip
 
 
 def _equation_rows(

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.parameters import file_unit_factor, parameter_unit
+from robocal.identify.uncertainty import robust_std
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
 from robocal.observations import AXES, DistanceObservations, Observations
@@ -167,7 +168,7 @@ def outlier_rows(residual: Array, row: NDArray[np.intp], *, z: float = OUTLIER_Z
     >>> outlier_rows(r, np.arange(100)).tolist()
     [99]
     """
-    scale = 1.4826 * float(np.median(np.abs(residual - np.median(residual))))
+    scale = robust_std(residual)
     if not scale > 0:
         return np.zeros(0, dtype=np.intp)
     score = np.abs(residual - np.median(residual)) / scale

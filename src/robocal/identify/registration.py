@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
+from robocal.measure.plane import PlaneCalibration
 
 __all__ = [
     "MappingUncertainty",
@@ -224,6 +225,29 @@ class MappingUncertainty:
         _, s, vt = np.linalg.svd(design, full_matrices=False)  # (Bᵀ B)⁻¹ = V S⁻² Vᵀ
         v_over_s = vt.T / s
         return cls(centre, radius, point_error_mm**2 * (v_over_s @ v_over_s.T))
+
+    @classmethod
+    def from_calibration(cls, cal: PlaneCalibration) -> MappingUncertainty | None:
+        """The uncertainty of a video's plane calibration (None without two distinct points).
+
+        The points are the calibration's reference (homography) or check points (stick) and
+        the stick's ends. The error of one point is the larger of its stated pixel noise
+        (``pixel_sigma`` × mm per px) and what the points show: the RMS residual of the
+        homography's reference points per degree of freedom, or of the stick method's check
+        points — which also measures what the stick and axes ignore, such as camera tilt.
+        """
+        pts = np.asarray(cal.points_mm, dtype=np.float64).reshape(-1, 2)
+        res = np.asarray(cal.residuals, dtype=np.float64).reshape(-1, 2)
+        if cal.stick is not None:
+            ends = cal.to_plane(np.array([cal.stick["a"], cal.stick["b"]], dtype=np.float64))
+            pts = np.vstack([pts, ends])
+        if len(np.unique(pts, axis=0)) < 2:
+            return None
+        error = cal.pixel_sigma * float(cal.describe()["scale_mm_per_px"])
+        dof = 2 * len(res) - (8 if cal.method == "homography" else 0)
+        if len(res) and dof > 0:
+            error = max(error, float(np.sqrt(np.sum(res**2) / dof)))
+        return cls.from_points(pts, error)
 
     @property
     def n_params(self) -> int:

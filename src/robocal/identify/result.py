@@ -111,6 +111,10 @@ class IdentificationResult:
     std_sigma : ndarray of shape (n_params,) or None
         Std from the given sigma alone (pixel or sensor noise, no misfit); None without
         sigma. ``std`` is never smaller.
+    std_held : ndarray of shape (n_params,) or None
+        What the requested parameters held at nominal (with partners) would add to each
+        std if they were off by their determinability bound; ``std`` is conditional on
+        them being nominal. None when none is held.
     uncertainty : dict
         How ``std`` was obtained (:meth:`robocal.identify.uncertainty.Uncertainty.to_dict`).
     termination : str
@@ -143,6 +147,7 @@ class IdentificationResult:
     nfev: int | None = None
     njev: int | None = None
     std_sigma: NDArray[np.float64] | None = None
+    std_held: NDArray[np.float64] | None = None
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
     termination: str = "direct"
 
@@ -152,7 +157,7 @@ class IdentificationResult:
         Examples
         --------
         ``'std from sigma'``; ``'std includes the misfit (reduced χ² 14.2 × residuals
-        correlated over 17 rows) and the plane calibrations' uncertainty'``.
+        correlated over 17 rows) and the plane calibrations' error'``.
         """
         u = self.uncertainty
         parts = []
@@ -164,9 +169,32 @@ class IdentificationResult:
             text = "std includes the misfit (" + " × ".join(parts) + ")"
         else:
             text = f"std from {'sigma' if self.std_from == 'misfit' else self.std_from}"
-        if u.get("mapping"):
-            text += " and the plane calibrations' uncertainty"
+        if u.get("systematic"):
+            text += " and " + " and ".join(u["systematic"])
         return text
+
+    def held_note(self) -> str | None:
+        """One sentence on what the parameters held at nominal leave in the others, or None.
+
+        Examples
+        --------
+        ``'d1 and a2 estimate the combinations the data see: were the parameters held at
+        nominal off by their bound, their std would grow by 0.21 mm and 0.05 mm'``.
+        """
+        if self.std_held is None:
+            return None
+        rows = [(r["name"], r["std_held"]) for r in self.file_units() if r["std_held"]]
+        rows = [(n, v) for n, v in rows if v > 1e-12]
+        if not rows:
+            return None
+        n = self.robot.n_joints
+        unit = lambda name: " mm" if file_unit_factor(name, n) == 1.0 else "°"  # noqa: E731
+        names = ", ".join(name for name, _ in rows)
+        growth = ", ".join(f"{v:.2g}{unit(name)}" for name, v in rows)
+        return (
+            f"{names} estimate the combinations the data see: were the parameters held at "
+            f"nominal off by their bound, their std would grow by {growth}"
+        )
 
     @property
     def rms_residual(self) -> float:
@@ -186,14 +214,17 @@ class IdentificationResult:
         """Parameters in file units (mm, degrees) as RESULT.json lists them."""
         n = self.robot.n_joints
         rows = []
-        noise = [None] * len(self.names) if self.std_sigma is None else list(self.std_sigma)
-        for name, nom, val, sd, sn in zip(
-            self.names, self.nominal, self.value, self.std, noise, strict=True
+        none = [None] * len(self.names)
+        noise = none if self.std_sigma is None else list(self.std_sigma)
+        held = none if self.std_held is None else list(self.std_held)
+        for name, nom, val, sd, sn, sh in zip(
+            self.names, self.nominal, self.value, self.std, noise, held, strict=True
         ):
             f = file_unit_factor(name, n)
             rows.append({
                 "name": name, "nominal": nom * f, "value": val * f, "std": sd * f,
                 "std_sigma": None if sn is None else sn * f,
+                "std_held": None if sh is None else sh * f,
             })  # fmt: skip
         return rows
 
@@ -206,7 +237,8 @@ class IdentificationResult:
         ``registration`` (per plane: rot deg, u, v mm, scale), ``distance`` (pivot mm,
         offset mm), ``surfaces`` (per label: unit normal, d mm, reference axis, row count),
         ``loss``, ``method``, ``nfev``, ``njev``, ``termination``, ``uncertainty`` (how
-        ``std`` was obtained), and per parameter ``std_sigma`` (from sigma alone, or null).
+        ``std`` was obtained), and per parameter ``std_sigma`` (from sigma alone, or null)
+        and ``std_held`` (the share of the parameters held at nominal, or null).
         """
         n = self.robot.n_joints
         out: dict[str, Any] = {

@@ -18,12 +18,18 @@ Both factors are reported; so is the std from sigma alone (``std_sigma``). Where
 applies the result is the plain covariance from sigma (``std_from = "sigma"``) or from the
 residual scatter (``"residuals"``), else ``"misfit"``.
 
-A plane calibration maps every frame of its video with the same error, which neither χ²
-nor τ can see: the parameters absorb it. When the mapping's own uncertainty is known
-(:class:`robocal.identify.registration.MappingUncertainty`) it is propagated linearly and
-added (``std_mapping``): ``G J_m Σ_m J_mᵀ Gᵀ`` with the least-squares gain
-``G = (Jᵀ J)⁻¹ Jᵀ`` and ``J_m`` the sensitivity of the measurements to the mapping
-(:func:`mapping_sensitivity`).
+Errors common to many equations are invisible to χ² and τ: the parameters absorb them.
+A plane calibration maps every frame of its video with the same error
+(:class:`robocal.identify.registration.MappingUncertainty`, :func:`mapping_sensitivity`);
+it is propagated linearly and added (``std_systematic``) as ``G J_s Σ_s J_sᵀ Gᵀ`` with the
+least-squares gain ``G = (Jᵀ J)⁻¹ Jᵀ``.
+
+A requested parameter held at nominal because the data cannot separate it from others
+leaves its own error in their estimates: they are then estimates of the combination the
+data see (base parameters), and their ``std`` is conditional on the held ones being
+nominal. The same propagation, with each held parameter known to its determinability bound
+(:class:`~robocal.identify.identifiability.DeterminabilityRule`), is reported beside it
+(``std_held``), not added.
 """
 
 from __future__ import annotations
@@ -38,11 +44,34 @@ from numpy.typing import NDArray
 from robocal.identify.identifiability import normal_covariance
 from robocal.identify.registration import MappingUncertainty
 
-__all__ = ["Uncertainty", "correlation_time", "estimate_uncertainty", "mapping_sensitivity"]
+__all__ = [
+    "MAPPING_SOURCE",
+    "Uncertainty",
+    "correlation_time",
+    "estimate_uncertainty",
+    "mapping_sensitivity",
+    "robust_std",
+    "stack_systematic",
+]
 
 Array = NDArray[np.float64]
 StdFrom = Literal["sigma", "residuals", "misfit"]
 _MAD_TO_SIGMA = 1.4826
+#: What :attr:`Uncertainty.sources` names.
+MAPPING_SOURCE = "the plane calibrations' error"
+
+
+def robust_std(x: Array) -> float:
+    """Standard deviation from the median absolute deviation, ``1.4826 · MAD``
+    (Gaussian-consistent, unmoved by a few outliers).
+
+    Examples
+    --------
+    >>> robust_std(np.array([-1.0, 0.0, 1.0, 1000.0]))
+    1.4826
+    """
+    x = np.asarray(x, dtype=np.float64)
+    return _MAD_TO_SIGMA * float(np.median(np.abs(x - np.median(x))))
 
 
 @dataclass(frozen=True)
@@ -65,8 +94,14 @@ class Uncertainty:
     noise_scale : float
         Std of one weighted residual implied by the noise and misfit part of ``covariance``
         (``noise_scale² · (Jᵀ J)⁻¹``).
-    std_mapping : ndarray of shape (n_params,) or None
-        The part from the plane calibrations' own uncertainty (None when not given).
+    std_systematic : ndarray of shape (n_params,) or None
+        The part from errors common to many equations — plane calibrations, parameters
+        held at nominal (None when there are none).
+    sources : tuple of str
+        What ``std_systematic`` covers, in words.
+    std_held : ndarray of shape (n_params,) or None
+        What the parameters held at nominal would add if each were off by its bound (not
+        in ``covariance``; None when none is held with partners).
     """
 
     covariance: Array
@@ -77,7 +112,9 @@ class Uncertainty:
     chi2_factor: float
     correlation_factor: float
     noise_scale: float
-    std_mapping: Array | None = None
+    std_systematic: Array | None = None
+    sources: tuple[str, ...] = ()
+    std_held: Array | None = None
 
     @property
     def std(self) -> Array:
@@ -88,7 +125,7 @@ class Uncertainty:
         """JSON-ready summary (factors are variance factors; the std scales by their root)."""
         return {
             "std_from": self.std_from,
-            "mapping": self.std_mapping is not None,
+            "systematic": list(self.sources),
             "reduced_chi2": self.reduced_chi2,
             "correlation_time_rows": float(self.correlation_time),
             "chi2_factor": float(self.chi2_factor),
@@ -165,6 +202,8 @@ def estimate_uncertainty(
     has_sigma: bool,
     robust: bool = False,
     systematic: tuple[Array, Array] | None = None,
+    sources: tuple[str, ...] = (),
+    held: tuple[Array, Array] | None = None,
 ) -> Uncertainty:
     """Covariance of a least-squares estimate with misfit and correlation along sequences.
 
@@ -185,8 +224,14 @@ def estimate_uncertainty(
         Take the scatter from the median absolute deviation (robust losses) rather than
         the root mean square.
     systematic : (ndarray of shape (n_equations, n_sys), ndarray of shape (n_sys, n_sys))
-        Weighted sensitivity of the residuals to errors common to many equations (the
-        plane mappings) and those errors' covariance; propagated and added.
+        Weighted sensitivity of the residuals to errors common to many equations (plane
+        mappings; :func:`stack_systematic`) and those errors' covariance;
+        propagated and added.
+    sources : tuple of str
+        What ``systematic`` covers, in words (reported).
+    held : (ndarray of shape (n_equations, n_held), ndarray of shape (n_held, n_held))
+        Weighted Jacobian columns of parameters held at nominal and their assumed
+        covariance: propagated into ``std_held``, not into the covariance.
 
     Returns
     -------
@@ -218,8 +263,7 @@ def estimate_uncertainty(
     corr_factor = tau if tau > 1.0 + 6.0 / np.sqrt(n_rows) else 1.0
     chi2 = float(np.sum(residual**2) / dof) if dof > 0 else None
     if robust and chi2 is not None:
-        med = np.median(residual)
-        chi2 = (_MAD_TO_SIGMA * float(np.median(np.abs(residual - med)))) ** 2
+        chi2 = robust_std(residual) ** 2
     if has_sigma:
         s2 = 1.0
         std_sigma: Array | None = np.sqrt(np.clip(np.diag(unit), 0.0, None))
@@ -231,13 +275,13 @@ def estimate_uncertainty(
     factor = chi2_factor * corr_factor
     plain: StdFrom = "sigma" if has_sigma else "residuals"
     covariance = unit * (s2 * factor)
-    std_mapping = None
+    std_systematic = std_held = None
     if systematic is not None and systematic[0].shape[1]:
-        j_sys, cov_sys = systematic
-        gain = unit @ (jacobian.T @ j_sys)  # (n_params, n_sys): estimate shift per error
-        mapped = gain @ cov_sys @ gain.T
-        covariance = covariance + mapped
-        std_mapping = np.sqrt(np.clip(np.diag(mapped), 0.0, None))
+        shared = _propagate(unit, jacobian, *systematic)
+        covariance = covariance + shared
+        std_systematic = np.sqrt(np.clip(np.diag(shared), 0.0, None))
+    if held is not None and held[0].shape[1]:
+        std_held = np.sqrt(np.clip(np.diag(_propagate(unit, jacobian, *held)), 0.0, None))
     return Uncertainty(
         covariance=covariance,
         std_sigma=std_sigma,
@@ -247,8 +291,36 @@ def estimate_uncertainty(
         chi2_factor=float(chi2_factor),
         correlation_factor=float(corr_factor),
         noise_scale=float(np.sqrt(s2 * factor)),
-        std_mapping=std_mapping,
+        std_systematic=std_systematic,
+        sources=tuple(sources) if std_systematic is not None else (),
+        std_held=std_held,
     )
+
+
+def _propagate(unit: Array, jacobian: Array, j_sys: Array, cov_sys: Array) -> Array:
+    """Covariance of the estimate shift ``G J_s e`` for ``e ~ (0, cov_sys)``."""
+    gain = unit @ (jacobian.T @ j_sys)  # (n_params, n_sys): estimate shift per unit error
+    return gain @ cov_sys @ gain.T
+
+
+def stack_systematic(*blocks: tuple[Array, Array] | None) -> tuple[Array, Array] | None:
+    """Join independent systematic error sources ``(J, Σ)`` (same equations) into one.
+
+    Returns
+    -------
+    (ndarray of shape (n_equations, Σ n_k), block-diagonal ndarray) or None when none is
+    given.
+    """
+    present = [b for b in blocks if b is not None and b[0].shape[1]]
+    if not present:
+        return None
+    size = sum(b[1].shape[0] for b in present)
+    cov = np.zeros((size, size))
+    at = 0
+    for _, c in present:
+        cov[at : at + len(c), at : at + len(c)] = c
+        at += len(c)
+    return np.hstack([j for j, _ in present]), cov
 
 
 def mapping_sensitivity(
@@ -291,12 +363,5 @@ def mapping_sensitivity(
         full[rows, i], full[rows, j] = basis[:, 0], basis[:, 1]
         cols.append((full * weights[:, None, None])[mask])
         blocks.append(unc.covariance)
-    if not cols:
-        return np.zeros((int(mask.sum()), 0)), np.zeros((0, 0))
-    size = sum(len(b) for b in blocks)
-    cov = np.zeros((size, size))
-    at = 0
-    for b in blocks:
-        cov[at : at + len(b), at : at + len(b)] = b
-        at += len(b)
-    return np.hstack(cols), cov
+    joined = stack_systematic(*zip(cols, blocks, strict=True))
+    return joined if joined is not None else (np.zeros((int(mask.sum()), 0)), np.zeros((0, 0)))

@@ -248,6 +248,9 @@ def calibration_sections(
             "systematic is left (plane calibration, camera tilt, the marker leaving the plane, "
             "lens, sync, parameters not modelled). The std includes it; the noise-only std "
             "would be too small.", kind="note"))  # fmt: skip
+    held = res.held_note()
+    if held:
+        head.add(Text(held[0].upper() + held[1:] + " (std_held in result.json).", kind="note"))
     fixed = getattr(res, "fixed", ())
     if fixed:
         rows = [[f.name, f.reason] for f in fixed]

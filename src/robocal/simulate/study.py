@@ -91,7 +91,8 @@ def _run_trial(spec: _Spec, index: int) -> _Trial:
     nominal_metrics = metrics(spec.nominal, val_obs)
     nan = np.full(len(spec.names), np.nan)
     try:
-        result = identify_lengths(spec.nominal, obs, spec.names)
+        # every requested length or the trial fails: a study compares the same parameters
+        result = identify_lengths(spec.nominal, obs, spec.names, strict=True)
     except IdentifiabilityError as exc:
         v = [nominal_metrics["rms"], np.nan, nominal_metrics["max_3d"], np.nan]
         return _Trial(index, d, nan, nan.copy(), np.array(v, dtype=float), str(exc))
