@@ -22,6 +22,7 @@ import yaml
 
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
+from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
@@ -115,6 +116,7 @@ def identify_observations(
     loss: str,
     strict: bool,
     mapping: Mapping[str, MappingUncertainty] | None = None,
+    rule: DeterminabilityRule | None = None,
 ) -> IdentificationResult:
     """The solver rule of ``robocal identify`` (:func:`~robocal.identify.auto.identify_auto`).
 
@@ -132,13 +134,15 @@ def identify_observations(
         Refuse parameters the data do not determine instead of fixing them at nominal.
     mapping : mapping of str to MappingUncertainty, optional
         :func:`mapping_uncertainties` of the filmed planes, propagated into the std.
+    rule : DeterminabilityRule, optional
+        The project's ``max_std`` and ``max_change``.
 
     Returns
     -------
     IdentificationResult
         The identified parameters, their uncertainties and the fit residuals.
     """
-    return identify_auto(chain, obs, params, loss=loss, strict=strict, mapping=mapping)
+    return identify_auto(chain, obs, params, loss=loss, strict=strict, mapping=mapping, rule=rule)
 
 
 def _camera_file(calib_path: Path) -> list[Path]:
@@ -286,16 +290,24 @@ def run_project(
     robot_yaml = out / "robot-calibrated.yaml"
     fp_identify = cache.fingerprint(
         [],
-        {"params": d.parameters, "loss": d.loss, "strict": d.strict, "robot": lp.robot_source},
+        {
+            "params": d.parameters,
+            "loss": d.loss,
+            "strict": d.strict,
+            "robot": lp.robot_source,
+            "max_std": list(d.max_std),
+            "max_change": list(d.max_change),
+        },
         depends=[f"{p.name}/sync" for p in planes],
     )
     holder: dict[str, IdentificationResult] = {}
 
     mapping = mapping_uncertainties(planes)
+    rule = DeterminabilityRule(*d.max_std, *d.max_change)
 
     def do_identify() -> None:
         result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict, mapping)  # fmt: skip
+                                       d.loss, d.strict, mapping, rule)  # fmt: skip
         holder["result"] = result
         write_json(result_json, result.to_dict())
         write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_yaml)
@@ -304,7 +316,7 @@ def run_project(
     result = holder.get("result")
     if result is None:  # cached: recompute (cheap) so the report has the full result object
         result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict, mapping)  # fmt: skip
+                                       d.loss, d.strict, mapping, rule)  # fmt: skip
 
     val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
     val_parts += [

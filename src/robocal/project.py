@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator
 
 from robocal.errors import InputError
 from robocal.io import JointTable, load_robot, read_joints_csv, read_text
@@ -96,6 +96,8 @@ class ProjectFile(BaseModel):
     parameters: str = "lengths"
     loss: Literal["linear", "huber", "soft_l1"] = "linear"
     strict: bool = False
+    max_std: tuple[PositiveFloat, PositiveFloat] = (0.5, 0.05)
+    max_change: tuple[PositiveFloat, PositiveFloat] = (50.0, 10.0)
     planes: list[PlaneEntry] = Field(min_length=1)
     validation: list[ValidationEntry] = Field(default_factory=list)
     title: str = "robocal calibration"
@@ -235,6 +237,8 @@ robot: irb120              # a built-in robot (robocal robots) or a robot YAML f
 parameters: lengths        # lengths (the paper's eq. 7) | all | a list: d1,a2,a3,d4,d6,theta2,...
 loss: linear               # linear | huber | soft_l1 (robust against tracking outliers)
 strict: false              # true: refuse unidentifiable parameters instead of fixing them
+max_std: [0.5, 0.05]       # mm, deg: a parameter the data determine less well is held at nominal
+max_change: [50, 10]       # mm, deg: an estimate further from nominal is an error
 
 planes:                    # one entry per filmed plane
   - name: xz               # a label for this video (file names in the output folder use it)

@@ -71,9 +71,10 @@ def test_manual_clicks_are_worse_than_the_autotracker(quick_demo) -> None:
     assert np.mean([p["std_sigma"] for p in manual["parameters"]]) > 10 * np.mean(
         [p["std_sigma"] for p in auto["parameters"]]
     )
-    # clicks scattered by ~1 px cannot fix every length to 0.5 mm: those are held at nominal
-    assert {f["name"] for f in manual["fixed"]} <= {"d1", "a2", "a3", "d4", "d6"}
-    assert all(p["std"] <= 0.5 for p in manual["parameters"])
+    # the paper's-method scenarios report lengths determined to 2 mm (their project's
+    # max_std): the honest std of clicks and a tilted camera is tenths of a mm
+    assert all(p["std"] <= 2.0 for p in manual["parameters"])
+    assert max(p["std"] for p in manual["parameters"]) > 0.3
 
 
 def test_every_length_within_3_reported_std(quick_demo) -> None:
@@ -83,7 +84,7 @@ def test_every_length_within_3_reported_std(quick_demo) -> None:
     for sc in data["scenarios"]:
         for p in sc["parameters"]:
             z = abs(p["value"] - p["true"]) / p["std"]
-            assert z < 3.5, (sc["name"], p["name"], round(z, 2))
+            assert z < 3.0, (sc["name"], p["name"], round(z, 2))
 
 
 def test_a_calibration_that_validates_worse_is_flagged(quick_demo) -> None:

@@ -159,15 +159,17 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
     by = {sc.spec.name: sc for sc in result.scenarios}
     if "clearances-automatic" in by and "clearances-homography" in by:
         a, b = by["clearances-automatic"], by["clearances-homography"]
-        pa, pb = a.parameters(), b.parameters()
-        names = [p["name"] for p in pa]
+        pa = {p["name"]: p for p in a.parameters()}
+        pb = {p["name"]: p for p in b.parameters()}
+        names = [n for n in pa if n in pb]  # both identified (none held at nominal)
+        err = lambda ps, key="value": [ps[n][key] - ps[n]["true"] for n in names]  # noqa: E731
         fig = Section("where the error comes from")
         fig.add(Figure(plot_parameter_errors(
             names,
-            {"stick + axes, XZ (paper's method)": [p["value"] - p["true"] for p in pa],
-             "homography, XZ + YZ (robocal)": [p["value"] - p["true"] for p in pb],
-             "paper, Table 4": [p["paper"] - p["true"] for p in pa]},
-            [p["std"] for p in pa], "identified − true, robot with 0.5 mm clearances"),
+            {"stick + axes, XZ (paper's method)": err(pa),
+             "homography, XZ + YZ (robocal)": err(pb),
+             "paper, Table 4": err(pa, "paper")},
+            [pa[n]["std"] for n in names], "identified − true, robot with 0.5 mm clearances"),
             "Length errors against the true robot: the stick-and-axes calibration keeps the "
             "camera tilt's perspective error; the homography removes it.",
             "clearance-errors.png"))  # fmt: skip

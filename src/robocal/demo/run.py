@@ -189,6 +189,9 @@ def _project(spec: ScenarioSpec, videos: dict[str, PlaneVideo], validation: Path
     data = {
         "title": spec.title, "robot": "irb120", "parameters": spec.parameters,
         "loss": "linear", "planes": planes,
+        # the paper's method (stick + axes on a tilted camera) determines lengths only to
+        # tenths of a mm; a 2 mm bound still reports all five, comparable with its tables
+        **({"max_std": [2.0, 0.2]} if spec.method == "stick" else {}),
         "validation": [{"observations": os.path.relpath(validation, folder)}],
     }  # fmt: skip
     path = folder / f"{spec.name}.yaml"

@@ -208,8 +208,18 @@ class MappingUncertainty:
     covariance: NDArray[np.float64]
 
     @classmethod
-    def from_points(cls, points_mm: ArrayLike, point_error_mm: float) -> MappingUncertainty:
-        """From the calibration points' plane coordinates (m, 2) and their error (mm)."""
+    def from_points(
+        cls, points_mm: ArrayLike, point_error_mm: float, *, fitted: bool = True
+    ) -> MappingUncertainty:
+        """From the calibration points' plane coordinates (m, 2) and their error (mm).
+
+        ``fitted``: the map was fitted to these points and ``point_error_mm`` is each point's
+        own error (a homography's reference points) — its error at the points is then
+        smaller than theirs. Otherwise the points only checked a map fixed by something else
+        (the stick method's check points) and ``point_error_mm`` is the RMS of the map's
+        error at them: the covariance is scaled so that the modelled error field has that
+        RMS there.
+        """
         pts = np.asarray(points_mm, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 2 or len(np.unique(pts, axis=0)) < 2:
             raise InputError(
@@ -224,7 +234,10 @@ class MappingUncertainty:
         design = full[:, :k]
         _, s, vt = np.linalg.svd(design, full_matrices=False)  # (Bᵀ B)⁻¹ = V S⁻² Vᵀ
         v_over_s = vt.T / s
-        return cls(centre, radius, point_error_mm**2 * (v_over_s @ v_over_s.T))
+        # a fitted map's error has mean square k / (2m) of the points' at them; a checked
+        # map's error is what the check points show
+        scale = 1.0 if fitted else design.shape[0] / k
+        return cls(centre, radius, point_error_mm**2 * scale * (v_over_s @ v_over_s.T))
 
     @classmethod
     def from_calibration(cls, cal: PlaneCalibration) -> MappingUncertainty | None:
@@ -244,9 +257,12 @@ class MappingUncertainty:
         if len(np.unique(pts, axis=0)) < 2:
             return None
         error = cal.pixel_sigma * float(cal.describe()["scale_mm_per_px"])
-        dof = 2 * len(res) - (8 if cal.method == "homography" else 0)
+        fitted = cal.method == "homography"
+        dof = 2 * len(res) - (8 if fitted else 0)
         if len(res) and dof > 0:
-            error = max(error, float(np.sqrt(np.sum(res**2) / dof)))
+            shown = float(np.sqrt(np.sum(res**2) / dof))
+            if shown > error:
+                return cls.from_points(pts, shown, fitted=fitted)
         return cls.from_points(pts, error)
 
     @property
