@@ -8,12 +8,14 @@ import importlib
 import pytest
 
 MODULES = [
+    "robocal.identify.design",
     "robocal.identify.identifiability",
     "robocal.identify.linear",
     "robocal.identify.parameters",
     "robocal.identify.plausibility",
     "robocal.identify.registration",
     "robocal.identify.uncertainty",
+    "robocal.plan.placement",
     "robocal.simulate.realistic",
     "robocal.validate",
 ]

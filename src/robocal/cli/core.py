@@ -17,6 +17,7 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, err, out
 from robocal.demo import run_demo
 from robocal.errors import InputError
+from robocal.identify.design import undetermined_parameters
 from robocal.io import (
     atomic_write_text,
     format_number,
@@ -165,10 +166,28 @@ def plan(
     rapid: Annotated[
         Path | None, typer.Option("--rapid", help="Also write an ABB RAPID module (.mod).")
     ] = None,
+    tool_direction: Annotated[
+        str | None,
+        typer.Option(
+            "--tool-direction",
+            help="DX,DY,DZ: the tool axis to keep (base frame); default for a plane at an "
+            "offset: horizontal in the plane if it fits, else tilted, else along the normal.",
+        ),
+    ] = None,
 ) -> None:
-    """Plan a constant-orientation tool path in a plane, with its excitation figures."""
+    """Plan a constant-orientation tool path in a plane, with its excitation figures and the
+    parameters this plane alone cannot determine."""
     chain = load_robot(robot)
-    spec = default_spec(chain, plane, at)
+    direction = None
+    if tool_direction is not None:
+        try:
+            direction = [float(x) for x in tool_direction.split(",")]
+        except ValueError:
+            direction = []
+        if len(direction) != 3:
+            raise InputError(f"expected DX,DY,DZ (three numbers), got {tool_direction!r}",
+                             source="--tool-direction")  # fmt: skip
+    spec = default_spec(chain, plane, at, tool_direction=direction)
     size_wh = _pair(size, "--size") or (spec.width, spec.height)
     poly = None
     if points is not None:
@@ -212,6 +231,10 @@ def plan(
     for key in ("o1", "o2", "o3", "o4", "o5"):
         table.add_row(f"{key.upper()} (unit-norm columns)", f"{getattr(exc, key):.4g}")
     out.print(table)
+    blind = undetermined_parameters(chain, traj.poses, measured)
+    if blind:
+        out.print("this plan alone cannot determine (lengths and offsets, 0.05 mm noise): "
+                  + "; ".join(f.reason for f in blind))  # fmt: skip
     out.print(f"wrote {out_path}" + (f" and {rapid}" if rapid else ""))
 
 

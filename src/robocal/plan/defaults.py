@@ -11,12 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
 from robocal.plan.paths import Plane, named_plane, vertical_plane
+from robocal.plan.placement import place_path
 from robocal.plan.trajectory import JointTrajectory, plan_planar
 
 __all__ = ["PlanSpec", "default_spec", "plan_from_spec"]
@@ -50,7 +51,17 @@ def _is_irb120_like(chain: SerialChain) -> bool:
     return chain.n_joints == 6 and chain.name.startswith("abb-irb120")
 
 
-def default_spec(chain: SerialChain, plane: str, at: float = 0.0) -> PlanSpec:
+#: Path sizes tried, largest first, when a plane at an offset must be placed (mm).
+_PLACED_SIZES = (300.0, 240.0, 200.0, 150.0, 100.0)
+
+
+def default_spec(
+    chain: SerialChain,
+    plane: str,
+    at: float = 0.0,
+    *,
+    tool_direction: ArrayLike | None = None,
+) -> PlanSpec:
     """The default plan for ``plane`` in {"xz", "yz", "validation"}.
 
     For the IRB 120 the paths lie in the reachable band in front of the robot (centre 560 mm
@@ -67,6 +78,12 @@ def default_spec(chain: SerialChain, plane: str, at: float = 0.0) -> PlanSpec:
         path in the vertical plane at azimuth 45° (joint 1 at +45°).
     at : float
         Offset of the XZ or YZ plane along its normal — mm (ignored for ``validation``).
+        For the IRB 120 an offset other than 0, or a ``tool_direction``, places the path
+        with :func:`robocal.plan.placement.place_path`: a reachable centre, a tool direction
+        15° or more from the wrist singularity, the largest of 300, 240, 200, 150, 100 mm
+        squares that fits.
+    tool_direction : array_like of shape (3,), optional
+        The tool axis to keep (base frame).
 
     Returns
     -------
@@ -93,13 +110,28 @@ def default_spec(chain: SerialChain, plane: str, at: float = 0.0) -> PlanSpec:
     if _is_irb120_like(chain):
         if plane == "validation":
             return PlanSpec(geometry, q0, (520.0, 420.0), 260.0, 220.0, "lissajous")
-        return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
+        if at == 0.0 and tool_direction is None:
+            return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
+        return _placed(chain, geometry, tool_direction)
     p = tcp_position(chain, q0)[0]
     reach = float(np.sum(np.abs(chain.a)) + np.sum(np.abs(chain.d)) + np.linalg.norm(chain.tool))
     center = (float(np.dot(p - geometry.origin, geometry.u)),
               float(np.dot(p - geometry.origin, geometry.v)))  # fmt: skip
     shape = "lissajous" if plane == "validation" else "raster"
     return PlanSpec(geometry, q0, center, reach / 4, reach / 4, shape)
+
+
+def _placed(chain: SerialChain, geometry: Plane, tool_direction: ArrayLike | None) -> PlanSpec:
+    """The largest default square that :func:`place_path` fits into ``geometry``."""
+    error = None
+    for size in _PLACED_SIZES:
+        try:
+            p = place_path(chain, geometry, size, size, tool_direction=tool_direction)
+        except InputError as exc:
+            error = exc
+            continue
+        return PlanSpec(geometry, p.q_start, p.center, size, size, "raster")
+    raise error  # type: ignore[misc]
 
 
 def plan_from_spec(
