@@ -14,6 +14,7 @@ MODULES = [
     "robocal.identify.parameters",
     "robocal.identify.plausibility",
     "robocal.identify.registration",
+    "robocal.identify.solver",
     "robocal.identify.uncertainty",
     "robocal.plan.placement",
     "robocal.simulate.realistic",

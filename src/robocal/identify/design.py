@@ -58,6 +58,7 @@ def undetermined_parameters(
 
     Examples
     --------
+    >>> import numpy as np
     >>> import robocal
     >>> from robocal.simulate.poses import irb120_plane_joints
     >>> robot = robocal.builtin_robot("irb120")

@@ -37,9 +37,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import qr
-from scipy.optimize import least_squares
 
-from robocal.errors import ConvergenceError, DataWarning, IdentifiabilityError, InputError
+from robocal.errors import DataWarning, IdentifiabilityError, InputError
 from robocal.identify.identifiability import (
     DEFAULT_RANK_TOLERANCE,
     DeterminabilityRule,
@@ -68,6 +67,7 @@ from robocal.identify.plausibility import (
 )
 from robocal.identify.registration import MappingUncertainty, PlaneRegistration, fit_similarity
 from robocal.identify.result import ContactSurface, IdentificationResult
+from robocal.identify.solver import solve
 from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
     Uncertainty,
@@ -590,66 +590,20 @@ def _solve(
     x_scale: Array,
     step_tol: Array,
 ) -> _Fit:
-    """``least_squares`` on the free parameters, stopped by criteria tied to the data.
-
-    With ``trf`` the fit stops when a whole step moves every parameter by less than
-    ``step_tol`` (a hundredth of its predicted std) or the cost changes by less than
-    1e-10 relative: past that point the data cannot tell the iterates apart. A fit that
-    runs out of evaluations with a cost that changed by less than 1e-6 over its last three
-    iterations has reached a stable cost and is accepted as such.
-    """
-    history: list[tuple[Array, float]] = []
+    """:func:`~robocal.identify.solver.solve` on the free parameters of ``model``."""
 
     def full(x: Array) -> Array:
         v = values.copy()
         v[free] = x
         return v
 
-    def fun(x: Array) -> Array:
-        return model.evaluate(full(x), jac=False)[0]
-
-    def jac(x: Array) -> Array:
-        return model.evaluate(full(x), jac=True)[1][:, free]  # type: ignore[index]
-
-    def small_step(intermediate_result: object) -> None:
-        x = np.array(intermediate_result.x)  # type: ignore[attr-defined]
-        cost = float(intermediate_result.cost)  # type: ignore[attr-defined]
-        if history and np.all(np.abs(x - history[-1][0]) <= step_tol):
-            history.append((x, cost))
-            raise StopIteration
-        history.append((x, cost))
-
-    res = least_squares(
-        fun,
-        values[free],
-        jac=jac,
-        method=method,
-        loss=loss,
-        f_scale=f_scale,
-        x_scale=x_scale,
-        max_nfev=max_nfev,
-        ftol=1e-10,
-        xtol=1e-10,
-        gtol=1e-10,
-        callback=small_step if method == "trf" else None,
-    )
-    njev = int(res.njev or 0)
-    if not np.all(np.isfinite(res.x)):
-        raise ConvergenceError(
-            f"the fit diverged after {res.nfev} residual evaluations: {res.message}. Check the "
-            "observations for outliers (try --loss huber) and the robot model (--robot)"
-        )
-    if res.status == -2 or (res.success and res.status > 0):
-        return _Fit(full(res.x), int(res.nfev), njev, "converged")
-    costs = [c for _, c in history[-4:]]
-    if len(costs) >= 4 and (max(costs) - min(costs)) <= 1e-6 * max(costs[-1], 1e-300):
-        return _Fit(full(res.x), int(res.nfev), njev, "stable cost")
-    raise ConvergenceError(
-        f"the fit did not converge after {res.nfev} residual evaluations"
-        + (f" (max_nfev={max_nfev})" if max_nfev is not None else "")
-        + f": {res.message}. Check the observations for outliers (try --loss huber), "
-        "fix ill-determined parameters, or allow more evaluations"
-    )
+    fit = solve(
+        lambda x: model.evaluate(full(x), jac=False)[0],
+        lambda x: model.evaluate(full(x), jac=True)[1][:, free],  # type: ignore[index]
+        values[free], step_tol=step_tol, x_scale=x_scale, method=method, loss=loss,
+        f_scale=f_scale, max_nfev=max_nfev,
+    )  # fmt: skip
+    return _Fit(full(fit.x), fit.nfev, fit.njev, fit.termination)
 
 
 def _linearised_scatter(
