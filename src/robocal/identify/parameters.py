@@ -20,6 +20,11 @@ of the measurement:
 ``pivot_x``, ``pivot_y``, ``pivot_z``, ``distance_offset``
     pivot (mm, world frame) and zero offset (mm) of distance measurements; always
     estimated when distances are given.
+``camera_{view}_rx``, ``_ry``, ``_rz``, ``_tx``, ``_ty``, ``_tz``, ``camera_{view}_f``
+    pose of the camera ``view`` in image-space identification
+    (:mod:`robocal.identify.projective`): the rotation vector (radians) and translation (mm)
+    of ``X_c = R X + t`` from the base frame to the camera, and its focal length (px);
+    always estimated with pixel data (the focal length when asked for).
 ``surface_{label}_a``, ``surface_{label}_b``, ``surface_{label}_d``
     plane of the contact surface ``label`` (see
     :class:`robocal.observations.PlaneContactObservations`): the tool point satisfies
@@ -69,6 +74,7 @@ from robocal.model.chain import (
 )
 
 __all__ = [
+    "CAMERA_FIELDS",
     "DISTANCE_NAMES",
     "GROUPS",
     "REGISTRATION_FIELDS",
@@ -79,6 +85,7 @@ __all__ = [
     "is_measurement_name",
     "parameter_tier",
     "parameter_unit",
+    "parse_camera_name",
     "parse_registration_name",
     "parse_surface_name",
     "resolve_parameters",
@@ -92,8 +99,11 @@ _PLANE_RE = re.compile(r"^plane_([a-z0-9]+)_(rot|u|v|scale)$")
 #: Fields of one contact surface, in the order of ``surface_{label}_{field}``.
 SURFACE_FIELDS: tuple[str, ...] = ("a", "b", "d")
 _SURFACE_RE = re.compile(r"^surface_([a-z0-9]+)_(a|b|d)$")
+#: Fields of one camera, in the order of ``camera_{view}_{field}``.
+CAMERA_FIELDS: tuple[str, ...] = ("rx", "ry", "rz", "tx", "ty", "tz", "f")
+_CAMERA_RE = re.compile(r"^camera_([a-z0-9]+)_(rx|ry|rz|tx|ty|tz|f)$")
 
-Unit = Literal["mm", "rad", "1"]
+Unit = Literal["mm", "rad", "1", "px"]
 
 
 def parse_registration_name(name: str) -> tuple[str, str] | None:
@@ -108,6 +118,12 @@ def parse_surface_name(name: str) -> tuple[str, str] | None:
     return None if match is None else (match.group(1), match.group(2))
 
 
+def parse_camera_name(name: str) -> tuple[str, str] | None:
+    """``"camera_xz_tx"`` → ``("xz", "tx")``; ``None`` if not a camera name."""
+    match = _CAMERA_RE.match(name)
+    return None if match is None else (match.group(1), match.group(2))
+
+
 def is_measurement_name(name: str) -> bool:
     """Whether ``name`` is a nuisance parameter of a measurement (registration, pivot and
     offset, contact surface) rather than of the robot."""
@@ -115,6 +131,7 @@ def is_measurement_name(name: str) -> bool:
         name in DISTANCE_NAMES
         or parse_registration_name(name) is not None
         or parse_surface_name(name) is not None
+        or parse_camera_name(name) is not None
     )
 
 
@@ -134,6 +151,9 @@ def parameter_unit(name: str, n_joints: int) -> Unit:
     surf = parse_surface_name(name)
     if surf is not None:
         return "mm" if surf[1] == "d" else "rad"
+    cam = parse_camera_name(name)
+    if cam is not None:
+        return {"f": "px", "tx": "mm", "ty": "mm", "tz": "mm"}.get(cam[1], "rad")  # type: ignore[return-value]
     return "mm" if parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS else "rad"
 
 

@@ -120,6 +120,9 @@ class IdentificationResult:
     termination : str
         Why the nonlinear solver stopped (``"converged"``, ``"stable cost"``); ``"direct"``
         for eq. (7).
+    cameras : dict of str to CameraEstimate
+        Image-space identification: every view's estimated camera
+        (:mod:`robocal.identify.projective`).
     """
 
     names: tuple[str, ...]
@@ -150,6 +153,7 @@ class IdentificationResult:
     std_held: NDArray[np.float64] | None = None
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
     termination: str = "direct"
+    cameras: Mapping[str, Any] = field(default_factory=dict)
 
     def std_note(self) -> str:
         """How ``std`` was obtained, in one phrase (CLI and reports).
@@ -285,6 +289,14 @@ class IdentificationResult:
             }
         if self.surfaces:
             out["surfaces"] = {k: sf.to_dict() for k, sf in self.surfaces.items()}
+        if self.cameras:
+            out["cameras"] = {
+                k: {"rotation": np.asarray(c.rotation).tolist(),
+                    "translation_mm": np.asarray(c.translation).tolist(),
+                    "camera_matrix": np.asarray(c.camera_matrix).tolist(),
+                    "reprojection_rms_px": c.reprojection_rms_px}
+                for k, c in self.cameras.items()
+            }  # fmt: skip
         return out
 
 
