@@ -11,7 +11,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
+from robocal.files import atomic_write_text, read_text
 from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name, rpy_matrix
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.observations import (
@@ -38,7 +38,6 @@ from robocal.observations import (
 __all__ = [
     "JointTable",
     "Table",
-    "atomic_write_text",
     "format_number",
     "load_robot",
     "parse_parameter_deltas",
@@ -50,7 +49,6 @@ __all__ = [
     "read_robot_yaml",
     "read_surface_csv",
     "read_table",
-    "read_text",
     "robot_from_dict",
     "robot_to_dict",
     "robot_to_yaml",
@@ -60,37 +58,6 @@ __all__ = [
     "write_observations_csv",
     "write_robot_yaml",
 ]
-
-
-# --------------------------------------------------------------------------- atomic writes
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and a rename.
-
-    Returns
-    -------
-    Path
-        The written path.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"output folder does not exist: {folder}", source=str(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def format_number(value: float) -> str:
@@ -153,21 +120,6 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON: {exc.msg}", source=str(path), line=exc.lineno) from None
-
-
-def read_text(path: str | os.PathLike[str]) -> str:
-    """A UTF-8 text file's content, with an :class:`InputError` naming the file otherwise."""
-    p = Path(path)
-    try:
-        return p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", source=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("expected a file, got a folder", source=str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError("expected a UTF-8 text file", source=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
 
 
 # --------------------------------------------------------------------------- CSV tables

@@ -30,6 +30,8 @@ from robocal.errors import InputError
 __all__ = [
     "AXES",
     "DEFAULT_SURFACE_LABEL",
+    "PLANES",
+    "PLANE_AXES",
     "PLANE_LABEL_PATTERN",
     "DistanceObservations",
     "Observations",
@@ -41,6 +43,14 @@ __all__ = [
 ]
 
 AXES: tuple[str, str, str] = ("x", "y", "z")
+#: Which coordinates (indices into :data:`AXES`: 0 = x, 1 = y, 2 = z) each measurement gives:
+#: a video of the ``"xz"`` or ``"yz"`` plane two of them, ``"3d"`` all three.
+PLANES: dict[str, tuple[int, ...]] = {"xz": (0, 2), "yz": (1, 2), "3d": (0, 1, 2)}
+#: The planes a video measures and their robot coordinate names (first, second), e.g.
+#: ``PLANE_AXES["xz"] == ("x", "z")``: the two-coordinate entries of :data:`PLANES`.
+PLANE_AXES: dict[str, tuple[str, str]] = {
+    name: (AXES[idx[0]], AXES[idx[1]]) for name, idx in PLANES.items() if len(idx) == 2
+}
 #: Allowed plane labels: lower-case letters and digits (they become parameter names,
 #: ``plane_{label}_rot``).
 PLANE_LABEL_PATTERN = re.compile(r"^[a-z0-9]+$")

@@ -19,7 +19,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from robocal.errors import InputError
-from robocal.io import JointTable, load_robot, read_joints_csv, read_text
+from robocal.files import read_text
+from robocal.io import JointTable, load_robot, read_joints_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.video import probe_video
 from robocal.model.chain import SerialChain

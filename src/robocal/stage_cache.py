@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from robocal import __version__
-from robocal.io import atomic_write_text
+from robocal.files import atomic_write_text
 
 __all__ = ["StageCache", "StageCacheWarning", "StageRecord", "file_digest"]
 

@@ -32,6 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
+from robocal.identify.auto import identify_auto
+from robocal.identify.nonlinear import identify
 from robocal.identify.registration import PlaneRegistration, apply_registration
 from robocal.identify.result import ContactSurface
 from robocal.model.chain import SerialChain
@@ -219,8 +221,6 @@ def fit_pivot(robot: SerialChain, obs: DistanceObservations) -> tuple[NDArray[np
     offset : float
         Constant added to every predicted distance — mm.
     """
-    from robocal.identify.nonlinear import identify
-
     result = identify(robot, obs, "pivot_x,pivot_y,pivot_z,distance_offset")
     if result.pivot is None or result.distance_offset is None:  # pragma: no cover - by design
         raise RuntimeError("internal: the pivot fit returned no pivot")
@@ -552,8 +552,6 @@ def cross_validate(
         "calibrated": METRICS, "fixed": [names]}], "summary": {"nominal": {"rms": {mean,
         std, max}}, "calibrated": {...}}}``.
     """
-    from robocal.identify.auto import identify_auto
-
     n = observations.n_rows
     if not (isinstance(k, int) and 2 <= k <= n):
         raise InputError(f"--kfold: expected 2 ≤ K ≤ {n} (the number of rows), got {k}")

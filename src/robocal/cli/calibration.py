@@ -11,7 +11,7 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, out
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
-from robocal.identify.nonlinear import LOSSES, identify, split_measurements
+from robocal.identify.nonlinear import LOSSES, identify, planar_groups, split_measurements
 from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import registrations_from_dict
 from robocal.identify.result import IdentificationResult
@@ -192,8 +192,6 @@ def identify_command(
 
 
 def _planar(pos: Observations | None) -> tuple[str, ...]:
-    from robocal.identify.nonlinear import planar_groups
-
     return tuple(planar_groups(pos))
 
 

@@ -17,8 +17,8 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, err, out
 from robocal.demo import run_demo
 from robocal.errors import InputError
+from robocal.files import atomic_write_text
 from robocal.io import (
-    atomic_write_text,
     format_number,
     load_robot,
     parse_parameter_deltas,

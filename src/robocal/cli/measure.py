@@ -18,6 +18,7 @@ from robocal.errors import InputError
 from robocal.measure.camera import MIN_VIEWS, CameraModel, calibrate_camera
 from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
 from robocal.measure.tracks import read_track_csv
+from robocal.measure.video import iter_frames
 
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
                             ".ppm"})  # fmt: skip
@@ -103,8 +104,6 @@ def _views(paths: list[Path], every: int) -> Iterator[np.ndarray]:
                 raise InputError("cannot read this image file", source=str(path))
             yield img
             continue
-        from robocal.measure.video import iter_frames  # video decoding only when needed
-
         for frame in iter_frames(path):
             if frame.index % every == 0:
                 yield frame.gray

@@ -11,6 +11,7 @@ import typer
 
 from robocal.cli.app import app, err, out
 from robocal.errors import InputError
+from robocal.pick.server import PickServer
 
 
 @app.command("pick")
@@ -48,8 +49,6 @@ def pick(
     clicked points marked ``manual``) are written atomically; existing files are loaded.
     Ctrl-C or closing the page stops the server.
     """
-    from robocal.pick.server import PickServer
-
     if not 0 <= port <= 65535:
         raise InputError(f"expected a port in 0..65535, got {port}", source="--port")
     for option, path in (("--calib", calib), ("--track", track)):

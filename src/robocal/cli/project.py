@@ -11,7 +11,8 @@ from rich.table import Table
 
 from robocal.cli.app import app, err, out
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, write_json
+from robocal.files import atomic_write_text
+from robocal.io import write_json
 from robocal.pipeline import run_project
 from robocal.project import PROJECT_TEMPLATE, load_project
 from robocal.report.calibration import calibration_report

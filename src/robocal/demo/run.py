@@ -41,8 +41,10 @@ from robocal.demo.inputs import (
     write_validation,
 )
 from robocal.demo.paper import PAPER_TABLES
+from robocal.demo.report import demo_report
+from robocal.files import atomic_write_text
 from robocal.identify.parameters import file_unit_factor
-from robocal.io import atomic_write_text, write_json
+from robocal.io import write_json
 from robocal.model.chain import SerialChain
 from robocal.model.robots import irb120
 from robocal.pipeline import CalibrationRun, run_project
@@ -222,8 +224,6 @@ def run_demo(
     -------
     DemoResult
     """
-    from robocal.demo.report import demo_report
-
     say = progress or (lambda _m: None)
     out = Path(out_dir)
     inputs = out / "inputs"

@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_text
+from robocal.files import atomic_write_text, read_text
 
 __all__ = [
     "DIST_NAMES",

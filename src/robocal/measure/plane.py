@@ -88,12 +88,13 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_table, write_csv
+from robocal.files import atomic_write_text
+from robocal.io import read_table, write_csv
 from robocal.measure.camera import CameraModel, load_yaml_mapping, validation_error
 from robocal.measure.tracks import Track
+from robocal.observations import PLANE_AXES
 
 __all__ = [
-    "PLANES",
     "PLANE_STATUSES",
     "PlaneCalibration",
     "PlaneTrack",
@@ -101,9 +102,6 @@ __all__ = [
     "read_plane_csv",
     "write_plane_csv",
 ]
-
-PLANES: dict[str, tuple[str, str]] = {"xz": ("x", "z"), "yz": ("y", "z")}
-"""Robot coordinates (first, second) that each measurement plane gives."""
 
 PLANE_STATUSES: tuple[str, ...] = ("ok", "manual", "uncertain", "lost")
 """Row statuses of a plane track (PLANE.csv); ``lost`` rows carry no coordinates."""
@@ -257,8 +255,8 @@ class PlaneCalibration:
     source: str = "<calibration>"
 
     def __post_init__(self) -> None:
-        if self.plane not in PLANES:
-            raise InputError(f"field 'plane': expected one of {', '.join(PLANES)}, got "
+        if self.plane not in PLANE_AXES:
+            raise InputError(f"field 'plane': expected one of {', '.join(PLANE_AXES)}, got "
                              f"{self.plane!r}", source=self.source)  # fmt: skip
         H = np.asarray(self.H, dtype=float)
         if H.shape != (3, 3) or not np.all(np.isfinite(H)) or H[2, 2] == 0:
@@ -434,7 +432,7 @@ class PlaneCalibration:
     @property
     def axis_names(self) -> tuple[str, str]:
         """Robot coordinate names of the first and second plane coordinate, e.g. ``("x", "z")``."""
-        return PLANES[self.plane]
+        return PLANE_AXES[self.plane]
 
     def _ideal(self, uv: NDArray) -> NDArray:
         return self.camera.undistort_points(uv) if self.camera is not None else uv
@@ -789,8 +787,8 @@ class PlaneTrack:
 
     def __post_init__(self) -> None:
         src = self.source
-        if self.plane not in PLANES:
-            raise InputError(f"expected plane one of {', '.join(PLANES)}, got {self.plane!r}",
+        if self.plane not in PLANE_AXES:
+            raise InputError(f"expected plane one of {', '.join(PLANE_AXES)}, got {self.plane!r}",
                              source=src)  # fmt: skip
         object.__setattr__(self, "frame", _readonly(self.frame, np.int64))
         object.__setattr__(self, "t", _readonly(self.t))
@@ -838,7 +836,7 @@ class PlaneTrack:
     @property
     def axis_names(self) -> tuple[str, str]:
         """Robot coordinate names of ``coords`` columns, e.g. ``("x", "z")``."""
-        return PLANES[self.plane]
+        return PLANE_AXES[self.plane]
 
 
 def measure_track(
@@ -936,7 +934,7 @@ def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> Pl
     """
     table = read_table(path)
     source = str(path)
-    found = [name for name, (a, _) in PLANES.items() if a in table.header]
+    found = [name for name, (a, _) in PLANE_AXES.items() if a in table.header]
     if len(found) != 1 or "z" not in table.header:
         given = [c for c in ("x", "y", "z") if c in table.header]
         raise InputError(
@@ -947,7 +945,7 @@ def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> Pl
     name = found[0]
     if plane is not None and plane != name:
         raise InputError(f"expected plane {plane}, the file holds plane {name}", source=source)
-    a, b = PLANES[name]
+    a, b = PLANE_AXES[name]
     table.require(["frame"])
     frame_f = table.numbers("frame", what="frame index")
     if np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):

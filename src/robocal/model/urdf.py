@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import RobotModelError
+from robocal.files import atomic_write_text
 from robocal.model.chain import PARALLEL_TOLERANCE, SerialChain, check_joint_angles
 from robocal.model.kinematics import forward_kinematics, joint_frames
 from robocal.model.xacro import expand_xacro, read_xml_file
@@ -1023,7 +1024,5 @@ def write_urdf(
     Path
         The written file.
     """
-    from robocal.io import atomic_write_text  # robocal.io imports the model package
-
     text = serial_chain_to_urdf(chain, name=name, link_prefix=link_prefix)
     return atomic_write_text(path, text)

@@ -53,7 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 from robocal.errors import InputError
 from robocal.model.chain import SerialChain, check_joint_angles
 from robocal.model.kinematics import position_jacobian
-from robocal.simulate.observe import PLANES
+from robocal.observations import PLANES
 
 __all__ = [
     "Excitation",
@@ -72,7 +72,7 @@ def measured_mask(measured: str | ArrayLike, n_poses: int) -> NDArray[np.bool_]:
     Parameters
     ----------
     measured : {"xz", "yz", "3d"} or array_like of bool, shape (n_poses, 3)
-        A measurement plane (:data:`robocal.simulate.observe.PLANES`) or an explicit mask.
+        A measurement plane (:data:`robocal.observations.PLANES`) or an explicit mask.
     n_poses : int
 
     Returns

@@ -44,8 +44,8 @@ from scipy.linalg import cho_factor, solve_triangular
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.model.chain import SerialChain, check_joint_angles
 from robocal.model.kinematics import position_jacobian
+from robocal.observations import PLANES
 from robocal.plan.excitation import Excitation, excitation_measures
-from robocal.simulate.observe import PLANES
 
 __all__ = ["CRITERIA", "Selection", "logdet_gains", "select_poses", "subset_criterion"]
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from robocal.io import atomic_write_text
+from robocal.files import atomic_write_text
 
 __all__ = ["Figure", "Report", "Section", "TableBlock", "Text", "write_report"]
 

@@ -1,12 +1,11 @@
 """The robot in silico: a "CAD with errors", the measurements it would give, tolerance studies."""
 
-from robocal.simulate.observe import PLANES, simulate_observations
+from robocal.simulate.observe import simulate_observations
 from robocal.simulate.perturb import PAPER_CLEARANCES, random_deltas
 from robocal.simulate.study import StudyResult, run_study
 
 __all__ = [
     "PAPER_CLEARANCES",
-    "PLANES",
     "StudyResult",
     "random_deltas",
     "run_study",

@@ -8,12 +8,9 @@ from numpy.typing import ArrayLike
 from robocal.errors import InputError
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
-from robocal.observations import Observations
+from robocal.observations import PLANES, Observations
 
-__all__ = ["PLANES", "simulate_observations"]
-
-#: Which coordinates (0 = x, 1 = y, 2 = z) a measurement plane gives.
-PLANES: dict[str, tuple[int, ...]] = {"xz": (0, 2), "yz": (1, 2), "3d": (0, 1, 2)}
+__all__ = ["simulate_observations"]
 
 
 def simulate_observations(

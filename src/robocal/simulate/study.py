@@ -38,7 +38,8 @@ from robocal.errors import IdentifiabilityError, InputError, RobocalError
 from robocal.identify.linear import identify_lengths
 from robocal.identify.parameters import is_length, resolve_parameters
 from robocal.model.chain import SerialChain, check_joint_angles, parse_parameter_name
-from robocal.simulate.observe import PLANES, simulate_observations
+from robocal.observations import PLANES
+from robocal.simulate.observe import simulate_observations
 from robocal.simulate.perturb import random_deltas
 from robocal.validate import metrics
 

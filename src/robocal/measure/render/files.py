@@ -13,7 +13,8 @@ import yaml
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_table, write_csv
+from robocal.files import atomic_write_text
+from robocal.io import read_table, write_csv
 from robocal.measure.camera_model import Camera
 from robocal.plan.paths import Plane
 
