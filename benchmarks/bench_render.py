@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from robocal.measure import render as rd
 from robocal.model import builtin_robot
 from robocal.plan import named_plane, plan_planar
+from robocal.simulate import render as rd
 
 
 def main() -> None:

@@ -31,9 +31,9 @@ import cv2
 import numpy as np
 import psutil
 
-from robocal.measure.render import RenderConfig, Truth, point_motion, read_truth, render_video
-from robocal.measure.track import TrackTarget, track_frames
-from robocal.measure.video import Frame, iter_frames, probe_video
+from robocal.simulate.render import RenderConfig, Truth, point_motion, read_truth, render_video
+from robocal.video.autotrack import TrackTarget, track_frames
+from robocal.video.decode import Frame, iter_frames, probe_video
 
 
 def render_clip(folder: Path, seconds: float) -> tuple[Path, Truth]:

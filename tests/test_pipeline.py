@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 
 from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
-from robocal.measure.render import read_scene, read_truth
+from robocal.simulate.render import read_scene, read_truth
 from tests.conftest import run_cli
 
 SETTINGS = demo_settings(quick=True)

@@ -12,10 +12,10 @@ from robocal.demo.inputs import demo_settings, dense_log, plan_plane
 from robocal.errors import SyncError
 from robocal.io import JointTable
 from robocal.measure.plane import PlaneCalibration, measure_track
-from robocal.measure.render import RenderConfig, joint_motion, render_video
-from robocal.measure.snap import track_symmetric_marker
 from robocal.model.robots import irb120
+from robocal.simulate.render import RenderConfig, joint_motion, render_video
 from robocal.sync import PlaneSamples, synchronise
+from robocal.video.snap import track_symmetric_marker
 
 RATE = 1.001  # the joint log's clock runs 0.1 % fast
 LOG_START = 12.5  # s on the log's clock when the motion starts

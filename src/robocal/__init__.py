@@ -1,7 +1,8 @@
 """robocal — kinematic calibration of serial robots from low-cost measurements.
 
 Data flows one way: robot model (:mod:`robocal.model`) → calibration plan (:mod:`robocal.plan`)
-→ measurement from video (:mod:`robocal.measure`: decode, track, pixels → plane mm) →
+→ measurement from video (:mod:`robocal.video`: decode, track; :mod:`robocal.tracker`: Tracker
+  projects; :mod:`robocal.camera`: the lens; :mod:`robocal.measure`: pixels → plane mm) →
 synchronisation with the joint log (:mod:`robocal.sync`) → identification
 (:mod:`robocal.identify`) → validation (:mod:`robocal.validate`) → report
 (:mod:`robocal.report`); :mod:`robocal.pipeline` runs the whole chain for a project and

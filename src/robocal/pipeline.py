@@ -30,15 +30,15 @@ from robocal.io import (
     write_robot_yaml,
 )
 from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
-from robocal.measure.snap import track_symmetric_marker
-from robocal.measure.track import TrackTarget, track_video
-from robocal.measure.tracks import read_track_csv, write_track_csv
 from robocal.observations import Observations, stack_observations
 from robocal.project import LoadedPlane, LoadedProject, load_project
 from robocal.stage_cache import StageCache, StageRecord
 from robocal.sync.align import SyncResult, synchronise
 from robocal.sync.samples import read_plane_track
 from robocal.validate import compare_models
+from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.snap import track_symmetric_marker
+from robocal.video.tracks import read_track_csv, write_track_csv
 
 __all__ = ["CalibrationRun", "PlaneRun", "identify_observations", "run_project"]
 

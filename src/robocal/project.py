@@ -22,8 +22,8 @@ from robocal.errors import InputError
 from robocal.files import read_text
 from robocal.io import JointTable, load_robot, read_joints_csv
 from robocal.measure.plane import PlaneCalibration
-from robocal.measure.video import probe_video
 from robocal.model.chain import SerialChain
+from robocal.video.decode import probe_video
 
 __all__ = [
     "PROJECT_TEMPLATE",

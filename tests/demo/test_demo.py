@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from robocal.demo.paper import PAPER_TABLES
-from robocal.measure.render import read_scene
+from robocal.simulate.render import read_scene
 
 
 def _scenario(data: dict, name: str) -> dict:

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
+from robocal.camera.lens import LensModel
 from robocal.errors import InputError
-from robocal.measure.camera import CameraModel
 from robocal.measure.plane import (
     PlaneCalibration,
     PlaneTrack,
@@ -24,7 +24,7 @@ from robocal.measure.plane import (
     read_plane_csv,
     write_plane_csv,
 )
-from robocal.measure.tracks import Track, write_track_csv
+from robocal.video.tracks import Track, write_track_csv
 from tests.conftest import run_cli
 
 # The paper's set-up: a 1080p phone 1450 mm from the xz plane, f ≈ 1450 px (1 px ≈ 1 mm).
@@ -71,7 +71,7 @@ def grid(n: int, half: float = HALF) -> np.ndarray:
 
 
 def stick_calibration(pose: tuple[np.ndarray, np.ndarray], dist: np.ndarray | None = None,
-                      camera: CameraModel | None = None) -> PlaneCalibration:  # fmt: skip
+                      camera: LensModel | None = None) -> PlaneCalibration:  # fmt: skip
     """Tracker's calibration: a 300 mm stick across the centre, origin at the centre, +x axis."""
     ends = np.array([[X0 - HALF, Z0], [X0 + HALF, Z0], [X0, Z0], [X0 + 100.0, Z0]])
     a, b, o, q = project(ends, pose, dist)
@@ -147,7 +147,7 @@ def test_lens_distortion_needs_the_camera_model() -> None:
     # homography absorbs part of it and leaves ~0.1 mm, visible in its own residuals too
     assert 0.05 < left < 0.3
     assert plain.describe()["reference"]["rms_px"] > 0.02
-    camera = CameraModel(K, dist, (WIDTH, HEIGHT))
+    camera = LensModel(K, dist, (WIDTH, HEIGHT))
     fixed = PlaneCalibration.from_points("xz", project(ref, pose, dist), ref, camera=camera)
     assert np.abs(fixed.to_plane(uv) - pts).max() < 1e-6
     assert fixed.describe()["reference"]["max_px"] < 1e-6
@@ -189,7 +189,7 @@ def _strong_calibrations() -> list[PlaneCalibration]:
     pose = camera_pose(25.0)
     dist = np.array([-0.12, 0.05, 1e-3, -5e-4, 0.0])
     ref = grid(3)
-    cam = CameraModel(K, dist, (WIDTH, HEIGHT))
+    cam = LensModel(K, dist, (WIDTH, HEIGHT))
     hom = PlaneCalibration.from_points("xz", project(ref, pose, dist), ref, camera=cam)
     stick = PlaneCalibration.from_stick("xz", (100, 200), (400, 600), 250.0, (900, 500),
                                         (1000, 440), "up", (1.0, 2.0))  # fmt: skip

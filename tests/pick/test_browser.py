@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from robocal.measure.plane import PlaneCalibration, read_plane_csv
-from robocal.measure.render import RenderConfig, RenderResult, point_motion, render_video
-from robocal.measure.tracks import read_track_csv
 from robocal.pick.server import PickServer
+from robocal.simulate.render import RenderConfig, RenderResult, point_motion, render_video
+from robocal.video.tracks import read_track_csv
 from tests.conftest import REPO, run_cli
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from robocal.errors import InputError
-from robocal.measure.tracks import read_track_csv
-from robocal.measure.video import FrameReader
 from robocal.pick.handler import MAX_BODY
 from robocal.pick.server import NO_MARKER_MESSAGE, PickServer, default_output_paths
+from robocal.video.decode import FrameReader
+from robocal.video.tracks import read_track_csv
 from tests.conftest import run_cli
 from tests.pick.conftest import HEIGHT, N_FRAMES, SUBPIXEL_CENTRES, WIDTH, disc_centre
 

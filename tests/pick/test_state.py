@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from robocal.errors import InputError
-from robocal.measure.tracks import Track, read_track_csv
 from robocal.pick.picks import CalibrationPicks, MarkerEdit, ReferencePoint, TrackStart, parse_model
 from robocal.pick.state import PickSession
+from robocal.video.tracks import Track, read_track_csv
 
 TIMES = np.array([0.0, 0.04, 0.081, 0.12, 0.16, 0.2])  # s, slightly irregular (VFR)
 
@@ -210,13 +210,13 @@ def test_the_page_cannot_choose_a_camera_file(tmp_path: Path) -> None:
 
 
 def test_a_camera_file_is_passed_through(tmp_path: Path) -> None:
-    from robocal.measure.camera import CameraModel
+    from robocal.camera.lens import LensModel
     from robocal.measure.plane import PlaneCalibration
 
     cam_dir = tmp_path / "lens"
     cam_dir.mkdir()
     K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
-    CameraModel(K=K, dist=np.array([-0.05, 0.01, 0, 0, 0])).to_yaml(cam_dir / "CAMERA.yaml")
+    LensModel(K=K, dist=np.array([-0.05, 0.01, 0, 0, 0])).to_yaml(cam_dir / "CAMERA.yaml")
     (tmp_path / "c.yaml").write_text(
         "plane: xz\nmethod: stick\ncamera: lens/CAMERA.yaml\n"
         "stick: {a: [10, 100], b: [150, 100], length: 152}\n"

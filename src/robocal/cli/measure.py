@@ -13,12 +13,12 @@ from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from robocal.camera.lens import MIN_VIEWS, LensModel, calibrate_camera
 from robocal.cli.app import app, err, out
 from robocal.errors import InputError
-from robocal.measure.camera import MIN_VIEWS, CameraModel, calibrate_camera
 from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
-from robocal.measure.tracks import read_track_csv
-from robocal.measure.video import iter_frames
+from robocal.video.decode import iter_frames
+from robocal.video.tracks import read_track_csv
 
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
                             ".ppm"})  # fmt: skip
@@ -166,7 +166,7 @@ def camera_calibrate(
     out.print(f"board found in {model.n_views} of {seen[0]} images · wrote {out_path}")
 
 
-def _print_camera(model: CameraModel) -> None:
+def _print_camera(model: LensModel) -> None:
     table = Table(title="camera model", box=box.SIMPLE_HEAD)
     for col in ("parameter", "value", "std"):
         table.add_column(col, justify="right")

@@ -14,7 +14,7 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, out
 from robocal.errors import InputError
 from robocal.io import load_robot, read_joints_csv
-from robocal.measure.render import RenderConfig, joint_motion, render_video
+from robocal.simulate.render import RenderConfig, joint_motion, render_video
 
 
 def _numbers(text: str | None, count: tuple[int, ...], what: str, unit: str) -> list[float]:

@@ -14,10 +14,10 @@ from rich.table import Table
 
 from robocal.cli.app import app, out
 from robocal.errors import InputError
-from robocal.measure.snap import recentre_track, snap_targets
-from robocal.measure.track import TrackTarget, track_video
-from robocal.measure.tracks import Track, write_track_csv
-from robocal.measure.video import probe_video
+from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.decode import probe_video
+from robocal.video.snap import recentre_track, snap_targets
+from robocal.video.tracks import Track, write_track_csv
 
 
 def _uv(text: str, what: str) -> tuple[float, float]:

@@ -14,12 +14,8 @@ from rich.table import Table
 
 from robocal.cli.app import app, err, out
 from robocal.errors import InputError
-from robocal.measure.tracker_files import (
-    TrackerProject,
-    export_tracker_track,
-    read_tracker_project,
-    write_tracker_csv,
-)
+from robocal.tracker.export import export_tracker_track, write_tracker_csv
+from robocal.tracker.project import TrackerProject, read_tracker_project
 
 
 def _f(value: float, digits: int = 4) -> str:

@@ -30,15 +30,15 @@ from numpy.typing import NDArray
 
 from robocal.io import write_csv, write_observations_csv
 from robocal.measure.plane import PlaneCalibration
-from robocal.measure.render import RenderConfig, joint_motion, render_video
-from robocal.measure.snap import snap_to_center, track_symmetric_marker
-from robocal.measure.tracks import Track, write_track_csv
-from robocal.measure.video import iter_frames
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
 from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.trajectory import JointTrajectory
 from robocal.simulate.observe import simulate_observations
+from robocal.simulate.render import RenderConfig, joint_motion, render_video
+from robocal.video.decode import iter_frames
+from robocal.video.snap import snap_to_center, track_symmetric_marker
+from robocal.video.tracks import Track, write_track_csv
 
 __all__ = [
     "DemoSettings",

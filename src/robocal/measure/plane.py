@@ -87,12 +87,12 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from robocal.camera.lens import LensModel
 from robocal.errors import InputError
-from robocal.files import atomic_write_text
+from robocal.files import atomic_write_text, load_yaml_mapping, validation_error
 from robocal.io import read_table, write_csv
-from robocal.measure.camera import CameraModel, load_yaml_mapping, validation_error
-from robocal.measure.tracks import Track
 from robocal.observations import PLANE_AXES
+from robocal.video.tracks import Track
 
 __all__ = [
     "PLANE_STATUSES",
@@ -225,7 +225,7 @@ class PlaneCalibration:
         Homography from undistorted pixels (px) to plane coordinates (mm), scaled to
         ``H[2, 2] = ±1`` with the sign that makes the homogeneous weight positive on the
         measured side of the plane's horizon.
-    camera : CameraModel or None
+    camera : LensModel or None
         Lens model applied first (undistortion), if any.
     pixel_sigma : float
         Default standard deviation of a tracked pixel coordinate — px.
@@ -244,7 +244,7 @@ class PlaneCalibration:
     plane: str
     method: str
     H: NDArray[np.float64]
-    camera: CameraModel | None = None
+    camera: LensModel | None = None
     pixel_sigma: float = 0.05
     points_px: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
     points_mm: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
@@ -287,7 +287,7 @@ class PlaneCalibration:
         second_axis: str = "up",
         origin_mm: ArrayLike = (0.0, 0.0),
         *,
-        camera: CameraModel | None = None,
+        camera: LensModel | None = None,
         pixel_sigma: float = 0.05,
         check_px: ArrayLike | None = None,
         check_mm: ArrayLike | None = None,
@@ -310,7 +310,7 @@ class PlaneCalibration:
             Where the second axis points in the image.
         origin_mm : array_like of shape (2,)
             Plane coordinates (first, second) of the origin — mm.
-        camera : CameraModel, optional
+        camera : LensModel, optional
             Undistort pixels first.
         pixel_sigma : float
             Default pixel standard deviation — px.
@@ -335,7 +335,7 @@ class PlaneCalibration:
         mm: ArrayLike,
         *,
         names: Sequence[str] | None = None,
-        camera: CameraModel | None = None,
+        camera: LensModel | None = None,
         pixel_sigma: float = 0.05,
         source: str = "<calibration>",
     ) -> PlaneCalibration:
@@ -349,7 +349,7 @@ class PlaneCalibration:
         mm : array_like of shape (m, 2)
             Their plane coordinates (first, second) — mm.
         names : sequence of str, optional
-        camera : CameraModel, optional
+        camera : LensModel, optional
             Undistort pixels first.
         pixel_sigma : float
             Default pixel standard deviation — px.
@@ -384,7 +384,7 @@ class PlaneCalibration:
         *,
         source: str,
         base_dir: Path = Path("."),
-        camera: CameraModel | None = None,
+        camera: LensModel | None = None,
     ) -> PlaneCalibration:
         if not isinstance(data, dict):
             raise InputError(f"expected a mapping, got {type(data).__name__}", source=source)
@@ -396,12 +396,12 @@ class PlaneCalibration:
         if isinstance(spec.camera, str):
             camera_path = (base_dir / spec.camera).resolve()
             try:
-                camera = CameraModel.from_yaml(camera_path)
+                camera = LensModel.from_yaml(camera_path)
             except InputError as exc:
                 raise InputError(f"field 'camera': {exc}", source=source) from None
         elif isinstance(spec.camera, dict):
             try:
-                camera = CameraModel.from_dict(spec.camera, source=f"{source}: camera")
+                camera = LensModel.from_dict(spec.camera, source=f"{source}: camera")
             except InputError as exc:
                 raise InputError(exc.message.replace("field '", "field 'camera.", 1),
                                  source=source) from None  # fmt: skip
@@ -660,7 +660,7 @@ def _point_list(px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None
     return out
 
 
-def _stick_homography(stick: _Stick, axes: _Axes, camera: CameraModel | None,
+def _stick_homography(stick: _Stick, axes: _Axes, camera: LensModel | None,
                       source: str) -> NDArray:  # fmt: skip
     raw = np.array([stick.a, stick.b, axes.origin, axes.axis_point], dtype=float)
     a, b, o, q = camera.undistort_points(raw) if camera is not None else raw

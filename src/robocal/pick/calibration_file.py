@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from robocal.errors import InputError
-from robocal.measure.camera import load_yaml_mapping
+from robocal.files import load_yaml_mapping
 from robocal.measure.plane import PlaneCalibration
 from robocal.pick.picks import CalibrationPicks, parse_model
 

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-from robocal.measure.video import FrameReader
+from robocal.video.decode import FrameReader
 
 __all__ = ["FrameCache"]
 

@@ -3,9 +3,9 @@
 :class:`PickServer` binds to 127.0.0.1 (a free port by default), creates the session token,
 loads existing output files, serves the page through :mod:`robocal.pick.handler` (whose docstring
 lists the API and the security checks), snaps clicks to the centre of the point-symmetric marker
-under them (:func:`robocal.measure.snap.snap_to_center`, on the server-side decoded grey frame) and
+under them (:func:`robocal.video.snap.snap_to_center`, on the server-side decoded grey frame) and
 runs the autotracker in a background thread (recentred on the marker's centre of symmetry,
-:func:`robocal.measure.snap.recentre_track`, when snapping is on).
+:func:`robocal.video.snap.recentre_track`, when snapping is on).
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from typing import Any
 import numpy as np
 
 from robocal.errors import InputError, RobocalError, TrackingError
-from robocal.measure.snap import recentre_track, snap_to_center
-from robocal.measure.track import TrackTarget, track_video
-from robocal.measure.video import FrameReader
 from robocal.pick.frames import FrameCache
 from robocal.pick.handler import Handler, LoopbackHTTPServer
 from robocal.pick.picks import SnapRequest, TrackRun, TrackStart
 from robocal.pick.state import PickSession
+from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.decode import FrameReader
+from robocal.video.snap import recentre_track, snap_to_center
 
 __all__ = ["NO_MARKER_MESSAGE", "PickServer", "default_output_paths"]
 
@@ -253,7 +253,7 @@ class PickServer:
         ----------
         run : TrackRun, optional
             With ``snap_radius`` (px), a template track's constant offset from the marker's
-            centre of symmetry is removed (:func:`robocal.measure.snap.recentre_track`).
+            centre of symmetry is removed (:func:`robocal.video.snap.recentre_track`).
         """
         run = run or TrackRun()
         start = self.session.start

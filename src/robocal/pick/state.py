@@ -6,7 +6,7 @@ the marker track as per-frame arrays, merges autotracker results without overwri
 (``manual``) points, and reads/writes the two output files atomically:
 
 - the plane calibration (CALIB.yaml, the format of :mod:`robocal.measure.plane`);
-- the marker track (TRACK.csv, :func:`robocal.measure.tracks.write_track_csv`; clicked points
+- the marker track (TRACK.csv, :func:`robocal.video.tracks.write_track_csv`; clicked points
   have status ``manual``).
 
 Pixels: ``u`` right, ``v`` down, (0, 0) the centre of the top-left pixel; plane coordinates mm.
@@ -24,7 +24,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-from robocal.measure.tracks import Track, read_track_csv, write_track_csv
 from robocal.pick.calibration_file import (
     IncompletePicks,
     calibration_from_picks,
@@ -32,6 +31,7 @@ from robocal.pick.calibration_file import (
     write_calibration,
 )
 from robocal.pick.picks import CalibrationPicks, MarkerEdit, TrackStart
+from robocal.video.tracks import Track, read_track_csv, write_track_csv
 
 __all__ = ["PickSession"]
 

@@ -17,8 +17,6 @@ from numpy.typing import NDArray
 
 from robocal.errors import RobocalError
 from robocal.identify.parameters import file_unit_factor
-from robocal.measure.tracks import read_track_csv
-from robocal.measure.video import iter_frames
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, Observations
 from robocal.pipeline import CalibrationRun, PlaneRun
@@ -30,6 +28,8 @@ from robocal.report.plots import (
     plot_residuals,
 )
 from robocal.validate import prediction_errors
+from robocal.video.decode import iter_frames
+from robocal.video.tracks import read_track_csv
 
 __all__ = ["calibration_report", "calibration_sections", "metrics_table", "parameter_table"]
 

@@ -48,16 +48,15 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.files import atomic_write_text, read_text
+from robocal.files import atomic_write_text, load_yaml_mapping, validation_error
 
 __all__ = [
     "DIST_NAMES",
     "MIN_VIEWS",
-    "CameraModel",
+    "LensModel",
     "calibrate_camera",
     "calibrate_from_points",
     "detect_board",
-    "load_yaml_mapping",
 ]
 
 DIST_NAMES: tuple[str, ...] = ("k1", "k2", "p1", "p2", "k3")
@@ -65,48 +64,6 @@ MIN_VIEWS = 5
 """Fewest views with a detected board that :func:`calibrate_camera` accepts."""
 
 Pattern = Literal["checkerboard", "charuco"]
-
-
-# --------------------------------------------------------------------------- YAML helpers
-def load_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a YAML file that must hold a mapping, with errors that name the file and line."""
-    text = read_text(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise InputError(f"not valid YAML: {problem}", source=str(path), line=line) from None
-    if not isinstance(data, dict):
-        raise InputError(
-            f"expected a YAML mapping (key: value lines), got {type(data).__name__}",
-            source=str(path),
-        )
-    return data
-
-
-def field_path(loc: tuple[Any, ...]) -> str:
-    """A pydantic error location as ``a.b[2].c`` (list indices 0-based)."""
-    text = ""
-    for item in loc:
-        if isinstance(item, int):
-            text += f"[{item}]"
-        else:
-            text += ("." if text else "") + str(item)
-    return text
-
-
-def validation_error(exc: ValidationError, source: str, prefix: str = "") -> InputError:
-    """The first pydantic error as an :class:`InputError` naming the field."""
-    first = exc.errors()[0]
-    name = field_path(tuple(first["loc"]))
-    name = f"{prefix}.{name}" if prefix and name else (prefix or name)
-    got = first.get("input")
-    got_txt = (
-        "" if isinstance(got, dict | list) or first["type"] == "missing" else f" (got {got!r})"
-    )
-    return InputError(f"field '{name}': {first['msg']}{got_txt}", source=source)
 
 
 # --------------------------------------------------------------------------- file schema
@@ -224,7 +181,7 @@ def _as_points(uv: ArrayLike, what: str = "uv") -> NDArray:
 
 # --------------------------------------------------------------------------- the model
 @dataclass(frozen=True, eq=False)
-class CameraModel:
+class LensModel:
     """A pinhole camera with Brown–Conrady lens distortion (OpenCV's model).
 
     Attributes
@@ -481,7 +438,7 @@ class CameraModel:
         return text
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "<camera>") -> CameraModel:
+    def from_dict(cls, data: Any, source: str = "<camera>") -> LensModel:
         """Build a model from the CAMERA.yaml mapping, naming the first invalid field."""
         if not isinstance(data, dict):
             raise InputError(f"expected a camera mapping, got {type(data).__name__}", source=source)
@@ -507,7 +464,7 @@ class CameraModel:
         )
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str]) -> CameraModel:
+    def from_yaml(cls, path: str | os.PathLike[str]) -> LensModel:
         """Read CAMERA.yaml."""
         return cls.from_dict(load_yaml_mapping(path), source=str(path))
 
@@ -673,7 +630,7 @@ def calibrate_from_points(
     zero_tangential: bool = False,
     min_views: int = MIN_VIEWS,
     source: str = "<calibration>",
-) -> CameraModel:
+) -> LensModel:
     """Calibrate K and the distortion from board corners (``cv2.calibrateCameraExtended``).
 
     Parameters
@@ -693,7 +650,7 @@ def calibrate_from_points(
 
     Returns
     -------
-    CameraModel
+    LensModel
         With ``rms`` the RMS corner reprojection error (px, 2-D distance per corner).
 
     Raises
@@ -729,7 +686,7 @@ def calibrate_from_points(
     names = ("fx", "fy", "cx", "cy", *DIST_NAMES)
     std = {n: float(v) for n, v in zip(names, std_in[:9], strict=False)
            if np.isfinite(v) and n not in fixed}  # fmt: skip
-    return CameraModel(
+    return LensModel(
         K=K, dist=dist, image_size=(int(image_size[0]), int(image_size[1])), rms=float(rms),
         n_views=n_views, per_view_errors=tuple(np.asarray(per_view, dtype=float).ravel()),
         std=std, fix_k3=fix_k3, source=source,
@@ -749,7 +706,7 @@ def calibrate_camera(
     min_views: int = MIN_VIEWS,
     progress: Callable[[int, int], None] | None = None,
     source: str = "<images>",
-) -> CameraModel:
+) -> LensModel:
     """Lens calibration from views of a checkerboard or ChArUco board.
 
     Parameters
@@ -774,7 +731,7 @@ def calibrate_camera(
 
     Returns
     -------
-    CameraModel
+    LensModel
 
     Raises
     ------
@@ -816,7 +773,7 @@ def calibrate_camera(
     model = calibrate_from_points(obj_pts, img_pts, size, fix_k3=fix_k3,
                                   zero_tangential=zero_tangential, min_views=min_views,
                                   source=source)  # fmt: skip
-    return CameraModel(
+    return LensModel(
         K=model.K, dist=model.dist, image_size=model.image_size, rms=model.rms,
         n_views=model.n_views, per_view_errors=model.per_view_errors, std=model.std,
         pattern=pattern, board=board, square=float(square), fix_k3=fix_k3, source=source,

@@ -2,12 +2,11 @@
 
 This module reproduces the world coordinates Tracker exports (:func:`export_tracker_track`,
 :func:`write_tracker_csv`) and bridges a project's coordinate system to the measurement stage
-(:func:`tracker_plane_mapping`). Reading is split by concept, and every public name of those
-modules is re-exported here:
+(:func:`tracker_plane_mapping`). Reading is split by concept:
 
-- :mod:`~robocal.measure.osp_xml`: safe reading of ``.trk`` / ``.trz`` files and the OSP
+- :mod:`~robocal.tracker.osp_xml`: safe reading of ``.trk`` / ``.trz`` files and the OSP
   XMLControl parser (:func:`read_tracker_xml`, :func:`parse_osp_xml`, :class:`OspObject`);
-- :mod:`~robocal.measure.tracker_project`: the typed project (:func:`read_tracker_project`,
+- :mod:`~robocal.tracker.project`: the typed project (:func:`read_tracker_project`,
   :class:`TrackerProject`, :class:`TrackerCoords` and the tracks), with Tracker's image →
   world formulas.
 
@@ -45,63 +44,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 from robocal.io import write_csv
-from robocal.measure.osp_xml import (
-    MAX_ARRAY_INDEX as MAX_ARRAY_INDEX,
-)
-from robocal.measure.osp_xml import (
-    MAX_DEPTH as MAX_DEPTH,
-)
-from robocal.measure.osp_xml import (
-    MAX_XML_BYTES,
-    OspArray,
-    OspObject,
-    parse_osp_xml,
-    read_tracker_xml,
-)
-from robocal.measure.osp_xml import (
-    MAX_ZIP_ENTRIES as MAX_ZIP_ENTRIES,
-)
-from robocal.measure.tracker_project import (
-    GEOMETRIC_FILTERS,
-    CalibrationPoints,
-    ClipInfo,
-    OffsetOrigin,
-    PointMassTrack,
-    TapeMeasure,
-    TrackerCoords,
-    TrackerProject,
-    VideoInfo,
-    _ro,
-    read_tracker_project,
-)
+from robocal.tracker.project import TrackerProject, _ro
 
 __all__ = [
-    "GEOMETRIC_FILTERS",
     "LENGTH_UNIT_MM",
-    "MAX_XML_BYTES",
     "TRACKER_PIXELS_COMMENT",
     "TRACKER_PIXEL_OFFSET",
-    "CalibrationPoints",
-    "ClipInfo",
-    "OffsetOrigin",
-    "OspArray",
-    "OspObject",
-    "PointMassTrack",
-    "TapeMeasure",
-    "TrackerCoords",
     "TrackerExport",
     "TrackerPlaneMapping",
-    "TrackerProject",
-    "VideoInfo",
     "export_tracker_track",
-    "parse_osp_xml",
-    "read_tracker_project",
-    "read_tracker_xml",
     "tracker_plane_mapping",
     "write_tracker_csv",
 ]
 
-#: The reading limits, defined in :mod:`~robocal.measure.osp_xml` and re-exported here.
 #: Tracker pixel coordinates minus robocal (OpenCV) pixel coordinates — px.
 TRACKER_PIXEL_OFFSET = 0.5
 #: Comment line that marks a CSV whose u, v are Tracker pixels (read_track_csv shifts them).

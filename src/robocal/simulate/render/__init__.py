@@ -1,6 +1,6 @@
 """Synthetic phone video of a robot's tool marker, with ground truth.
 
-A pinhole camera (:mod:`robocal.measure.camera_model`) looks at the measurement plane. The
+A pinhole camera (:mod:`robocal.camera.pinhole`) looks at the measurement plane. The
 scene, defined in plane millimetres, holds a textured background, a calibration stick (a bar
 with two end markers, 152 mm apart by default), reference crosses around the work area (for a
 homography) and the tool marker — a dark disc in a light ring — following the tool centre
@@ -25,12 +25,12 @@ scene layout), :mod:`.texture` (background value noise), :mod:`.scene` (the rend
 (the whole video). Everything public is re-exported here.
 """
 
-from robocal.measure.render.config import Layout as Layout
-from robocal.measure.render.config import RenderConfig, default_layout
-from robocal.measure.render.encode import TIME_BASE, write_frames_video
-from robocal.measure.render.encode import VIDEO_SUFFIXES as VIDEO_SUFFIXES
-from robocal.measure.render.files import TRUTH_COLUMNS as TRUTH_COLUMNS
-from robocal.measure.render.files import (
+from robocal.simulate.render.config import Layout as Layout
+from robocal.simulate.render.config import RenderConfig, default_layout
+from robocal.simulate.render.encode import TIME_BASE, write_frames_video
+from robocal.simulate.render.encode import VIDEO_SUFFIXES as VIDEO_SUFFIXES
+from robocal.simulate.render.files import TRUTH_COLUMNS as TRUTH_COLUMNS
+from robocal.simulate.render.files import (
     SceneInfo,
     Truth,
     read_scene,
@@ -38,17 +38,17 @@ from robocal.measure.render.files import (
     write_scene,
     write_truth,
 )
-from robocal.measure.render.motion import Motion, joint_motion, point_motion
-from robocal.measure.render.scene import SceneRenderer
-from robocal.measure.render.texture import TEXTURE_OCTAVES as TEXTURE_OCTAVES
-from robocal.measure.render.texture import texture_at, texture_raster
-from robocal.measure.render.video import (
+from robocal.simulate.render.motion import Motion, joint_motion, point_motion
+from robocal.simulate.render.scene import SceneRenderer
+from robocal.simulate.render.texture import TEXTURE_OCTAVES as TEXTURE_OCTAVES
+from robocal.simulate.render.texture import texture_at, texture_raster
+from robocal.simulate.render.video import (
     RenderResult,
     frame_times,
     prepare_scene,
     render_video,
 )
-from robocal.measure.render.video import _quantize_frames as _quantize_frames
+from robocal.simulate.render.video import _quantize_frames as _quantize_frames
 
 __all__ = [
     "TIME_BASE",

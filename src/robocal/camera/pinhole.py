@@ -10,8 +10,8 @@ the image centre of a ``W × H`` image is ``((W - 1) / 2, (H - 1) / 2)``.
 the plane, upright: image ``u`` along the plane's ``u`` axis (``+x`` for the ``xz`` plane) and
 image ``v`` along ``-v`` (down, ``-z``), then applies small tilts and a roll.
 
-The lens (K and the distortion) is :class:`robocal.measure.camera.CameraModel`, the model
-``robocal measure`` reads from CAMERA.yaml: :attr:`Camera.lens` gives it, and
+The lens (K and the distortion) is :class:`robocal.camera.lens.LensModel`, the model
+``robocal measure`` reads from CAMERA.yaml: :attr:`PosedCamera.lens` gives it, and
 :func:`project` / :func:`undistort_pixels` are its forward map and its exact inverse.
 """
 
@@ -24,14 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.camera.lens import LensModel
 from robocal.errors import InputError
-from robocal.measure.camera import CameraModel
 from robocal.plan.paths import Plane
 
 __all__ = [
     "PHONE_FOCAL",
     "PHONE_WIDTH",
-    "Camera",
+    "PosedCamera",
     "camera_matrix",
     "look_at_plane",
     "normalized_to_plane",
@@ -58,7 +58,7 @@ def _readonly(arr: ArrayLike, shape: tuple[int, ...], what: str) -> Array:
 
 
 @dataclass(frozen=True, eq=False)
-class Camera:
+class PosedCamera:
     """Intrinsics, distortion and pose of a camera.
 
     Attributes
@@ -73,7 +73,7 @@ class Camera:
         Rotation base → camera: ``X_c = R X + t``.
     t : ndarray of shape (3,)
         Translation — mm.
-    lens : CameraModel
+    lens : LensModel
         K and the distortion as the lens model of ``robocal measure`` (read only).
 
     Raises
@@ -90,7 +90,7 @@ class Camera:
     dist: Array
     R: Array
     t: Array
-    _lens: CameraModel = field(init=False, repr=False, compare=False)
+    _lens: LensModel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if int(self.width) < 2 or int(self.height) < 2:
@@ -105,7 +105,7 @@ class Camera:
             raise InputError("rotation R: expected an orthonormal matrix with determinant +1")
         if self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
             raise InputError(f"camera matrix K: expected positive focal lengths, got {self.K}")
-        lens = CameraModel(
+        lens = LensModel(
             K=self.K,
             dist=self.dist,
             image_size=(int(self.width), int(self.height)),
@@ -114,8 +114,8 @@ class Camera:
         object.__setattr__(self, "_lens", lens)
 
     @property
-    def lens(self) -> CameraModel:
-        """The lens (K, distortion, image size) as a :class:`CameraModel`.
+    def lens(self) -> LensModel:
+        """The lens (K, distortion, image size) as a :class:`LensModel`.
 
         ``camera.lens.to_yaml(path)`` writes the CAMERA.yaml that ``robocal measure`` reads
         for a rendered video.
@@ -236,12 +236,12 @@ def look_at_plane(
     return r, -r @ cam_center
 
 
-def project_normalized(camera: Camera, points: ArrayLike) -> Array:
+def project_normalized(camera: PosedCamera, points: ArrayLike) -> Array:
     """Undistorted normalised image coordinates ``X_c[:2] / X_c[2]`` of base-frame points.
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     points : array_like of shape (n, 3)
         mm, base frame.
 
@@ -262,12 +262,12 @@ def project_normalized(camera: Camera, points: ArrayLike) -> Array:
     return pc[:, :2] / pc[:, 2:3]
 
 
-def project(camera: Camera, points_robot: ArrayLike) -> Array:
+def project(camera: PosedCamera, points_robot: ArrayLike) -> Array:
     """Pixel positions of base-frame points, with lens distortion (as ``cv2.projectPoints``).
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     points_robot : array_like of shape (n, 3)
         mm, base frame.
 
@@ -284,12 +284,12 @@ def project(camera: Camera, points_robot: ArrayLike) -> Array:
     return camera.lens.normalized_to_pixels(project_normalized(camera, points_robot))
 
 
-def undistort_pixels(camera: Camera, uv: ArrayLike) -> Array:
+def undistort_pixels(camera: PosedCamera, uv: ArrayLike) -> Array:
     """Normalised undistorted coordinates of pixel positions (the inverse of the distortion).
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     uv : array_like of shape (n, 2)
         px.
 
@@ -297,7 +297,7 @@ def undistort_pixels(camera: Camera, uv: ArrayLike) -> Array:
     -------
     ndarray of shape (n, 2)
         ``(x, y)`` with ``project`` of the ray ``(x, y, 1)`` landing on ``uv`` (to 1e-6 px,
-        in practice ~1e-12 px): :meth:`CameraModel.pixels_to_normalized` of ``camera.lens``.
+        in practice ~1e-12 px): :meth:`LensModel.pixels_to_normalized` of ``camera.lens``.
 
     Raises
     ------
@@ -307,12 +307,12 @@ def undistort_pixels(camera: Camera, uv: ArrayLike) -> Array:
     return camera.lens.pixels_to_normalized(np.asarray(uv, dtype=float).reshape(-1, 2))
 
 
-def pixel_rays(camera: Camera, xy: ArrayLike) -> Array:
+def pixel_rays(camera: PosedCamera, xy: ArrayLike) -> Array:
     """Base-frame directions of the rays through normalised image points.
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     xy : array_like of shape (..., 2)
         Normalised undistorted coordinates (:func:`undistort_pixels`).
 
@@ -326,7 +326,7 @@ def pixel_rays(camera: Camera, xy: ArrayLike) -> Array:
     return xy[..., :1] * r[0] + xy[..., 1:2] * r[1] + r[2]
 
 
-def plane_to_normalized_matrix(camera: Camera, plane: Plane) -> Array:
+def plane_to_normalized_matrix(camera: PosedCamera, plane: Plane) -> Array:
     """The homography ``G`` from plane coordinates to normalised camera coordinates.
 
     ``(x, y, 1) ~ G (a, b, 1)`` for the plane point ``origin + a u + b v``; with ``K`` (and
@@ -340,12 +340,12 @@ def plane_to_normalized_matrix(camera: Camera, plane: Plane) -> Array:
     return np.column_stack([r @ plane.u, r @ plane.v, r @ plane.origin + camera.t])
 
 
-def normalized_to_plane(camera: Camera, plane: Plane, xy: ArrayLike) -> Array:
+def normalized_to_plane(camera: PosedCamera, plane: Plane, xy: ArrayLike) -> Array:
     """Plane coordinates where the rays through normalised image points meet the plane.
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     plane : Plane
     xy : array_like of shape (n, 2)
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.camera.pinhole import camera_matrix
 from robocal.errors import InputError
-from robocal.measure.camera_model import camera_matrix
 
 __all__ = ["Layout", "RenderConfig", "default_layout"]
 

@@ -17,13 +17,9 @@ import cv2
 import numpy as np
 import pytest
 
-from robocal.cli import main as cli_main
-from robocal.errors import InputError
-from robocal.io import write_csv
-from robocal.measure import render as rd
-from robocal.measure.camera import CameraModel
-from robocal.measure.camera_model import (
-    Camera,
+from robocal.camera.lens import LensModel
+from robocal.camera.pinhole import (
+    PosedCamera,
     camera_matrix,
     look_at_plane,
     normalized_to_plane,
@@ -32,9 +28,13 @@ from robocal.measure.camera_model import (
     project_normalized,
     undistort_pixels,
 )
-from robocal.measure.video import iter_frames, probe_video
+from robocal.cli import main as cli_main
+from robocal.errors import InputError
+from robocal.io import write_csv
 from robocal.model import builtin_robot
 from robocal.plan import named_plane, plan_planar
+from robocal.simulate import render as rd
+from robocal.video.decode import iter_frames, probe_video
 from tests.conftest import run_cli
 
 W, H = 640, 360
@@ -77,7 +77,7 @@ def window(scene: rd.SceneInfo) -> int:
 
 
 # =========================================================================== camera model
-def random_camera(rng: np.random.Generator, distortion: bool = True) -> Camera:
+def random_camera(rng: np.random.Generator, distortion: bool = True) -> PosedCamera:
     plane = named_plane("xz", 20.0)
     r, t = look_at_plane(
         plane, np.array([500.0, 20.0, 400.0]), 1300.0,
@@ -86,7 +86,7 @@ def random_camera(rng: np.random.Generator, distortion: bool = True) -> Camera:
     dist = [0.12, -0.08, 0.002, -0.0015, 0.02] if distortion else [0.0] * 5
     k = camera_matrix(W, H)
     k[0, 1] = 0.0
-    return Camera(W, H, k, np.array(dist), r, t)
+    return PosedCamera(W, H, k, np.array(dist), r, t)
 
 
 def test_project_matches_cv2(rng: np.random.Generator) -> None:
@@ -115,7 +115,7 @@ def test_plane_intersection(rng: np.random.Generator) -> None:
 
 
 def test_project_round_trips_through_the_lens_model(rng: np.random.Generator) -> None:
-    """``project`` then ``CameraModel.undistort_points`` of ``camera.lens`` gives the pinhole
+    """``project`` then ``LensModel.undistort_points`` of ``camera.lens`` gives the pinhole
     pixels (``cv2.projectPoints`` without distortion); ``distort_points`` goes back."""
     cam = random_camera(rng)
     pts = np.array([500.0, 20.0, 400.0]) + rng.uniform(-300, 300, (300, 3))
@@ -132,10 +132,10 @@ def test_project_round_trips_through_the_lens_model(rng: np.random.Generator) ->
 
 def test_lens_is_the_camera_yaml_model(tmp_path: Path, rng: np.random.Generator) -> None:
     cam = random_camera(rng)
-    assert isinstance(cam.lens, CameraModel)
+    assert isinstance(cam.lens, LensModel)
     assert cam.lens.image_size == (W, H)
     cam.lens.to_yaml(tmp_path / "CAMERA.yaml")
-    back = CameraModel.from_yaml(tmp_path / "CAMERA.yaml")
+    back = LensModel.from_yaml(tmp_path / "CAMERA.yaml")
     np.testing.assert_allclose(back.K, cam.K, rtol=1e-11)
     np.testing.assert_allclose(back.dist, cam.dist, rtol=1e-11)
     assert back.image_size == (W, H)
@@ -149,7 +149,7 @@ def test_camera_needs_an_upper_triangular_camera_matrix(rng: np.random.Generator
     k = cam.K.copy()
     k[1, 0] = 0.5
     with pytest.raises(InputError, match="upper-triangular"):
-        Camera(W, H, k, cam.dist, cam.R, cam.t)
+        PosedCamera(W, H, k, cam.dist, cam.R, cam.t)
 
 
 @pytest.mark.parametrize(("name", "camera_side"), [("xz", (1, -1)), ("yz", (0, 1))])
@@ -157,7 +157,7 @@ def test_upright_view(name: str, camera_side: tuple[int, int]) -> None:
     plane = named_plane(name, 30.0)
     center = plane.to_base(np.array([[300.0, 500.0]]))[0]
     r, t = look_at_plane(plane, center, 1450.0)
-    cam = Camera(W, H, camera_matrix(W, H), np.zeros(5), r, t)
+    cam = PosedCamera(W, H, camera_matrix(W, H), np.zeros(5), r, t)
     axis, sign = camera_side
     expected_center = center.copy()
     expected_center[axis] += sign * 1450.0  # xz: camera at -y; yz: camera at +x
@@ -176,7 +176,7 @@ def test_camera_validation() -> None:
     with pytest.raises(InputError, match="tilt below 80"):
         look_at_plane(plane, np.zeros(3), 100.0, tilt=(1.5, 0.0))
     with pytest.raises(InputError, match="orthonormal"):
-        Camera(W, H, camera_matrix(W, H), np.zeros(5), 2 * np.eye(3), np.zeros(3))
+        PosedCamera(W, H, camera_matrix(W, H), np.zeros(5), 2 * np.eye(3), np.zeros(3))
 
 
 # =========================================================================== rendered clips
@@ -655,7 +655,7 @@ def test_a_failing_side_file_leaves_nothing_behind(tmp_path) -> None:
     import numpy as np
 
     from robocal.errors import InputError as _InputError
-    from robocal.measure.render import RenderConfig, point_motion, render_video
+    from robocal.simulate.render import RenderConfig, point_motion, render_video
 
     t = np.linspace(0.0, 0.3, 4)
     xyz = np.column_stack([500 + 10 * t, np.zeros_like(t), 450 + 5 * t])

@@ -12,10 +12,10 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from robocal.camera.pinhole import PosedCamera
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.io import read_table, write_csv
-from robocal.measure.camera_model import Camera
 from robocal.plan.paths import Plane
 
 __all__ = [
@@ -98,7 +98,7 @@ class SceneInfo:
 
     Attributes
     ----------
-    camera : Camera
+    camera : PosedCamera
     plane_name : str
         ``xz`` or ``yz``.
     at : float
@@ -123,7 +123,7 @@ class SceneInfo:
         time_offset (log time of video t = 0, s), n_frames, occlusions, links.
     """
 
-    camera: Camera
+    camera: PosedCamera
     plane_name: str
     at: float
     plane: Plane
@@ -248,7 +248,7 @@ def read_scene(path: str | os.PathLike[str]) -> SceneInfo:
         ) from None
     if not isinstance(data, dict) or data.get("format") != "robocal-scene 1":
         raise InputError("expected a robocal scene file ('format: robocal-scene 1')", source=source)
-    cam = Camera(
+    cam = PosedCamera(
         width=int(_get(data, "camera.width", source)),
         height=int(_get(data, "camera.height", source)),
         K=_array(data, "camera.K", (3, 3), source),

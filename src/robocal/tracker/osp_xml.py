@@ -10,9 +10,9 @@ double, boolean, object, collection, array). This module holds:
   internal DTD subset, bounded nesting and array indices) into :class:`OspObject` and
   :class:`OspArray` values;
 - the typed property getters the project builders of
-  :mod:`~robocal.measure.tracker_project` use.
+  :mod:`~robocal.tracker.project` use.
 
-It knows nothing about what the objects mean; :mod:`~robocal.measure.tracker_project` builds
+It knows nothing about what the objects mean; :mod:`~robocal.tracker.project` builds
 the typed project from them.
 """
 

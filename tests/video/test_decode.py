@@ -1,4 +1,4 @@
-"""Tests of robocal.measure.video: decoding, timestamps, random access, bad files.
+"""Tests of robocal.video.decode: decoding, timestamps, random access, bad files.
 
 The videos are written here with PyAV directly (not with robocal's renderer), from known
 pictures and known presentation timestamps.
@@ -17,7 +17,7 @@ import psutil
 import pytest
 
 from robocal.errors import VideoError
-from robocal.measure.video import (
+from robocal.video.decode import (
     Frame,
     FrameReader,
     VideoDecodeWarning,

@@ -9,18 +9,18 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from robocal.errors import InputError
-from robocal.measure.camera_model import (
-    Camera,
+from robocal.camera.pinhole import (
+    PosedCamera,
     pixel_rays,
     plane_to_normalized_matrix,
     project,
     undistort_pixels,
 )
-from robocal.measure.render.config import Layout, RenderConfig
-from robocal.measure.render.motion import Motion
-from robocal.measure.render.texture import texture_raster
+from robocal.errors import InputError
 from robocal.plan.paths import Plane
+from robocal.simulate.render.config import Layout, RenderConfig
+from robocal.simulate.render.motion import Motion
+from robocal.simulate.render.texture import texture_raster
 
 __all__ = ["SceneRenderer"]
 
@@ -61,7 +61,7 @@ def _over(image: Array, alpha: Array, value: float | Array) -> None:
 
 
 # =========================================================================== renderer
-def _corner_grid(camera: Camera) -> Array:
+def _corner_grid(camera: PosedCamera) -> Array:
     """Normalised undistorted coordinates of every pixel corner, shape (H+1, W+1, 2)."""
     w, h = camera.width, camera.height
     u = np.arange(w + 1) - 0.5
@@ -94,7 +94,7 @@ class SceneRenderer:
 
     Parameters
     ----------
-    camera : Camera
+    camera : PosedCamera
     plane : Plane
         The measurement plane (static scene and marker orientation).
     motion : Motion
@@ -103,7 +103,12 @@ class SceneRenderer:
     """
 
     def __init__(
-        self, camera: Camera, plane: Plane, motion: Motion, config: RenderConfig, layout: Layout
+        self,
+        camera: PosedCamera,
+        plane: Plane,
+        motion: Motion,
+        config: RenderConfig,
+        layout: Layout,
     ) -> None:
         self.camera, self.plane, self.motion, self.config, self.layout = (
             camera, plane, motion, config, layout,

@@ -6,7 +6,7 @@ Two modes, several points in one decoding pass (:func:`track_frames`, :func:`tra
     Normalised cross-correlation (``cv2.matchTemplate``, ``TM_CCOEFF_NORMED``) of a square
     template in a small search window placed by an α–β motion predictor; the integer peak is
     refined by a 3 × 3 quadratic fit and then by Gauss–Newton registration on the frame's cubic
-    B-spline interpolant (:func:`~robocal.measure.subpixel.refine_translation`), which removes
+    B-spline interpolant (:func:`~robocal.video.subpixel.refine_translation`), which removes
     the quadratic fit's pixel-locking bias. The template evolves
     (``T ← (1 − e)·T + e·aligned patch``, outlier pixels excluded) and is tethered to the
     first one (``T ← (1 − τ)·T + τ·T₀``) so it cannot drift away.
@@ -42,7 +42,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import InputError, TrackingError
-from robocal.measure.subpixel import (
+from robocal.video.decode import Frame, iter_frames, probe_video
+from robocal.video.subpixel import (
     SPLINE_MARGIN,
     RefineResult,
     SplineImage,
@@ -52,8 +53,7 @@ from robocal.measure.subpixel import (
     spline_margin,
     weighted_ncc,
 )
-from robocal.measure.tracks import Track
-from robocal.measure.video import Frame, iter_frames, probe_video
+from robocal.video.tracks import Track
 
 __all__ = ["TrackTarget", "track_frames", "track_video"]
 
@@ -667,7 +667,7 @@ def track_frames(
     Parameters
     ----------
     frames : iterable of Frame
-        Frames in presentation order (e.g. from :func:`~robocal.measure.video.iter_frames`).
+        Frames in presentation order (e.g. from :func:`~robocal.video.decode.iter_frames`).
     targets : sequence of TrackTarget
         The points; names must be unique.
     progress : callable, optional

@@ -13,14 +13,14 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
 from robocal.errors import InputError
-from robocal.measure.camera_model import Camera, camera_matrix, look_at_plane, project
-from robocal.measure.render.config import RenderConfig, default_layout
-from robocal.measure.render.encode import TIME_BASE, _check_video_path, write_frames_video
-from robocal.measure.render.files import SceneInfo, Truth, write_scene, write_truth
-from robocal.measure.render.motion import Motion
-from robocal.measure.render.scene import SceneRenderer
 from robocal.plan.paths import Plane, named_plane
+from robocal.simulate.render.config import RenderConfig, default_layout
+from robocal.simulate.render.encode import TIME_BASE, _check_video_path, write_frames_video
+from robocal.simulate.render.files import SceneInfo, Truth, write_scene, write_truth
+from robocal.simulate.render.motion import Motion
+from robocal.simulate.render.scene import SceneRenderer
 
 __all__ = ["RenderResult", "frame_times", "prepare_scene", "render_video"]
 
@@ -130,7 +130,7 @@ def prepare_scene(
         pl, pl.to_base(layout.center[None])[0], config.distance,
         tilt=config.tilt, roll=config.roll, side=config.side,
     )  # fmt: skip
-    camera = Camera(
+    camera = PosedCamera(
         config.width, config.height, camera_matrix(config.width, config.height, config.focal),
         np.asarray(config.distortion, dtype=float), r, t,
     )  # fmt: skip
@@ -169,7 +169,7 @@ def prepare_scene(
 
 
 def _inside(
-    uv: Array, camera: Camera, margin: float, what: str, frames: Array | None = None
+    uv: Array, camera: PosedCamera, margin: float, what: str, frames: Array | None = None
 ) -> None:
     bad = (
         (uv[:, 0] < margin) | (uv[:, 0] > camera.width - 1 - margin)

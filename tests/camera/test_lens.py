@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 import yaml
 
-from robocal.errors import InputError
-from robocal.measure.camera import (
-    CameraModel,
+from robocal.camera.lens import (
+    LensModel,
     calibrate_camera,
     calibrate_from_points,
     detect_board,
 )
+from robocal.errors import InputError
 from tests.conftest import run_cli
 
 W, H = 640, 480
@@ -105,7 +105,7 @@ def views() -> list[np.ndarray]:
 
 
 @pytest.fixture(scope="module")
-def model(views: list[np.ndarray]) -> CameraModel:
+def model(views: list[np.ndarray]) -> LensModel:
     return calibrate_camera(views, "checkerboard", BOARD, SQ, fix_k3=True)
 
 
@@ -113,7 +113,7 @@ def model(views: list[np.ndarray]) -> CameraModel:
 def test_undistort_inverts_opencv_projection() -> None:
     rng = np.random.default_rng(3)
     dist = np.array([-0.12, 0.09, 8e-4, -5e-4, 0.01])
-    cam = CameraModel(K_TRUE, dist, (W, H))
+    cam = LensModel(K_TRUE, dist, (W, H))
     xy = rng.uniform(-0.55, 0.55, (500, 2))
     observed, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3),
                                     np.zeros(3), K_TRUE, dist)  # fmt: skip
@@ -132,7 +132,7 @@ def test_normalized_maps_match_opencv() -> None:
     k = K_TRUE.copy()
     k[0, 1] = 1.5  # a skew exercises the back substitution through K
     for dist in (np.array([-0.12, 0.09, 8e-4, -5e-4, 0.01]), np.zeros(5)):
-        cam = CameraModel(k, dist, (W, H))
+        cam = LensModel(k, dist, (W, H))
         xy = rng.uniform(-0.55, 0.55, (400, 2))
         # OpenCV ignores a skew: distort with K = I, then apply K
         xyd, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3),
@@ -147,7 +147,7 @@ def test_normalized_maps_match_opencv() -> None:
 def test_pixel_outside_the_invertible_region_is_an_error() -> None:
     # k1 = -0.5 folds the image over at r = 0.816, where r_d peaks at 0.544: an observed pixel
     # at normalised radius 0.7 has no ideal preimage
-    cam = CameraModel(K_TRUE, [-0.5, 0.0, 0.0, 0.0, 0.0], (W, H), source="CAMERA.yaml")
+    cam = LensModel(K_TRUE, [-0.5, 0.0, 0.0, 0.0, 0.0], (W, H), source="CAMERA.yaml")
     inside = np.array([[K_TRUE[0, 2] + 0.3 * K_TRUE[0, 0], K_TRUE[1, 2]]])
     xy = cam.pixels_to_normalized(inside)
     np.testing.assert_allclose(cam.normalized_to_pixels(xy), inside, atol=1e-9)
@@ -159,7 +159,7 @@ def test_pixel_outside_the_invertible_region_is_an_error() -> None:
 
 
 def test_undistortion_jacobian_matches_finite_differences() -> None:
-    cam = CameraModel(K_TRUE, [-0.12, 0.09, 8e-4, -5e-4, 0.01], (W, H))
+    cam = LensModel(K_TRUE, [-0.12, 0.09, 8e-4, -5e-4, 0.01], (W, H))
     uv = np.array([[10.0, 15.0], [320.0, 240.0], [600.0, 400.0], [100.0, 450.0]])
     h = 1e-4
     fd = np.stack([(cam.undistort_points(uv + d) - cam.undistort_points(uv - d)) / (2 * h)
@@ -167,9 +167,9 @@ def test_undistortion_jacobian_matches_finite_differences() -> None:
     np.testing.assert_allclose(cam.undistortion_jacobian(uv), fd, rtol=1e-6, atol=1e-8)
 
 
-def test_camera_yaml_round_trip(tmp_path: Path, model: CameraModel) -> None:
+def test_camera_yaml_round_trip(tmp_path: Path, model: LensModel) -> None:
     model.to_yaml(tmp_path / "CAMERA.yaml")
-    back = CameraModel.from_yaml(tmp_path / "CAMERA.yaml")
+    back = LensModel.from_yaml(tmp_path / "CAMERA.yaml")
     np.testing.assert_allclose(back.K, model.K, rtol=1e-11)
     np.testing.assert_allclose(back.dist, model.dist, rtol=1e-11, atol=1e-15)
     assert back.image_size == (W, H)
@@ -197,11 +197,11 @@ def test_camera_yaml_round_trip(tmp_path: Path, model: CameraModel) -> None:
 def test_bad_camera_file_names_the_field(tmp_path: Path, data: dict, match: str) -> None:
     (tmp_path / "C.yaml").write_text(yaml.safe_dump(data))
     with pytest.raises(InputError, match=match):
-        CameraModel.from_yaml(tmp_path / "C.yaml")
+        LensModel.from_yaml(tmp_path / "C.yaml")
 
 
 # --------------------------------------------------------------------------- calibration
-def test_checkerboard_calibration_recovers_the_camera(model: CameraModel) -> None:
+def test_checkerboard_calibration_recovers_the_camera(model: LensModel) -> None:
     assert model.n_views == len(POSES)
     assert len(model.per_view_errors) == len(POSES)
     assert model.image_size == (W, H)
@@ -217,7 +217,7 @@ def test_checkerboard_calibration_recovers_the_camera(model: CameraModel) -> Non
     for name in ("fx", "k1", "k2"):
         assert model.std[name] > 0
     # the model predicts where the lens puts a point: compare with the true lens
-    truth = CameraModel(K_TRUE, DIST_TRUE, (W, H))
+    truth = LensModel(K_TRUE, DIST_TRUE, (W, H))
     uv = np.array([[20.0, 20.0], [620.0, 460.0], [320.0, 240.0], [600.0, 30.0]])
     assert np.abs(model.undistort_points(uv) - truth.undistort_points(uv)).max() < 1.0
 
@@ -302,7 +302,7 @@ def test_cli_camera_calibrate_from_images(tmp_path: Path, views: list[np.ndarray
     assert res.returncode == 0, res.stderr
     assert "RMS reprojection error" in res.stdout
     assert "12 views" in res.stdout
-    cam = CameraModel.from_yaml(out)
+    cam = LensModel.from_yaml(out)
     assert cam.K[0, 0] == pytest.approx(600.0, abs=1.0)
 
 
@@ -328,7 +328,7 @@ def test_cli_camera_calibrate_too_few_views(tmp_path: Path, views: list[np.ndarr
 
 
 def test_cli_camera_calibrate_from_video(tmp_path: Path, views: list[np.ndarray]) -> None:
-    video = pytest.importorskip("robocal.measure.video")
+    video = pytest.importorskip("robocal.video.decode")
     av = pytest.importorskip("av")
     path = tmp_path / "board.mkv"
     with av.open(str(path), "w") as container:
@@ -345,4 +345,4 @@ def test_cli_camera_calibrate_from_video(tmp_path: Path, views: list[np.ndarray]
     res = run_cli("camera-calibrate", str(path), "--board", "9x6", "--square", "20", "--every",
                   "2", "--out", str(out), "--quiet")  # fmt: skip
     assert res.returncode == 0, res.stderr
-    assert CameraModel.from_yaml(out).n_views == len(views)
+    assert LensModel.from_yaml(out).n_views == len(views)

@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import TrackingError
-from robocal.measure.track import TrackTarget, track_video
-from robocal.measure.tracks import Track
-from robocal.measure.video import iter_frames
+from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.decode import iter_frames
+from robocal.video.tracks import Track
 
 __all__ = ["recentre_track", "snap_targets", "snap_to_center", "track_symmetric_marker"]
 
@@ -209,7 +209,7 @@ def track_symmetric_marker(
 
     1. Snap the click to the marker's centre of symmetry on the mean of ``rest_frames`` frames
        from ``frame`` (use > 1 when the robot rests there: averaging lowers the noise);
-    2. track it with the autotracker (:func:`robocal.measure.track.track_video`);
+    2. track it with the autotracker (:func:`robocal.video.autotrack.track_video`);
     3. remove the track's constant offset from the centre (:func:`recentre_track`).
 
     Parameters

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from robocal.errors import TrackingError
-from robocal.measure.render import RenderConfig, point_motion, read_truth, render_video
-from robocal.measure.snap import snap_to_center
+from robocal.simulate.render import RenderConfig, point_motion, read_truth, render_video
+from robocal.video.snap import snap_to_center
 from tests.conftest import run_cli
 
 
@@ -82,7 +82,7 @@ def test_track_snap_removes_the_click_offset(moving_marker) -> None:
             args += ["--snap", "--snap-radius", f"{0.7 * ring_px:.2f}"]
         done = run_cli(*args)
         assert done.returncode == 0, done.stderr
-    from robocal.measure.tracks import read_track_csv
+    from robocal.video.tracks import read_track_csv
 
     plain = read_track_csv(folder / "plain.csv")
     snapped = read_track_csv(folder / "snapped.csv")

@@ -1,10 +1,10 @@
 """The typed Tracker project: coordinate system, tracks, video and clip, and their builders.
 
 :func:`read_tracker_project` reads a ``.trk`` / ``.trz`` file (through
-:mod:`~robocal.measure.osp_xml`) and builds a :class:`TrackerProject`: the coordinate system
+:mod:`~robocal.tracker.osp_xml`) and builds a :class:`TrackerProject`: the coordinate system
 (:class:`TrackerCoords`), the point-mass tracks (:class:`PointMassTrack`), the calibration
 tools (:class:`TapeMeasure`, :class:`CalibrationPoints`, :class:`OffsetOrigin`), the video
-(:class:`VideoInfo`) and its clip (:class:`ClipInfo`).
+(:class:`TrackerVideo`) and its clip (:class:`ClipInfo`).
 
 Tracker's coordinate system (``ImageCoordSystem``) maps image position (u, v) of frame n to
 world position (x, y) with the last coordinate key frame ≤ n (a step function), θ its angle,
@@ -19,7 +19,7 @@ the origin of frame n is that track's image position instead (held from its last
 ≤ n, or its first one before it), angle and scale still from ``coords``.
 
 Positions are in Tracker's pixels as stored in the file (see
-:mod:`~robocal.measure.tracker_files` for robocal's pixel convention).
+:mod:`~robocal.tracker.export` for robocal's pixel convention).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
-from robocal.measure.osp_xml import (
+from robocal.tracker.osp_xml import (
     OspObject,
     _finite,
     _get,
@@ -54,7 +54,7 @@ __all__ = [
     "TapeMeasure",
     "TrackerCoords",
     "TrackerProject",
-    "VideoInfo",
+    "TrackerVideo",
     "read_tracker_project",
 ]
 
@@ -390,7 +390,7 @@ class OffsetOrigin:
 
 
 @dataclass(frozen=True)
-class VideoInfo:
+class TrackerVideo:
     """The project's video.
 
     Attributes
@@ -474,7 +474,7 @@ class TrackerProject:
         ``width``, ``height`` — px.
     length_unit : str
         World length unit of x, y (Tracker's default ``m`` when the file has none).
-    video : VideoInfo or None
+    video : TrackerVideo or None
     clip : ClipInfo
     delta_t : float
         Frame duration — ms.
@@ -493,7 +493,7 @@ class TrackerProject:
     version: str | None
     image_size: tuple[float, float] | None
     length_unit: str
-    video: VideoInfo | None
+    video: TrackerVideo | None
     clip: ClipInfo
     delta_t: float
     coords: TrackerCoords
@@ -703,7 +703,7 @@ def _offset_origin(obj: OspObject, name: str, src: str) -> OffsetOrigin:
 
 def _video(
     clip: OspObject | None, path: Path, members: Sequence[str], src: str, notes: list[str]
-) -> VideoInfo | None:
+) -> TrackerVideo | None:
     video = _get(clip, "video", "object", src) if clip is not None else None
     if video is None:
         return None
@@ -762,7 +762,7 @@ def _video(
             f"video filters {', '.join(geo)} change the image geometry: positions are in the "
             "filtered image's pixels, not the raw video's"
         )
-    return VideoInfo(_short(video.cls), stored, resolved, count, rate, filters, times)
+    return TrackerVideo(_short(video.cls), stored, resolved, count, rate, filters, times)
 
 
 def _clip(obj: OspObject | None, src: str) -> ClipInfo:

@@ -1,4 +1,4 @@
-"""Tests of robocal.measure.track (the autotracker) and robocal.measure.subpixel.
+"""Tests of robocal.video.autotrack (the autotracker) and robocal.video.subpixel.
 
 Unit tests run on frames synthesised here (an area-sampled dark disc in a light ring, the
 marker robocal renders, with an exactly known centre). The acceptance tests run on H.264
@@ -18,18 +18,18 @@ import pytest
 from scipy import ndimage
 
 from robocal.errors import InputError, TrackingError
-from robocal.measure.render import RenderConfig, joint_motion, point_motion, render_video
-from robocal.measure.subpixel import (
+from robocal.model.kinematics import tcp_position
+from robocal.model.robots import builtin_robot
+from robocal.simulate.render import RenderConfig, joint_motion, point_motion, render_video
+from robocal.video.autotrack import TrackTarget, track_frames, track_video
+from robocal.video.decode import Frame
+from robocal.video.subpixel import (
     SplineImage,
     quadratic_peak,
     refine_translation,
     spline_margin,
 )
-from robocal.measure.track import TrackTarget, track_frames, track_video
-from robocal.measure.tracks import read_track_csv
-from robocal.measure.video import Frame
-from robocal.model.kinematics import tcp_position
-from robocal.model.robots import builtin_robot
+from robocal.video.tracks import read_track_csv
 from tests.conftest import run_cli
 
 W, H = 320, 240
