@@ -16,6 +16,7 @@ import pytest
 from robocal.errors import InputError, SyncError
 from robocal.identify.linear import identify_lengths
 from robocal.io import JointTable, read_observations_csv, write_csv
+from robocal.measure.plane_track import PlaneTrack, write_plane_csv
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import builtin_robot
 from robocal.observations import Observations
@@ -473,14 +474,13 @@ def test_lost_rows_may_be_empty(tmp_path):
 
 
 def test_the_measure_stage_plane_files_are_read(tmp_path, continuous_track):
-    """PLANE.csv as ``robocal measure`` writes it (robocal.measure.plane) reads here."""
-    plane_mod = pytest.importorskip("robocal.measure.plane")
+    """PLANE.csv as ``robocal measure`` writes it (robocal.measure.plane_track) reads here."""
     n = continuous_track.n_frames
     status = ("ok",) * (n - 1) + ("uncertain",)
-    track = plane_mod.PlaneTrack(frame=np.arange(n), t=continuous_track.t, plane="xz",
-                                 coords=continuous_track.coords, sigma=np.full(n, 0.07),
-                                 status=status)  # fmt: skip
-    path = plane_mod.write_plane_csv(tmp_path / "plane.csv", track)
+    track = PlaneTrack(frame=np.arange(n), t=continuous_track.t, plane="xz",
+                       coords=continuous_track.coords, sigma=np.full(n, 0.07),
+                       status=status)  # fmt: skip
+    path = write_plane_csv(tmp_path / "plane.csv", track)
     back = read_plane_track(path)
     direct = PlaneSamples.from_plane_track(track)
     for s in (back, direct):

@@ -2,7 +2,7 @@
 
 Data flows one way: robot model (:mod:`robocal.model`) → calibration plan (:mod:`robocal.plan`)
 → measurement from video (:mod:`robocal.video`: decode, track; :mod:`robocal.tracker`: Tracker
-  projects; :mod:`robocal.camera`: the lens; :mod:`robocal.measure`: pixels → plane mm) →
+projects; :mod:`robocal.camera`: the lens; :mod:`robocal.measure`: pixels → plane mm) →
 synchronisation with the joint log (:mod:`robocal.sync`) → identification
 (:mod:`robocal.identify`) → validation (:mod:`robocal.validate`) → report
 (:mod:`robocal.report`); :mod:`robocal.pipeline` runs the whole chain for a project and

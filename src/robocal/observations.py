@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
 
 __all__ = [
@@ -56,11 +57,6 @@ PLANE_AXES: dict[str, tuple[str, str]] = {
 PLANE_LABEL_PATTERN = re.compile(r"^[a-z0-9]+$")
 #: Surface label of plane-contact rows that name none (they share one plane).
 DEFAULT_SURFACE_LABEL = "s"
-
-
-def _readonly(arr: NDArray) -> NDArray:
-    arr.setflags(write=False)
-    return arr
 
 
 def default_plane_label(measured_any: ArrayLike) -> str:
@@ -113,7 +109,7 @@ def _check_optional(value: ArrayLike | None, n: int, what: str, source: str) -> 
             f"sigma must be positive (mm), got {arr[bad]:g}", source=source, row=bad + 1,
             column="sigma",
         )  # fmt: skip
-    return _readonly(arr)
+    return readonly(arr)
 
 
 def _check_q(q: ArrayLike, source: str) -> NDArray[np.float64]:
@@ -124,7 +120,7 @@ def _check_q(q: ArrayLike, source: str) -> NDArray[np.float64]:
         )
     if not np.all(np.isfinite(arr)):
         raise InputError("joint angles must be finite", source=source)
-    return _readonly(arr)
+    return readonly(arr)
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,17 +175,17 @@ class Observations:
                 "row measures none of x, y, z", source=self.source, row=int(empty[0]) + 1
             )
         object.__setattr__(self, "q", q)
-        object.__setattr__(self, "position", _readonly(pos))
+        object.__setattr__(self, "position", readonly(pos))
         for attr in ("sigma", "t"):
             object.__setattr__(
                 self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
             )
         if self.lines is not None:
-            object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+            object.__setattr__(self, "lines", readonly(np.asarray(self.lines, dtype=np.int64)))
         plane = self.plane
         if plane is None:
             plane = default_plane_label(~np.all(np.isnan(pos), axis=0))
-        object.__setattr__(self, "plane", _readonly(_check_labels(plane, n, self.source)))
+        object.__setattr__(self, "plane", readonly(_check_labels(plane, n, self.source)))
 
     @property
     def measured(self) -> NDArray[np.bool_]:
@@ -293,13 +289,13 @@ class DistanceObservations:
                 column="distance",
             )  # fmt: skip
         object.__setattr__(self, "q", q)
-        object.__setattr__(self, "distance", _readonly(dist))
+        object.__setattr__(self, "distance", readonly(dist))
         for attr in ("sigma", "t"):
             object.__setattr__(
                 self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
             )
         if self.lines is not None:
-            object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+            object.__setattr__(self, "lines", readonly(np.asarray(self.lines, dtype=np.int64)))
 
     @property
     def n_rows(self) -> int:
@@ -378,10 +374,10 @@ class PlaneContactObservations:
                 self, attr, _check_optional(getattr(self, attr), n, attr, self.source)
             )
         if self.lines is not None:
-            object.__setattr__(self, "lines", _readonly(np.asarray(self.lines, dtype=np.int64)))
+            object.__setattr__(self, "lines", readonly(np.asarray(self.lines, dtype=np.int64)))
         surface = DEFAULT_SURFACE_LABEL if self.surface is None else self.surface
         labels = _check_labels(surface, n, self.source, what="surface")  # type: ignore[arg-type]
-        object.__setattr__(self, "surface", _readonly(labels))
+        object.__setattr__(self, "surface", readonly(labels))
 
     @property
     def n_rows(self) -> int:

@@ -29,7 +29,8 @@ from robocal.io import (
     write_observations_csv,
     write_robot_yaml,
 )
-from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.observations import Observations, stack_observations
 from robocal.project import LoadedPlane, LoadedProject, load_project
 from robocal.stage_cache import StageCache, StageRecord

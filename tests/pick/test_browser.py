@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robocal.measure.plane import PlaneCalibration, read_plane_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.measure.plane_track import read_plane_csv
 from robocal.pick.server import PickServer
 from robocal.simulate.render import RenderConfig, RenderResult, point_motion, render_video
 from robocal.video.tracks import read_track_csv

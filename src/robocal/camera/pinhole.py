@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.camera.lens import LensModel
 from robocal.errors import InputError
 from robocal.plan.paths import Plane
@@ -53,8 +54,7 @@ def _readonly(arr: ArrayLike, shape: tuple[int, ...], what: str) -> Array:
     a = np.array(arr, dtype=float, copy=True)
     if a.shape != shape or not np.all(np.isfinite(a)):
         raise InputError(f"{what}: expected {shape} finite numbers, got {np.asarray(arr).tolist()}")
-    a.setflags(write=False)
-    return a
+    return readonly(a)
 
 
 @dataclass(frozen=True, eq=False)

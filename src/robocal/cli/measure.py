@@ -16,9 +16,10 @@ from rich.table import Table
 from robocal.camera.lens import MIN_VIEWS, LensModel, calibrate_camera
 from robocal.cli.app import app, err, out
 from robocal.errors import InputError
-from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.video.decode import iter_frames
-from robocal.video.tracks import read_track_csv
+from robocal.video.tracks import STATUSES, read_track_csv
 
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
                             ".ppm"})  # fmt: skip
@@ -72,7 +73,7 @@ def measure(
         f"{desc['scale_mm_per_px']:.6g} mm/px",
     ])  # fmt: skip
     out.print(calibration_table(calib))
-    counts = {s: track.status.count(s) for s in ("ok", "manual", "uncertain", "lost")}
+    counts = {s: track.status.count(s) for s in STATUSES}
     dropped = track.n_frames - plane.n_frames
     out.print(
         f"wrote {plane.n_frames} of {track.n_frames} frames to {out_path} "

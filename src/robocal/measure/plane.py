@@ -45,31 +45,8 @@ handedness: standing in front of an xz plane (camera looking along +y) x points 
 (``axis_point`` right of the origin, ``second_axis: up``); seen from behind, x points left
 (``axis_point`` left of the origin) and z still up.
 
-PLANE.csv — written by ``robocal measure`` (:func:`write_plane_csv`), read by ``robocal sync``;
-this is the one description of the format and :func:`read_plane_csv` its one reader
-(:func:`robocal.sync.samples.read_plane_track` wraps it)::
-
-    # robocal plane track: plane xz; x, z and sigma in mm (robot base frame); t in s
-    frame,t,x,z,sigma,status
-    0,0,374.012,630.004,0.05,ok
-
-Columns by name, in any order; ``#`` lines are comments:
-
-- ``frame`` (required): the video frame index, an integer ≥ 0.
-- ``t`` (optional): the frame's presentation time, s; an empty cell, or no column, when the
-  track had none. ``sync`` needs a time on every row, strictly increasing.
-- ``x, z`` or ``y, z`` (required, exactly one of the two pairs; a file with all of x, y, z is
-  refused): the two plane coordinates, mm in the robot base frame; the pair names the plane.
-- ``sigma`` (optional): the standard deviation of each coordinate, mm, ≥ 0; ``measure``
-  propagates it from the track's per-frame sigma (or ``pixel_sigma``) through the calibration.
-  ``sync`` weighs rows by it: it must be > 0 on every row that is not ``lost`` — or 0 on all
-  of them (exact data, weighed equally, like a file without the column).
-- ``status`` (optional, default ``ok``): one of :data:`PLANE_STATUSES` — ``ok``, ``manual``
-  (a clicked point), ``uncertain`` (used by ``sync`` only on request) or ``lost``: such a row
-  carries no coordinates (empty cells; its sigma is ignored) and is never used.
-
-``measure`` writes only frames with a position (``ok`` and ``manual``; ``uncertain`` with
-``--include-uncertain``), every column filled.
+The plane track a calibration maps a pixel track to, and its file PLANE.csv, are in
+:mod:`robocal.measure.plane_track`; the homography fits in :mod:`robocal.measure.homography`.
 """
 
 from __future__ import annotations
@@ -79,70 +56,26 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-import cv2
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
+from robocal.arrays import readonly
 from robocal.camera.lens import LensModel
 from robocal.errors import InputError
 from robocal.files import atomic_write_text, load_yaml_mapping, validation_error
-from robocal.io import read_table, write_csv
+from robocal.measure.calib_file import CalibSpec
+from robocal.measure.homography import (
+    apply_homography,
+    fit_homography,
+    stick_homography,
+)
 from robocal.observations import PLANE_AXES
-from robocal.video.tracks import Track
 
-__all__ = [
-    "PLANE_STATUSES",
-    "PlaneCalibration",
-    "PlaneTrack",
-    "measure_track",
-    "read_plane_csv",
-    "write_plane_csv",
-]
-
-PLANE_STATUSES: tuple[str, ...] = ("ok", "manual", "uncertain", "lost")
-"""Row statuses of a plane track (PLANE.csv); ``lost`` rows carry no coordinates."""
-_DEGENERATE = 1e-6  # relative singular value below which a point set is degenerate
-
-
-# --------------------------------------------------------------------------- file schema
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-Pair = tuple[float, float]
-
-
-class _Stick(_Strict):
-    a: Pair
-    b: Pair
-    length: float = Field(gt=0)
-
-
-class _Axes(_Strict):
-    origin: Pair
-    origin_mm: Pair = (0.0, 0.0)
-    axis_point: Pair
-    second_axis: Literal["up", "down", "left", "right"]
-
-
-class _Point(_Strict):
-    px: Pair
-    mm: Pair
-    name: str | None = None
-
-
-class _CalibFile(_Strict):
-    plane: Literal["xz", "yz"]
-    method: Literal["stick", "homography"]
-    camera: str | dict[str, Any] | None = None
-    pixel_sigma: float = Field(default=0.05, gt=0)
-    stick: _Stick | None = None
-    axes: _Axes | None = None
-    points: list[_Point] | None = None
+__all__ = ["PlaneCalibration"]
 
 
 # --------------------------------------------------------------------------- helpers
@@ -155,57 +88,6 @@ def _points(arr: ArrayLike, what: str) -> NDArray[np.float64]:
     if not np.all(np.isfinite(out)):
         raise InputError(f"expected finite {what}, got NaN or infinity")
     return out
-
-
-def _readonly(arr: ArrayLike, dtype: Any = float) -> NDArray:
-    out = np.array(arr, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
-
-
-def _apply_h(H: NDArray, xy: NDArray) -> tuple[NDArray, NDArray]:
-    """Points mapped by a homography, shape (n, 2), and the homogeneous weights, shape (n,)."""
-    num = xy @ H[:2, :2].T + H[:2, 2]
-    w = xy @ H[2, :2] + H[2, 2]
-    return num / w[:, None], w
-
-
-def _normalizer(p: NDArray) -> NDArray:
-    """Hartley's similarity: centroid to 0, mean distance √2."""
-    c = p.mean(axis=0)
-    spread = float(np.sqrt(np.mean(np.sum((p - c) ** 2, axis=1))))
-    s = math.sqrt(2) / spread if spread > 0 else 1.0
-    return np.array([[s, 0, -s * c[0]], [0, s, -s * c[1]], [0, 0, 1.0]])
-
-
-def _dlt_rank_ok(src: NDArray, dst: NDArray) -> bool:
-    """Whether ≥ 4 correspondences fix a unique homography (normalised DLT matrix of rank 8)."""
-    a = src @ _normalizer(src)[:2, :2].T + _normalizer(src)[:2, 2]
-    b = dst @ _normalizer(dst)[:2, :2].T + _normalizer(dst)[:2, 2]
-    n = len(a)
-    x, y = a.T
-    u, v = b.T
-    one, zero = np.ones(n), np.zeros(n)
-    A = np.empty((2 * n, 9))
-    A[0::2] = np.column_stack([x, y, one, zero, zero, zero, -u * x, -u * y, -u])
-    A[1::2] = np.column_stack([zero, zero, zero, x, y, one, -v * x, -v * y, -v])
-    s = np.linalg.svd(A, compute_uv=False)
-    return bool(s[7] > _DEGENERATE * s[0])
-
-
-def _second_axis(e1: NDArray, which: str, source: str) -> NDArray:
-    """The image direction of the second axis: the perpendicular of e1 pointing ``which``."""
-    perp = np.array([e1[1], -e1[0]])  # e1 turned counterclockwise on screen (v down)
-    comp = {"up": -perp[1], "down": perp[1], "left": -perp[0], "right": perp[0]}[which]
-    if abs(comp) < 0.5:
-        alt = "left or right" if which in ("up", "down") else "up or down"
-        raise InputError(
-            f"field 'axes.second_axis': '{which}' is ambiguous when the first axis points "
-            f"{'up or down' if which in ('up', 'down') else 'left or right'} in the image; "
-            f"say {alt}",
-            source=source,
-        )
-    return perp if comp > 0 else -perp
 
 
 # --------------------------------------------------------------------------- the calibration
@@ -262,9 +144,13 @@ class PlaneCalibration:
         if H.shape != (3, 3) or not np.all(np.isfinite(H)) or H[2, 2] == 0:
             raise InputError("expected a finite 3×3 homography with H[2, 2] ≠ 0",
                              source=self.source)  # fmt: skip
-        object.__setattr__(self, "H", _readonly(H / abs(H[2, 2])))
-        object.__setattr__(self, "points_px", _readonly(np.asarray(self.points_px).reshape(-1, 2)))
-        object.__setattr__(self, "points_mm", _readonly(np.asarray(self.points_mm).reshape(-1, 2)))
+        object.__setattr__(self, "H", readonly(H / abs(H[2, 2]), float))
+        object.__setattr__(
+            self, "points_px", readonly(np.asarray(self.points_px).reshape(-1, 2), float)
+        )
+        object.__setattr__(
+            self, "points_mm", readonly(np.asarray(self.points_mm).reshape(-1, 2), float)
+        )
         if len(self.points_px) != len(self.points_mm):
             raise InputError("expected as many reference pixels as plane points",
                              source=self.source)  # fmt: skip
@@ -389,7 +275,7 @@ class PlaneCalibration:
         if not isinstance(data, dict):
             raise InputError(f"expected a mapping, got {type(data).__name__}", source=source)
         try:
-            spec = _CalibFile.model_validate(data)
+            spec = CalibSpec.model_validate(data)
         except ValidationError as exc:
             raise validation_error(exc, source) from None
         camera_path = None
@@ -418,14 +304,14 @@ class PlaneCalibration:
             if stick is None or axes is None:
                 key = "stick" if stick is None else "axes"
                 raise InputError(f"field '{key}': required by method stick", source=source)
-            H = _stick_homography(stick, axes, camera, source)
+            H = stick_homography(stick, axes, camera, source)
             return cls(method="stick", H=H, stick=stick.model_dump(), axes=axes.model_dump(),
                        **common)  # fmt: skip
         for key in ("stick", "axes"):
             if getattr(spec, key) is not None:
                 raise InputError(f"field '{key}': not used by method homography (remove it or "
                                  "use method: stick)", source=source)  # fmt: skip
-        H = _fit_homography(ideal, mm, source)
+        H = fit_homography(ideal, mm, source)
         return cls(method="homography", H=H, **common)
 
     # ---------------------------------------------------------------- mapping
@@ -451,7 +337,7 @@ class PlaneCalibration:
             (first, second) plane coordinates, e.g. (x, z) — mm.
         """
         uv = _points(uv, "uv")
-        p, w = _apply_h(self.H, self._ideal(uv))
+        p, w = apply_homography(self.H, self._ideal(uv))
         self._check_side(w)
         return p
 
@@ -488,7 +374,7 @@ class PlaneCalibration:
         """
         uv = _points(uv, "uv")
         ideal = self._ideal(uv)
-        p, w = _apply_h(self.H, ideal)
+        p, w = apply_homography(self.H, ideal)
         self._check_side(w)
         jh = (self.H[None, :2, :2] - p[:, :, None] * self.H[None, 2:3, :2]) / w[:, None, None]
         if self.camera is None:
@@ -658,327 +544,3 @@ def _point_list(px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None
             item["name"] = str(names[i])
         out.append(item)
     return out
-
-
-def _stick_homography(stick: _Stick, axes: _Axes, camera: LensModel | None,
-                      source: str) -> NDArray:  # fmt: skip
-    raw = np.array([stick.a, stick.b, axes.origin, axes.axis_point], dtype=float)
-    a, b, o, q = camera.undistort_points(raw) if camera is not None else raw
-    px_len = float(np.hypot(*(b - a)))
-    if px_len < 1e-6:
-        raise InputError(f"field 'stick.b': the stick's ends a and b are the same pixel "
-                         f"({stick.a[0]:g}, {stick.a[1]:g}); expected a stick of non-zero "
-                         "length in the image", source=source)  # fmt: skip
-    axis_len = float(np.hypot(*(q - o)))
-    if axis_len < 1e-6:
-        raise InputError("field 'axes.axis_point': expected a point away from the origin on "
-                         f"the first axis, got the origin itself ({axes.origin[0]:g}, "
-                         f"{axes.origin[1]:g})", source=source)  # fmt: skip
-    scale = stick.length / px_len
-    e1 = (q - o) / axis_len
-    e2 = _second_axis(e1, axes.second_axis, source)
-    R = scale * np.vstack([e1, e2])
-    H = np.eye(3)
-    H[:2, :2] = R
-    H[:2, 2] = np.asarray(axes.origin_mm) - R @ o
-    return H
-
-
-def _refine_homography(H: NDArray, px: NDArray, mm: NDArray, steps: int = 20) -> NDArray:
-    """Gauss–Newton polish of ``H`` on the plane residuals (mm), in normalised coordinates.
-
-    ``cv2.findHomography`` already minimises the same cost; this brings the solution from its
-    ~1e-5 relative precision to that of float64 (exact reference points map exactly).
-    """
-    Tp, Tm = _normalizer(px), _normalizer(mm)
-    xn = px @ Tp[:2, :2].T + Tp[:2, 2]
-    mn = mm @ Tm[:2, :2].T + Tm[:2, 2]
-    hn = Tm @ H @ np.linalg.solve(Tp, np.eye(3))
-    hn = hn / np.linalg.norm(hn)
-    xh = np.column_stack([xn, np.ones(len(xn))])
-
-    def resid(h: NDArray) -> NDArray:
-        p, _ = _apply_h(h, xn)
-        return (p - mn).ravel()
-
-    r = resid(hn)
-    cost = float(r @ r)
-    for _ in range(steps):
-        p, w = _apply_h(hn, xn)
-        jac = np.zeros((len(xn), 2, 9))
-        jac[:, 0, 0:3] = xh / w[:, None]
-        jac[:, 1, 3:6] = xh / w[:, None]
-        jac[:, :, 6:9] = -p[:, :, None] * xh[:, None, :] / w[:, None, None]
-        step = np.linalg.lstsq(jac.reshape(-1, 9), -r, rcond=None)[0]
-        trial = hn + step.reshape(3, 3)
-        trial = trial / np.linalg.norm(trial)
-        r_new = resid(trial)
-        new_cost = float(r_new @ r_new)
-        if not new_cost < cost:
-            break
-        hn, r, cost = trial, r_new, new_cost
-    out = np.linalg.solve(Tm, hn @ Tp)
-    return out / out[2, 2]
-
-
-def _fit_homography(px: NDArray, mm: NDArray, source: str) -> NDArray:
-    n = len(px)
-    if n < 4:
-        raise InputError(f"field 'points': method homography needs at least 4 reference points "
-                         f"(no three in a line), got {n}", source=source)  # fmt: skip
-    if not _dlt_rank_ok(px, mm):
-        raise InputError("field 'points': the reference points are degenerate (coincident or "
-                         "collinear: expected at least 4 with no three in a line, in the image "
-                         "and in the plane)", source=source)  # fmt: skip
-    H, _ = cv2.findHomography(px.astype(np.float64), mm.astype(np.float64), 0)
-    if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-300:
-        raise InputError("field 'points': no homography fits these reference points",
-                         source=source)  # fmt: skip
-    H = _refine_homography(H / H[2, 2], px, mm)
-    # non-singular (in normalised coordinates) and every point in front of the horizon
-    Hn = _normalizer(mm) @ H @ np.linalg.solve(_normalizer(px), np.eye(3))
-    s = np.linalg.svd(Hn, compute_uv=False)
-    _, w = _apply_h(H, px)
-    if s[2] <= _DEGENERATE * s[0] or not (np.all(w > 0) or np.all(w < 0)):
-        raise InputError("field 'points': the reference points are degenerate or inconsistent "
-                         "(no three in a line; check that px and mm belong together)",
-                         source=source)  # fmt: skip
-    return H if np.all(w > 0) else -H
-
-
-# --------------------------------------------------------------------------- plane tracks
-@dataclass(frozen=True, eq=False)
-class PlaneTrack:
-    """A tracked point in plane coordinates — the content of PLANE.csv (see the module docstring).
-
-    Attributes
-    ----------
-    frame : ndarray of shape (n,), int
-        Video frame index.
-    t : ndarray of shape (n,)
-        Frame time (presentation timestamp) — s; NaN where the track had none.
-    plane : str
-        ``xz`` or ``yz``.
-    coords : ndarray of shape (n, 2)
-        (first, second) plane coordinates, e.g. (x, z) — mm, robot base frame; NaN exactly on
-        the ``lost`` rows.
-    sigma : ndarray of shape (n,) or None
-        Standard deviation of each coordinate — mm, finite and ≥ 0 on every row that is not
-        ``lost``; None when not known (a PLANE.csv without the column).
-    status : tuple of str
-        One of :data:`PLANE_STATUSES` per row.
-    source : str
-        For messages.
-
-    Raises
-    ------
-    InputError
-        Unknown plane or status, arrays of different lengths, a row that is not lost without
-        finite coordinates (or sigma), or a lost row that carries coordinates.
-    """
-
-    frame: NDArray[np.int64]
-    t: NDArray[np.float64]
-    plane: str
-    coords: NDArray[np.float64]
-    sigma: NDArray[np.float64] | None
-    status: tuple[str, ...]
-    source: str = "<plane track>"
-
-    def __post_init__(self) -> None:
-        src = self.source
-        if self.plane not in PLANE_AXES:
-            raise InputError(f"expected plane one of {', '.join(PLANE_AXES)}, got {self.plane!r}",
-                             source=src)  # fmt: skip
-        object.__setattr__(self, "frame", _readonly(self.frame, np.int64))
-        object.__setattr__(self, "t", _readonly(self.t))
-        object.__setattr__(self, "coords", _readonly(np.asarray(self.coords, float).reshape(-1, 2)))
-        if self.sigma is not None:
-            object.__setattr__(self, "sigma", _readonly(self.sigma))
-        object.__setattr__(self, "status", tuple(self.status))
-        n = len(self.frame)
-        arrays = [self.t, self.coords, self.status] + ([] if self.sigma is None else [self.sigma])
-        sizes = {len(x) for x in arrays}
-        if sizes != {n}:
-            raise InputError(f"expected arrays of one length {n}, got lengths {sorted(sizes)}",
-                             source=src)  # fmt: skip
-        bad = sorted(set(self.status) - set(PLANE_STATUSES))
-        if bad:
-            raise InputError(f"expected statuses {', '.join(PLANE_STATUSES)}, got {bad}",
-                             source=src)  # fmt: skip
-        lost = self.lost
-        finite = np.isfinite(self.coords)
-        rows = np.flatnonzero(~lost & ~np.all(finite, axis=1))
-        if rows.size:
-            raise InputError("expected finite plane coordinates (mm) on every row that is not "
-                             "lost", source=src, row=int(rows[0]) + 1)  # fmt: skip
-        rows = np.flatnonzero(lost & np.any(finite, axis=1))
-        if rows.size:
-            raise InputError("expected no coordinates on a lost row (empty cells), got a "
-                             "position", source=src, row=int(rows[0]) + 1)  # fmt: skip
-        if self.sigma is not None:
-            rows = np.flatnonzero(~lost & ~(np.isfinite(self.sigma) & (self.sigma >= 0)))
-            if rows.size:
-                raise InputError(f"expected a finite sigma ≥ 0 mm on every row that is not "
-                                 f"lost, got {self.sigma[rows[0]]}", source=src,
-                                 row=int(rows[0]) + 1, column="sigma")  # fmt: skip
-
-    @property
-    def n_frames(self) -> int:
-        """Number of rows."""
-        return len(self.frame)
-
-    @property
-    def lost(self) -> NDArray[np.bool_]:
-        """Rows with status ``lost`` (no coordinates), shape (n,)."""
-        return np.array([s == "lost" for s in self.status], dtype=bool)
-
-    @property
-    def axis_names(self) -> tuple[str, str]:
-        """Robot coordinate names of ``coords`` columns, e.g. ``("x", "z")``."""
-        return PLANE_AXES[self.plane]
-
-
-def measure_track(
-    track: Track, calib: PlaneCalibration, *, include_uncertain: bool = False
-) -> PlaneTrack:
-    """Map a pixel track to plane coordinates.
-
-    Parameters
-    ----------
-    track : Track
-        Tracked image positions — px.
-    calib : PlaneCalibration
-    include_uncertain : bool
-        Keep frames with status ``uncertain`` too (default: only ``ok`` and ``manual``).
-
-    Returns
-    -------
-    PlaneTrack
-        One row per kept frame; ``sigma`` propagated from the track's per-frame ``sigma`` (px)
-        where it has one, else from ``calib.pixel_sigma``.
-
-    Raises
-    ------
-    InputError
-        No frame of the track is kept.
-    """
-    keep = track.found if include_uncertain else track.reliable
-    if np.any(~np.isfinite(track.t[keep])):
-        raise InputError(
-            "expected a frame time t (s) on every frame with a position, got empty cells: "
-            "add the t column (the video's presentation times, e.g. from robocal track)",
-            source=track.source, column="t",
-        )  # fmt: skip
-    if not np.any(keep):
-        what = "a position" if include_uncertain else "status ok or manual"
-        hint = "" if include_uncertain else " (--include-uncertain keeps uncertain frames)"
-        raise InputError(f"no frame of the track has {what}{hint}", source=track.source)
-    uv = track.uv[keep]
-    pix_sigma = np.full(len(uv), calib.pixel_sigma)
-    if track.sigma is not None:
-        given = track.sigma[keep]
-        ok = np.isfinite(given) & (given > 0)
-        pix_sigma[ok] = given[ok]
-    return PlaneTrack(
-        frame=track.frame[keep],
-        t=track.t[keep],
-        plane=calib.plane,
-        coords=calib.to_plane(uv),
-        sigma=calib.plane_sigma(uv, pix_sigma),
-        status=tuple(s for s, k in zip(track.status, keep, strict=True) if k),
-        source=track.source,
-    )
-
-
-def write_plane_csv(
-    path: str | os.PathLike[str], track: PlaneTrack, comments: Sequence[str] = ()
-) -> Path:
-    """Write PLANE.csv atomically: ``frame, t, <first>, <second>, sigma, status``.
-
-    NaN (a missing time, the coordinates of a lost row) is written as an empty cell; a track
-    without sigma is written without the ``sigma`` column.
-    """
-    a, b = track.axis_names
-    unit = f"{a}, {b} and sigma" if track.sigma is not None else f"{a}, {b}"
-    head = [f"robocal plane track: plane {track.plane}; {unit} in mm (robot base frame); t in s",
-            *comments]  # fmt: skip
-    header = ["frame", "t", a, b]
-    columns: list[Any] = [track.frame, track.t, track.coords[:, 0], track.coords[:, 1]]
-    if track.sigma is not None:
-        header.append("sigma")
-        columns.append(track.sigma)
-    return write_csv(path, [*header, "status"], [*columns, track.status], comments=head)
-
-
-def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> PlaneTrack:
-    """Read PLANE.csv (the format: the module docstring); the plane follows from the columns.
-
-    Parameters
-    ----------
-    path : path-like
-    plane : {"xz", "yz"}, optional
-        Expected plane; an error when the file holds the other.
-
-    Returns
-    -------
-    PlaneTrack
-        One row per data row; ``t`` NaN where empty (or without the column), ``sigma`` None
-        without the column, coordinates NaN on ``lost`` rows.
-
-    Raises
-    ------
-    InputError
-        Missing or ambiguous columns, bad cells, empty cells on a row that is not lost, a lost
-        row with coordinates, unknown statuses (naming row, line and column).
-    """
-    table = read_table(path)
-    source = str(path)
-    found = [name for name, (a, _) in PLANE_AXES.items() if a in table.header]
-    if len(found) != 1 or "z" not in table.header:
-        given = [c for c in ("x", "y", "z") if c in table.header]
-        raise InputError(
-            "expected two robot coordinate columns, x, z (plane xz) or y, z (plane yz), got "
-            f"{', '.join(given) or 'none'} (header has: {', '.join(table.header)})",
-            source=source,
-        )
-    name = found[0]
-    if plane is not None and plane != name:
-        raise InputError(f"expected plane {plane}, the file holds plane {name}", source=source)
-    a, b = PLANE_AXES[name]
-    table.require(["frame"])
-    frame_f = table.numbers("frame", what="frame index")
-    if np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):
-        r = int(np.flatnonzero((frame_f != np.round(frame_f)) | (frame_f < 0))[0])
-        raise InputError(f"expected a non-negative integer frame index, got {frame_f[r]:g}",
-                         source=source, row=r + 1, line=table.lines[r],
-                         column="frame")  # fmt: skip
-    n = len(frame_f)
-    status = tuple(table.strings("status")) if "status" in table.header else ("ok",) * n
-    for r, s in enumerate(status):
-        if s not in PLANE_STATUSES:
-            raise InputError(f"expected status {', '.join(PLANE_STATUSES)}, got {s!r}",
-                             source=source, row=r + 1, line=table.lines[r],
-                             column="status")  # fmt: skip
-    lost = np.array([s == "lost" for s in status], dtype=bool)
-    t = (
-        table.numbers("t", what="s", allow_empty=True)
-        if "t" in table.header
-        else np.full(n, np.nan)
-    )
-    names = [a, b] + (["sigma"] if "sigma" in table.header else [])
-    cols = np.column_stack([table.numbers(c, what="mm", allow_empty=True) for c in names])
-    empty = ~lost[:, None] & np.isnan(cols)
-    if np.any(empty):
-        r, c = (int(i[0]) for i in np.nonzero(empty))
-        raise InputError("expected a number (mm), got an empty cell", source=source,
-                         row=r + 1, line=table.lines[r], column=names[c])  # fmt: skip
-    given = lost & np.any(~np.isnan(cols[:, :2]), axis=1)
-    if np.any(given):
-        r = int(np.flatnonzero(given)[0])
-        raise InputError(f"expected empty {a}, {b} cells on a lost row, got a position",
-                         source=source, row=r + 1, line=table.lines[r],
-                         column=a if np.isfinite(cols[r, 0]) else b)  # fmt: skip
-    return PlaneTrack(frame=frame_f.astype(np.int64), t=t, plane=name, coords=cols[:, :2],
-                      sigma=cols[:, 2] if len(names) == 3 else None, status=status,
-                      source=source)  # fmt: skip

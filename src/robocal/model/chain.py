@@ -47,6 +47,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError, RobotModelError
 
 __all__ = [
@@ -183,8 +184,7 @@ def _frozen(values: ArrayLike, shape: tuple[int, ...], what: str) -> NDArray[np.
         raise RobotModelError(f"expected {what} of shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise RobotModelError(f"{what} must be finite numbers, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
+    return readonly(arr)
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,10 +7,9 @@ stop-and-go dwell averaging) and :func:`read_plane_track` for PLANE.csv.
 
 from robocal.sync.align import SyncMode, SyncResult, synchronise
 from robocal.sync.joints import JointLog, interpolate_joints, joint_log
-from robocal.sync.samples import PLANE_STATUSES, PlaneSamples, read_plane_track
+from robocal.sync.samples import PlaneSamples, read_plane_track
 
 __all__ = [
-    "PLANE_STATUSES",
     "JointLog",
     "PlaneSamples",
     "SyncMode",

@@ -1,9 +1,10 @@
 """The plane track a video gives (PLANE.csv) on the video's clock, as the synchronisation sees it.
 
-The file format is described once, in :mod:`robocal.measure.plane` (its module docstring), and
-read there by :func:`~robocal.measure.plane.read_plane_csv`; :func:`read_plane_track` only turns
-that :class:`~robocal.measure.plane.PlaneTrack` into :class:`PlaneSamples` (which needs a time
-on every row, strictly increasing, and a positive sigma — or none).
+The file format is described once, in :mod:`robocal.measure.plane_track` (its module
+docstring), and read there by :func:`~robocal.measure.plane_track.read_plane_csv`;
+:func:`read_plane_track` only turns that :class:`~robocal.measure.plane_track.PlaneTrack` into
+:class:`PlaneSamples` (which needs a time on every row, strictly increasing, and a positive
+sigma — or none).
 """
 
 from __future__ import annotations
@@ -14,17 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
-from robocal.measure.plane import PLANE_STATUSES, PlaneTrack, read_plane_csv
+from robocal.measure.plane_track import PlaneTrack, read_plane_csv
 from robocal.observations import AXES
+from robocal.video.tracks import STATUSES
 
-__all__ = ["PLANE_STATUSES", "PlaneSamples", "read_plane_track"]
-
-
-def _readonly(arr: NDArray) -> NDArray:
-    arr = np.array(arr, copy=True)
-    arr.setflags(write=False)
-    return arr
+__all__ = ["PlaneSamples", "read_plane_track"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +41,7 @@ class PlaneSamples:
     sigma : array_like of shape (n_frames,), optional
         Standard deviation of each coordinate — mm, positive.
     status : sequence of str, optional
-        One of :data:`PLANE_STATUSES` per frame (default: all ``ok``).
+        One of :data:`~robocal.video.tracks.STATUSES` per frame (default: all ``ok``).
     source : str
         File name, for messages.
     """
@@ -84,9 +81,9 @@ class PlaneSamples:
         status = ("ok",) * n if self.status is None else tuple(self.status)
         if len(status) != n:
             raise InputError(f"expected {n} statuses, got {len(status)}", source=src)
-        unknown = sorted(set(status) - set(PLANE_STATUSES))
+        unknown = sorted(set(status) - set(STATUSES))
         if unknown:
-            raise InputError(f"expected status one of {', '.join(PLANE_STATUSES)}, got "
+            raise InputError(f"expected status one of {', '.join(STATUSES)}, got "
                              f"{unknown[0]!r}", source=src, column="status")  # fmt: skip
         lost = np.array([s == "lost" for s in status], dtype=bool)
         finite = np.all(np.isfinite(coords), axis=1)
@@ -96,15 +93,15 @@ class PlaneSamples:
                 f"expected finite coordinates {', '.join(axes)} (mm) on every frame that is "
                 "not lost", source=src, row=int(bad[0]) + 1,
             )  # fmt: skip
-        object.__setattr__(self, "t", _readonly(t))
-        object.__setattr__(self, "coords", _readonly(np.where(lost[:, None], np.nan, coords)))
+        object.__setattr__(self, "t", readonly(t))
+        object.__setattr__(self, "coords", readonly(np.where(lost[:, None], np.nan, coords)))
         object.__setattr__(self, "axes", axes)
         object.__setattr__(self, "status", status)
         if self.frame is not None:
             frame = np.asarray(self.frame, dtype=np.int64)
             if frame.shape != (n,):
                 raise InputError(f"expected {n} frame indices, got {frame.shape}", source=src)
-            object.__setattr__(self, "frame", _readonly(frame))
+            object.__setattr__(self, "frame", readonly(frame))
         if self.sigma is not None:
             sigma = np.asarray(self.sigma, dtype=float)
             if sigma.shape != (n,):
@@ -115,12 +112,12 @@ class PlaneSamples:
                     "expected a positive sigma (mm) on every frame that is not lost",
                     source=src, row=int(bad[0]) + 1, column="sigma",
                 )  # fmt: skip
-            object.__setattr__(self, "sigma", _readonly(sigma))
+            object.__setattr__(self, "sigma", readonly(sigma))
 
     @classmethod
     def from_plane_track(cls, track: PlaneTrack) -> PlaneSamples:
-        """From a :class:`~robocal.measure.plane.PlaneTrack` (what ``measure`` computes or
-        :func:`~robocal.measure.plane.read_plane_csv` reads).
+        """From a :class:`~robocal.measure.plane_track.PlaneTrack` (what ``measure`` computes or
+        :func:`~robocal.measure.plane_track.read_plane_csv` reads).
 
         A sigma of exactly zero on every row that is not lost (exact data) is not a usable
         weight: such a track — like one without sigma — gives no sigma here, and the fit weighs
@@ -163,7 +160,7 @@ class PlaneSamples:
 
 
 def read_plane_track(path: str | os.PathLike[str]) -> PlaneSamples:
-    """Read PLANE.csv (format: :mod:`robocal.measure.plane`) for the synchronisation.
+    """Read PLANE.csv (format: :mod:`robocal.measure.plane_track`) for the synchronisation.
 
     ``PlaneSamples.from_plane_track(read_plane_csv(path))``.
 
@@ -174,7 +171,7 @@ def read_plane_track(path: str | os.PathLike[str]) -> PlaneSamples:
     Raises
     ------
     InputError
-        What :func:`~robocal.measure.plane.read_plane_csv` refuses (naming row, line and
+        What :func:`~robocal.measure.plane_track.read_plane_csv` refuses (naming row, line and
         column), and what :meth:`PlaneSamples.from_plane_track` refuses: rows without a time,
         times that do not increase, sigma that is not positive.
     """

@@ -42,9 +42,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
 from robocal.io import write_csv
-from robocal.tracker.project import TrackerProject, _ro
+from robocal.tracker.project import TrackerProject
 
 __all__ = [
     "LENGTH_UNIT_MM",
@@ -148,9 +149,10 @@ def export_tracker_track(project: TrackerProject, name: str | None = None) -> Tr
     frame, uv = track.frame[keep], track.uv[keep]
     xy = project.coords.image_to_world(frame, uv, origin=project.reference_origin(frame))
     return TrackerExport(
-        name=track.name, frame=_ro(frame, np.int64), t=_ro(project.times(frame)), uv=_ro(uv),
-        xy=_ro(xy), length_unit=project.length_unit, reference_frame=project.reference_frame,
-        dropped=int((~keep).sum()), source=project.source,
+        name=track.name, frame=readonly(frame, np.int64), t=readonly(project.times(frame), float),
+        uv=readonly(uv, float), xy=readonly(xy, float), length_unit=project.length_unit,
+        reference_frame=project.reference_frame, dropped=int((~keep).sum()),
+        source=project.source,
     )  # fmt: skip
 
 
@@ -270,7 +272,7 @@ def tracker_plane_mapping(
             source=project.source,
         )
     return TrackerPlaneMapping(
-        frame=int(frame), origin=_ro(origin - TRACKER_PIXEL_OFFSET), angle=angle,
+        frame=int(frame), origin=readonly(origin - TRACKER_PIXEL_OFFSET, float), angle=angle,
         scale=float(scale[0]), length_unit=project.length_unit,
         mm_per_unit=LENGTH_UNIT_MM.get(project.length_unit),
     )  # fmt: skip

@@ -29,11 +29,11 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
 from robocal.tracker.osp_xml import (
     OspObject,
@@ -62,12 +62,6 @@ __all__ = [
 GEOMETRIC_FILTERS = ("PerspectiveFilter", "RadialDistortionFilter", "RotateFilter", "ResizeFilter")
 
 _TRACKER = "org.opensourcephysics.cabrillo.tracker."
-
-
-def _ro(a: ArrayLike, dtype: Any = float) -> NDArray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
 
 
 # =========================================================================== typed project
@@ -100,10 +94,10 @@ class TrackerCoords:
     fixed_scale: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frames", _ro(self.frames, np.int64))
-        object.__setattr__(self, "origin", _ro(self.origin).reshape(-1, 2))
-        object.__setattr__(self, "angle", _ro(self.angle).reshape(-1))
-        object.__setattr__(self, "scale", _ro(self.scale).reshape(-1, 2))
+        object.__setattr__(self, "frames", readonly(self.frames, np.int64))
+        object.__setattr__(self, "origin", readonly(self.origin, float).reshape(-1, 2))
+        object.__setattr__(self, "angle", readonly(self.angle, float).reshape(-1))
+        object.__setattr__(self, "scale", readonly(self.scale, float).reshape(-1, 2))
         k = len(self.frames)
         if k == 0 or {len(self.origin), len(self.angle), len(self.scale)} != {k}:
             raise InputError(f"expected one origin, angle and scale per key frame ({k})")
@@ -272,8 +266,8 @@ class PointMassTrack:
     uv: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "uv", _ro(self.uv).reshape(-1, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "uv", readonly(self.uv, float).reshape(-1, 2))
 
     @property
     def n_positions(self) -> int:
@@ -314,10 +308,10 @@ class TapeMeasure:
     world_length: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "ends", _ro(self.ends).reshape(-1, 2, 2))
-        object.__setattr__(self, "length_frame", _ro(self.length_frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world_length", _ro(self.world_length).reshape(-1))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "ends", readonly(self.ends, float).reshape(-1, 2, 2))
+        object.__setattr__(self, "length_frame", readonly(self.length_frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world_length", readonly(self.world_length, float).reshape(-1))
 
     def pixel_length(self) -> NDArray[np.float64]:
         """Image length of the tape at each key frame — px, shape (k,)."""
@@ -356,8 +350,8 @@ class CalibrationPoints:
     legacy: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", _ro(self.world).reshape(-1, 2, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2, 2))
 
 
 @dataclass(frozen=True, eq=False)
@@ -381,8 +375,8 @@ class OffsetOrigin:
     legacy: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", _ro(self.world).reshape(-1, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2))
 
     def image_position(self, coords: TrackerCoords) -> NDArray[np.float64]:
         """Image position of the point at each key frame — Tracker px, shape (k, 2)."""

@@ -1,7 +1,9 @@
 """The :class:`Track` value (one tracked point over frames) and TRACK.csv reading/writing.
 
-TRACK.csv (INTERFACE.md): ``frame, t, u, v, score, status``; ``status`` is ``ok``,
-``uncertain``, ``lost`` or ``manual`` (a clicked point); ``u``, ``v`` are empty when lost.
+TRACK.csv (INTERFACE.md): ``frame, t, u, v, score, status``; ``status`` is one of
+:data:`STATUSES` — ``ok``, ``manual`` (a clicked point), ``uncertain`` or ``lost``; ``u``, ``v``
+are empty when lost. The plane track (PLANE.csv, :mod:`robocal.measure.plane_track`) keeps the
+statuses.
 Pixels: ``u`` right, ``v`` down, (0, 0) the centre of the top-left pixel.
 """
 
@@ -11,22 +13,23 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
 from robocal.io import read_table, write_csv
 
-__all__ = ["STATUSES", "Track", "read_track_csv", "write_track_csv"]
+__all__ = ["STATUSES", "Track", "TrackStatus", "read_track_csv", "write_track_csv"]
 
-STATUSES = ("ok", "uncertain", "lost", "manual")
-
-
-def _readonly(arr: NDArray) -> NDArray:
-    arr = np.array(arr, copy=True)
-    arr.setflags(write=False)
-    return arr
+#: The status of a tracked frame: ``ok`` (found), ``manual`` (a clicked point), ``uncertain``
+#: (found, but doubtful: a low score, a partial occlusion; used by ``sync`` only on request) or
+#: ``lost`` (no position).
+TrackStatus = Literal["ok", "manual", "uncertain", "lost"]
+#: Every :data:`TrackStatus`, in this order (TRACK.csv, PLANE.csv, messages, counts).
+STATUSES: tuple[TrackStatus, ...] = get_args(TrackStatus)
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +47,7 @@ class Track:
     score : ndarray of shape (n_frames,)
         Match score in [-1, 1] (normalised cross-correlation), NaN where not applicable.
     status : tuple of str, length n_frames
-        ``ok``, ``uncertain``, ``lost`` or ``manual``.
+        One of :data:`STATUSES` per frame.
     sigma : ndarray of shape (n_frames,) or None
         Standard deviation of each coordinate — px (when known).
     name : str
@@ -57,20 +60,20 @@ class Track:
     t: NDArray[np.float64]
     uv: NDArray[np.float64]
     score: NDArray[np.float64]
-    status: tuple[str, ...]
+    status: tuple[TrackStatus, ...]
     sigma: NDArray[np.float64] | None = None
     name: str = "marker"
     source: str = "<track>"
 
     def __post_init__(self) -> None:
         n = len(self.frame)
-        object.__setattr__(self, "frame", _readonly(np.asarray(self.frame, dtype=np.int64)))
-        object.__setattr__(self, "t", _readonly(np.asarray(self.t, dtype=float)))
-        object.__setattr__(self, "uv", _readonly(np.asarray(self.uv, dtype=float).reshape(-1, 2)))
-        object.__setattr__(self, "score", _readonly(np.asarray(self.score, dtype=float)))
+        object.__setattr__(self, "frame", readonly(np.asarray(self.frame, dtype=np.int64)))
+        object.__setattr__(self, "t", readonly(np.asarray(self.t, dtype=float)))
+        object.__setattr__(self, "uv", readonly(np.asarray(self.uv, dtype=float).reshape(-1, 2)))
+        object.__setattr__(self, "score", readonly(np.asarray(self.score, dtype=float)))
         object.__setattr__(self, "status", tuple(self.status))
         if self.sigma is not None:
-            object.__setattr__(self, "sigma", _readonly(np.asarray(self.sigma, dtype=float)))
+            object.__setattr__(self, "sigma", readonly(np.asarray(self.sigma, dtype=float)))
         sizes = {len(self.t), len(self.uv), len(self.score), len(self.status)}
         if self.sigma is not None:
             sizes.add(len(self.sigma))
