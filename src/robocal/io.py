@@ -23,8 +23,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
 from robocal.files import atomic_write_text, read_text
-from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name, rpy_matrix
+from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
+from robocal.model.rotations import rpy_matrix
 from robocal.observations import (
     AXES,
     DEFAULT_SURFACE_LABEL,

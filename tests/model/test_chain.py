@@ -115,7 +115,7 @@ def test_base_and_beta_default_to_plain_dh():
 
 
 def test_rpy_round_trip_and_convention():
-    from robocal.model.chain import matrix_rpy, rpy_matrix
+    from robocal.model.rotations import matrix_rpy, rpy_matrix
 
     roll, pitch, yaw = 0.3, -0.2, 1.1
     r = rpy_matrix(roll, pitch, yaw)

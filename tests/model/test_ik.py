@@ -309,7 +309,7 @@ def test_follow_path_bad_input():
 
 
 def test_closed_form_ik_honours_the_base_frame() -> None:
-    from robocal.model.kinematics import rpy_matrix
+    from robocal.model.rotations import rpy_matrix
 
     chain = irb120()
     base = np.eye(4)

@@ -17,7 +17,7 @@ from robocal.model import (
     position_jacobian,
     tcp_position,
 )
-from robocal.model.chain import rpy_matrix
+from robocal.model.rotations import rpy_matrix
 from tests.strategies import chains, seeds
 
 L1, L2, L3, L4, L5 = 290.0, 270.0, 70.0, 302.0, 224.0  # Table 1, L5 = l5 + lh

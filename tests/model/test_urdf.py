@@ -14,11 +14,10 @@ import pytest
 from robocal.errors import InputError, RobotModelError
 from robocal.io import load_robot, read_robot_yaml
 from robocal.model import SerialChain, builtin_robot, forward_kinematics, xacro
+from robocal.model.rotations import matrix_rpy, rpy_matrix
 from robocal.model.urdf import (
-    matrix_to_rpy,
     parse_urdf,
     read_urdf,
-    rpy_to_matrix,
     serial_chain_to_urdf,
     urdf_forward,
     urdf_to_dh,
@@ -167,7 +166,7 @@ def _perturbed() -> SerialChain:
 def _with_base_and_beta(name: str, beta: str) -> SerialChain:
     """A chain placed by a base frame, with a Hayati beta (a slightly non-parallel pair)."""
     base = np.eye(4)
-    base[:3, :3] = rpy_to_matrix([0.02, -0.03, 1.2])
+    base[:3, :3] = rpy_matrix(0.02, -0.03, 1.2)
     base[:3, 3] = [150.0, -320.0, 45.0]
     return builtin_robot(name).with_parameters({beta: 0.002}).with_base(base)
 
@@ -309,10 +308,10 @@ def test_rpy_round_trip_including_gimbal_lock():
     for pitch in (math.pi / 2, -math.pi / 2, math.pi / 2 - 1e-8, -math.pi / 2 + 1e-5):
         angles += [np.array([r, pitch, y]) for r, y in rng.uniform(-3, 3, (20, 2))]
     for rpy in angles:
-        m = rpy_to_matrix(rpy)
+        m = rpy_matrix(*rpy)
         np.testing.assert_allclose(m, _rot("z", rpy[2]) @ _rot("y", rpy[1]) @ _rot("x", rpy[0]),
                                    atol=1e-15)  # fmt: skip
-        np.testing.assert_allclose(rpy_to_matrix(matrix_to_rpy(m)), m, atol=2e-15)
+        np.testing.assert_allclose(rpy_matrix(*matrix_rpy(m)), m, atol=2e-15)
 
 
 # --------------------------------------------------------------------------- bad input

@@ -56,8 +56,9 @@ from robocal.identify.parameters import (
 )
 from robocal.identify.registration import PlaneRegistration, fit_similarity
 from robocal.identify.result import ContactSurface, IdentificationResult
-from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain, rpy_matrix
+from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
+from robocal.model.rotations import rpy_matrix
 from robocal.observations import (
     AXES,
     DistanceObservations,

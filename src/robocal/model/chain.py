@@ -16,7 +16,8 @@ Base frame
     ``base`` (4 × 4 homogeneous, mm) places joint frame 0 in the measurement (world) frame:
     every position is ``p_world = R_b · p + t_b``. Default identity. Robot files give it as
     ``base: {xyz: [x, y, z], rpy: [roll, pitch, yaw]}`` (mm, degrees) with the *fixed-axis*
-    roll–pitch–yaw convention ``R_b = Rz(yaw) · Ry(pitch) · Rx(roll)`` (:func:`rpy_matrix`).
+    roll–pitch–yaw convention ``R_b = Rz(yaw) · Ry(pitch) · Rx(roll)``
+    (:func:`robocal.model.rotations.rpy_matrix`).
 
 Hayati–Mirmirani angle ``beta``
     Each link transform ends with a rotation ``Ry(beta_i)`` (default 0, so the chain is plain
@@ -49,6 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robocal.arrays import readonly
 from robocal.errors import InputError, RobotModelError
+from robocal.model.rotations import matrix_rpy, rpy_matrix
 
 __all__ = [
     "ANGLE_KINDS",
@@ -62,9 +64,7 @@ __all__ = [
     "Convention",
     "SerialChain",
     "check_joint_angles",
-    "matrix_rpy",
     "parse_parameter_name",
-    "rpy_matrix",
 ]
 
 Convention = Literal["dh", "mdh"]
@@ -80,46 +80,6 @@ BASE_NAMES: tuple[str, ...] = (*BASE_TRANSLATION_NAMES, *BASE_ROTATION_NAMES)
 #: Consecutive joint axes closer to parallel than this (radians) get a Hayati ``beta``.
 PARALLEL_TOLERANCE = float(np.radians(1.0))
 _NAME_RE = re.compile(r"^(theta|alpha|beta|d|a)([1-9][0-9]*)$")
-
-
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
-    """Fixed-axis roll–pitch–yaw rotation ``Rz(yaw) · Ry(pitch) · Rx(roll)``.
-
-    Parameters
-    ----------
-    roll, pitch, yaw : float
-        Rotations about the fixed x, y and z axes, applied in that order — radians.
-
-    Returns
-    -------
-    ndarray of shape (3, 3)
-    """
-    cr, sr, cp, sp, cy, sy = (
-        np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    )  # fmt: skip
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def matrix_rpy(rotation: ArrayLike) -> tuple[float, float, float]:
-    """Inverse of :func:`rpy_matrix`: ``(roll, pitch, yaw)`` in radians, pitch in [−π/2, π/2].
-
-    At pitch = ±π/2 (gimbal lock) roll is set to 0 and yaw carries the whole rotation.
-    """
-    r = np.asarray(rotation, dtype=np.float64)
-    pitch = float(np.arcsin(np.clip(-r[2, 0], -1.0, 1.0)))
-    if abs(r[2, 0]) < 1.0 - 1e-12:
-        roll = float(np.arctan2(r[2, 1], r[2, 2]))
-        yaw = float(np.arctan2(r[1, 0], r[0, 0]))
-    else:
-        roll = 0.0
-        yaw = float(np.arctan2(-r[0, 1], r[1, 1]))
-    return roll, pitch, yaw
 
 
 def _check_base(base: ArrayLike) -> NDArray[np.float64]:
@@ -294,7 +254,8 @@ class SerialChain:
 
     @property
     def base_rpy(self) -> tuple[float, float, float]:
-        """Fixed-axis roll, pitch, yaw of the base rotation — radians (:func:`matrix_rpy`)."""
+        """Fixed-axis roll, pitch, yaw of the base rotation — radians
+        (:func:`robocal.model.rotations.matrix_rpy`)."""
         return matrix_rpy(self.base[:3, :3])
 
     @property

@@ -32,8 +32,8 @@ from robocal.model.chain import (
     SerialChain,
     check_joint_angles,
     parse_parameter_name,
-    rpy_matrix,
 )
+from robocal.model.rotations import rpy_matrix
 
 __all__ = [
     "ChainWalk",

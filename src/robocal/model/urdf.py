@@ -57,16 +57,15 @@ from robocal.errors import RobotModelError
 from robocal.files import atomic_write_text
 from robocal.model.chain import PARALLEL_TOLERANCE, SerialChain, check_joint_angles
 from robocal.model.kinematics import forward_kinematics, joint_frames
+from robocal.model.rotations import matrix_rpy, rpy_matrix
 from robocal.model.xacro import expand_xacro, read_xml_file
 
 __all__ = [
     "DhConversion",
     "UrdfChain",
     "UrdfJoint",
-    "matrix_to_rpy",
     "parse_urdf",
     "read_urdf",
-    "rpy_to_matrix",
     "serial_chain_to_urdf",
     "urdf_forward",
     "urdf_to_dh",
@@ -87,63 +86,9 @@ _HINT_DOT = 1e-6  # |x_urdf · x_candidate| above this decides the sign of a DH 
 _HAS_BETA = any(f.name == "beta" for f in fields(SerialChain))
 
 
-# --------------------------------------------------------------------------- rotations
-def rpy_to_matrix(rpy: ArrayLike) -> Array:
-    """URDF roll-pitch-yaw (fixed axes x, y, z) to a rotation: ``Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Parameters
-    ----------
-    rpy : array_like of shape (3,)
-        Roll, pitch, yaw — radians.
-
-    Returns
-    -------
-    ndarray of shape (3, 3)
-    """
-    r, p, y = (float(v) for v in np.asarray(rpy, dtype=float))
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def matrix_to_rpy(rotation: ArrayLike) -> Array:
-    """A rotation matrix to URDF roll-pitch-yaw, accurate also near pitch = ±90°.
-
-    Yaw is taken first; pitch and roll are then read from ``Rz(yaw)ᵀ R`` so the three angles
-    reproduce the matrix to rounding even at gimbal lock (where roll and yaw trade off).
-
-    Parameters
-    ----------
-    rotation : array_like of shape (3, 3)
-
-    Returns
-    -------
-    ndarray of shape (3,)
-        Roll, pitch, yaw — radians; pitch in [-π/2, π/2].
-    """
-    m = np.asarray(rotation, dtype=float)
-    yaw = math.atan2(m[1, 0], m[0, 0])
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    pitch = math.atan2(-m[2, 0], cy * m[0, 0] + sy * m[1, 0])
-    roll = math.atan2(sy * m[0, 2] - cy * m[1, 2], cy * m[1, 1] - sy * m[0, 1])
-    return np.array([roll, pitch, yaw])
-
-
 def _transform(xyz: ArrayLike, rpy: ArrayLike) -> Array:
     out = np.eye(4)
-    out[:3, :3] = rpy_to_matrix(rpy)
+    out[:3, :3] = rpy_matrix(*np.asarray(rpy, dtype=float))
     out[:3, 3] = np.asarray(xyz, dtype=float)
     return out
 
@@ -201,7 +146,7 @@ class UrdfJoint:
     @property
     def rpy(self) -> Array:
         """Origin rotation as URDF roll-pitch-yaw, shape (3,) — radians."""
-        return matrix_to_rpy(self.origin[:3, :3])
+        return np.array(matrix_rpy(self.origin[:3, :3]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -633,7 +578,7 @@ class DhConversion:
     @property
     def tool_rotation_rpy(self) -> Array:
         """:attr:`tool_rotation` as roll-pitch-yaw, shape (3,) — radians."""
-        return matrix_to_rpy(self.tool_rotation)
+        return np.array(matrix_rpy(self.tool_rotation))
 
 
 def _unit(v: Array) -> Array:
@@ -977,7 +922,7 @@ def serial_chain_to_urdf(
         ET.SubElement(
             elem,
             "origin",
-            {"xyz": _triple(origin[:3, 3] / 1000.0), "rpy": _triple(matrix_to_rpy(origin[:3, :3]))},
+            {"xyz": _triple(origin[:3, 3] / 1000.0), "rpy": _triple(matrix_rpy(origin[:3, :3]))},
         )
         return elem
 
