@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
 from robocal.files import atomic_write_text, read_text
-from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name
+from robocal.model.chain import SerialChain
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.model.rotations import rpy_matrix
 from robocal.observations import (
@@ -41,7 +41,6 @@ __all__ = [
     "Table",
     "format_number",
     "load_robot",
-    "parse_parameter_deltas",
     "read_distance_csv",
     "read_joints_csv",
     "read_json",
@@ -513,36 +512,6 @@ def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> P
     if obs.plane is not None and np.any(obs.plane != default):
         header, columns = [*header, "plane"], [*columns, [str(v) for v in obs.plane]]
     return write_csv(path, header, columns)
-
-
-def parse_parameter_deltas(spec: str, chain: SerialChain, source: str = "--perturb") -> dict:
-    """``"d1=0.5,alpha2=0.05"`` (mm, degrees) → ``{"d1": 0.5, "alpha2": 0.000873}`` (mm, rad).
-
-    Raises
-    ------
-    InputError
-        On a malformed item, an unknown name or a non-finite value.
-    """
-    deltas: dict[str, float] = {}
-    for item in (s.strip() for s in spec.split(",")):
-        if not item:
-            continue
-        name, sep, value = item.partition("=")
-        name = name.strip()
-        try:
-            delta = float(value) if sep else math.nan
-        except ValueError:
-            delta = math.nan
-        if not math.isfinite(delta):
-            raise InputError(f"expected NAME=DELTA (mm or degrees), got {item!r}", source=source)
-        try:
-            length = parse_parameter_name(name, chain.n_joints)[0] in LENGTH_KINDS
-        except InputError as exc:
-            raise InputError(exc.message, source=source) from None
-        deltas[name] = delta if length else math.radians(delta)
-    if not deltas:
-        raise InputError(f"expected NAME=DELTA,..., got {spec!r}", source=source)
-    return deltas
 
 
 # --------------------------------------------------------------------------- robot files

@@ -15,13 +15,13 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.parse import number_pair, parse_parameter_deltas
 from robocal.demo import run_demo
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.io import (
     format_number,
     load_robot,
-    parse_parameter_deltas,
     read_joints_csv,
     read_table,
     write_csv,
@@ -124,17 +124,7 @@ def demo(
               f"{out_dir / 'report.md'}")  # fmt: skip
 
 
-def _pair(text: str | None, what: str) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 2 or not all(np.isfinite(values)):
-        raise InputError(f"expected two numbers A,B (mm), got {text!r}", source=what)
-    return values  # type: ignore[return-value]
+_PAIR = "two numbers A,B (mm)"
 
 
 @app.command()
@@ -166,7 +156,7 @@ def plan(
     """Plan a constant-orientation tool path in a plane, with its excitation figures."""
     chain = load_robot(robot)
     spec = default_spec(chain, plane, at)
-    size_wh = _pair(size, "--size") or (spec.width, spec.height)
+    size_wh = number_pair(size, "--size", _PAIR) if size is not None else (spec.width, spec.height)
     poly = None
     if points is not None:
         table = read_table(points)
@@ -174,7 +164,7 @@ def plan(
         poly = np.column_stack([table.numbers("u", what="mm"), table.numbers("v", what="mm")])
     spec = replace(
         spec,
-        center=_pair(center, "--center") or spec.center,
+        center=number_pair(center, "--center", _PAIR) if center is not None else spec.center,
         width=size_wh[0],
         height=size_wh[1],
         shape=shape or ("polyline" if poly is not None else spec.shape),

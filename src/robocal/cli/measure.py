@@ -15,6 +15,7 @@ from rich.table import Table
 
 from robocal.camera.lens import MIN_VIEWS, LensModel, calibrate_camera
 from robocal.cli.app import app, err, out
+from robocal.cli.parse import grid_size
 from robocal.errors import InputError
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.plane_track import measure_track, write_plane_csv
@@ -83,12 +84,7 @@ def measure(
 
 
 def _parse_board(text: str) -> tuple[int, int]:
-    parts = text.lower().replace("×", "x").split("x")
-    try:
-        cols, rows = (int(p) for p in parts)
-    except ValueError:
-        raise InputError(f"expected COLSxROWS inner corners such as 9x6, got {text!r}",
-                         source="--board") from None  # fmt: skip
+    cols, rows = grid_size(text, "--board", "COLSxROWS inner corners such as 9x6", times_sign=True)
     if cols < 2 or rows < 2:
         raise InputError(f"expected at least 2x2 inner corners, got {text!r}", source="--board")
     return cols, rows

@@ -12,51 +12,10 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.parse import grid_size, intervals, numbers
 from robocal.errors import InputError
 from robocal.io import load_robot, read_joints_csv
 from robocal.simulate.render import RenderConfig, joint_motion, render_video
-
-
-def _numbers(text: str | None, count: tuple[int, ...], what: str, unit: str) -> list[float]:
-    if text is None:
-        return []
-    try:
-        values = [float(p) for p in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) not in count or not all(math.isfinite(v) for v in values):
-        n = " or ".join(str(c) for c in count)
-        raise InputError(
-            f"expected {n} comma-separated numbers ({unit}), got {text!r}", source=what
-        )
-    return values
-
-
-def _size(text: str) -> tuple[int, int]:
-    parts = text.lower().split("x")
-    try:
-        w, h = (int(p) for p in parts)
-    except ValueError:
-        raise InputError(
-            f"expected WIDTHxHEIGHT in pixels, got {text!r}", source="--size"
-        ) from None
-    return w, h
-
-
-def _intervals(text: str | None) -> tuple[tuple[float, float], ...]:
-    if text is None:
-        return ()
-    spans = []
-    for item in text.split(","):
-        a, sep, b = item.partition(":")
-        try:
-            t0, t1 = float(a), float(b)
-        except ValueError:
-            t0 = t1 = math.nan
-        if not sep or not (math.isfinite(t0) and math.isfinite(t1)) or t1 < t0:
-            raise InputError(f"expected T0:T1,... (s, T0 <= T1), got {item!r}", source="--occlude")
-        spans.append((t0, t1))
-    return tuple(spans)
 
 
 @app.command("render")
@@ -120,16 +79,17 @@ def render(
     table = read_joints_csv(joints, chain.n_joints)
     if table.t is None:
         raise InputError("expected a column t (s): rendering needs time stamps", source=str(joints))
-    width, height = _size(size)
-    tilts = _numbers(tilt, (2,), "--tilt", "degrees") or [0.0, 0.0]
-    dist = _numbers(distortion, (2, 5), "--distortion", "dimensionless")
+    width, height = grid_size(size, "--size", "WIDTHxHEIGHT in pixels")
+    tilts = numbers(tilt, (2,), "--tilt", "degrees") or [0.0, 0.0]
+    dist = numbers(distortion, (2, 5), "--distortion", "dimensionless")
     dist = [*dist, 0.0, 0.0, 0.0][:5] if dist else [0.0] * 5
     if plane not in ("xz", "yz"):
         raise InputError(f"expected xz or yz, got {plane!r}", source="--plane")
     config = RenderConfig(
         width=width, height=height, focal=focal, distortion=tuple(dist),  # type: ignore[arg-type]
         distance=distance, tilt=(math.radians(tilts[0]), math.radians(tilts[1])),
-        roll=math.radians(roll), marker_radius=marker, links=links, occlusions=_intervals(occlude),
+        roll=math.radians(roll), marker_radius=marker, links=links,
+        occlusions=intervals(occlude, "--occlude"),
         fps=fps, pts_jitter=vfr, exposure=exposure, row_time=row_time, noise=noise,
         lead_in=lead_in, lead_out=lead_out, crf=crf, preset=preset, seed=seed,
     )  # fmt: skip

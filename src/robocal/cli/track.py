@@ -13,31 +13,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from robocal.cli.app import app, out
+from robocal.cli.parse import named_pair, number_pair
 from robocal.errors import InputError
 from robocal.video.autotrack import TrackTarget, track_video
 from robocal.video.decode import probe_video
 from robocal.video.snap import recentre_track, snap_targets
 from robocal.video.tracks import Track, write_track_csv
-
-
-def _uv(text: str, what: str) -> tuple[float, float]:
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 2 or not all(math.isfinite(v) for v in values):
-        raise InputError(f"expected U,V in pixels (two numbers), got {text!r}", source=what)
-    return values  # type: ignore[return-value]
-
-
-def _named_point(text: str) -> tuple[str, tuple[float, float]]:
-    name, sep, uv = text.partition("=")
-    name = name.strip()
-    if not sep or not name or any(c in name for c in "/\\,"):
-        raise InputError(f"expected NAME=U,V (a name without '/', '\\' or ','), got {text!r}",
-                         source="--point")  # fmt: skip
-    return name, _uv(uv, "--point")
 
 
 def _extra_path(out_path: Path, name: str) -> Path:
@@ -95,7 +76,7 @@ def track(
     folder = out_path.parent if str(out_path.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"output folder does not exist: {folder}", source=str(out_path))
-    extra = [_named_point(p) for p in point or []]
+    extra = [named_pair(p, "--point") for p in point or []]
     names = ["marker"] + [n for n, _ in extra]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -103,7 +84,10 @@ def track(
                          f"{dup} more than once", source="--point")  # fmt: skip
     targets = [
         TrackTarget(start=uv, name=name, frame=frame, radius=radius, mode=mode)  # type: ignore[arg-type]
-        for name, uv in [("marker", _uv(start, "--start")), *extra]
+        for name, uv in [
+            ("marker", number_pair(start, "--start", "U,V in pixels (two numbers)")),
+            *extra,
+        ]
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
     info = probe_video(video)
