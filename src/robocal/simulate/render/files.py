@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -189,8 +190,6 @@ def write_scene(path: str | os.PathLike[str], scene: SceneInfo) -> Path:
     """Write SCENE.yaml (or .json by suffix), atomically."""
     data = scene.to_dict()
     if str(path).lower().endswith(".json"):
-        import json
-
         return atomic_write_text(path, json.dumps(data, indent=2) + "\n")
     return atomic_write_text(
         path, yaml.safe_dump(data, sort_keys=False, width=100, default_flow_style=None)

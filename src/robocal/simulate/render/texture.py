@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csr_matrix
 
 __all__ = ["TEXTURE_OCTAVES", "texture_at", "texture_raster"]
 
@@ -83,8 +84,6 @@ def texture_at(ab: ArrayLike, seed: int, contrast: float) -> Array:
 
 def _cubic_matrix(coords: Array, first: int, n_nodes: int) -> Any:
     """Sparse (len(coords), n_nodes) matrix interpolating nodes ``first …`` at ``coords``."""
-    from scipy.sparse import csr_matrix
-
     base = np.floor(coords).astype(np.int64)
     w = _cubic_weights(coords - base)
     cols = base[:, None] + np.arange(-1, 3) - first
