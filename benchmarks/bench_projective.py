@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
+from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
 from robocal.identify import identify_lengths
 from robocal.identify.projective import PixelView, identify_from_pixels
-from robocal.measure.camera_model import Camera, camera_matrix, look_at_plane, project
 from robocal.measure.plane import PlaneCalibration
 from robocal.model import builtin_robot, tcp_position
 from robocal.observations import Observations
@@ -45,7 +45,7 @@ def session(seed: int, n: int):
         q = irb120_plane_joints(name, n)
         tcp = tcp_position(true, q)
         rot, t = look_at_plane(plane, tcp.mean(axis=0), 1450.0, tilt=np.radians(tilt))
-        cam = Camera(1920, 1080, camera_matrix(1920, 1080, 1450.0),
+        cam = PosedCamera(1920, 1080, camera_matrix(1920, 1080, 1450.0),
                      np.array([-0.03, 0, 0, 0, 0]), rot, t)  # fmt: skip
         uv_plane = np.column_stack([tcp @ plane.u, tcp @ plane.v])
         lo, hi = uv_plane.min(axis=0) - 30, uv_plane.max(axis=0) + 30

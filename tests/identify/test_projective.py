@@ -1,6 +1,6 @@
 """Identification from pixels through a projective camera (issue 12's core).
 
-The pixels come from the renderer's camera model (robocal.measure.camera_model, its own
+The pixels come from the renderer's camera model (robocal.camera.pinhole, its own
 pinhole and distortion code); the fit projects with OpenCV — two implementations of one
 projection that must agree. The robot's errors push the marker out of each filmed plane and
 the camera is aimed 1° off it: what the plane method turns into length errors.
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import robocal
+from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
 from robocal.identify.projective import PixelView, identify_from_pixels
-from robocal.measure.camera_model import Camera, camera_matrix, look_at_plane, project
 from robocal.model.kinematics import tcp_position
 from robocal.plan.paths import named_plane
 from robocal.simulate.perturb import PAPER_CLEARANCES
@@ -30,7 +30,7 @@ def nominal():
 def _camera(plane, centre, tilt_deg, focal=1450.0, k1=-0.03):
     rot, t = look_at_plane(plane, centre, 1450.0, tilt=np.radians(tilt_deg))
     dist = np.array([k1, 0.0, 0.0, 0.0, 0.0])
-    return Camera(1920, 1080, camera_matrix(1920, 1080, focal), dist, rot, t)
+    return PosedCamera(1920, 1080, camera_matrix(1920, 1080, focal), dist, rot, t)
 
 
 def _view(name, true, q, plane, tilt, rng, *, focal_guess=None, refs=None):

@@ -15,14 +15,14 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.parse import number_pair, numbers, parse_parameter_deltas
 from robocal.demo import run_demo
 from robocal.errors import InputError
+from robocal.files import atomic_write_text
 from robocal.identify.design import undetermined_parameters
 from robocal.io import (
-    atomic_write_text,
     format_number,
     load_robot,
-    parse_parameter_deltas,
     read_joints_csv,
     read_table,
     write_csv,
@@ -128,17 +128,7 @@ def demo(
               f"{out_dir / 'report.md'}")  # fmt: skip
 
 
-def _pair(text: str | None, what: str) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 2 or not all(np.isfinite(values)):
-        raise InputError(f"expected two numbers A,B (mm), got {text!r}", source=what)
-    return values  # type: ignore[return-value]
+_PAIR = "two numbers A,B (mm)"
 
 
 @app.command()
@@ -178,17 +168,9 @@ def plan(
     """Plan a constant-orientation tool path in a plane, with its excitation figures and the
     parameters this plane alone cannot determine."""
     chain = load_robot(robot)
-    direction = None
-    if tool_direction is not None:
-        try:
-            direction = [float(x) for x in tool_direction.split(",")]
-        except ValueError:
-            direction = []
-        if len(direction) != 3:
-            raise InputError(f"expected DX,DY,DZ (three numbers), got {tool_direction!r}",
-                             source="--tool-direction")  # fmt: skip
+    direction = numbers(tool_direction, (3,), "--tool-direction", "DX,DY,DZ") or None
     spec = default_spec(chain, plane, at, tool_direction=direction)
-    size_wh = _pair(size, "--size") or (spec.width, spec.height)
+    size_wh = number_pair(size, "--size", _PAIR) if size is not None else (spec.width, spec.height)
     poly = None
     if points is not None:
         table = read_table(points)
@@ -196,7 +178,7 @@ def plan(
         poly = np.column_stack([table.numbers("u", what="mm"), table.numbers("v", what="mm")])
     spec = replace(
         spec,
-        center=_pair(center, "--center") or spec.center,
+        center=number_pair(center, "--center", _PAIR) if center is not None else spec.center,
         width=size_wh[0],
         height=size_wh[1],
         shape=shape or ("polyline" if poly is not None else spec.shape),

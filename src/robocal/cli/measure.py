@@ -13,11 +13,14 @@ from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from robocal.camera.lens import MIN_VIEWS, LensModel, calibrate_camera
 from robocal.cli.app import app, err, out
+from robocal.cli.parse import grid_size
 from robocal.errors import InputError
-from robocal.measure.camera import MIN_VIEWS, CameraModel, calibrate_camera
-from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
-from robocal.measure.tracks import read_track_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.measure.plane_track import measure_track, write_plane_csv
+from robocal.video.decode import iter_frames
+from robocal.video.tracks import STATUSES, read_track_csv
 
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
                             ".ppm"})  # fmt: skip
@@ -71,7 +74,7 @@ def measure(
         f"{desc['scale_mm_per_px']:.6g} mm/px",
     ])  # fmt: skip
     out.print(calibration_table(calib))
-    counts = {s: track.status.count(s) for s in ("ok", "manual", "uncertain", "lost")}
+    counts = {s: track.status.count(s) for s in STATUSES}
     dropped = track.n_frames - plane.n_frames
     out.print(
         f"wrote {plane.n_frames} of {track.n_frames} frames to {out_path} "
@@ -81,12 +84,7 @@ def measure(
 
 
 def _parse_board(text: str) -> tuple[int, int]:
-    parts = text.lower().replace("×", "x").split("x")
-    try:
-        cols, rows = (int(p) for p in parts)
-    except ValueError:
-        raise InputError(f"expected COLSxROWS inner corners such as 9x6, got {text!r}",
-                         source="--board") from None  # fmt: skip
+    cols, rows = grid_size(text, "--board", "COLSxROWS inner corners such as 9x6", times_sign=True)
     if cols < 2 or rows < 2:
         raise InputError(f"expected at least 2x2 inner corners, got {text!r}", source="--board")
     return cols, rows
@@ -103,8 +101,6 @@ def _views(paths: list[Path], every: int) -> Iterator[np.ndarray]:
                 raise InputError("cannot read this image file", source=str(path))
             yield img
             continue
-        from robocal.measure.video import iter_frames  # video decoding only when needed
-
         for frame in iter_frames(path):
             if frame.index % every == 0:
                 yield frame.gray
@@ -167,7 +163,7 @@ def camera_calibrate(
     out.print(f"board found in {model.n_views} of {seen[0]} images · wrote {out_path}")
 
 
-def _print_camera(model: CameraModel) -> None:
+def _print_camera(model: LensModel) -> None:
     table = Table(title="camera model", box=box.SIMPLE_HEAD)
     for col in ("parameter", "value", "std"):
         table.add_column(col, justify="right")

@@ -75,8 +75,9 @@ from robocal.identify.uncertainty import (
     mapping_sensitivity,
     robust_std,
 )
-from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain, rpy_matrix
+from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
+from robocal.model.rotations import rpy_matrix
 from robocal.observations import (
     AXES,
     DistanceObservations,

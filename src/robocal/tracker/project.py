@@ -1,10 +1,10 @@
 """The typed Tracker project: coordinate system, tracks, video and clip, and their builders.
 
 :func:`read_tracker_project` reads a ``.trk`` / ``.trz`` file (through
-:mod:`~robocal.measure.osp_xml`) and builds a :class:`TrackerProject`: the coordinate system
+:mod:`~robocal.tracker.osp_xml`) and builds a :class:`TrackerProject`: the coordinate system
 (:class:`TrackerCoords`), the point-mass tracks (:class:`PointMassTrack`), the calibration
 tools (:class:`TapeMeasure`, :class:`CalibrationPoints`, :class:`OffsetOrigin`), the video
-(:class:`VideoInfo`) and its clip (:class:`ClipInfo`).
+(:class:`TrackerVideo`) and its clip (:class:`ClipInfo`).
 
 Tracker's coordinate system (``ImageCoordSystem``) maps image position (u, v) of frame n to
 world position (x, y) with the last coordinate key frame ≤ n (a step function), θ its angle,
@@ -19,7 +19,7 @@ the origin of frame n is that track's image position instead (held from its last
 ≤ n, or its first one before it), angle and scale still from ``coords``.
 
 Positions are in Tracker's pixels as stored in the file (see
-:mod:`~robocal.measure.tracker_files` for robocal's pixel convention).
+:mod:`~robocal.tracker.export` for robocal's pixel convention).
 """
 
 from __future__ import annotations
@@ -29,13 +29,13 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robocal.arrays import readonly
 from robocal.errors import InputError
-from robocal.measure.osp_xml import (
+from robocal.tracker.osp_xml import (
     OspObject,
     _finite,
     _get,
@@ -54,7 +54,7 @@ __all__ = [
     "TapeMeasure",
     "TrackerCoords",
     "TrackerProject",
-    "VideoInfo",
+    "TrackerVideo",
     "read_tracker_project",
 ]
 
@@ -62,12 +62,6 @@ __all__ = [
 GEOMETRIC_FILTERS = ("PerspectiveFilter", "RadialDistortionFilter", "RotateFilter", "ResizeFilter")
 
 _TRACKER = "org.opensourcephysics.cabrillo.tracker."
-
-
-def _ro(a: ArrayLike, dtype: Any = float) -> NDArray:
-    arr = np.array(a, dtype=dtype, copy=True)
-    arr.setflags(write=False)
-    return arr
 
 
 # =========================================================================== typed project
@@ -100,10 +94,10 @@ class TrackerCoords:
     fixed_scale: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frames", _ro(self.frames, np.int64))
-        object.__setattr__(self, "origin", _ro(self.origin).reshape(-1, 2))
-        object.__setattr__(self, "angle", _ro(self.angle).reshape(-1))
-        object.__setattr__(self, "scale", _ro(self.scale).reshape(-1, 2))
+        object.__setattr__(self, "frames", readonly(self.frames, np.int64))
+        object.__setattr__(self, "origin", readonly(self.origin, float).reshape(-1, 2))
+        object.__setattr__(self, "angle", readonly(self.angle, float).reshape(-1))
+        object.__setattr__(self, "scale", readonly(self.scale, float).reshape(-1, 2))
         k = len(self.frames)
         if k == 0 or {len(self.origin), len(self.angle), len(self.scale)} != {k}:
             raise InputError(f"expected one origin, angle and scale per key frame ({k})")
@@ -272,8 +266,8 @@ class PointMassTrack:
     uv: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "uv", _ro(self.uv).reshape(-1, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "uv", readonly(self.uv, float).reshape(-1, 2))
 
     @property
     def n_positions(self) -> int:
@@ -314,10 +308,10 @@ class TapeMeasure:
     world_length: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "ends", _ro(self.ends).reshape(-1, 2, 2))
-        object.__setattr__(self, "length_frame", _ro(self.length_frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world_length", _ro(self.world_length).reshape(-1))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "ends", readonly(self.ends, float).reshape(-1, 2, 2))
+        object.__setattr__(self, "length_frame", readonly(self.length_frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world_length", readonly(self.world_length, float).reshape(-1))
 
     def pixel_length(self) -> NDArray[np.float64]:
         """Image length of the tape at each key frame — px, shape (k,)."""
@@ -356,8 +350,8 @@ class CalibrationPoints:
     legacy: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", _ro(self.world).reshape(-1, 2, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2, 2))
 
 
 @dataclass(frozen=True, eq=False)
@@ -381,8 +375,8 @@ class OffsetOrigin:
     legacy: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", _ro(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", _ro(self.world).reshape(-1, 2))
+        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
+        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2))
 
     def image_position(self, coords: TrackerCoords) -> NDArray[np.float64]:
         """Image position of the point at each key frame — Tracker px, shape (k, 2)."""
@@ -390,7 +384,7 @@ class OffsetOrigin:
 
 
 @dataclass(frozen=True)
-class VideoInfo:
+class TrackerVideo:
     """The project's video.
 
     Attributes
@@ -474,7 +468,7 @@ class TrackerProject:
         ``width``, ``height`` — px.
     length_unit : str
         World length unit of x, y (Tracker's default ``m`` when the file has none).
-    video : VideoInfo or None
+    video : TrackerVideo or None
     clip : ClipInfo
     delta_t : float
         Frame duration — ms.
@@ -493,7 +487,7 @@ class TrackerProject:
     version: str | None
     image_size: tuple[float, float] | None
     length_unit: str
-    video: VideoInfo | None
+    video: TrackerVideo | None
     clip: ClipInfo
     delta_t: float
     coords: TrackerCoords
@@ -703,7 +697,7 @@ def _offset_origin(obj: OspObject, name: str, src: str) -> OffsetOrigin:
 
 def _video(
     clip: OspObject | None, path: Path, members: Sequence[str], src: str, notes: list[str]
-) -> VideoInfo | None:
+) -> TrackerVideo | None:
     video = _get(clip, "video", "object", src) if clip is not None else None
     if video is None:
         return None
@@ -762,7 +756,7 @@ def _video(
             f"video filters {', '.join(geo)} change the image geometry: positions are in the "
             "filtered image's pixels, not the raw video's"
         )
-    return VideoInfo(_short(video.cls), stored, resolved, count, rate, filters, times)
+    return TrackerVideo(_short(video.cls), stored, resolved, count, rate, filters, times)
 
 
 def _clip(obj: OspObject | None, src: str) -> ClipInfo:

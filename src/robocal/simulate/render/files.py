@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -12,9 +13,10 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from robocal.camera.pinhole import PosedCamera
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_table, write_csv
-from robocal.measure.camera_model import Camera
+from robocal.files import atomic_write_text
+from robocal.io import read_table, write_csv
 from robocal.plan.paths import Plane
 
 __all__ = [
@@ -97,7 +99,7 @@ class SceneInfo:
 
     Attributes
     ----------
-    camera : Camera
+    camera : PosedCamera
     plane_name : str
         ``xz`` or ``yz``.
     at : float
@@ -122,7 +124,7 @@ class SceneInfo:
         time_offset (log time of video t = 0, s), n_frames, occlusions, links.
     """
 
-    camera: Camera
+    camera: PosedCamera
     plane_name: str
     at: float
     plane: Plane
@@ -188,8 +190,6 @@ def write_scene(path: str | os.PathLike[str], scene: SceneInfo) -> Path:
     """Write SCENE.yaml (or .json by suffix), atomically."""
     data = scene.to_dict()
     if str(path).lower().endswith(".json"):
-        import json
-
         return atomic_write_text(path, json.dumps(data, indent=2) + "\n")
     return atomic_write_text(
         path, yaml.safe_dump(data, sort_keys=False, width=100, default_flow_style=None)
@@ -247,7 +247,7 @@ def read_scene(path: str | os.PathLike[str]) -> SceneInfo:
         ) from None
     if not isinstance(data, dict) or data.get("format") != "robocal-scene 1":
         raise InputError("expected a robocal scene file ('format: robocal-scene 1')", source=source)
-    cam = Camera(
+    cam = PosedCamera(
         width=int(_get(data, "camera.width", source)),
         height=int(_get(data, "camera.height", source)),
         K=_array(data, "camera.K", (3, 3), source),
