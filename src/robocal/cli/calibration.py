@@ -5,11 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.parse import number_pair
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
@@ -255,14 +255,11 @@ def _mapping(paths: list[Path], planes: tuple[str, ...]) -> dict[str, MappingUnc
 
 def _pair(text: str, option: str) -> tuple[float, float]:
     """``"0.5,0.05"`` → (0.5, 0.05): two positive numbers (mm, deg)."""
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 2 or not all(np.isfinite(v) and v > 0 for v in values):
-        raise InputError(f"expected MM,DEG (two positive numbers), got {text!r}", source=option)
-    return values  # type: ignore[return-value]
+    expected = "MM,DEG (two positive numbers)"
+    values = number_pair(text, option, expected)
+    if not all(v > 0 for v in values):
+        raise InputError(f"expected {expected}, got {text!r}", source=option)
+    return values
 
 
 def _metrics_table(report: dict[str, Any]) -> Table:
