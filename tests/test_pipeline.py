@@ -161,3 +161,52 @@ def test_corrupt_manifest_warns_and_reruns(tmp_path: Path) -> None:
         cache = StageCache(tmp_path)
     ran = cache.run("x", cache.fingerprint([], {}), [tmp_path / "none.txt"], lambda: None)
     assert ran
+
+
+def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -> None:
+    from robocal.stage_cache import MANIFEST
+
+    demo_out, _ = quick_demo
+    project = _project(demo_out, tmp_path)
+    out = tmp_path / "out"
+    res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    names = ["result.json", "planes/xz/observations.csv", "planes/xz/track.csv",
+             "planes/yz/sync.json", "planes/yz/plane.csv"]  # fmt: skip
+    good = {n: (out / n).read_bytes() for n in names}
+
+    def truncate(p: Path) -> None:
+        p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 3])
+
+    def edit(p: Path) -> None:
+        text = p.read_text()
+        p.write_text(text.replace("1", "7", 1) if "1" in text else text + "x")
+
+    for name in names:
+        for corrupt in (truncate, edit):
+            corrupt(out / name)
+            res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+            assert res.returncode == 0, (name, corrupt.__name__, res.stderr)
+            assert (out / name).read_bytes() == good[name], (name, corrupt.__name__)
+    # a manifest of the wrong shape warns once (one plain line) and every stage runs again
+    for bad in ("[1, 2]", '{"xz/track": 3}', '{"xz/track": {"fingerprint": 1}}', "null"):
+        (out / MANIFEST).write_text(bad)
+        (out / "result.json").write_text("{")
+        res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
+        assert res.returncode == 0, (bad, res.stderr)
+        warnings = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(warnings) == 1, res.stderr
+        assert warnings[0].startswith("warning: "), res.stderr
+        assert (out / "result.json").read_bytes() == good["result.json"]
+
+
+def test_wrong_shape_manifest_entries_are_unreadable(tmp_path: Path) -> None:
+    import pytest
+
+    from robocal.stage_cache import MANIFEST, StageCache, StageCacheWarning
+
+    for bad in ("[1,2]", '"text"', '{"a": []}', '{"a": {"fingerprint": "f", "outputs": 3}}'):
+        (tmp_path / MANIFEST).write_text(bad)
+        with pytest.warns(StageCacheWarning, match="unreadable stage manifest"):
+            cache = StageCache(tmp_path)
+        assert cache.run("a", cache.fingerprint([], {}, depends=["a"]), [], lambda: None)

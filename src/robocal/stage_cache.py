@@ -3,8 +3,10 @@
 Each stage has a key (e.g. ``xz/track``) and a fingerprint: the SHA-256 of its input files'
 contents, its settings (as canonical JSON), the fingerprints of the stages it depends on, and
 robocal's version. The manifest ``DIR/.robocal-stages.json`` maps keys to the fingerprint and the
-outputs of the last successful run; a stage whose fingerprint matches and whose outputs all
-exist is skipped. Outputs are written atomically by the stages themselves, and the manifest is
+outputs of the last successful run with the SHA-256 of each output; a stage whose fingerprint
+matches and whose outputs all exist with the recorded digests is skipped (a missing, truncated,
+edited or unreadable output re-runs the stage that wrote it). A manifest that cannot be read or
+does not have the expected shape warns once and every stage runs again. Outputs are written atomically by the stages themselves, and the manifest is
 updated only after a stage succeeded, so an interrupted run never leaves a stage marked done.
 """
 
@@ -65,15 +67,29 @@ class StageCache:
         self.folder = Path(self.folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self._manifest: dict[str, Any] = {}
+        problem = None
         try:
-            self._manifest = json.loads((self.folder / MANIFEST).read_text())
+            raw = json.loads((self.folder / MANIFEST).read_text(encoding="utf-8"))
         except FileNotFoundError:
-            pass  # a new output folder
+            raw = {}  # a new output folder
         except (OSError, ValueError) as exc:
+            raw, problem = {}, str(exc)
+        if problem is None:
+            problem = _manifest_problem(raw)
+        if problem is not None:
             warnings.warn(
-                f"{self.folder / MANIFEST}: unreadable stage manifest ({exc}); every stage "
+                f"{self.folder / MANIFEST}: unreadable stage manifest ({problem}); every stage "
                 "runs again", StageCacheWarning, stacklevel=2,
             )  # fmt: skip
+        else:
+            self._manifest = raw
+
+    def _output_digest(self, path: Path) -> str | None:
+        """The digest of an output file, or None when it is missing or cannot be read."""
+        try:
+            return file_digest(path) if path.is_file() else None
+        except OSError:
+            return None
 
     def _digest(self, path: Path) -> str:
         key = f"{path}:{path.stat().st_size}:{path.stat().st_mtime_ns}"
@@ -121,7 +137,7 @@ class StageCache:
         """Run ``work`` unless the stage is up to date. Returns whether it ran.
 
         The stage is up to date when the manifest holds ``fingerprint`` for ``key`` and every
-        path of ``outputs`` exists. After ``work`` succeeds the manifest is rewritten
+        path of ``outputs`` exists with the SHA-256 recorded when the stage last ran. After ``work`` succeeds the manifest is rewritten
         atomically; either way a :class:`StageRecord` (wall time in s) is appended to
         :attr:`records`.
 
@@ -143,16 +159,23 @@ class StageCache:
         """
         entry = self._manifest.get(key)
         start = time.perf_counter()
+        recorded = entry.get("digests", {}) if entry is not None else {}
         fresh = (
             entry is not None
             and entry.get("fingerprint") == fingerprint
-            and all(Path(o).is_file() for o in outputs)
+            and all(
+                recorded.get(str(o)) is not None
+                and self._output_digest(Path(o)) == recorded.get(str(o))
+                for o in outputs
+            )
         )
         if not fresh:
             work()
+            digests = {str(o): self._output_digest(Path(o)) for o in outputs}
             self._manifest[key] = {
                 "fingerprint": fingerprint,
                 "outputs": [str(o) for o in outputs],
+                "digests": digests,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
             }
             atomic_write_text(self.folder / MANIFEST, json.dumps(self._manifest, indent=2))
@@ -165,3 +188,27 @@ class StageCache:
             )
         )
         return not fresh
+
+
+def _manifest_problem(raw: Any) -> str | None:
+    """Why a parsed manifest does not have the expected shape, or None when it does.
+
+    Expected: a mapping of stage keys to mappings with a string ``fingerprint``, a list of
+    string ``outputs`` and a mapping ``digests`` of output path to a string (or null).
+    """
+    if not isinstance(raw, dict):
+        return f"expected a JSON object of stages, got {type(raw).__name__}"
+    for key, entry in raw.items():
+        if not isinstance(entry, dict):
+            return f"stage {key!r}: expected an object, got {type(entry).__name__}"
+        if not isinstance(entry.get("fingerprint"), str):
+            return f"stage {key!r}: expected a string 'fingerprint'"
+        outputs = entry.get("outputs")
+        if not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs):
+            return f"stage {key!r}: expected a list of strings 'outputs'"
+        digests = entry.get("digests")
+        if not isinstance(digests, dict) or not all(
+            isinstance(v, str | None) for v in digests.values()
+        ):
+            return f"stage {key!r}: expected an object 'digests'"
+    return None

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 import traceback
-from typing import Annotated
+import warnings
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
@@ -43,8 +44,18 @@ def _main(
     _state["debug"] = debug
 
 
+def _show_warning(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int,
+    file: Any = None, line: str | None = None,
+) -> None:  # fmt: skip
+    """Warnings as one plain line each: ``warning: MESSAGE`` (no source line)."""
+    text = " ".join(str(message).split())
+    print(f"warning: {text}", file=sys.stderr if file is None else file)
+
+
 def main() -> None:
     """Entry point: user errors → one ``error:`` line and exit 2; bugs → exit 1."""
+    warnings.showwarning = _show_warning
     try:
         app()
     except RobocalError as exc:
