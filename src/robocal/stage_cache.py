@@ -6,8 +6,9 @@ robocal's version. The manifest ``DIR/.robocal-stages.json`` maps keys to the fi
 outputs of the last successful run with the SHA-256 of each output; a stage whose fingerprint
 matches and whose outputs all exist with the recorded digests is skipped (a missing, truncated,
 edited or unreadable output re-runs the stage that wrote it). A manifest that cannot be read or
-does not have the expected shape warns once and every stage runs again. Outputs are written atomically by the stages themselves, and the manifest is
-updated only after a stage succeeded, so an interrupted run never leaves a stage marked done.
+does not have the expected shape warns once and every stage runs again. Outputs are written
+atomically by the stages themselves, and the manifest is updated only after a stage succeeded,
+so an interrupted run never leaves a stage marked done.
 """
 
 from __future__ import annotations
@@ -137,9 +138,9 @@ class StageCache:
         """Run ``work`` unless the stage is up to date. Returns whether it ran.
 
         The stage is up to date when the manifest holds ``fingerprint`` for ``key`` and every
-        path of ``outputs`` exists with the SHA-256 recorded when the stage last ran. After ``work`` succeeds the manifest is rewritten
-        atomically; either way a :class:`StageRecord` (wall time in s) is appended to
-        :attr:`records`.
+        path of ``outputs`` exists with the SHA-256 recorded when the stage last ran. After
+        ``work`` succeeds the manifest is rewritten atomically; either way a
+        :class:`StageRecord` (wall time in s) is appended to :attr:`records`.
 
         Parameters
         ----------
