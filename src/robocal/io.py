@@ -15,12 +15,12 @@ import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
 from robocal.model.chain import LENGTH_KINDS, SerialChain, parse_parameter_name, rpy_matrix
@@ -36,11 +36,18 @@ from robocal.observations import (
 )
 
 __all__ = [
+    "MAX_YAML_ALIASES",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
+    "MAX_YAML_NODES",
+    "Count",
     "JointTable",
+    "Number",
     "Table",
     "atomic_write_text",
     "format_number",
     "load_robot",
+    "load_yaml",
     "parse_parameter_deltas",
     "read_distance_csv",
     "read_joints_csv",
@@ -592,22 +599,171 @@ def parse_parameter_deltas(spec: str, chain: SerialChain, source: str = "--pertu
     return deltas
 
 
+# --------------------------------------------------------------------------- YAML
+MAX_YAML_BYTES = 2_000_000
+"""Largest YAML file robocal reads (bytes); robot, project and calibration files are a few kB."""
+MAX_YAML_ALIASES = 200
+"""Most alias uses (``*name``) in one YAML document."""
+MAX_YAML_NODES = 200_000
+"""Most nodes of a YAML document with every alias expanded (the billion-laughs guard)."""
+MAX_YAML_DEPTH = 100
+"""Deepest nesting of mappings and sequences in a YAML document."""
+
+_YamlBase: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _YamlLoader(_YamlBase):  # type: ignore[misc, valid-type]
+    """Safe loader that refuses duplicate keys (naming the key and its line)."""
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    hash(key)
+                except TypeError:
+                    continue  # an unhashable key: the base constructor reports it
+                line = key_node.start_mark.line + 1
+                if key in seen:
+                    raise _DuplicateKey(key, line, seen[key])
+                seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key: Any, line: int, first: int) -> None:
+        self.key, self.line, self.first = key, line, first
+
+
+def _yaml_size(root: Any) -> None:
+    """Refuse a composed YAML graph that is too deep, aliases too often or expands too far."""
+    weight: dict[int, int] = {}
+    active: set[int] = set()
+    aliases = 0
+
+    def visit(node: Any, depth: int) -> int:
+        nonlocal aliases
+        if depth > MAX_YAML_DEPTH:
+            raise _YamlLimit(f"nested deeper than {MAX_YAML_DEPTH} levels", node)
+        key = id(node)
+        if key in weight:
+            aliases += 1
+            if aliases > MAX_YAML_ALIASES:
+                raise _YamlLimit(f"more than {MAX_YAML_ALIASES} alias uses", node)
+            return weight[key]
+        if key in active:
+            raise _YamlLimit("an alias refers to the node that contains it", node)
+        active.add(key)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            for child in node.value:
+                total += visit(child, depth + 1)
+        elif isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                total += visit(k, depth + 1) + visit(v, depth + 1)
+        if total > MAX_YAML_NODES:
+            raise _YamlLimit(f"more than {MAX_YAML_NODES} nodes with aliases expanded", node)
+        active.discard(key)
+        weight[key] = total
+        return total
+
+    visit(root, 0)
+
+
+class _YamlLimit(Exception):
+    def __init__(self, message: str, node: Any) -> None:
+        super().__init__(message)
+        self.line = node.start_mark.line + 1 if getattr(node, "start_mark", None) else None
+
+
+def load_yaml(text: str, source: str, *, error: type[InputError] = InputError) -> Any:
+    """Parse one YAML document safely, within size limits: the one YAML reader of robocal.
+
+    Only plain data (no ``!!python`` tags); at most :data:`MAX_YAML_BYTES` bytes,
+    :data:`MAX_YAML_ALIASES` alias uses, :data:`MAX_YAML_NODES` nodes with aliases expanded
+    and :data:`MAX_YAML_DEPTH` levels; duplicate mapping keys are refused.
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    source : str
+        File name for messages.
+    error : type of InputError
+        The class raised (e.g. :class:`~robocal.errors.RobotModelError` for robot files).
+
+    Returns
+    -------
+    object
+        The document's data (None for an empty document).
+
+    Raises
+    ------
+    InputError
+        One line naming ``source`` and, where known, the line: malformed YAML, a limit
+        exceeded, a duplicate key.
+    """
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > MAX_YAML_BYTES:
+        raise error(f"YAML file too large: {size} bytes (at most {MAX_YAML_BYTES})", source=source)
+    loader = _YamlLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _yaml_size(node)
+        return loader.construct_document(node)
+    except _YamlLimit as exc:
+        raise error(f"YAML document refused: {exc}", source=source, line=exc.line) from None
+    except _DuplicateKey as exc:
+        raise error(
+            f"duplicate key {exc.key!r} (first on line {exc.first})", source=source,
+            line=exc.line,
+        ) from None  # fmt: skip
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise error(f"not valid YAML: {problem}", source=source, line=line) from None
+    except (RecursionError, MemoryError):
+        raise error("YAML document nested too deeply", source=source) from None
+    except (TypeError, ValueError) as exc:  # e.g. an unhashable key, a bad timestamp
+        raise error(f"not valid YAML: {exc}", source=source) from None
+    finally:
+        loader.dispose()
+
+
+def _no_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got the YAML boolean {str(value).lower()}")
+    return value
+
+
+Number = Annotated[float, BeforeValidator(_no_bool)]
+"""A float field that refuses booleans (YAML reads ``yes``, ``on``, ``true`` as booleans)."""
+Count = Annotated[int, BeforeValidator(_no_bool)]
+"""An int field that refuses booleans."""
+
+
 # --------------------------------------------------------------------------- robot files
 class _JointRow(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
-    theta: float
-    d: float
-    a: float
-    alpha: float
-    beta: float = 0.0
-    min: float = -180.0
-    max: float = 180.0
+    theta: Number
+    d: Number
+    a: Number
+    alpha: Number
+    beta: Number = 0.0
+    min: Number = -180.0
+    max: Number = 180.0
 
 
 class _BaseSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    xyz: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    rpy: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
 
 
 class _RobotFile(BaseModel):
@@ -616,7 +772,7 @@ class _RobotFile(BaseModel):
     convention: Literal["dh", "mdh"] = "dh"
     base: _BaseSpec | None = None
     joints: list[_JointRow] = Field(min_length=1)
-    tool: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    tool: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
     source: str = ""
 
 
@@ -746,14 +902,7 @@ def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
 
 def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
     """Read a robot file (INTERFACE.md schema)."""
-    text = read_text(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise RobotModelError(f"not valid YAML: {problem}", source=str(path), line=line) from None
+    data = load_yaml(read_text(path), str(path), error=RobotModelError)
     return robot_from_dict(data, source=str(path))
 
 

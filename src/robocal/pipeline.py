@@ -17,14 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
+    load_yaml,
     read_json,
     read_observations_csv,
+    read_text,
     write_json,
     write_observations_csv,
     write_robot_yaml,
@@ -109,8 +109,8 @@ def identify_observations(
 def _camera_file(calib_path: Path) -> list[Path]:
     """The camera file a CALIB.yaml refers to (so editing it re-runs the measure stage)."""
     try:
-        data = yaml.safe_load(calib_path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
+        data = load_yaml(read_text(calib_path), str(calib_path))
+    except InputError:
         return []
     cam = data.get("camera") if isinstance(data, dict) else None
     if isinstance(cam, str):

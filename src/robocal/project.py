@@ -15,11 +15,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from robocal.errors import InputError
-from robocal.io import JointTable, load_robot, read_joints_csv, read_text
+from robocal.io import (
+    Count,
+    JointTable,
+    Number,
+    load_robot,
+    load_yaml,
+    read_joints_csv,
+    read_text,
+)
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.video import probe_video
 from robocal.model.chain import SerialChain
@@ -40,14 +47,14 @@ class TrackSettings(BaseModel):
     """How to find the marker: start point (px) in a start frame, template radius, mode."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    start: tuple[float, float]
-    frame: int = Field(0, ge=0)
-    radius: float = Field(10.0, gt=1.0)
+    start: tuple[Number, Number]
+    frame: Count = Field(0, ge=0)
+    radius: Number = Field(10.0, gt=1.0)
     mode: Literal["template", "centroid"] = "template"
     include_uncertain: bool = False
     snap: bool = True
-    snap_radius: float | None = Field(None, gt=1.0)
-    rest_frames: int = Field(1, ge=1)
+    snap_radius: Number | None = Field(None, gt=1.0)
+    rest_frames: Count = Field(1, ge=1)
 
 
 class SyncSettings(BaseModel):
@@ -56,7 +63,7 @@ class SyncSettings(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     mode: Literal["auto", "continuous", "stop-and-go"] = "auto"
     rate: bool = False
-    max_offset: float | None = Field(None, gt=0.0)
+    max_offset: Number | None = Field(None, gt=0.0)
 
 
 class PlaneEntry(BaseModel):
@@ -191,11 +198,7 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
     """
     path = Path(path).resolve()
     source = str(path)
-    text = read_text(path)
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise InputError(f"not valid YAML: {exc}", source=source) from None
+    raw = load_yaml(read_text(path), source)
     try:
         data = ProjectFile.model_validate(raw)
     except ValidationError as exc:

@@ -15,6 +15,12 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.checks import (
+    MAX_PLAN_POINTS,
+    MAX_STUDY_POSES,
+    MAX_STUDY_TRIALS,
+    check_count,
+)
 from robocal.demo import run_demo
 from robocal.errors import InputError
 from robocal.io import (
@@ -147,7 +153,9 @@ def plan(
         str | None,
         typer.Option("--shape", help="raster, rectangle, circle, lissajous or polyline."),
     ] = None,
-    n: Annotated[int, typer.Option("--n", help="Number of path points.")] = 200,
+    n: Annotated[
+        int, typer.Option("--n", help=f"Number of path points (at most {MAX_PLAN_POINTS}).")
+    ] = 200,
     center: Annotated[
         str | None, typer.Option("--center", help="Centre U,V in the plane (mm).")
     ] = None,
@@ -164,6 +172,7 @@ def plan(
     ] = None,
 ) -> None:
     """Plan a constant-orientation tool path in a plane, with its excitation figures."""
+    check_count(n, "--n", 1, MAX_PLAN_POINTS)
     chain = load_robot(robot)
     spec = default_spec(chain, plane, at)
     size_wh = _pair(size, "--size") or (spec.width, spec.height)
@@ -261,9 +270,14 @@ def study(
     tolerance: Annotated[
         float, typer.Option("--tolerance", help="Half-width of the uniform length error (mm).")
     ] = 0.5,
-    trials: Annotated[int, typer.Option("--trials", help="Number of Monte Carlo trials.")] = 200,
+    trials: Annotated[
+        int,
+        typer.Option("--trials", help=f"Monte Carlo trials (at most {MAX_STUDY_TRIALS})."),
+    ] = 200,
     noise: Annotated[float, typer.Option("--noise", help="Measurement noise std (mm).")] = 0.05,
-    n: Annotated[int, typer.Option("--n", help="Poses per plane.")] = 100,
+    n: Annotated[
+        int, typer.Option("--n", help=f"Poses per plane (at most {MAX_STUDY_POSES}).")
+    ] = 100,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     processes: Annotated[
         int | None, typer.Option("--processes", help="Local worker processes (default: all).")
@@ -273,6 +287,10 @@ def study(
     ] = None,
 ) -> None:
     """Monte Carlo tolerance study: simulate, identify and validate many robots with errors."""
+    check_count(trials, "--trials", 1, MAX_STUDY_TRIALS)
+    check_count(n, "--n", 1, MAX_STUDY_POSES)
+    if processes is not None:
+        check_count(processes, "--processes", 1, 256)
     chain = load_robot(robot)
     plans = {p: plan_from_spec(chain, default_spec(chain, p), n).poses for p in ("xz", "yz")}
     validation = plan_from_spec(chain, default_spec(chain, "validation"), n).poses

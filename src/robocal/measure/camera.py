@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_text
+from robocal.io import atomic_write_text, load_yaml, read_text
 
 __all__ = [
     "DIST_NAMES",
@@ -70,14 +70,7 @@ Pattern = Literal["checkerboard", "charuco"]
 # --------------------------------------------------------------------------- YAML helpers
 def load_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a YAML file that must hold a mapping, with errors that name the file and line."""
-    text = read_text(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise InputError(f"not valid YAML: {problem}", source=str(path), line=line) from None
+    data = load_yaml(read_text(path), str(path))
     if not isinstance(data, dict):
         raise InputError(
             f"expected a YAML mapping (key: value lines), got {type(data).__name__}",

@@ -49,6 +49,10 @@ MAX_XML_BYTES = 64 * 2**20
 MAX_ARRAY_INDEX = 10_000_000
 #: Deepest object / array nesting accepted.
 MAX_DEPTH = 64
+#: Deepest XML element nesting accepted while parsing (before any tree is built that deep).
+MAX_XML_DEPTH = 200
+#: Most XML elements accepted in one document.
+MAX_XML_ELEMENTS = 300_000
 #: Most entries accepted in a .trz archive.
 MAX_ZIP_ENTRIES = 10_000
 _REFUSE_DTD = (
@@ -71,6 +75,23 @@ class _TrackerXMLParser(DefusedXMLParser):
     def __init__(self) -> None:
         super().__init__(forbid_dtd=False, forbid_entities=True, forbid_external=True)
         self.parser.StartDoctypeDeclHandler = self._robocal_start_doctype
+        start, end = self.parser.StartElementHandler, self.parser.EndElementHandler
+        depth, count = [0], [0]
+
+        def on_start(*args: Any) -> Any:
+            depth[0] += 1
+            count[0] += 1
+            if depth[0] > MAX_XML_DEPTH:
+                raise _XMLLimit(f"elements nested deeper than {MAX_XML_DEPTH}")
+            if count[0] > MAX_XML_ELEMENTS:
+                raise _XMLLimit(f"more than {MAX_XML_ELEMENTS} elements")
+            return start(*args)
+
+        def on_end(*args: Any) -> Any:
+            depth[0] -= 1
+            return end(*args)
+
+        self.parser.StartElementHandler, self.parser.EndElementHandler = on_start, on_end
 
     @staticmethod
     def _robocal_start_doctype(
@@ -402,6 +423,10 @@ def _parse_object(el: Any, where: str, source: str, depth: int) -> OspObject:
     return OspObject(el.get("class", ""), props, where or "/")
 
 
+class _XMLLimit(Exception):
+    """A document beyond :data:`MAX_XML_DEPTH` or :data:`MAX_XML_ELEMENTS`."""
+
+
 def parse_osp_xml(data: bytes, source: str = "<xml>") -> OspObject:
     """Parse an OSP XMLControl document safely into nested :class:`OspObject` values.
 
@@ -429,6 +454,8 @@ def parse_osp_xml(data: bytes, source: str = "<xml>") -> OspObject:
         root = parser.close()
     except DefusedXmlException:
         raise InputError(_REFUSE_DTD, source=source) from None
+    except _XMLLimit as exc:
+        raise InputError(f"refusing the XML document: {exc}", source=source) from None
     except ParseError as exc:
         raise InputError(f"expected well-formed XML: {exc}", source=source) from None
     if root.tag != "object":

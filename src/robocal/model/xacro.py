@@ -67,6 +67,11 @@ _MAX_INCLUDE_DEPTH = 20
 _MAX_EXPRESSION_CHARS = 2_000
 _MAX_STRING_CHARS = 100_000
 _MAX_POWER = 64
+_MAX_INT_BITS = 256
+"""Largest integer an expression may produce (bits): ``2**256`` is far beyond any robot."""
+_MAX_STEPS = 100_000
+"""Syntax-tree nodes evaluated over one expansion (a file's expressions and macro calls)."""
+_MAX_LITERAL_DIGITS = 80
 
 Scope = MutableMapping[Any, Any]
 
@@ -181,6 +186,11 @@ _FUNCTIONS: dict[str, Callable[..., Any]] = {
 _CONSTANTS: dict[str, float] = {"pi": math.pi, "e": math.e}
 
 
+def _short(text: str) -> str:
+    """An expression as quoted in messages: at most 80 characters."""
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, str)
 
@@ -188,14 +198,27 @@ def _is_number(value: Any) -> bool:
 class _Evaluator:
     """Walks a parsed expression, allowing only whitelisted nodes."""
 
-    def __init__(self, names: Mapping[Any, Any], text: str) -> None:
+    def __init__(self, names: Mapping[Any, Any], text: str, steps: list[int] | None) -> None:
         self.names = names
         self.text = text
+        self.steps = steps if steps is not None else [0]
 
     def fail(self, what: str) -> InputError:
-        return InputError(f"in expression '${{{self.text}}}': {what}")
+        return InputError(f"in expression '${{{_short(self.text)}}}': {what}")
 
     def __call__(self, node: ast.AST) -> Any:
+        self.steps[0] += 1
+        if self.steps[0] > _MAX_STEPS:
+            raise self.fail(
+                f"more than {_MAX_STEPS} evaluation steps in this file (expected a robot "
+                "description, not a computation)"
+            )
+        value = self.node(node)
+        if isinstance(value, int) and value.bit_length() > _MAX_INT_BITS:
+            raise self.fail(f"integer larger than 2**{_MAX_INT_BITS}")
+        return value
+
+    def node(self, node: ast.AST) -> Any:
         if isinstance(node, ast.Expression):
             return self(node.body)
         if isinstance(node, ast.Constant):
@@ -280,6 +303,14 @@ class _Evaluator:
             raise self.fail(f"cannot apply {type(node.op).__name__} to {left!r} and {right!r}")
         if isinstance(node.op, ast.Pow) and (not _is_number(right) or abs(right) > _MAX_POWER):
             raise self.fail(f"exponent must be a number of at most {_MAX_POWER}, got {right!r}")
+        if (
+            isinstance(node.op, ast.Pow)
+            and isinstance(left, int)
+            and isinstance(right, int)
+            and abs(left) > 1
+            and (abs(left).bit_length() - 1) * abs(right) > _MAX_INT_BITS
+        ):
+            raise self.fail(f"integer power beyond 2**{_MAX_INT_BITS} (exponent {right})")
         try:
             value = fn(left, right)
         except ZeroDivisionError:
@@ -307,7 +338,7 @@ class _Evaluator:
             raise self.fail(f"{getattr(fn, '__name__', fn)}: {exc}") from None
 
 
-def evaluate_expression(text: str, names: Mapping[Any, Any]) -> Any:
+def evaluate_expression(text: str, names: Mapping[Any, Any], steps: list[int] | None = None) -> Any:
     """Evaluate one ``${...}`` expression body with a whitelist of syntax nodes.
 
     Parameters
@@ -316,6 +347,8 @@ def evaluate_expression(text: str, names: Mapping[Any, Any]) -> Any:
         The expression, e.g. ``"radians(90)"`` or ``"prefix + 'link_1'"``.
     names : mapping
         Property values by name.
+    steps : list of one int, optional
+        Evaluation steps used so far in this file (updated); at most :data:`_MAX_STEPS`.
 
     Returns
     -------
@@ -324,22 +357,23 @@ def evaluate_expression(text: str, names: Mapping[Any, Any]) -> Any:
     Raises
     ------
     InputError
-        Syntax error, a disallowed construct, an unknown name or a failing operation.
+        Syntax error, a disallowed construct, an unknown name, a failing operation, an
+        integer beyond ``2**256`` or too many evaluation steps.
     """
     if len(text) > _MAX_EXPRESSION_CHARS:
         raise InputError(f"expression longer than {_MAX_EXPRESSION_CHARS} characters")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
-        raise InputError(f"in expression '${{{text}}}': invalid syntax ({exc})") from None
+        raise InputError(f"in expression '${{{_short(text)}}}': invalid syntax ({exc})") from None
     try:
-        value = _Evaluator(names, text)(tree)
+        value = _Evaluator(names, text, steps)(tree)
     except RecursionError:
-        raise InputError(f"in expression '${{{text}}}': nested too deeply") from None
+        raise InputError(f"in expression '${{{_short(text)}}}': nested too deeply") from None
     if callable(value):
-        raise InputError(f"in expression '${{{text}}}': a function is not a value")
+        raise InputError(f"in expression '${{{_short(text)}}}': a function is not a value")
     if isinstance(value, float) and not math.isfinite(value):
-        raise InputError(f"in expression '${{{text}}}': result is not finite ({value})")
+        raise InputError(f"in expression '${{{_short(text)}}}': result is not finite ({value})")
     return value
 
 
@@ -353,7 +387,7 @@ def _literal(value: Any) -> Any:
         return value
     text = value.strip()
     if re.fullmatch(r"[+-]?\d+", text):
-        return int(text)
+        return int(text) if len(text) <= _MAX_LITERAL_DIGITS else value
     if re.fullmatch(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", text):
         return float(text)
     if text in ("true", "True"):
@@ -369,7 +403,7 @@ def _to_text(value: Any) -> str:
     return str(value)
 
 
-def substitute(text: str, names: Mapping[Any, Any]) -> Any:
+def substitute(text: str, names: Mapping[Any, Any], steps: list[int] | None = None) -> Any:
     """Replace ``${expr}`` and ``$(arg NAME)`` in an attribute value.
 
     Parameters
@@ -378,6 +412,8 @@ def substitute(text: str, names: Mapping[Any, Any]) -> Any:
         Attribute text; ``$${`` stands for a literal ``${``.
     names : mapping
         Property values (and the xacro args under an internal key).
+    steps : list of one int, optional
+        The file's evaluation-step counter (see :func:`evaluate_expression`).
 
     Returns
     -------
@@ -401,7 +437,7 @@ def substitute(text: str, names: Mapping[Any, Any]) -> Any:
             continue
         if text.startswith("${", j):
             end = _matching(text, j + 1, "{", "}")
-            parts.append(evaluate_expression(text[j + 2 : end], names))
+            parts.append(evaluate_expression(text[j + 2 : end], names, steps))
             i = end + 1
             continue
         if text.startswith("$(", j):
@@ -509,6 +545,7 @@ class _Expander:
         self.count = 0
         self.depth = 0
         self.include_stack: list[Path] = []
+        self.steps = [0]
 
     def error(self, message: str) -> InputError:
         return InputError(message, source=self.source)
@@ -551,7 +588,7 @@ class _Expander:
 
     def subst(self, text: str, scope: Scope, where: str) -> Any:
         try:
-            return substitute(text, scope)
+            return substitute(text, scope, self.steps)
         except InputError as exc:
             raise self.error(f"{where}: {exc.message}") from None
 

@@ -11,7 +11,18 @@ from numpy.typing import ArrayLike, NDArray
 from robocal.errors import InputError
 from robocal.measure.camera_model import camera_matrix
 
-__all__ = ["Layout", "RenderConfig", "default_layout"]
+__all__ = ["MAX_FRAMES", "MAX_PIXELS", "MAX_SIDE", "PRESETS", "Layout", "RenderConfig",
+           "default_layout"]  # fmt: skip
+
+MAX_SIDE = 4096
+"""Largest image width or height (px)."""
+MAX_PIXELS = 3840 * 2160
+"""Largest image area (px): 4K UHD."""
+MAX_FRAMES = 100_000
+"""Most frames of one rendered video (about 55 min at 30 frames/s)."""
+PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower",
+           "veryslow", "placebo")  # fmt: skip
+"""The libx264 presets."""
 
 Array = NDArray[np.float64]
 
@@ -136,6 +147,15 @@ class RenderConfig:
             v = getattr(self, name)
             if not isinstance(v, int | np.integer) or v < 16 or v % 2:
                 raise InputError(f"{name}: expected an even number of pixels >= 16, got {v}")
+            if v > MAX_SIDE:
+                raise InputError(f"{name}: expected at most {MAX_SIDE} pixels, got {v}")
+        if self.width * self.height > MAX_PIXELS:
+            raise InputError(
+                f"size: expected at most {MAX_PIXELS} pixels (3840x2160), got "
+                f"{self.width}x{self.height}"
+            )
+        if self.preset not in PRESETS:
+            raise InputError(f"preset: expected one of {', '.join(PRESETS)}, got {self.preset!r}")
         if len(self.distortion) != 5 or not all(math.isfinite(d) for d in self.distortion):
             raise InputError(f"distortion: expected 5 finite numbers, got {self.distortion}")
         positive("distance", self.distance, "mm")

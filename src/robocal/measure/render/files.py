@@ -13,7 +13,7 @@ import yaml
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-from robocal.io import atomic_write_text, read_table, write_csv
+from robocal.io import atomic_write_text, load_yaml, read_table, write_csv
 from robocal.measure.camera_model import Camera
 from robocal.plan.paths import Plane
 
@@ -239,12 +239,7 @@ def read_scene(path: str | os.PathLike[str]) -> SceneInfo:
         raise InputError("file not found (expected a robocal scene file)", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the scene file: {exc}", source=source) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise InputError(
-            "not valid YAML/JSON (expected a robocal scene file)", source=source
-        ) from None
+    data = load_yaml(text, source)
     if not isinstance(data, dict) or data.get("format") != "robocal-scene 1":
         raise InputError("expected a robocal scene file ('format: robocal-scene 1')", source=source)
     cam = Camera(

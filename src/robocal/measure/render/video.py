@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from robocal.errors import InputError
 from robocal.measure.camera_model import Camera, camera_matrix, look_at_plane, project
-from robocal.measure.render.config import RenderConfig, default_layout
+from robocal.measure.render.config import MAX_FRAMES, RenderConfig, default_layout
 from robocal.measure.render.encode import TIME_BASE, _check_video_path, write_frames_video
 from robocal.measure.render.files import SceneInfo, Truth, write_scene, write_truth
 from robocal.measure.render.motion import Motion
@@ -60,6 +60,11 @@ def frame_times(
             f"({config.exposure:.4g} s) and readout ({readout:.4g} s)"
         )
     n = math.floor((end - start) / period + 1e-9) + 1
+    if n > MAX_FRAMES:
+        raise InputError(
+            f"expected at most {MAX_FRAMES} video frames, the joint log of "
+            f"{span[1] - span[0]:.4g} s at {config.fps:g} frames/s needs {n}"
+        )
     t = np.arange(n) * period
     if config.pts_jitter > 0 and n > 1:
         rng = rng if rng is not None else np.random.default_rng(config.seed)
