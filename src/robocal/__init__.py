@@ -9,26 +9,79 @@ synchronisation with the joint log (:mod:`robocal.sync`) → identification
 Lengths in mm, angles in radians in the API.
 """
 
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
+
 from robocal.errors import IdentifiabilityError, InputError, RobocalError, RobotModelError
-from robocal.identify import (
-    IdentificationResult,
-    identify,
-    identify_lengths,
-    predict_uncertainty,
-    resolve_parameters,
-)
-from robocal.io import load_robot, read_observations_csv, read_robot_yaml, write_robot_yaml
-from robocal.model import (
-    SerialChain,
-    builtin_robot,
-    builtin_robot_names,
-    forward_kinematics,
-    length_regressor,
-    position_jacobian,
-    tcp_position,
-)
-from robocal.observations import DistanceObservations, Observations, stack_observations
-from robocal.validate import compare_models, metrics
+
+if TYPE_CHECKING:
+    from robocal.identify import (
+        IdentificationResult,
+        identify,
+        identify_lengths,
+        predict_uncertainty,
+        resolve_parameters,
+    )
+    from robocal.io import load_robot, read_observations_csv, read_robot_yaml, write_robot_yaml
+    from robocal.model import (
+        SerialChain,
+        builtin_robot,
+        builtin_robot_names,
+        forward_kinematics,
+        length_regressor,
+        position_jacobian,
+        tcp_position,
+    )
+    from robocal.observations import DistanceObservations, Observations, stack_observations
+    from robocal.validate import compare_models, metrics
+
+# The public names are imported on first use (PEP 562), so that ``import robocal.entry`` is
+# cheap and the command line handles signals from its first milliseconds.
+_LAZY = {
+    **dict.fromkeys(
+        ("IdentificationResult", "identify", "identify_lengths", "predict_uncertainty",
+         "resolve_parameters"), "robocal.identify",
+    ),
+    **dict.fromkeys(
+        ("load_robot", "read_observations_csv", "read_robot_yaml", "write_robot_yaml"),
+        "robocal.io",
+    ),
+    **dict.fromkeys(
+        ("SerialChain", "builtin_robot", "builtin_robot_names", "forward_kinematics",
+         "length_regressor", "position_jacobian", "tcp_position"), "robocal.model",
+    ),
+    **dict.fromkeys(
+        ("DistanceObservations", "Observations", "stack_observations"), "robocal.observations"
+    ),
+    **dict.fromkeys(("compare_models", "metrics"), "robocal.validate"),
+}  # fmt: skip
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'robocal' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+class _Package(types.ModuleType):
+    """``robocal.identify`` is the function (as with an eager ``from ... import``), even after
+    the subpackage of that name was imported (the import system binds it on the package)."""
+
+    @property
+    def identify(self) -> Any:
+        return importlib.import_module("robocal.identify").identify
+
+    @identify.setter
+    def identify(self, value: Any) -> None:
+        pass
+
+
+sys.modules[__name__].__class__ = _Package
 
 __version__ = "0.1.0"
 

@@ -1,5 +1,5 @@
 """``python -m robocal`` runs the command line."""
 
-from robocal.cli import main
+from robocal.entry import main
 
 main()

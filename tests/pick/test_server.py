@@ -356,8 +356,8 @@ def test_cli_serves_until_interrupted(video: Path, sig: signal.Signals) -> None:
             if proc.poll() is None:
                 proc.kill()
                 proc.communicate()
-    assert proc.returncode == 0, stderr
-    assert "interrupted" in stderr
+    assert proc.returncode == 128 + sig, stderr  # the one signal policy: 130 / 143
+    assert stderr.strip().splitlines()[-1] == "interrupted", stderr
     assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
 
 

@@ -15,6 +15,7 @@ from robocal.cli import (  # noqa: F401  (importing a module registers its comma
     tracker_import,
     urdf,
 )
-from robocal.cli.app import app, main
+from robocal.cli.app import app
+from robocal.entry import main
 
 __all__ = ["app", "main"]

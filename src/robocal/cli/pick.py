@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import signal
 import webbrowser
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from robocal.cli.app import app, err, out
+from robocal.cli.app import app, out
 from robocal.errors import InputError
 
 
@@ -65,19 +64,9 @@ def pick(
         out.print("press Ctrl-C to stop (closing the page stops it too)")
         if not no_browser:
             webbrowser.open(server.url)
-        previous = signal.signal(signal.SIGTERM, _interrupt)  # stop cleanly on SIGTERM too
-        try:
-            server.serve_forever()
-        except KeyboardInterrupt:
-            err.print("interrupted — stopping")
-        else:
-            if server.closed_by_page:
-                out.print("page closed — stopped")
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+        # Ctrl-C / SIGTERM: robocal.interrupts stops the server through the finally below
+        server.serve_forever()
+        if server.closed_by_page:
+            out.print("page closed — stopped")
     finally:
         server.close()
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt

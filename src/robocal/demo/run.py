@@ -24,7 +24,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -42,6 +41,7 @@ from robocal.demo.inputs import (
 )
 from robocal.demo.paper import PAPER_TABLES
 from robocal.identify.parameters import file_unit_factor
+from robocal.interrupts import process_pool
 from robocal.io import atomic_write_text, write_json
 from robocal.model.chain import SerialChain
 from robocal.model.robots import irb120
@@ -241,7 +241,7 @@ def run_demo(
     say(f"rendering and tracking {len(jobs)} videos ({s.width}×{s.height})")
     workers = max(1, min(len(jobs), processes or min(2, os.cpu_count() or 1)))
     if workers > 1:
-        with ProcessPoolExecutor(workers, mp_context=get_context("forkserver")) as pool:
+        with process_pool(workers, get_context("forkserver")) as pool:
             made = list(pool.map(_make_video, jobs))
     else:
         made = [_make_video(j) for j in jobs]

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from robocal.errors import IdentifiabilityError, InputError, RobocalError
 from robocal.identify.linear import identify_lengths
 from robocal.identify.parameters import is_length, resolve_parameters
+from robocal.interrupts import process_pool
 from robocal.model.chain import SerialChain, check_joint_angles, parse_parameter_name
 from robocal.simulate.observe import PLANES, simulate_observations
 from robocal.simulate.perturb import random_deltas
@@ -311,7 +312,7 @@ def _process_pool(
 ) -> list[list[_Trial]]:
     out: list[list[_Trial]] = []
     done = 0
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
+    with process_pool(workers, _pool_context()) as pool:
         futures = {pool.submit(_run_chunk, spec, chunk): len(chunk) for chunk in chunks}
         try:
             for fut in as_completed(futures):

@@ -1,0 +1,92 @@
+"""One signal policy for every command: SIGINT and SIGTERM stop the work cleanly.
+
+:func:`install` makes both signals raise :class:`Interrupted` in the main thread, so every
+``finally`` / ``except BaseException`` cleanup runs (staging files are removed, worker pools
+are stopped by :func:`process_pool`); a second signal during that cleanup is ignored. The
+command line then prints one line ``interrupted`` and exits with ``128 + signal`` (130 for
+SIGINT, 143 for SIGTERM). Worker processes ignore SIGINT (a Ctrl-C reaches the whole process
+group; the parent stops them) and die on SIGTERM.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import Any
+
+__all__ = ["Interrupted", "exit_status", "install", "process_pool", "received", "worker_init"]
+
+_received: list[int] = []
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived (``signum`` says which)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _handler(signum: int, frame: object) -> None:
+    if _received:
+        return  # already stopping: the cleanup of the first signal runs undisturbed
+    _received.append(signum)
+    raise Interrupted(signum)
+
+
+def install() -> None:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only; idempotent)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _handler)
+
+
+def received() -> int | None:
+    """The signal that interrupted this process, or None."""
+    return _received[0] if _received else None
+
+
+def exit_status(signum: int) -> int:
+    """The shell's exit status for a process stopped by ``signum``: ``128 + signum``."""
+    return 128 + int(signum)
+
+
+def worker_init() -> None:
+    """Initializer of worker processes: ignore SIGINT, default action (exit) on SIGTERM."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+@contextmanager
+def process_pool(workers: int, mp_context: Any) -> Iterator[ProcessPoolExecutor]:
+    """A process pool whose workers are terminated (not awaited) when the body raises.
+
+    Parameters
+    ----------
+    workers : int
+        Number of worker processes.
+    mp_context : multiprocessing context
+        E.g. ``multiprocessing.get_context("forkserver")``.
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor
+        Its workers run :func:`worker_init` first. On normal exit the pool is shut down and
+        waited for; on any exception (an error, :class:`Interrupted`) pending work is
+        cancelled and the workers get SIGTERM and are joined, so none outlives the command.
+    """
+    pool = ProcessPoolExecutor(workers, mp_context=mp_context, initializer=worker_init)
+    try:
+        yield pool
+    except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(10)
+        raise
+    else:
+        pool.shutdown(wait=True)

@@ -1,0 +1,107 @@
+"""The one signal policy: SIGINT / SIGTERM stop the long commands cleanly.
+
+Each long command is started as a subprocess; once it is doing work (or, for the early case,
+while it is still importing) it gets the signal. Expected: exit status 130 (SIGINT) or 143
+(SIGTERM), stderr exactly one line ``interrupted``, no staging file left, no process of the
+command's tree still alive and no file written after the exit.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import psutil
+import pytest
+
+from tests.test_pipeline import _project
+
+
+def _files(folder: Path) -> set[Path]:
+    return {p for p in folder.rglob("*") if p.is_file()} if folder.exists() else set()
+
+
+def _interrupt(
+    args: list[str], sig: signal.Signals, ready: Callable[[], bool], folder: Path
+) -> tuple[int, str, int]:
+    """Start ``robocal ARGS``, wait until ``ready()``, send ``sig``; return status, stderr and
+    the number of processes of its tree seen before the signal."""
+    cmd = [sys.executable, "-m", "robocal", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not ready():
+            assert proc.poll() is None, "finished before it could be interrupted"
+            assert time.monotonic() < deadline, "never became ready"
+            time.sleep(0.05)
+        tree = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(sig)
+        _, stderr = proc.communicate(timeout=60)
+        _, alive = psutil.wait_procs(tree, timeout=10)
+        assert not alive, f"processes left: {alive}"
+        before = _files(folder)
+        time.sleep(1.0)
+        assert _files(folder) == before, "files written after the exit"
+        return proc.returncode, stderr, len(tree)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def _check(status: int, stderr: str, sig: signal.Signals, folder: Path) -> None:
+    assert status == 128 + sig, stderr
+    assert stderr.strip().splitlines() == ["interrupted"], stderr
+    assert not [p for p in _files(folder) if "staging" in p.name or p.name.endswith(".tmp")]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_demo_stops_its_workers(sig: signal.Signals, tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    # ready once the workers have written something: they are busy rendering
+    status, stderr, n = _interrupt(["demo", "--quick", "--quiet", "--out", str(out)], sig,
+                                   lambda: len(_files(out / "inputs")) > 0, tmp_path)  # fmt: skip
+    _check(status, stderr, sig, tmp_path)
+    assert n >= 2  # the workers (and the forkserver) were there, and are gone
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_interrupt_while_importing(sig: signal.Signals, tmp_path: Path) -> None:
+    start = time.monotonic()
+    status, stderr, _ = _interrupt(["demo", "--quick", "--quiet", "--out", str(tmp_path / "d")],
+                                   sig, lambda: time.monotonic() - start > 0.3, tmp_path)  # fmt: skip
+    _check(status, stderr, sig, tmp_path)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_render_removes_its_staging_file(sig: signal.Signals, tmp_path: Path) -> None:
+    joints = tmp_path / "joints.csv"
+    rows = ["t,q1,q2,q3,q4,q5,q6"]
+    rows += [f"{0.1 * i:.1f},{10 * math.sin(0.02 * i):.4f},{5 * math.sin(0.014 * i):.4f},"
+             "0,0,30,0" for i in range(1201)]  # fmt: skip
+    joints.write_text("\n".join(rows) + "\n")
+    video = tmp_path / "v.mp4"
+    args = ["render", str(joints), "--robot", "irb120", "--plane", "xz", "--out", str(video),
+            "--size", "640x360", "--quiet"]  # fmt: skip
+    status, stderr, _ = _interrupt(
+        args, sig, lambda: any("staging" in p.name for p in tmp_path.iterdir()), tmp_path
+    )
+    _check(status, stderr, sig, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["joints.csv"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_calibrate_stops_cleanly(quick_demo, sig: signal.Signals, tmp_path: Path) -> None:
+    demo_out, _ = quick_demo
+    project = _project(demo_out, tmp_path)
+    out = tmp_path / "out"
+    status, stderr, _ = _interrupt(["calibrate", str(project), "--out", str(out), "--quiet"],
+                                   sig, lambda: (out / "planes").exists(), tmp_path)  # fmt: skip
+    _check(status, stderr, sig, tmp_path)
+    assert not (out / "result.json").exists()
