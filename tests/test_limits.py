@@ -1,7 +1,7 @@
 """Resource limits: tiny hostile files and huge size options are refused quickly and cheaply.
 
 Each bomb runs in a subprocess whose address space may grow by at most 200 MB beyond what the
-imports took, with a 10 s timeout (generous bounds, so the checks cannot flake); the refusal
+imports took, with a 10 s alarm (generous bounds, so the checks cannot flake); the refusal
 must be a one-line :class:`~robocal.errors.InputError`.
 """
 
@@ -17,7 +17,7 @@ import pytest
 from tests.conftest import run_cli
 
 _RUNNER = """
-import resource, sys
+import resource, signal, sys
 from robocal.errors import RobocalError
 from robocal.io import load_robot
 from robocal.measure.osp_xml import parse_osp_xml
@@ -28,6 +28,7 @@ with open("/proc/self/statm") as fh:
     vm = int(fh.read().split()[0]) * resource.getpagesize()
 limit = vm + 200 * 2**20
 resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+signal.alarm(10)  # the refusal itself gets 10 s (SIGALRM ends the process otherwise)
 kind, path = sys.argv[1], sys.argv[2]
 try:
     if kind == "robot":
@@ -56,12 +57,15 @@ h: &h [*g,*g,*g,*g,*g,*g,*g,*g,*g]
 joints: [*h]
 """
 
-_XACRO_HEAD = '<?xml version="1.0"?>\n<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r">\n'
+_XACRO_HEAD = (
+    '<?xml version="1.0"?>\n<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r">\n'
+)
 
 
 def _pow_chain() -> str:
     chain = "(" * 12 + "10" + "**64)" * 12
-    return _XACRO_HEAD + f'<xacro:property name="p" value="${{{chain}}}"/>\n<link name="l"/>\n</robot>'
+    prop = f'<xacro:property name="p" value="${{{chain}}}"/>'
+    return _XACRO_HEAD + prop + '\n<link name="l"/>\n</robot>'
 
 
 def _squares() -> str:
@@ -96,11 +100,12 @@ def test_bomb_is_refused_within_bounds(name: str, tmp_path: Path) -> None:
     path.write_text(text)
     res = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(_RUNNER), kind, str(path)],
-        capture_output=True, text=True, timeout=10 + 30, check=False,
-    )  # fmt: skip  (imports may take long on a loaded machine; the bomb part is bounded below)
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip  (the imports may be slow on a loaded machine; the bomb has its own 10 s)
     assert res.returncode == 2, res.stdout + res.stderr
     lines = res.stdout.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stdout
+    assert len(lines) == 1, res.stdout
+    assert lines[0].startswith("error: "), res.stdout
     assert message in lines[0]
     assert len(lines[0]) < 400
 
@@ -114,7 +119,7 @@ def test_yaml_duplicate_key_and_boolean_are_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"line 4: duplicate key 'name' \(first on line 1\)"):
         load_robot(tmp_path / "dup.yaml")
     (tmp_path / "bool.yaml").write_text(base.replace("d: 290", "d: true"))
-    with pytest.raises(InputError, match="joints.1..d.*expected a number, got the YAML boolean"):
+    with pytest.raises(InputError, match=r"joints.1.\.d.*expected a number, got the YAML boolean"):
         load_robot(tmp_path / "bool.yaml")
     (tmp_path / "dupj.yaml").write_text(base.replace("d: 290", "d: 290, d: 3"))
     with pytest.raises(InputError, match="duplicate key 'd'"):
@@ -133,7 +138,9 @@ def test_size_options_are_capped(args: list[str], message: str, tmp_path: Path) 
     res = run_cli(*args, "--out", str(tmp_path / "out.x"))
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], res.stderr
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("error: "), res.stderr
+    assert message in lines[0], res.stderr
     assert not (tmp_path / "out.x").exists()
 
 
@@ -147,6 +154,7 @@ def test_render_size_and_preset_are_checked(tmp_path: Path) -> None:
                       "--out", str(tmp_path / "v.mp4"), "--quiet", *extra)  # fmt: skip
         assert res.returncode == 2, res.stderr
         lines = res.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+        assert len(lines) == 1, res.stderr
+        assert lines[0].startswith("error: "), res.stderr
         assert message in lines[0], res.stderr
         assert list(tmp_path.iterdir()) == [joints]

@@ -74,8 +74,8 @@ def test_demo_stops_its_workers(sig: signal.Signals, tmp_path: Path) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_interrupt_while_importing(sig: signal.Signals, tmp_path: Path) -> None:
     start = time.monotonic()
-    status, stderr, _ = _interrupt(["demo", "--quick", "--quiet", "--out", str(tmp_path / "d")],
-                                   sig, lambda: time.monotonic() - start > 0.3, tmp_path)  # fmt: skip
+    args = ["demo", "--quick", "--quiet", "--out", str(tmp_path / "d")]
+    status, stderr, _ = _interrupt(args, sig, lambda: time.monotonic() - start > 0.3, tmp_path)
     _check(status, stderr, sig, tmp_path)
 
 
