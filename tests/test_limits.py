@@ -100,8 +100,11 @@ def test_bomb_is_refused_within_bounds(name: str, tmp_path: Path) -> None:
     path.write_text(text)
     res = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(_RUNNER), kind, str(path)],
-        capture_output=True, text=True, timeout=120, check=False,
-    )  # fmt: skip  (the imports may be slow on a loaded machine; the bomb has its own 10 s)
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )  # the imports may be slow on a loaded machine; the bomb has its own 10 s
     assert res.returncode == 2, res.stdout + res.stderr
     lines = res.stdout.strip().splitlines()
     assert len(lines) == 1, res.stdout
