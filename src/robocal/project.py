@@ -18,6 +18,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from robocal.errors import InputError
+from robocal.identify.parameters import resolve_parameters
 from robocal.io import (
     Count,
     JointTable,
@@ -209,6 +210,10 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
     if (base / robot_spec).is_file():
         robot_spec = str((base / robot_spec).resolve())
     chain = load_robot(robot_spec)
+    try:  # the parameter names are checked now, not after tracking and synchronisation
+        resolve_parameters(chain, data.parameters, planes=tuple({p.plane: 0 for p in data.planes}))
+    except InputError as exc:
+        raise InputError(f"parameters: {exc.message}", source=source) from None
     names = [p.name for p in data.planes]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

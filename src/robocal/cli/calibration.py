@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.checks import check_outputs, check_seed
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.nonlinear import LOSSES, identify, split_measurements
@@ -137,6 +138,8 @@ def identify_command(
     (--strict: error instead). --kfold K prints a K-fold cross-validation too (one kind of
     file: positions, distances or plane contacts).
     """
+    check_outputs([("--out", out_path), ("--robot-out", robot_out)])
+    check_seed(seed)
     if sigma is not None and not sigma > 0:
         raise InputError(f"expected a positive number of mm, got {sigma}", source="--sigma")
     if loss not in LOSSES:
@@ -241,6 +244,7 @@ def validate(
     nominal gets planes fitted to the file itself, calibrated the surfaces of RESULT.json of
     the same label (planes of other labels fitted to the file with the calibrated robot).
     """
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     calibrated = None
     data: dict[str, Any] = {}

@@ -20,6 +20,10 @@ from robocal.cli.checks import (
     MAX_STUDY_POSES,
     MAX_STUDY_TRIALS,
     check_count,
+    check_output_folder,
+    check_outputs,
+    check_positive,
+    check_seed,
 )
 from robocal.demo import run_demo
 from robocal.errors import InputError
@@ -73,6 +77,7 @@ def fk(
     ] = None,
 ) -> None:
     """Tool positions x, y, z (mm) for each row of joint angles."""
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     table = read_joints_csv(joints, chain.n_joints)
     p = tcp_position(chain, table.q)
@@ -99,6 +104,8 @@ def demo(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress messages.")] = False,
 ) -> None:
     """The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot."""
+    check_seed(seed)
+    check_output_folder("--out", out_dir)
     say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
     result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
     for sc in result.scenarios:
@@ -173,6 +180,9 @@ def plan(
 ) -> None:
     """Plan a constant-orientation tool path in a plane, with its excitation figures."""
     check_count(n, "--n", 1, MAX_PLAN_POINTS)
+    check_positive(speed, "--speed", "deg/s")
+    check_positive(dwell, "--dwell", "s", zero=True)
+    check_outputs([("--out", out_path), ("--rapid", rapid)])
     chain = load_robot(robot)
     spec = default_spec(chain, plane, at)
     size_wh = _pair(size, "--size") or (spec.width, spec.height)
@@ -244,6 +254,11 @@ def simulate(
     ] = None,
 ) -> None:
     """Simulate plane measurements of a robot with errors ("CAD with errors")."""
+    check_seed(seed)
+    check_positive(noise, "--noise", "mm", zero=True)
+    if not 0.0 <= outliers <= 1.0:
+        raise InputError(f"expected a fraction from 0 to 1, got {outliers}", source="--outliers")
+    check_outputs([("--out", out_path), ("--true-robot", true_robot)])
     chain = load_robot(robot)
     if perturb is None:
         deltas: dict[str, float] = {}
@@ -291,6 +306,10 @@ def study(
     check_count(n, "--n", 1, MAX_STUDY_POSES)
     if processes is not None:
         check_count(processes, "--processes", 1, 256)
+    check_seed(seed)
+    check_positive(tolerance, "--tolerance", "mm")
+    check_positive(noise, "--noise", "mm", zero=True)
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     plans = {p: plan_from_spec(chain, default_spec(chain, p), n).poses for p in ("xz", "yz")}
     validation = plan_from_spec(chain, default_spec(chain, "validation"), n).poses

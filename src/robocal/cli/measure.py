@@ -14,6 +14,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from robocal.cli.app import app, err, out
+from robocal.cli.checks import check_outputs
 from robocal.errors import InputError
 from robocal.measure.camera import MIN_VIEWS, CameraModel, calibrate_camera
 from robocal.measure.plane import PlaneCalibration, measure_track, write_plane_csv
@@ -62,6 +63,7 @@ def measure(
     ] = False,
 ) -> None:
     """Map a pixel track to robot-plane millimetres with a plane calibration."""
+    check_outputs([("--out", out_path)])
     calib = PlaneCalibration.from_yaml(calib_path)
     track = read_track_csv(track_path)
     plane = measure_track(track, calib, include_uncertain=include_uncertain)
@@ -143,6 +145,7 @@ def camera_calibrate(
         raise InputError(f"expected --every ≥ 1, got {every}", source="--every")
     if min_views < 3:
         raise InputError(f"expected --min-views ≥ 3, got {min_views}", source="--min-views")
+    check_outputs([("--out", out_path)])
     shape = _parse_board(board)
     source = str(inputs[0]) if len(inputs) == 1 else f"{len(inputs)} inputs"
     columns = (TextColumn("board found in {task.fields[found]} of"), MofNCompleteColumn(),

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from robocal.cli.app import app, out
+from robocal.cli.checks import check_outputs
 from robocal.errors import InputError
 
 
@@ -51,9 +52,10 @@ def pick(
 
     if not 0 <= port <= 65535:
         raise InputError(f"expected a port in 0..65535, got {port}", source="--port")
-    for option, path in (("--calib", calib), ("--track", track)):
-        if path is not None and not path.parent.resolve().is_dir():
-            raise InputError(f"output folder does not exist: {path.parent}", source=option)
+    check_outputs([("--calib", calib), ("--track", track)])
+    if not 2.0 <= snap_radius <= 50.0:
+        raise InputError(f"expected a radius from 2 to 50 px, got {snap_radius}",
+                         source="--snap-radius")  # fmt: skip
     server = PickServer(video, calib, track, port=port, snap_radius=snap_radius)
     try:
         for line in server.load_messages:

@@ -10,6 +10,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from robocal.cli.app import app, err, out
+from robocal.cli.checks import check_output_folder, check_outputs
 from robocal.errors import InputError
 from robocal.io import atomic_write_text, write_json
 from robocal.pipeline import run_project
@@ -26,6 +27,7 @@ def init(
     """Write a commented calibration-project template."""
     if path.exists() and not force:
         raise InputError("exists already (use --force to overwrite)", source=str(path))
+    check_outputs([("PATH", path)])
     atomic_write_text(path, PROJECT_TEMPLATE)
     out.print(f"wrote {path}: edit it, then run  robocal calibrate {path} --out results/")
 
@@ -37,6 +39,7 @@ def calibrate(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Video → track → measure → sync → identify → validate → report; re-runs only what changed."""
+    check_output_folder("--out", out_dir)
     loaded = load_project(project)  # every cheap check happens here, before any long work
     if quiet:
         run = run_project(loaded, out_dir)

@@ -12,6 +12,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.checks import check_outputs, check_seed
 from robocal.errors import InputError
 from robocal.io import load_robot, read_joints_csv
 from robocal.measure.render import RenderConfig, joint_motion, render_video
@@ -116,6 +117,11 @@ def render(
     Writes the H.264 video, its ground truth (per frame: t, u, v, plane and base coordinates)
     and a scene file (camera, stick, reference markers; mm and degrees).
     """
+    check_seed(seed)
+    stem = out_path.with_suffix("")
+    truth_path = truth if truth is not None else Path(f"{stem}.truth.csv")
+    scene_path = scene if scene is not None else Path(f"{stem}.scene.yaml")
+    check_outputs([("--out", out_path), ("--truth", truth_path), ("--scene", scene_path)])
     chain = load_robot(robot)
     table = read_joints_csv(joints, chain.n_joints)
     if table.t is None:
@@ -133,9 +139,6 @@ def render(
         fps=fps, pts_jitter=vfr, exposure=exposure, row_time=row_time, noise=noise,
         lead_in=lead_in, lead_out=lead_out, crf=crf, preset=preset, seed=seed,
     )  # fmt: skip
-    stem = out_path.with_suffix("")
-    truth_path = truth if truth is not None else Path(f"{stem}.truth.csv")
-    scene_path = scene if scene is not None else Path(f"{stem}.scene.yaml")
     motion = joint_motion(chain, table.t, table.q)
     if quiet:
         result = render_video(

@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.checks import check_outputs, check_positive
 from robocal.io import load_robot, read_joints_csv, write_observations_csv
 from robocal.sync import read_plane_track, synchronise
 
@@ -42,6 +43,9 @@ def sync_command(
     ] = 5.0,
 ) -> None:
     """Align the joint log and the video's plane track in time; write observations."""
+    check_outputs([("--out", out_path)])
+    check_positive(max_offset, "--max-offset", "s")
+    check_positive(max_residual, "--max-residual", "mm")
     chain = load_robot(robot)
     log = read_joints_csv(joints, chain.n_joints)
     samples = read_plane_track(plane)

@@ -13,6 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from robocal.cli.app import app, out
+from robocal.cli.checks import check_outputs, check_positive
 from robocal.errors import InputError
 from robocal.measure.snap import recentre_track, snap_targets
 from robocal.measure.track import TrackTarget, track_video
@@ -92,9 +93,10 @@ def track(
     """Track a marker (and more points) through a video with sub-pixel precision."""
     if mode not in ("template", "centroid"):
         raise InputError(f"expected 'template' or 'centroid', got {mode!r}", source="--mode")
-    folder = out_path.parent if str(out_path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"output folder does not exist: {folder}", source=str(out_path))
+    check_positive(radius, "--radius", "px")
+    check_positive(snap_radius, "--snap-radius", "px")
+    if frame < 0:
+        raise InputError(f"expected a frame number >= 0, got {frame}", source="--frame")
     extra = [_named_point(p) for p in point or []]
     names = ["marker"] + [n for n, _ in extra]
     dup = sorted({n for n in names if names.count(n) > 1})
@@ -106,6 +108,7 @@ def track(
         for name, uv in [("marker", _uv(start, "--start")), *extra]
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
+    check_outputs([("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()])
     info = probe_video(video)
     sr = 0.6 * radius if snap_radius is None else snap_radius
     if snap:

@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from robocal.cli.app import app, err, out
+from robocal.cli.checks import check_outputs
 from robocal.errors import InputError
 from robocal.measure.tracker_files import (
     TrackerProject,
@@ -145,6 +146,7 @@ def import_tracker(
     """Import a Tracker point-mass track with the world coordinates Tracker exports."""
     if out_path is None and not list_only:
         raise InputError("expected --out TRACK.csv (or --list to see the project)", source="--out")
+    check_outputs([("--out", out_path)])
     project = read_tracker_project(project_file)
     if list_only:
         _notes(project)

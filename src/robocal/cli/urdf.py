@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.checks import check_outputs
 from robocal.errors import RobotModelError
 from robocal.io import load_robot, robot_to_dict, write_robot_yaml
 from robocal.model.chain import SerialChain
@@ -52,6 +53,7 @@ def urdf_import(
     The tip link origin becomes the tool point; xacro includes are resolved only inside the
     file's folder (nothing is downloaded).
     """
+    check_outputs([("--out", out_path)])
     urdf = read_urdf(file, base_link=base, tip_link=tip)
     conv = urdf_to_dh(urdf)
     chain = conv.chain if name is None else conv.chain.renamed(name)
@@ -91,6 +93,7 @@ def urdf_export(
 ) -> None:
     """Write a robot (built-in or YAML, e.g. a calibrated one) as URDF: base_link, link_1..N,
     tool0 at the tool point."""
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     write_urdf(chain, out_path, name=name, link_prefix=prefix)
     out.print(
