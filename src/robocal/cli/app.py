@@ -9,6 +9,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from typer.exceptions import TyperException
 
 from robocal import __version__
 from robocal.errors import RobocalError
@@ -53,18 +54,41 @@ def _show_warning(
     print(f"warning: {text}", file=sys.stderr if file is None else file)
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def main() -> None:
-    """Entry point: user errors → one ``error:`` line and exit 2; bugs → exit 1."""
+    """Run the command line: user errors → one ``error:`` line and exit 2; bugs → exit 1.
+
+    Usage errors of the parser (a missing option, a bad number, an unknown command or choice)
+    are user errors too; warnings print as one ``warning:`` line each. The console entry point
+    (:func:`robocal.entry.main`) installs the signal policy and calls this.
+    """
     warnings.showwarning = _show_warning
     try:
-        app()
+        status = app(standalone_mode=False)
+    except TyperException as exc:  # the parser's usage errors (typer's vendored click)
+        ctx = getattr(exc, "ctx", None)
+        if type(exc).__name__ == "NoArgsIsHelpError" and ctx is not None:
+            typer.echo(ctx.get_help())  # bare ``robocal`` or a group without a command
+            sys.exit(2)
+        sub = ctx is not None and ctx.parent is not None
+        where = f"{ctx.info_name}: " if sub else ""  # the command, not the program
+        print(f"error: {where}{_one_line(exc.format_message())}", file=sys.stderr)
+        sys.exit(2)
+    except typer.Abort:
+        print("error: aborted (end of input)", file=sys.stderr)
+        sys.exit(2)
     except RobocalError as exc:
         if _state["debug"]:
             traceback.print_exc()
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     except Exception as exc:
         if _state["debug"]:
             traceback.print_exc()
-        print(f"internal error (a bug, please report it): {exc!r}", file=sys.stderr)
+        print(f"internal error (a bug, please report it): {_one_line(repr(exc))}", file=sys.stderr)
         sys.exit(1)
+    if isinstance(status, int) and status:
+        sys.exit(status)

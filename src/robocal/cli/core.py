@@ -180,8 +180,6 @@ def plan(
 ) -> None:
     """Plan a constant-orientation tool path in a plane, with its excitation figures."""
     check_count(n, "--n", 1, MAX_PLAN_POINTS)
-    check_positive(speed, "--speed", "deg/s")
-    check_positive(dwell, "--dwell", "s", zero=True)
     check_outputs([("--out", out_path), ("--rapid", rapid)])
     chain = load_robot(robot)
     spec = default_spec(chain, plane, at)
