@@ -52,3 +52,23 @@ def test_warning_is_one_plain_line() -> None:
     _show_warning(StageCacheWarning("a\nb"), StageCacheWarning, "<string>", 6, file=buf)
     assert buf.getvalue() == "warning: a b\n"
     assert warnings.showwarning is not _show_warning  # only the command line installs it
+
+
+@pytest.mark.parametrize(
+    ("args", "option"),
+    [
+        (["simulate", "j.csv", "--robot", "irb120", "--plane", "xz", "--out", "o.csv",
+          "--seed", "-1"], "--seed"),
+        (["demo", "--seed", "-1"], "--seed"),
+        (["track", "v.mp4", "--start", "1,2", "--out", "t.csv", "--snap-radius", "-1"],
+         "--snap-radius"),
+        (["pick", "v.mp4", "--snap-radius", "-1", "--no-browser"], "--snap-radius"),
+    ],
+)  # fmt: skip
+def test_bad_option_values_are_user_errors(args: list[str], option: str, tmp_path: Path) -> None:
+    res = run_cli(*args, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"error: {option}: expected"), res.stderr
+    assert list(tmp_path.iterdir()) == []

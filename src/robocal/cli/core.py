@@ -311,11 +311,13 @@ def study(
     chain = load_robot(robot)
     plans = {p: plan_from_spec(chain, default_spec(chain, p), n).poses for p in ("xz", "yz")}
     validation = plan_from_spec(chain, default_spec(chain, "validation"), n).poses
+    # a scheduler runs the trials on its cluster: no local worker count then (unless given)
+    workers = processes if scheduler is not None else (processes or os.cpu_count())
     with Progress(console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("trials", total=trials)
         result = run_study(
             chain, plans, tolerance=tolerance, noise=noise, n_trials=trials, seed=seed,
-            validation_q=validation, processes=processes or os.cpu_count(),
+            validation_q=validation, processes=workers,
             scheduler=scheduler, progress=lambda done, total: bar.update(task, completed=done),
         )  # fmt: skip
     write_json(out_path, result.to_dict())
