@@ -506,3 +506,56 @@ def test_autotracker_recentring_failure_is_reported_and_changes_nothing(server: 
     status, r = api(server, "api/track", {"snap_radius": 1})
     assert status == 400
     assert "snap_radius" in r["error"]
+
+
+# ---------------------------------------------------------------------- hostile requests
+def _raw(server: PickServer, method: str, path: str, headers: list[tuple[str, str]],
+         body: bytes = b"") -> tuple[int, bytes]:  # fmt: skip
+    """A request with exactly these headers (repeats allowed, no automatic Host)."""
+    conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+    try:
+        conn.putrequest(method, path, skip_host=True, skip_accept_encoding=True)
+        for key, value in headers:
+            conn.putheader(key, value)
+        if body:
+            conn.putheader("Content-Length", str(len(body)))
+        conn.endheaders(body or None)
+        resp = conn.getresponse()
+        return resp.status, resp.read()
+    finally:
+        conn.close()
+
+
+def test_hostile_requests_get_a_proper_4xx(server: PickServer, capsys) -> None:
+    host = ("Host", f"127.0.0.1:{server.port}")
+    token = server.token
+    for path in (f"/{token}/static/index.html%00.js", f"/{token}/%00", f"/{token}/static/%0a"):
+        status, _ = _raw(server, "GET", path, [host])
+        assert status == 400, path
+    deep = b"[" * 100_000 + b"]" * 100_000  # 200 kB of nested JSON
+    status, body = _raw(server, "POST", f"/{token}/api/picks",
+                        [host, ("Content-Type", "application/json")], deep)  # fmt: skip
+    assert status == 400
+    assert "nested too deeply" in json.loads(body)["error"]
+    deep_obj = b'{"a":' * 40_000 + b"1" + b"}" * 40_000
+    status, _ = _raw(server, "POST", f"/{token}/api/marker",
+                     [host, ("Content-Type", "application/json")], deep_obj)  # fmt: skip
+    assert status == 400
+    # a repeated Host header is refused, whatever the first one says
+    for hosts in ([host, ("Host", "evil.example")], [("Host", "evil.example"), host], []):
+        status, _ = _raw(server, "GET", f"/{token}/api/info", hosts)
+        assert status == 403, hosts
+    # Origin: only the page's own
+    for origin in ("http://evil.example", "null", f"http://localhost:{server.port}",
+                   f"https://127.0.0.1:{server.port}"):  # fmt: skip
+        headers = [host, ("Origin", origin), ("Content-Type", "application/json")]
+        status, _ = _raw(server, "POST", f"/{token}/api/clear-track", headers, b"{}")
+        assert status == 403, origin
+    own = ("Origin", f"http://127.0.0.1:{server.port}")
+    status, _ = _raw(server, "POST", f"/{token}/api/clear-track",
+                     [host, own, ("Content-Type", "application/json")], b"{}")  # fmt: skip
+    assert status == 200
+    status, _ = _raw(server, "GET", f"/{token}/api/info", [host, own, own])
+    assert status == 403
+    assert "Traceback" not in capsys.readouterr().err
+    assert api(server, "api/info")[0] == 200  # still serving

@@ -3,8 +3,10 @@
 Security model: the server binds to 127.0.0.1 only and every URL starts with a per-session
 random token (``/TOKEN/...``, from :func:`secrets.token_urlsafe`): a request without it — page,
 static file, frame or API — gets 403, as does a request whose ``Host`` header is not this
-loopback address (DNS rebinding). Static files come only from the package's ``static/`` folder
-(anything else, ``..`` included, is 404); frames are decoded from the one video given; JSON
+loopback address (DNS rebinding), that repeats ``Host``, or whose ``Origin`` is not the page's
+own (``http://HOST``; a cross-site form or script). Static files come only from the package's
+``static/`` folder (anything else, ``..`` included, is 404; control characters such as ``%00``
+are 400); frames are decoded from the one video given; JSON
 bodies are limited to :data:`MAX_BODY` bytes; the only files written are the session's
 calibration and track paths.
 
@@ -110,10 +112,16 @@ class Handler(BaseHTTPRequestHandler):
 
     # ------------------------------------------------------------------ routing
     def _route(self) -> str | None:
-        """The path after the token, or ``None`` after sending 403 (no/wrong token or host)."""
-        host = self.headers.get("Host", "")
-        if host not in (f"127.0.0.1:{self.pick.port}", f"localhost:{self.pick.port}"):
+        """The path after the token, or ``None`` after sending 403 (no/wrong token, host or
+        origin) or 400 (a path with control characters)."""
+        hosts = self.headers.get_all("Host") or []
+        own = (f"127.0.0.1:{self.pick.port}", f"localhost:{self.pick.port}")
+        if len(hosts) != 1 or hosts[0] not in own:  # none, several, or another name
             self._error(HTTPStatus.FORBIDDEN, "forbidden")
+            return None
+        origins = self.headers.get_all("Origin") or []
+        if len(origins) > 1 or (origins and origins[0] != f"http://{hosts[0]}"):
+            self._error(HTTPStatus.FORBIDDEN, "forbidden (cross-origin request)")
             return None
         path = urlsplit(self.path).path
         first, sep, rest = path.lstrip("/").partition("/")
@@ -127,8 +135,12 @@ class Handler(BaseHTTPRequestHandler):
             self.send_header("Content-Length", "0")
             self.end_headers()
             return None
+        rest = unquote(rest)
+        if any(ord(c) < 32 or ord(c) == 127 for c in rest):  # e.g. %00: never a file name
+            self._error(HTTPStatus.BAD_REQUEST, "expected a path without control characters")
+            return None
         self.pick.page_active()
-        return unquote(rest)
+        return rest
 
     def do_GET(self) -> None:
         rest = self._route()
@@ -188,6 +200,12 @@ class Handler(BaseHTTPRequestHandler):
         except RobocalError as exc:
             self._error(HTTPStatus.BAD_REQUEST, str(exc))
             return
+        except RecursionError:
+            self._error(HTTPStatus.BAD_REQUEST, "expected a JSON body: nested too deeply")
+            return
+        except OSError as exc:  # e.g. saving into a folder that became read-only
+            self._error(HTTPStatus.INTERNAL_SERVER_ERROR, f"cannot write: {exc.strerror or exc}")
+            return
         if rest == "api/close":
             self.pick.page_closed()
         self._json({"ok": True, **(result or {})})
@@ -223,6 +241,9 @@ class Handler(BaseHTTPRequestHandler):
             return json.loads(raw)
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             self._error(HTTPStatus.BAD_REQUEST, f"expected a JSON body: {exc}")
+            return _REFUSED
+        except RecursionError:
+            self._error(HTTPStatus.BAD_REQUEST, "expected a JSON body: nested too deeply")
             return _REFUSED
 
     def _static(self, name: str) -> None:
