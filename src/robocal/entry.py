@@ -16,21 +16,24 @@ __all__ = ["main"]
 
 def main() -> None:
     """Install the signal policy (:mod:`robocal.interrupts`), then run the command line."""
-    interrupts.install()
+    previous = interrupts.install()
     try:
-        from robocal.cli.app import main as cli_main
+        try:
+            from robocal.cli.app import main as cli_main
 
-        cli_main()
-    except interrupts.Interrupted as exc:
-        _stop(exc.signum)
-    except SystemExit:
+            cli_main()
+        except interrupts.Interrupted as exc:
+            _stop(exc.signum)
+        except SystemExit:
+            signum = interrupts.received()
+            if signum is None:
+                raise
+            _stop(signum)  # typer turned the interrupt into SystemExit(130)
         signum = interrupts.received()
-        if signum is None:
-            raise
-        _stop(signum)  # typer turned the interrupt into SystemExit(130)
-    signum = interrupts.received()
-    if signum is not None:  # click turned the interrupt into an exit status
-        _stop(signum)
+        if signum is not None:  # typer turned the interrupt into an exit status
+            _stop(signum)
+    finally:
+        interrupts.restore(previous)
 
 
 def _stop(signum: int) -> None:

@@ -16,7 +16,15 @@ from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["Interrupted", "exit_status", "install", "process_pool", "received", "worker_init"]
+__all__ = [
+    "Interrupted",
+    "exit_status",
+    "install",
+    "process_pool",
+    "received",
+    "restore",
+    "worker_init",
+]
 
 _received: list[int] = []
 
@@ -36,10 +44,22 @@ def _handler(signum: int, frame: object) -> None:
     raise Interrupted(signum)
 
 
-def install() -> None:
-    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only; idempotent)."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _handler)
+def install() -> dict[int, Any]:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only).
+
+    Returns
+    -------
+    dict
+        The previous handlers, for :func:`restore`.
+    """
+    _received.clear()
+    return {sig: signal.signal(sig, _handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+
+def restore(previous: dict[int, Any]) -> None:
+    """Put back the handlers :func:`install` replaced (a command run in-process, e.g. tests)."""
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
 
 
 def received() -> int | None:

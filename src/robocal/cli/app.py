@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 import traceback
 import warnings
@@ -54,8 +55,9 @@ def _show_warning(
     print(f"warning: {text}", file=sys.stderr if file is None else file)
 
 
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
+def _one_line(text: object) -> str:
+    """A message as one line (line breaks become spaces; other spacing is kept)."""
+    return re.sub(r"\s*[\r\n]+\s*", " ", str(text)).strip()
 
 
 def main() -> None:
@@ -65,6 +67,7 @@ def main() -> None:
     are user errors too; warnings print as one ``warning:`` line each. The console entry point
     (:func:`robocal.entry.main`) installs the signal policy and calls this.
     """
+    shown = warnings.showwarning
     warnings.showwarning = _show_warning
     try:
         status = app(standalone_mode=False)
@@ -90,5 +93,7 @@ def main() -> None:
             traceback.print_exc()
         print(f"internal error (a bug, please report it): {_one_line(repr(exc))}", file=sys.stderr)
         sys.exit(1)
+    finally:
+        warnings.showwarning = shown
     if isinstance(status, int) and status:
         sys.exit(status)
