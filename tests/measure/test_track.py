@@ -172,10 +172,13 @@ def test_refinement_removes_the_pixel_locking_of_the_quadratic_peak() -> None:
     target = TrackTarget(start=(40.0, 40.0), radius=half, evolve=0.0)
     track = track_frames(frames, [target])["marker"]
     ref_err = np.abs(track.uv - truth)
-    # the quadratic fit's error is systematic in the phase (zero at whole pixels)
+    # the quadratic fit's error is systematic in the phase (zero at whole pixels). OpenCV
+    # computes the surface in float32 along a CPU-dependent SIMD path (AVX-512 or not), so
+    # "zero" is zero to float32 rounding of the surface (~1e-7 relative), not bit-exact:
+    # 1e-4 px is 100x below the locking bias asserted next and far above the rounding.
     assert quad_err[:, 0].max() > 0.01
-    assert quad_err[0].max() < 1e-9
-    assert quad_err[-1, 0] < 1e-9
+    assert quad_err[0].max() < 1e-4
+    assert quad_err[-1, 0] < 1e-4
     assert ref_err.max() < 0.006
     assert ref_err.max() < quad_err.max() / 2.5
 
