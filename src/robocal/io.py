@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError, RobotModelError
-from robocal.files import atomic_write_text, read_text
+from robocal.files import Number, atomic_write_text, load_yaml, read_text
 from robocal.model.chain import SerialChain
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.model.rotations import rpy_matrix
@@ -517,19 +517,19 @@ def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> P
 # --------------------------------------------------------------------------- robot files
 class _JointRow(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
-    theta: float
-    d: float
-    a: float
-    alpha: float
-    beta: float = 0.0
-    min: float = -180.0
-    max: float = 180.0
+    theta: Number
+    d: Number
+    a: Number
+    alpha: Number
+    beta: Number = 0.0
+    min: Number = -180.0
+    max: Number = 180.0
 
 
 class _BaseSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    xyz: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    rpy: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
 
 
 class _RobotFile(BaseModel):
@@ -538,7 +538,7 @@ class _RobotFile(BaseModel):
     convention: Literal["dh", "mdh"] = "dh"
     base: _BaseSpec | None = None
     joints: list[_JointRow] = Field(min_length=1)
-    tool: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    tool: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
     source: str = ""
 
 
@@ -668,14 +668,7 @@ def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
 
 def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
     """Read a robot file (INTERFACE.md schema)."""
-    text = read_text(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise RobotModelError(f"not valid YAML: {problem}", source=str(path), line=line) from None
+    data = load_yaml(read_text(path), str(path), error=RobotModelError)
     return robot_from_dict(data, source=str(path))
 
 

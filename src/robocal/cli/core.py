@@ -15,6 +15,16 @@ from rich.progress import Progress
 from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.checks import (
+    MAX_PLAN_POINTS,
+    MAX_STUDY_POSES,
+    MAX_STUDY_TRIALS,
+    check_count,
+    check_output_folder,
+    check_outputs,
+    check_positive,
+    check_seed,
+)
 from robocal.cli.parse import number_pair, numbers, parse_parameter_deltas
 from robocal.demo import run_demo
 from robocal.errors import InputError
@@ -68,6 +78,7 @@ def fk(
     ] = None,
 ) -> None:
     """Tool positions x, y, z (mm) for each row of joint angles."""
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     table = read_joints_csv(joints, chain.n_joints)
     p = tcp_position(chain, table.q)
@@ -94,6 +105,8 @@ def demo(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress messages.")] = False,
 ) -> None:
     """The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot."""
+    check_seed(seed)
+    check_output_folder("--out", out_dir)
     say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
     result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
     for sc in result.scenarios:
@@ -141,7 +154,9 @@ def plan(
         str | None,
         typer.Option("--shape", help="raster, rectangle, circle, lissajous or polyline."),
     ] = None,
-    n: Annotated[int, typer.Option("--n", help="Number of path points.")] = 200,
+    n: Annotated[
+        int, typer.Option("--n", help=f"Number of path points (at most {MAX_PLAN_POINTS}).")
+    ] = 200,
     center: Annotated[
         str | None, typer.Option("--center", help="Centre U,V in the plane (mm).")
     ] = None,
@@ -167,6 +182,9 @@ def plan(
 ) -> None:
     """Plan a constant-orientation tool path in a plane, with its excitation figures and the
     parameters this plane alone cannot determine."""
+    """Plan a constant-orientation tool path in a plane, with its excitation figures."""
+    check_count(n, "--n", 1, MAX_PLAN_POINTS)
+    check_outputs([("--out", out_path), ("--rapid", rapid)])
     chain = load_robot(robot)
     direction = numbers(tool_direction, (3,), "--tool-direction", "DX,DY,DZ") or None
     spec = default_spec(chain, plane, at, tool_direction=direction)
@@ -243,6 +261,11 @@ def simulate(
     ] = None,
 ) -> None:
     """Simulate plane measurements of a robot with errors ("CAD with errors")."""
+    check_seed(seed)
+    check_positive(noise, "--noise", "mm", zero=True)
+    if not 0.0 <= outliers <= 1.0:
+        raise InputError(f"expected a fraction from 0 to 1, got {outliers}", source="--outliers")
+    check_outputs([("--out", out_path), ("--true-robot", true_robot)])
     chain = load_robot(robot)
     if perturb is None:
         deltas: dict[str, float] = {}
@@ -269,9 +292,14 @@ def study(
     tolerance: Annotated[
         float, typer.Option("--tolerance", help="Half-width of the uniform length error (mm).")
     ] = 0.5,
-    trials: Annotated[int, typer.Option("--trials", help="Number of Monte Carlo trials.")] = 200,
+    trials: Annotated[
+        int,
+        typer.Option("--trials", help=f"Monte Carlo trials (at most {MAX_STUDY_TRIALS})."),
+    ] = 200,
     noise: Annotated[float, typer.Option("--noise", help="Measurement noise std (mm).")] = 0.05,
-    n: Annotated[int, typer.Option("--n", help="Poses per plane.")] = 100,
+    n: Annotated[
+        int, typer.Option("--n", help=f"Poses per plane (at most {MAX_STUDY_POSES}).")
+    ] = 100,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     processes: Annotated[
         int | None, typer.Option("--processes", help="Local worker processes (default: all).")
@@ -281,14 +309,24 @@ def study(
     ] = None,
 ) -> None:
     """Monte Carlo tolerance study: simulate, identify and validate many robots with errors."""
+    check_count(trials, "--trials", 1, MAX_STUDY_TRIALS)
+    check_count(n, "--n", 1, MAX_STUDY_POSES)
+    if processes is not None:
+        check_count(processes, "--processes", 1, 256)
+    check_seed(seed)
+    check_positive(tolerance, "--tolerance", "mm")
+    check_positive(noise, "--noise", "mm", zero=True)
+    check_outputs([("--out", out_path)])
     chain = load_robot(robot)
     plans = {p: plan_from_spec(chain, default_spec(chain, p), n).poses for p in ("xz", "yz")}
     validation = plan_from_spec(chain, default_spec(chain, "validation"), n).poses
+    # a scheduler runs the trials on its cluster: no local worker count then (unless given)
+    workers = processes if scheduler is not None else (processes or os.cpu_count())
     with Progress(console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("trials", total=trials)
         result = run_study(
             chain, plans, tolerance=tolerance, noise=noise, n_trials=trials, seed=seed,
-            validation_q=validation, processes=processes or os.cpu_count(),
+            validation_q=validation, processes=workers,
             scheduler=scheduler, progress=lambda done, total: bar.update(task, completed=done),
         )  # fmt: skip
     write_json(out_path, result.to_dict())

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import signal
 import webbrowser
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from robocal.cli.app import app, err, out
+from robocal.cli.app import app, out
+from robocal.cli.checks import check_outputs
 from robocal.errors import InputError
 from robocal.pick.server import PickServer
 
@@ -51,9 +51,10 @@ def pick(
     """
     if not 0 <= port <= 65535:
         raise InputError(f"expected a port in 0..65535, got {port}", source="--port")
-    for option, path in (("--calib", calib), ("--track", track)):
-        if path is not None and not path.parent.resolve().is_dir():
-            raise InputError(f"output folder does not exist: {path.parent}", source=option)
+    check_outputs([("--calib", calib), ("--track", track)])
+    if not 2.0 <= snap_radius <= 50.0:
+        raise InputError(f"expected a radius from 2 to 50 px, got {snap_radius}",
+                         source="--snap-radius")  # fmt: skip
     server = PickServer(video, calib, track, port=port, snap_radius=snap_radius)
     try:
         for line in server.load_messages:
@@ -64,19 +65,9 @@ def pick(
         out.print("press Ctrl-C to stop (closing the page stops it too)")
         if not no_browser:
             webbrowser.open(server.url)
-        previous = signal.signal(signal.SIGTERM, _interrupt)  # stop cleanly on SIGTERM too
-        try:
-            server.serve_forever()
-        except KeyboardInterrupt:
-            err.print("interrupted — stopping")
-        else:
-            if server.closed_by_page:
-                out.print("page closed — stopped")
-        finally:
-            signal.signal(signal.SIGTERM, previous)
+        # Ctrl-C / SIGTERM: robocal.interrupts stops the server through the finally below
+        server.serve_forever()
+        if server.closed_by_page:
+            out.print("page closed — stopped")
     finally:
         server.close()
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt

@@ -13,6 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from robocal.cli.app import app, out
+from robocal.cli.checks import check_outputs, check_positive
 from robocal.cli.parse import named_pair, number_pair
 from robocal.errors import InputError
 from robocal.video.autotrack import TrackTarget, track_video
@@ -73,9 +74,10 @@ def track(
     """Track a marker (and more points) through a video with sub-pixel precision."""
     if mode not in ("template", "centroid"):
         raise InputError(f"expected 'template' or 'centroid', got {mode!r}", source="--mode")
-    folder = out_path.parent if str(out_path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"output folder does not exist: {folder}", source=str(out_path))
+    check_positive(radius, "--radius", "px")
+    check_positive(snap_radius, "--snap-radius", "px")
+    if frame < 0:
+        raise InputError(f"expected a frame number >= 0, got {frame}", source="--frame")
     extra = [named_pair(p, "--point") for p in point or []]
     names = ["marker"] + [n for n, _ in extra]
     dup = sorted({n for n in names if names.count(n) > 1})
@@ -90,6 +92,7 @@ def track(
         ]
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
+    check_outputs([("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()])
     info = probe_video(video)
     sr = 0.6 * radius if snap_radius is None else snap_radius
     if snap:
