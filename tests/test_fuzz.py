@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from robocal.tracker.export import export_tracker_track
-from robocal.tracker.project import read_tracker_project
 
 from robocal.errors import RobocalError
 from robocal.io import load_robot, read_observations_csv, robot_to_yaml
 from robocal.model.robots import builtin_robot
 from robocal.project import load_project
+from robocal.tracker.export import export_tracker_track
+from robocal.tracker.project import read_tracker_project
 from tests.conftest import SHARED, run_cli
 
 FUZZ = settings(max_examples=150, derandomize=True, deadline=None, database=None,

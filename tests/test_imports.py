@@ -118,7 +118,7 @@ def test_graph_sees_the_imports() -> None:
     edges = _graph()
     assert "robocal.errors" in edges["robocal.observations"]
     assert "robocal.identify" in edges["robocal.validate"]  # the package, on the way
-    assert "robocal.identify.nonlinear" in edges["robocal.validate"]
+    assert "robocal.identify.nuisance" in edges["robocal.validate"]
 
 
 def test_find_cycle_reports_the_loop() -> None:

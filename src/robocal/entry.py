@@ -7,6 +7,7 @@ importing also ends with one line ``interrupted`` and status 130 / 143, never a 
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 from robocal import interrupts
@@ -19,9 +20,8 @@ def main() -> None:
     previous = interrupts.install()
     try:
         try:
-            from robocal.cli.app import main as cli_main
-
-            cli_main()
+            # loaded after the handlers are in place (an interrupt while importing is handled)
+            importlib.import_module("robocal.cli.app").main()
         except interrupts.Interrupted as exc:
             _stop(exc.signum)
         except SystemExit:

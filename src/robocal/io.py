@@ -120,6 +120,8 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON: {exc.msg}", source=str(path), line=exc.lineno) from None
+    except RecursionError:
+        raise InputError("JSON document nested too deeply", source=str(path)) from None
 
 
 # --------------------------------------------------------------------------- CSV tables

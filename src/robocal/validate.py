@@ -14,7 +14,7 @@ distance of the predicted tool point from its surface's plane): ``rms``,
 ``mean_abs``/``max_abs`` under the key ``surface``, ``mean_3d``/``max_3d`` and
 ``relative_error_percent`` null (a contact has no measured magnitude); the planes used are
 added under ``surfaces``. A plane missing from the calibration is fitted to the file itself
-(:func:`fit_surfaces`, with the robot scored).
+(:func:`robocal.identify.nuisance.fit_surfaces`, with the robot scored).
 
 Planar rows are compared through the plane registration of their label when one is given
 (a calibration's estimated registration); otherwise the prediction is used as is.
@@ -22,21 +22,20 @@ Planar rows are compared through the plane registration of their label when one 
 Every comparison with a calibrated model adds ``verdict`` (:func:`verdict`): whether the
 calibration lowered the validation RMS, and a warning when it did not.
 
-:func:`cross_validate` splits the rows into k folds (seeded), identifies on k − 1 and
-validates on the held-out fold, nominal against calibrated.
+The measurement nuisances a comparison needs (a pivot, contact planes) are fitted by
+:mod:`robocal.identify.nuisance`; k-fold cross-validation is :mod:`robocal.crossval`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
-from robocal.identify.auto import identify_auto
-from robocal.identify.nonlinear import identify
+from robocal.identify.nuisance import fit_pivot, fit_surfaces, surface_index
 from robocal.identify.registration import PlaneRegistration, apply_registration
 from robocal.identify.result import ContactSurface
 from robocal.model.chain import SerialChain
@@ -52,20 +51,13 @@ __all__ = [
     "compare_distance_models",
     "compare_models",
     "compare_surface_models",
-    "cross_validate",
     "distance_metrics",
-    "fit_pivot",
-    "fit_surfaces",
     "metrics",
     "prediction_errors",
     "surface_metrics",
     "surfaces_from_dict",
     "verdict",
 ]
-
-#: Smallest accepted ratio of the second to the first singular value of a surface's centred
-#: tool points (the rule of the identification's plane fit: below it they lie on a line).
-_MIN_SURFACE_SPREAD = 1e-6
 
 
 def _check_joints(
@@ -252,29 +244,6 @@ def _scalar_metrics(err: NDArray[np.float64], key: str, relative: float | None) 
     }
 
 
-def fit_pivot(robot: SerialChain, obs: DistanceObservations) -> tuple[NDArray[np.float64], float]:
-    """Pivot (mm) and distance offset (mm) that best explain ``obs`` with ``robot`` fixed.
-
-    Parameters
-    ----------
-    robot : SerialChain
-        The robot model, held fixed (lengths mm, angles rad).
-    obs : DistanceObservations
-        Measured distances (mm) at joint angles of shape (n_rows, n_joints), rad.
-
-    Returns
-    -------
-    pivot : ndarray of shape (3,)
-        Pivot point — mm, robot base frame.
-    offset : float
-        Constant added to every predicted distance — mm.
-    """
-    result = identify(robot, obs, "pivot_x,pivot_y,pivot_z,distance_offset")
-    if result.pivot is None or result.distance_offset is None:  # pragma: no cover - by design
-        raise RuntimeError("internal: the pivot fit returned no pivot")
-    return result.pivot, result.distance_offset
-
-
 def distance_metrics(
     robot: SerialChain,
     obs: DistanceObservations,
@@ -355,76 +324,6 @@ def compare_distance_models(
     })  # fmt: skip
 
 
-def _surface_index(obs: PlaneContactObservations) -> tuple[tuple[str, ...], NDArray[np.intp]]:
-    """The labels in order of first appearance and each row's index into them."""
-    uniq, first, inverse = np.unique(
-        np.asarray(obs.surface), return_index=True, return_inverse=True
-    )
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    return tuple(str(v) for v in uniq[order]), rank[inverse.ravel()]
-
-
-def fit_surfaces(robot: SerialChain, obs: PlaneContactObservations) -> dict[str, ContactSurface]:
-    """The plane through each surface's predicted tool points, ``robot`` fixed.
-
-    A total-least-squares fit per label: the normal is the singular vector of the centred
-    points' scatter matrix with the smallest singular value (all labels in one batched SVD),
-    oriented so that its largest component is positive; ``d = normal · centroid``.
-
-    Parameters
-    ----------
-    robot : SerialChain
-        The robot model, held fixed (lengths mm, angles rad).
-    obs : PlaneContactObservations
-        Contact poses, joint angles of shape (n_rows, n_joints) — rad.
-
-    Returns
-    -------
-    dict of str to ContactSurface
-        By label, in order of first appearance: unit normal (base frame), ``d`` (mm), the
-        reference axis (the base axis closest to the normal) and the row count.
-
-    Raises
-    ------
-    InputError
-        Joint-count mismatch, or a surface with fewer than three contact rows or whose
-        points lie on a line.
-    """
-    _check_joints(robot, obs)
-    labels, inverse = _surface_index(obs)
-    p = tcp_position(robot, obs.q)
-    count = np.bincount(inverse, minlength=len(labels))
-    centre = (
-        np.stack([np.bincount(inverse, p[:, i], minlength=len(labels)) for i in range(3)], axis=1)
-        / count[:, None]
-    )
-    c = p - centre[inverse]
-    scatter = np.zeros((len(labels), 3, 3))
-    np.add.at(scatter, inverse, c[:, :, None] * c[:, None, :])
-    _, s2, vt = np.linalg.svd(scatter)  # s2: squared singular values of the centred points
-    s = np.sqrt(np.maximum(s2, 0.0))
-    bad = (count < 3) | ~(s[:, 1] > _MIN_SURFACE_SPREAD * np.maximum(s[:, 0], 1.0))
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        n = int(count[k])
-        raise InputError(
-            f"surface '{labels[k]}': expected at least 3 contact points spanning a plane, got "
-            f"{n} point{'s' if n != 1 else ''}" + (" on a line" if n >= 3 else ""),
-            source=obs.source,
-            column="surface",
-        )
-    normal = vt[:, 2, :]
-    axis = np.argmax(np.abs(normal), axis=1)
-    normal = normal * np.sign(normal[np.arange(len(labels)), axis])[:, None]
-    d = np.einsum("li,li->l", normal, centre)
-    return {
-        label: ContactSurface(normal[k].copy(), float(d[k]), AXES[int(axis[k])], int(count[k]))
-        for k, label in enumerate(labels)
-    }
-
-
 def surfaces_from_dict(data: Any, source: str | None = None) -> dict[str, ContactSurface]:
     """The ``surfaces`` entry of RESULT.json back as :class:`ContactSurface` objects.
 
@@ -500,7 +399,7 @@ def surface_metrics(
     """
     _check_joints(robot, obs)
     given = dict(surfaces or {})
-    labels, order = _surface_index(obs)
+    labels, order = surface_index(obs)
     planes = dict(given)
     if any(label not in given for label in labels):
         fitted = fit_surfaces(robot, obs)
@@ -555,81 +454,3 @@ def compare_surface_models(
         "nominal": surface_metrics(nominal, obs),
         "calibrated": None if calibrated is None else surface_metrics(calibrated, obs, surfaces),
     })  # fmt: skip
-
-
-def _summary(values: Sequence[float]) -> dict[str, float]:
-    arr = np.asarray(values, dtype=float)
-    return {"mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
-            "max": float(arr.max())}  # fmt: skip
-
-
-def cross_validate(
-    chain: SerialChain,
-    observations: Observations | DistanceObservations | PlaneContactObservations,
-    params: str | Sequence[str],
-    k: int = 5,
-    seed: int = 0,
-    **identify_options: Any,
-) -> dict[str, Any]:
-    """k-fold cross-validation of an identification.
-
-    Rows are shuffled with ``numpy.random.default_rng(seed)`` and split into ``k`` folds;
-    each fold is held out once, the parameters are identified on the rest
-    (:func:`robocal.identify.identify`, or eq. (7) for a lengths-only request on positions)
-    and both models are scored on the held-out fold. Plane contacts: the nominal model with
-    planes fitted to the fold, the calibrated one with the planes fitted in training
-    (:func:`surface_metrics`).
-
-    Parameters
-    ----------
-    chain : SerialChain
-        Nominal robot.
-    observations : Observations, DistanceObservations or PlaneContactObservations
-    params : str or sequence of str
-    k : int
-        Number of folds, 2 ≤ k ≤ n_rows.
-    seed : int
-    **identify_options
-        Passed to :func:`robocal.identify.auto.identify_auto` (``loss``, ``strict``, ...):
-        the same solver rule as ``robocal identify``.
-
-    Returns
-    -------
-    dict
-        ``{"k", "seed", "folds": [{"fold", "n_train", "n_test", "nominal": METRICS,
-        "calibrated": METRICS, "fixed": [names]}], "summary": {"nominal": {"rms": {mean,
-        std, max}}, "calibrated": {...}}}``.
-    """
-    n = observations.n_rows
-    if not (isinstance(k, int) and 2 <= k <= n):
-        raise InputError(f"--kfold: expected 2 ≤ K ≤ {n} (the number of rows), got {k}")
-    order = np.random.default_rng(seed).permutation(n)
-    folds = np.array_split(order, k)
-    rows = []
-    for f, test in enumerate(folds):
-        train_mask = np.ones(n, dtype=bool)
-        train_mask[test] = False
-        train, held = observations.subset(train_mask), observations.subset(test)
-        result = identify_auto(chain, train, params, **identify_options)
-        if isinstance(held, DistanceObservations):
-            nominal = distance_metrics(chain, held)
-            calibrated = distance_metrics(result.robot, held, result.pivot, result.distance_offset)
-        elif isinstance(held, PlaneContactObservations):
-            nominal = surface_metrics(chain, held)
-            calibrated = surface_metrics(result.robot, held, result.surfaces)
-        else:
-            nominal = metrics(chain, held)
-            calibrated = metrics(result.robot, held, result.registration)
-        rows.append({
-            "fold": f, "n_train": int(train_mask.sum()), "n_test": len(test),
-            "nominal": nominal, "calibrated": calibrated,
-            "fixed": [x.name for x in result.fixed],
-        })  # fmt: skip
-    return {
-        "k": k,
-        "seed": seed,
-        "folds": rows,
-        "summary": {
-            m: {"rms": _summary([r[m]["rms"] for r in rows])} for m in ("nominal", "calibrated")
-        },
-    }

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from robocal.crossval import cross_validate
 from robocal.errors import ConvergenceError, DataWarning, IdentifiabilityError, InputError
 from robocal.identify import PlaneRegistration, identify, predict_uncertainty
 from robocal.identify.nonlinear import _data, _Model, split_observations
@@ -13,7 +14,7 @@ from robocal.model import builtin_robot, tcp_position
 from robocal.observations import DistanceObservations, Observations
 from robocal.simulate import simulate_observations
 from robocal.simulate.poses import irb120_plane_joints, irb120_validation_joints
-from robocal.validate import cross_validate, metrics
+from robocal.validate import metrics
 
 NOISE = 0.05  # mm
 

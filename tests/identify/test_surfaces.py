@@ -7,9 +7,11 @@ import json
 import numpy as np
 import pytest
 
+from robocal.crossval import cross_validate
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify import identify
 from robocal.identify.nonlinear import _data, _Model, split_measurements, split_observations
+from robocal.identify.nuisance import fit_surfaces
 from robocal.identify.parameters import parameter_unit, resolve_parameters
 from robocal.io import read_surface_csv, write_csv
 from robocal.model import builtin_robot, joint_jacobian, tcp_position
@@ -19,12 +21,7 @@ from robocal.observations import (
     PlaneContactObservations,
     stack_surface_observations,
 )
-from robocal.validate import (
-    compare_surface_models,
-    cross_validate,
-    fit_surfaces,
-    surface_metrics,
-)
+from robocal.validate import compare_surface_models, surface_metrics
 from tests.conftest import run_cli
 
 NOISE = 0.01  # mm

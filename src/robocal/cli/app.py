@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import re
 import sys
 import traceback
@@ -9,13 +10,141 @@ import warnings
 from typing import Annotated, Any
 
 import typer
+import typer.main
 from rich.console import Console
+from typer.core import TyperCommand, TyperGroup
 from typer.exceptions import TyperException
 
 from robocal import __version__
 from robocal.errors import RobocalError
 
+#: Every command in workflow order: the module of :mod:`robocal.cli` that defines it, and the
+#: one-line help ``robocal --help`` shows (kept equal to the first line of the command's
+#: docstring by a test). A command's module — and what it needs of the library — is imported
+#: only when that command runs, so ``robocal --help`` and every command start fast.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "robots": (
+        "core",
+        "List the built-in robots.",
+    ),
+    "fk": (
+        "core",
+        "Tool positions x, y, z (mm) for each row of joint angles.",
+    ),
+    "plan": (
+        "core",
+        "Plan a constant-orientation tool path in a plane, with its excitation figures "
+        "and the parameters this plane alone cannot determine.",
+    ),
+    "simulate": (
+        "core",
+        'Simulate plane measurements of a robot with errors ("CAD with errors").',
+    ),
+    "render": (
+        "render",
+        "Render a synthetic phone video of the tool marker following a joint log.",
+    ),
+    "pick": (
+        "pick",
+        "Pick calibration points and the marker in a browser page served on 127.0.0.1.",
+    ),
+    "track": (
+        "track",
+        "Track a marker (and more points) through a video with sub-pixel precision.",
+    ),
+    "import-tracker": (
+        "tracker_import",
+        "Import a Tracker point-mass track with the world coordinates Tracker exports.",
+    ),
+    "camera-calibrate": (
+        "measure",
+        "Lens calibration (camera matrix, distortion) from checkerboard or ChArUco views.",
+    ),
+    "measure": (
+        "measure",
+        "Map a pixel track to robot-plane millimetres with a plane calibration.",
+    ),
+    "sync": (
+        "sync",
+        "Align the joint log and the video's plane track in time; write observations.",
+    ),
+    "identify": (
+        "calibration",
+        "Identify geometric parameters: eq. (7) for lengths, else nonlinear least squares.",
+    ),
+    "validate": (
+        "calibration",
+        "Compare nominal and calibrated predictions with measured positions, distances or"
+        " plane contacts.",
+    ),
+    "init": (
+        "project",
+        "Write a commented calibration-project template.",
+    ),
+    "calibrate": (
+        "project",
+        "Video → track → measure → sync → identify → validate → report; re-runs only what changed.",
+    ),
+    "study": (
+        "core",
+        "Monte Carlo tolerance study: simulate, identify and validate many robots with errors.",
+    ),
+    "urdf-import": (
+        "urdf",
+        "Convert the serial chain of a URDF/xacro file to a standard-DH robot YAML.",
+    ),
+    "urdf-export": (
+        "urdf",
+        "Write a robot (built-in or YAML, e.g. a calibrated one) as URDF: base_link, "
+        "link_1..N, tool0 at the tool point.",
+    ),
+    "demo": (
+        "core",
+        "The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot.",
+    ),
+}
+
+
+class _LazyGroup(TyperGroup):
+    """The command group: lists :data:`COMMANDS` in order, imports a command's module on
+    first use, and lists help without importing any."""
+
+    _listing = False
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        return list(COMMANDS)
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in self.commands:
+            return self.commands[cmd_name]
+        if cmd_name not in COMMANDS:
+            return None
+        module, short = COMMANDS[cmd_name]
+        if self._listing:  # the overview needs only the name and one line of help
+            return TyperCommand(cmd_name, help=short, short_help=short)
+        importlib.import_module(f"robocal.cli.{module}")  # registers its commands on app
+        for info in app.registered_commands:
+            name = info.name or info.callback.__name__.replace("_", "-")  # type: ignore[union-attr]
+            if name == cmd_name:
+                command = typer.main.get_command_from_info(
+                    info,
+                    pretty_exceptions_short=app.pretty_exceptions_short,
+                    rich_markup_mode=app.rich_markup_mode,
+                )
+                self.add_command(command, cmd_name)
+                return command
+        return None
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self._listing = True
+        try:
+            super().format_help(ctx, formatter)
+        finally:
+            self._listing = False
+
+
 app = typer.Typer(
+    cls=_LazyGroup,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,

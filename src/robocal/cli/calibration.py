@@ -11,6 +11,7 @@ from rich.table import Table
 from robocal.cli.app import RobotOpt, app, err, out
 from robocal.cli.checks import check_outputs, check_seed
 from robocal.cli.parse import number_pair
+from robocal.crossval import cross_validate
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
@@ -35,7 +36,6 @@ from robocal.validate import (
     compare_distance_models,
     compare_models,
     compare_surface_models,
-    cross_validate,
     surfaces_from_dict,
 )
 

@@ -12,11 +12,11 @@ import math
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from robocal.errors import RobocalError
 from robocal.identify.parameters import file_unit_factor
+from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, Observations
 from robocal.pipeline import CalibrationRun, PlaneRun
@@ -116,26 +116,20 @@ def metrics_table(validation: dict[str, Any], caption: str) -> TableBlock:
     return TableBlock(["metric", *models], rows, caption=caption)
 
 
-def _calibration_points(calib_path: Any) -> dict[str, NDArray[np.float64]]:
-    try:
-        data = yaml.safe_load(open(calib_path, encoding="utf-8"))  # noqa: SIM115
-    except (OSError, yaml.YAMLError):
-        return {}
+def _calibration_points(cal: PlaneCalibration) -> dict[str, NDArray[np.float64]]:
+    """Pixels of a calibration's stick ends, axes points and reference or check points."""
     pts: dict[str, NDArray[np.float64]] = {}
-    if not isinstance(data, dict):
-        return pts
-    stick = data.get("stick") or {}
+    stick = cal.stick or {}
     for k in ("a", "b"):
         if k in stick:
             pts[f"stick {k}"] = np.asarray(stick[k], dtype=float)
-    axes = data.get("axes") or {}
+    axes = cal.axes or {}
     if "origin" in axes:
         pts["origin"] = np.asarray(axes["origin"], dtype=float)
     if "axis_point" in axes:
         pts["axis point"] = np.asarray(axes["axis_point"], dtype=float)
-    for i, p in enumerate(data.get("points") or []):
-        if isinstance(p, dict) and "px" in p:
-            pts[str(p.get("name") or f"P{i + 1}")] = np.asarray(p["px"], dtype=float)
+    for name, px in zip(cal.point_names, cal.points_px, strict=False):
+        pts[str(name)] = np.asarray(px, dtype=float)
     return pts
 
 
@@ -193,7 +187,7 @@ def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Se
         png = plot_frame_overlay(
             frame,
             {"marker": (track.uv, track.status)},
-            _calibration_points(plane.calibration_path),
+            _calibration_points(plane.calibration),
             f"{plane.name}: first frame, track and calibration points",
         )
         sec.add(Figure(png, "The video's first frame with the whole track (green ok, yellow "
