@@ -1,0 +1,66 @@
+"""Command-line start-up: ``robocal --help`` and ``robocal identify`` against their baselines.
+
+Wall time (best of ``--repeat``) of ``robocal --help`` against ``python -c pass`` (the
+interpreter alone), and of ``robocal identify`` on 1,000 simulated poses (XZ + YZ, 0.05 mm
+noise) against the same identification as a library call in one process. Targets (issue 13):
+``--help`` ≤ 0.5 s, and any command's overhead ≤ 0.5 s over ``python -c pass``.
+
+    python benchmarks/bench_cli.py [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from robocal.identify import identify_lengths
+from robocal.io import write_observations_csv
+from robocal.model import builtin_robot
+from robocal.simulate import simulate_observations
+from robocal.simulate.poses import irb120_plane_joints
+from timing import best_time
+
+ROBOCAL = [sys.executable, "-m", "robocal"]
+
+
+def wall(cmd: list[str], repeat: int) -> float:
+    """Best wall time (s) of running ``cmd`` (after one warm-up run)."""
+    return best_time(lambda: subprocess.run(cmd, capture_output=True, check=True), repeat)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    robot = builtin_robot("irb120")
+    rng = np.random.default_rng(0)
+    obs = [simulate_observations(robot.shifted({"d1": 0.5}), irb120_plane_joints(p, 500), p,
+                                 0.05, rng) for p in ("xz", "yz")]  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [str(write_observations_csv(Path(tmp) / f"{o.planes[0]}.csv", o)) for o in obs]
+        out = str(Path(tmp) / "r.json")
+        t_pass = wall([sys.executable, "-c", "pass"], args.repeat)
+        t_help = wall([*ROBOCAL, "--help"], args.repeat)
+        t_cli = wall([*ROBOCAL, "identify", "--robot", "irb120", *files, "--out", out],
+                     args.repeat)  # fmt: skip
+    t_lib = best_time(lambda: identify_lengths(robot, obs), args.repeat)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import robocal.cli"], check=True)
+    t_import = time.perf_counter() - t0
+    print(__doc__.splitlines()[0])
+    print(f"python -c pass {t_pass:.3f} s · import robocal.cli {t_import:.3f} s")
+    print(f"robocal --help {t_help:.3f} s: {t_help / t_pass:.1f}× python -c pass, overhead "
+          f"{t_help - t_pass:.3f} s (target ≤ 0.5 s)")  # fmt: skip
+    print(f"robocal identify (1,000 poses) {t_cli:.3f} s: overhead over python -c pass "
+          f"{t_cli - t_pass - t_lib:.3f} s beyond the library's {t_lib:.3f} s "
+          f"({t_cli / t_lib:.0f}× the library call)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
