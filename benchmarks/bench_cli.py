@@ -40,26 +40,31 @@ def main() -> None:
     args = parser.parse_args()
     robot = builtin_robot("irb120")
     rng = np.random.default_rng(0)
-    obs = [simulate_observations(robot.shifted({"d1": 0.5}), irb120_plane_joints(p, 500), p,
-                                 0.05, rng) for p in ("xz", "yz")]  # fmt: skip
+    obs = [
+        simulate_observations(robot.shifted({"d1": 0.5}), irb120_plane_joints(p, 500), p, 0.05, rng)
+        for p in ("xz", "yz")
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         files = [str(write_observations_csv(Path(tmp) / f"{o.planes[0]}.csv", o)) for o in obs]
         out = str(Path(tmp) / "r.json")
         t_pass = wall([sys.executable, "-c", "pass"], args.repeat)
         t_help = wall([*ROBOCAL, "--help"], args.repeat)
-        t_cli = wall([*ROBOCAL, "identify", "--robot", "irb120", *files, "--out", out],
-                     args.repeat)  # fmt: skip
+        t_cli = wall([*ROBOCAL, "identify", "--robot", "irb120", *files, "--out", out], args.repeat)
     t_lib = best_time(lambda: identify_lengths(robot, obs), args.repeat)
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import robocal.cli"], check=True)
     t_import = time.perf_counter() - t0
     print(__doc__.splitlines()[0])
     print(f"python -c pass {t_pass:.3f} s · import robocal.cli {t_import:.3f} s")
-    print(f"robocal --help {t_help:.3f} s: {t_help / t_pass:.1f}× python -c pass, overhead "
-          f"{t_help - t_pass:.3f} s (target ≤ 0.5 s)")  # fmt: skip
-    print(f"robocal identify (1,000 poses) {t_cli:.3f} s: overhead over python -c pass "
-          f"{t_cli - t_pass - t_lib:.3f} s beyond the library's {t_lib:.3f} s "
-          f"({t_cli / t_lib:.0f}× the library call)")  # fmt: skip
+    print(
+        f"robocal --help {t_help:.3f} s: {t_help / t_pass:.1f}× python -c pass, overhead "
+        f"{t_help - t_pass:.3f} s (target ≤ 0.5 s)"
+    )
+    print(
+        f"robocal identify (1,000 poses) {t_cli:.3f} s: overhead over python -c pass "
+        f"{t_cli - t_pass - t_lib:.3f} s beyond the library's {t_lib:.3f} s "
+        f"({t_cli / t_lib:.0f}× the library call)"
+    )
 
 
 if __name__ == "__main__":

@@ -35,8 +35,10 @@ def main() -> None:
         wall, data = run(quick)
         name = "quick" if quick else "full"
         frames = sum(v["frames"] for v in data["videos"].values())
-        print(f"robocal demo ({name}): {wall:.1f} s wall, {len(data['videos'])} videos, "
-              f"{frames} frames, {len(data['scenarios'])} scenarios")  # fmt: skip
+        print(
+            f"robocal demo ({name}): {wall:.1f} s wall, {len(data['videos'])} videos, "
+            f"{frames} frames, {len(data['scenarios'])} scenarios"
+        )
         for stage, seconds in data["timings_s"].items():
             print(f"  {stage:<18} {seconds:7.2f} s   {seconds / wall:6.1%} of the wall time")
         rest = wall - sum(v for k, v in data["timings_s"].items() if not k.endswith("_cpu"))

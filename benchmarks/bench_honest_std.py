@@ -34,26 +34,32 @@ def session(
 ) -> list[tuple[str, float, float, float]]:
     rng = np.random.default_rng(seed)
     nominal = builtin_robot("irb120")
-    deltas = {n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3)
-              for n in nominal.length_names}  # fmt: skip
+    deltas = {
+        n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3) for n in nominal.length_names
+    }
     if angles:
         deltas |= {f"theta{i + 1}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(5)}
     true = nominal.shifted(deltas)
     settings = replace(demo_settings(not full), tilt_deg=(1.0, 0.7))
     planes = []
     for k, plane in enumerate(("xz", "yz")):
-        v = make_plane_video(f"s{seed}-{plane}", plane, true, nominal, settings, folder,
-                             seed * 100 + k)  # fmt: skip
-        planes.append({
-            "name": plane, "plane": plane, "track_csv": os.path.relpath(v.auto_track_csv, folder),
-            "video": os.path.relpath(v.video, folder),
-            "calibration": os.path.relpath(v.calib["homography"], folder),
-            "joints": os.path.relpath(v.joints_csv, folder), "sync": {"mode": "continuous"},
-        })  # fmt: skip
+        v = make_plane_video(
+            f"s{seed}-{plane}", plane, true, nominal, settings, folder, seed * 100 + k
+        )
+        planes.append(
+            {
+                "name": plane,
+                "plane": plane,
+                "track_csv": os.path.relpath(v.auto_track_csv, folder),
+                "video": os.path.relpath(v.video, folder),
+                "calibration": os.path.relpath(v.calib["homography"], folder),
+                "joints": os.path.relpath(v.joints_csv, folder),
+                "sync": {"mode": "continuous"},
+            }
+        )
     project = folder / f"s{seed}.yaml"
     params = "lengths,offsets" if angles else "lengths"
-    project.write_text(yaml.safe_dump({"robot": "irb120", "parameters": params,
-                                       "planes": planes}))  # fmt: skip
+    project.write_text(yaml.safe_dump({"robot": "irb120", "parameters": params, "planes": planes}))
     res = run_project(project, folder / f"run{seed}").result
     rows = zip(res.names, res.value, res.std, res.std_sigma, strict=True)
     return [(n, v - true.get(n), s, sn) for n, v, s, sn in rows if n in nominal.length_names]
@@ -74,9 +80,11 @@ def main() -> None:
             z_old = max(abs(e) / sn for _, e, _, sn in rows)
             err = max(abs(e) for _, e, _, _ in rows)
             worst.append(z)
-            print(f"seed {seed}: max |error| {err:.4f} mm · max |error|/std {z:.2f} · with the "
-                  f"noise-only std {z_old:.1f} · "
-                  + " ".join(f"{n} {e:+.4f}±{s:.4f}" for n, e, s, _ in rows))  # fmt: skip
+            print(
+                f"seed {seed}: max |error| {err:.4f} mm · max |error|/std {z:.2f} · with the "
+                f"noise-only std {z_old:.1f} · "
+                + " ".join(f"{n} {e:+.4f}±{s:.4f}" for n, e, s, _ in rows)
+            )
     print(f"largest |error|/std over {len(worst)} seeds: {max(worst):.2f} (target < 3)")
 
 

@@ -70,17 +70,22 @@ def main() -> None:
     header = f"{'poses':>6} {'method':<26} {'time s':>8} {'nfev':>5} {'test RMS mm':>12}"
     print(header)
     for n in args.n:
-        obs = simulate_observations(true, nominal.random_joints(n, rng), "3d", 0.05, rng,
-                                    with_sigma=True)  # fmt: skip
+        obs = simulate_observations(
+            true, nominal.random_joints(n, rng), "3d", 0.05, rng, with_sigma=True
+        )
         result = identify(nominal, obs, "all")
         t_an = best_time(lambda obs=obs: identify(nominal, obs, "all"), args.repeat)
         t0 = time.perf_counter()
         fd_robot, fd = finite_difference_fit(nominal, obs, result.names)
         t_fd = time.perf_counter() - t0
-        print(f"{n:>6} {'robocal (analytic, scaled)':<26} {t_an:>8.3f} {result.nfev:>5} "
-              f"{accuracy(result.robot):>12.4f}")  # fmt: skip
-        print(f"{n:>6} {'least_squares 2-point FD':<26} {t_fd:>8.3f} {fd.nfev:>5} "
-              f"{accuracy(fd_robot):>12.4f}")  # fmt: skip
+        print(
+            f"{n:>6} {'robocal (analytic, scaled)':<26} {t_an:>8.3f} {result.nfev:>5} "
+            f"{accuracy(result.robot):>12.4f}"
+        )
+        print(
+            f"{n:>6} {'least_squares 2-point FD':<26} {t_fd:>8.3f} {fd.nfev:>5} "
+            f"{accuracy(fd_robot):>12.4f}"
+        )
         print(
             f"       {len(result.names)} free parameters, {len(result.fixed)} fixed; "
             f"speed-up ×{t_fd / t_an:.1f}"

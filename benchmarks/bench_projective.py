@@ -35,8 +35,9 @@ NOISE_PX = 0.05
 def session(seed: int, n: int):
     rng = np.random.default_rng(seed)
     nominal = builtin_robot("irb120")
-    deltas = {k: PAPER_CLEARANCES.get(k, 0.0) + rng.uniform(-0.3, 0.3)
-              for k in nominal.length_names}  # fmt: skip
+    deltas = {
+        k: PAPER_CLEARANCES.get(k, 0.0) + rng.uniform(-0.3, 0.3) for k in nominal.length_names
+    }
     deltas["theta1"] = np.radians(0.08)
     true = nominal.shifted(deltas)
     views, planar = [], []
@@ -45,8 +46,9 @@ def session(seed: int, n: int):
         q = irb120_plane_joints(name, n)
         tcp = tcp_position(true, q)
         rot, t = look_at_plane(plane, tcp.mean(axis=0), 1450.0, tilt=np.radians(tilt))
-        cam = PosedCamera(1920, 1080, camera_matrix(1920, 1080, 1450.0),
-                     np.array([-0.03, 0, 0, 0, 0]), rot, t)  # fmt: skip
+        cam = PosedCamera(
+            1920, 1080, camera_matrix(1920, 1080, 1450.0), np.array([-0.03, 0, 0, 0, 0]), rot, t
+        )
         uv_plane = np.column_stack([tcp @ plane.u, tcp @ plane.v])
         lo, hi = uv_plane.min(axis=0) - 30, uv_plane.max(axis=0) + 30
         grid = [(a, b) for a in (0, 0.5, 1) for b in (0, 0.5, 1) if (a, b) != (0.5, 0.5)]
@@ -55,8 +57,9 @@ def session(seed: int, n: int):
         px = project(cam, tcp) + rng.normal(0, NOISE_PX, (n, 2))
         ref_px = project(cam, refs) + rng.normal(0, NOISE_PX, (len(refs), 2))
         views.append(PixelView(name, q, px, cam.K, cam.dist, refs, ref_px, NOISE_PX, NOISE_PX))
-        cal = PlaneCalibration.from_points(name, ref_px, ref_mm, camera=cam.lens,
-                                           pixel_sigma=NOISE_PX)  # fmt: skip
+        cal = PlaneCalibration.from_points(
+            name, ref_px, ref_mm, camera=cam.lens, pixel_sigma=NOISE_PX
+        )
         mm = cal.to_plane(px)
         pos = np.full((n, 3), np.nan)
         axes = (0, 2) if name == "xz" else (1, 2)
@@ -66,8 +69,11 @@ def session(seed: int, n: int):
 
 
 def worst(fit, true, nominal):
-    rows = [(fit.value[fit.names.index(k)] - true.get(k), fit.std[fit.names.index(k)])
-            for k in nominal.length_names if k in fit.names]  # fmt: skip
+    rows = [
+        (fit.value[fit.names.index(k)] - true.get(k), fit.std[fit.names.index(k)])
+        for k in nominal.length_names
+        if k in fit.names
+    ]
     return max(abs(e) for e, _ in rows), max(abs(e) / s for e, s in rows)
 
 
@@ -86,9 +92,11 @@ def main() -> None:
         cam_fit = identify_from_pixels(nominal, views, "lengths,theta1")
         t_cam = time.perf_counter() - t0
         (pe, pz), (ce, cz) = worst(plane_fit, true, nominal), worst(cam_fit, true, nominal)
-        print(f"seed {seed}, {2 * args.n} samples: camera model {t_cam:.2f} s "
-              f"({t_cam / t_plane:.0f}× the plane method's {t_plane:.3f} s) · max length error "
-              f"plane {pe:.4f} mm ({pz:.1f} std), camera {ce:.4f} mm ({cz:.1f} std)")  # fmt: skip
+        print(
+            f"seed {seed}, {2 * args.n} samples: camera model {t_cam:.2f} s "
+            f"({t_cam / t_plane:.0f}× the plane method's {t_plane:.3f} s) · max length error "
+            f"plane {pe:.4f} mm ({pz:.1f} std), camera {ce:.4f} mm ({cz:.1f} std)"
+        )
 
 
 if __name__ == "__main__":

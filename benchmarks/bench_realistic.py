@@ -60,8 +60,9 @@ def main() -> None:
         t0 = time.perf_counter()
         robot_lm, pivot_lm, offset_lm, res_lm = plain_lm(s)
         t_lm = time.perf_counter() - t0
-        ours = compare_distance_models(s.nominal, fit.robot, s.validation, fit.pivot,
-                                       fit.distance_offset)  # fmt: skip
+        ours = compare_distance_models(
+            s.nominal, fit.robot, s.validation, fit.pivot, fit.distance_offset
+        )
         base = compare_distance_models(s.nominal, robot_lm, s.validation, pivot_lm, offset_lm)
         print(
             f"seed {seed}: robocal {t_robocal:.2f} s, {fit.nfev} residual / {fit.njev} "
@@ -70,8 +71,11 @@ def main() -> None:
             f"evaluations (status {res_lm.status}) — time ratio {t_robocal / t_lm:.3f}, "
             f"evaluation ratio {fit.nfev / res_lm.nfev:.3f}"
         )
-        nom, cal, lm = (ours["nominal"]["rms"], ours["calibrated"]["rms"],
-                        base["calibrated"]["rms"])  # fmt: skip
+        nom, cal, lm = (
+            ours["nominal"]["rms"],
+            ours["calibrated"]["rms"],
+            base["calibrated"]["rms"],
+        )
         print(
             f"    validation RMS (mm): nominal {nom:.3f}, robocal {cal:.3f} ({cal / nom:.3f} "
             f"of nominal), plain LM {lm:.3f} ({lm / nom:.3f} of nominal)"

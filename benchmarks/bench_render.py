@@ -37,18 +37,30 @@ def main() -> None:
     chain = builtin_robot("irb120")
     plane = named_plane("xz", 0.0)
     traj = plan_planar(
-        chain, plane, "circle", 60, center=(560, 450), width=200, height=200,
+        chain,
+        plane,
+        "circle",
+        60,
+        center=(560, 450),
+        width=200,
+        height=200,
         max_speed=np.radians(30),
-    )  # fmt: skip
+    )
     motion = rd.joint_motion(chain, traj.t, traj.q)
     print(f"preset {args.preset}, crf {args.crf}, noise {args.noise}, threads {args.threads}")
     print(f"{'size':>10} {'frames':>6} {'set-up s':>9} {'render f/s':>11} {'+encode f/s':>12}")
     for spec in args.sizes.split(","):
         w, h = (int(x) for x in spec.lower().split("x"))
         config = rd.RenderConfig(
-            width=w, height=h, noise=args.noise, crf=args.crf, preset=args.preset,
-            threads=args.threads, links=args.links, seed=1,
-        )  # fmt: skip
+            width=w,
+            height=h,
+            noise=args.noise,
+            crf=args.crf,
+            preset=args.preset,
+            threads=args.threads,
+            links=args.links,
+            seed=1,
+        )
         t0 = time.perf_counter()
         renderer, truth, _ = rd.prepare_scene(motion, plane, 0.0, config)
         setup = time.perf_counter() - t0

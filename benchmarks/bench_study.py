@@ -47,8 +47,10 @@ def main() -> None:
         "n_trials": args.trials,
         "seed": 2024,
     }
-    print(f"tolerance study, IRB 120 XZ+YZ 2x80 poses, {args.trials} trials, "
-          f"{os.cpu_count()} CPUs, best of {args.repeat}")  # fmt: skip
+    print(
+        f"tolerance study, IRB 120 XZ+YZ 2x80 poses, {args.trials} trials, "
+        f"{os.cpu_count()} CPUs, best of {args.repeat}"
+    )
     t1, r1 = timed(args.repeat, **setup)
     tk, rk = timed(args.repeat, processes=args.processes, **setup)
     same = np.array_equal(r1.errors, rk.errors, equal_nan=True) and np.array_equal(
@@ -59,9 +61,11 @@ def main() -> None:
     print(f"  speed-up   : {t1 / tk:8.2f}x   identical results: {same}")
     s = r1.summary()
     worst = max(p["abs_error"]["p95"] for p in s["parameters"].values())
-    print(f"  largest p95 |error| over lengths: {worst * 1e3:.1f} µm; validation rms mean "
-          f"nominal {s['validation']['nominal']['rms']['mean']:.3f} mm, calibrated "
-          f"{s['validation']['calibrated']['rms']['mean']:.3f} mm")  # fmt: skip
+    print(
+        f"  largest p95 |error| over lengths: {worst * 1e3:.1f} µm; validation rms mean "
+        f"nominal {s['validation']['nominal']['rms']['mean']:.3f} mm, calibrated "
+        f"{s['validation']['calibrated']['rms']['mean']:.3f} mm"
+    )
     if not same:
         raise SystemExit("results differ between backends")
 

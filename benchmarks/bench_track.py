@@ -108,8 +108,10 @@ def csrt(video: Path, truth: Truth) -> None:
         uv.append((x + (w - 1) / 2, y + (h - 1) / 2) if ok else (np.nan, np.nan))
     dt = time.perf_counter() - t0
     err = np.hypot(*(np.asarray(uv) - truth.uv).T)
-    print(f"CSRT: {len(uv) / dt:.1f} frames/s (decode included), RMS error "
-          f"{np.sqrt(np.nanmean(err**2)):.4f} px, max {np.nanmax(err):.3f} px")  # fmt: skip
+    print(
+        f"CSRT: {len(uv) / dt:.1f} frames/s (decode included), RMS error "
+        f"{np.sqrt(np.nanmean(err**2)):.4f} px, max {np.nanmax(err):.3f} px"
+    )
 
 
 def child(video: str, n_frames: int, mode: str) -> None:
@@ -132,8 +134,10 @@ def peak_rss(video: Path, n_frames: int, mode: str) -> tuple[float, float, float
     """(RSS before, RSS after, peak RSS) of a subprocess run — MiB."""
     res = subprocess.run(
         [sys.executable, __file__, "--child", str(video), str(n_frames), mode],
-        capture_output=True, text=True, check=True,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     before, after, peak = (float(x) for x in res.stdout.strip().splitlines()[-1].split())
     return before, after, peak
 
@@ -156,8 +160,10 @@ def main() -> None:
         video, truth = render_clip(folder, args.seconds)
         n = len(truth.frame)
         info = probe_video(video)
-        print(f"clip: {info.width} × {info.height} px, {n} frames, {info.codec}, "
-              f"{video.stat().st_size / 1e6:.1f} MB")  # fmt: skip
+        print(
+            f"clip: {info.width} × {info.height} px, {n} frames, {info.codec}, "
+            f"{video.stat().st_size / 1e6:.1f} MB"
+        )
 
         base = best_rate(lambda: decode_only(iter_frames(video)), n, args.repeat)
         print(f"decode only (baseline): {base:.1f} frames/s")
@@ -168,33 +174,41 @@ def main() -> None:
             err = np.hypot(*(track.uv - truth.uv).T)
             ok = track.reliable
             counts = {s: track.status.count(s) for s in ("ok", "uncertain", "lost")}
-            print(f"{mode:9s} decode + track: {rate:.1f} frames/s, ratio to decode only "
-                  f"{rate / base:.3f} (target >= 0.9); tracking cost "
-                  f"{(1 / rate - 1 / base) * 1e3:.2f} ms/frame; RMS error "
-                  f"{np.sqrt(np.mean(err[ok] ** 2)):.4f} px, max {err[ok].max():.3f} px over "
-                  f"{ok.sum()} ok frames {counts}")  # fmt: skip
+            print(
+                f"{mode:9s} decode + track: {rate:.1f} frames/s, ratio to decode only "
+                f"{rate / base:.3f} (target >= 0.9); tracking cost "
+                f"{(1 / rate - 1 / base) * 1e3:.2f} ms/frame; RMS error "
+                f"{np.sqrt(np.mean(err[ok] ** 2)):.4f} px, max {err[ok].max():.3f} px over "
+                f"{ok.sum()} ok frames {counts}"
+            )
         # the tracking's own cost, without competing with the decoder's threads
         frames = [Frame(index=f.index, t=f.t, gray=f.gray.copy()) for f in iter_frames(video)]
         for mode in ("template", "centroid"):
             tg = targets_for(truth, mode)
             rate = best_rate(lambda tg=tg: track_frames(frames, tg), n, args.repeat)
-            print(f"{mode:9s} track only (frames in memory): {1e3 / rate:.3f} ms/frame = "
-                  f"{base / rate:.3f} of the decode time per frame (target <= 0.1)")  # fmt: skip
+            print(
+                f"{mode:9s} track only (frames in memory): {1e3 / rate:.3f} ms/frame = "
+                f"{base / rate:.3f} of the decode time per frame (target <= 0.1)"
+            )
         del frames
         csrt(video, truth)
 
         fps = info.average_fps or 30.0
         lengths = [round(m * 60 * fps) for m in args.minutes]
         b0, b1, bp = peak_rss(video, lengths[0], "decode")
-        print(f"RSS, decode only, {args.minutes[0]:g} min (baseline): before {b0:.0f} MiB, "
-              f"after {b1:.0f} MiB, peak {bp:.0f} MiB")  # fmt: skip
+        print(
+            f"RSS, decode only, {args.minutes[0]:g} min (baseline): before {b0:.0f} MiB, "
+            f"after {b1:.0f} MiB, peak {bp:.0f} MiB"
+        )
         after = {}
         for minutes, frames in zip(args.minutes, lengths, strict=True):
             r0, r1, rp = peak_rss(video, frames, "template")
             after[minutes] = r1
-            print(f"RSS, decode + track, {minutes:g} min ({frames} frames): before {r0:.0f} "
-                  f"MiB, after {r1:.0f} MiB ({r1 / b1:.3f} of the baseline's), peak "
-                  f"{rp:.0f} MiB ({rp / bp:.3f} of the baseline's)")  # fmt: skip
+            print(
+                f"RSS, decode + track, {minutes:g} min ({frames} frames): before {r0:.0f} "
+                f"MiB, after {r1:.0f} MiB ({r1 / b1:.3f} of the baseline's), peak "
+                f"{rp:.0f} MiB ({rp / bp:.3f} of the baseline's)"
+            )
         a, b = args.minutes
         print(
             f"growth of the RSS after the run, {b:g} min / {a:g} min: "

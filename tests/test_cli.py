@@ -37,8 +37,11 @@ def test_robots_lists_builtins():
 
 def test_fk_writes_positions(tmp_path):
     joints = tmp_path / "j.csv"
-    write_csv(joints, ["t", "q1", "q2", "q3", "q4", "q5", "q6"],
-              [[0, 1], [0, 30], [0, -10], [0, 20], [0, 5], [0, 40], [0, 90]])  # fmt: skip
+    write_csv(
+        joints,
+        ["t", "q1", "q2", "q3", "q4", "q5", "q6"],
+        [[0, 1], [0, 30], [0, -10], [0, 20], [0, 5], [0, 40], [0, 90]],
+    )
     res = run_cli("fk", "--robot", "irb120", str(joints), "--out", str(tmp_path / "p.csv"))
     assert res.returncode == 0, res.stderr
     lines = (tmp_path / "p.csv").read_text().splitlines()
@@ -53,8 +56,17 @@ def test_fk_writes_positions(tmp_path):
 
 def test_identify_then_validate(tmp_path, obs_files):
     result_path, robot_path = tmp_path / "result.json", tmp_path / "cal.yaml"
-    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), str(obs_files["yz"]),
-                  "--out", str(result_path), "--robot-out", str(robot_path))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(obs_files["xz"]),
+        str(obs_files["yz"]),
+        "--out",
+        str(result_path),
+        "--robot-out",
+        str(robot_path),
+    )
     assert res.returncode == 0, res.stderr
     assert "condition number" in res.stdout
     result = json.loads(result_path.read_text())
@@ -68,13 +80,27 @@ def test_identify_then_validate(tmp_path, obs_files):
     assert read_robot_yaml(robot_path).d[0] == pytest.approx(params["d1"]["value"])
 
     val_path = tmp_path / "validation.json"
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
-                  str(obs_files["val"]), "--out", str(val_path))  # fmt: skip
+    res = run_cli(
+        "validate",
+        "--robot",
+        "irb120",
+        "--calibration",
+        str(result_path),
+        str(obs_files["val"]),
+        "--out",
+        str(val_path),
+    )
     assert res.returncode == 0, res.stderr
     report = json.loads(val_path.read_text())
     assert report["calibrated"]["rms"] < 0.07 < 0.3 < report["nominal"]["rms"]
-    assert set(report["nominal"]) >= {"rms", "mean_abs", "max_abs", "mean_3d", "max_3d",
-                                      "relative_error_percent"}  # fmt: skip
+    assert set(report["nominal"]) >= {
+        "rms",
+        "mean_abs",
+        "max_abs",
+        "mean_3d",
+        "max_3d",
+        "relative_error_percent",
+    }
 
 
 def _assert_one_line_error(res, *parts):
@@ -95,13 +121,15 @@ HEADER = "q1,q2,q3,q4,q5,q6,x,z\n"
     [
         ("q1,q2,q3,q4,q5,x,z\n0,0,0,0,0,1,2\n", ["missing column q6", "column 'q6'"]),
         ("q1,q2,q3,q4,q5,q6,X,Z\n0,0,0,0,0,0,1,2\n", ["missing columns x, y, z"]),
-        (HEADER + "0,0,0,0,0,0,1,2\n0,0,zero,0,0,0,1,2\n", ["row 2 (line 3)", "column 'q3'",
-                                                            "'zero'"]),
+        (
+            HEADER + "0,0,0,0,0,0,1,2\n0,0,zero,0,0,0,1,2\n",
+            ["row 2 (line 3)", "column 'q3'", "'zero'"],
+        ),
         ("q1,q2,q3,q4,q5,q6,q7,x\n0,0,0,0,0,0,0,1\n", ["6 joints", "column 'q7'"]),
         ("", ["empty file"]),
         (HEADER + "0,0,0,0,0,0,1,2\n0,0,0,0,0,0,,\n", ["row 2 (line 3)", "none of x, y, z"]),
     ],
-)  # fmt: skip
+)
 def test_identify_bad_input(tmp_path, text, parts):
     bad = tmp_path / "bad.csv"
     bad.write_text(text)
@@ -114,8 +142,16 @@ def test_identify_bad_input(tmp_path, text, parts):
 
 def test_identify_unknown_parameter(tmp_path, obs_files):
     out = tmp_path / "result.json"
-    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), "--params", "d1,l2",
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(obs_files["xz"]),
+        "--params",
+        "d1,l2",
+        "--out",
+        str(out),
+    )
     _assert_one_line_error(res, "--params", "unknown parameter 'l2'")
     assert not out.exists()
 
@@ -143,8 +179,16 @@ def test_validate_bad_calibration_file(tmp_path, obs_files):
     cal = tmp_path / "cal.json"
     cal.write_text("{not json")
     out = tmp_path / "v.json"
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(cal),
-                  str(obs_files["val"]), "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "validate",
+        "--robot",
+        "irb120",
+        "--calibration",
+        str(cal),
+        str(obs_files["val"]),
+        "--out",
+        str(out),
+    )
     _assert_one_line_error(res, str(cal), "not valid JSON")
     assert not out.exists()
 
@@ -153,8 +197,9 @@ def test_unknown_robot_and_bad_sigma(tmp_path, obs_files):
     out = tmp_path / "r.json"
     res = run_cli("identify", "--robot", "kuka", str(obs_files["xz"]), "--out", str(out))
     _assert_one_line_error(res, "kuka", "not a built-in robot")
-    res = run_cli("identify", "--robot", "irb120", str(obs_files["xz"]), "--sigma", "-1",
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "identify", "--robot", "irb120", str(obs_files["xz"]), "--sigma", "-1", "--out", str(out)
+    )
     _assert_one_line_error(res, "--sigma")
     assert not out.exists()
 
@@ -164,19 +209,51 @@ def test_plan_simulate_identify_chain(tmp_path):
     for plane in ("xz", "yz"):
         files[plane] = tmp_path / f"{plane}.csv"
         rapid = tmp_path / f"{plane}.mod"
-        res = run_cli("plan", "--robot", "irb120", "--plane", plane, "--n", "80",
-                      "--out", str(files[plane]), "--rapid", str(rapid))  # fmt: skip
+        res = run_cli(
+            "plan",
+            "--robot",
+            "irb120",
+            "--plane",
+            plane,
+            "--n",
+            "80",
+            "--out",
+            str(files[plane]),
+            "--rapid",
+            str(rapid),
+        )
         assert res.returncode == 0, res.stderr
         assert "condition number" in res.stdout
         assert rapid.read_text().startswith("MODULE")
-        res = run_cli("simulate", "--robot", "irb120", str(files[plane]), "--plane", plane,
-                      "--perturb", "paper", "--noise", "0.05", "--seed", "3",
-                      "--out", str(tmp_path / f"o{plane}.csv"),
-                      "--true-robot", str(tmp_path / "true.yaml"))  # fmt: skip
+        res = run_cli(
+            "simulate",
+            "--robot",
+            "irb120",
+            str(files[plane]),
+            "--plane",
+            plane,
+            "--perturb",
+            "paper",
+            "--noise",
+            "0.05",
+            "--seed",
+            "3",
+            "--out",
+            str(tmp_path / f"o{plane}.csv"),
+            "--true-robot",
+            str(tmp_path / "true.yaml"),
+        )
         assert res.returncode == 0, res.stderr
     assert read_robot_yaml(tmp_path / "true.yaml").d[0] == 290.5
-    res = run_cli("identify", "--robot", "irb120", str(tmp_path / "oxz.csv"),
-                  str(tmp_path / "oyz.csv"), "--out", str(tmp_path / "r.json"))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(tmp_path / "oxz.csv"),
+        str(tmp_path / "oyz.csv"),
+        "--out",
+        str(tmp_path / "r.json"),
+    )
     assert res.returncode == 0, res.stderr
     params = {p["name"]: p for p in json.loads((tmp_path / "r.json").read_text())["parameters"]}
     assert abs(params["d4"]["value"] - 302.5) < 4 * params["d4"]["std"]
@@ -204,19 +281,48 @@ def test_plan_bad_input(tmp_path, args, parts):
 def test_simulate_bad_perturbation(tmp_path):
     joints = tmp_path / "j.csv"
     joints.write_text("q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n")
-    res = run_cli("simulate", "--robot", "irb120", str(joints), "--plane", "xz",
-                  "--perturb", "d9=1", "--out", str(tmp_path / "o.csv"))  # fmt: skip
+    res = run_cli(
+        "simulate",
+        "--robot",
+        "irb120",
+        str(joints),
+        "--plane",
+        "xz",
+        "--perturb",
+        "d9=1",
+        "--out",
+        str(tmp_path / "o.csv"),
+    )
     _assert_one_line_error(res, "--perturb", "unknown parameter 'd9'")
-    res = run_cli("simulate", "--robot", "irb120", str(joints), "--plane", "xy",
-                  "--out", str(tmp_path / "o.csv"))  # fmt: skip
+    res = run_cli(
+        "simulate",
+        "--robot",
+        "irb120",
+        str(joints),
+        "--plane",
+        "xy",
+        "--out",
+        str(tmp_path / "o.csv"),
+    )
     _assert_one_line_error(res, "unknown plane 'xy'")
     assert not (tmp_path / "o.csv").exists()
 
 
 def test_study_command(tmp_path):
     out = tmp_path / "study.json"
-    res = run_cli("study", "--robot", "irb120", "--trials", "8", "--n", "80", "--processes", "1",
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "study",
+        "--robot",
+        "irb120",
+        "--trials",
+        "8",
+        "--n",
+        "80",
+        "--processes",
+        "1",
+        "--out",
+        str(out),
+    )
     assert res.returncode == 0, res.stderr
     data = json.loads(out.read_text())
     assert data["summary"]["n_trials"] == 8
@@ -232,8 +338,17 @@ def full_files(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("full")
     rng = np.random.default_rng(12)
     nominal = builtin_robot("irb120")
-    true = nominal.shifted({"theta2": 0.001, "alpha3": 5e-4, "a2": 0.4, "base_x": 1.5,
-                            "base_rz": 1e-3, "tool_y": 0.3, "beta2": 8e-4})  # fmt: skip
+    true = nominal.shifted(
+        {
+            "theta2": 0.001,
+            "alpha3": 5e-4,
+            "a2": 0.4,
+            "base_x": 1.5,
+            "base_rz": 1e-3,
+            "tool_y": 0.3,
+            "beta2": 8e-4,
+        }
+    )
     paths = {}
     for name, n in (("cal", 200), ("val", 100)):
         obs = simulate_observations(true, nominal.random_joints(n, rng), "3d", 0.05, rng)
@@ -247,15 +362,35 @@ def full_files(tmp_path_factory):
 
 def test_identify_all_nonlinear_with_kfold(tmp_path, full_files):
     result_path, robot_path = tmp_path / "r.json", tmp_path / "cal.yaml"
-    res = run_cli("identify", "--robot", "irb120", str(full_files["cal"]), "--params", "all",
-                  "--kfold", "3", "--out", str(result_path),
-                  "--robot-out", str(robot_path))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(full_files["cal"]),
+        "--params",
+        "all",
+        "--kfold",
+        "3",
+        "--out",
+        str(result_path),
+        "--robot-out",
+        str(robot_path),
+    )
     assert res.returncode == 0, res.stderr
     assert "fixed at nominal" in res.stdout
     assert "3-fold cross-validation" in res.stdout
     data = json.loads(result_path.read_text())
-    assert {"robot", "parameters", "condition_number", "rms_residual", "n_equations", "fixed",
-            "correlation", "excitation", "cross_validation"} <= set(data)  # fmt: skip
+    assert {
+        "robot",
+        "parameters",
+        "condition_number",
+        "rms_residual",
+        "n_equations",
+        "fixed",
+        "correlation",
+        "excitation",
+        "cross_validation",
+    } <= set(data)
     params = {p["name"]: p for p in data["parameters"]}
     assert abs(params["beta2"]["value"] - np.degrees(8e-4)) < 4 * params["beta2"]["std"]
     assert {f["name"] for f in data["fixed"]} >= {"theta1", "d1"}
@@ -265,8 +400,16 @@ def test_identify_all_nonlinear_with_kfold(tmp_path, full_files):
     assert cal.base[0, 3] == pytest.approx(1.5, abs=0.05)
     assert cal.beta[1] == pytest.approx(8e-4, abs=1e-4)
     val = tmp_path / "v.json"
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
-                  str(full_files["val"]), "--out", str(val))  # fmt: skip
+    res = run_cli(
+        "validate",
+        "--robot",
+        "irb120",
+        "--calibration",
+        str(result_path),
+        str(full_files["val"]),
+        "--out",
+        str(val),
+    )
     assert res.returncode == 0, res.stderr
     report = json.loads(val.read_text())
     assert report["calibrated"]["rms"] < 0.06 < 0.3 < report["nominal"]["rms"]
@@ -274,8 +417,16 @@ def test_identify_all_nonlinear_with_kfold(tmp_path, full_files):
 
 def test_identify_and_validate_distances(tmp_path, full_files):
     result_path = tmp_path / "r.json"
-    res = run_cli("identify", "--robot", "irb120", str(full_files["dist"]), "--params",
-                  "lengths", "--out", str(result_path))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(full_files["dist"]),
+        "--params",
+        "lengths",
+        "--out",
+        str(result_path),
+    )
     assert res.returncode == 0, res.stderr
     data = json.loads(result_path.read_text())
     params = {p["name"]: p for p in data["parameters"]}
@@ -283,8 +434,16 @@ def test_identify_and_validate_distances(tmp_path, full_files):
     assert params["distance_offset"]["value"] == pytest.approx(30.0, abs=0.5)
     assert data["distance"]["pivot"][0] == pytest.approx(600.0 - 1.5, abs=0.5)
     val = tmp_path / "v.json"
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result_path),
-                  str(full_files["dist"]), "--out", str(val))  # fmt: skip
+    res = run_cli(
+        "validate",
+        "--robot",
+        "irb120",
+        "--calibration",
+        str(result_path),
+        str(full_files["dist"]),
+        "--out",
+        str(val),
+    )
     assert res.returncode == 0, res.stderr
     report = json.loads(val.read_text())
     assert set(report["nominal"]["mean_abs"]) == {"distance"}
@@ -305,7 +464,6 @@ def test_identify_and_validate_distances(tmp_path, full_files):
 )
 def test_identify_nonlinear_bad_requests(tmp_path, full_files, args, parts):
     out = tmp_path / "r.json"
-    res = run_cli("identify", "--robot", "irb120", str(full_files["cal"]), *args,
-                  "--out", str(out))  # fmt: skip
+    res = run_cli("identify", "--robot", "irb120", str(full_files["cal"]), *args, "--out", str(out))
     _assert_one_line_error(res, *parts)
     assert not out.exists()

@@ -27,15 +27,80 @@ from robocal.tracker.export import export_tracker_track
 from robocal.tracker.project import read_tracker_project
 from tests.conftest import SHARED, run_cli
 
-FUZZ = settings(max_examples=150, derandomize=True, deadline=None, database=None,
-                suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+FUZZ = settings(
+    max_examples=150,
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 
-TOKENS = ["", " ", "nan", "NaN", "inf", "-inf", "1e309", "-1e400", "1e-400", "abc", "true", "no",
-          "~", "null", "0x10", "1_000", "9" * 400, "-", "#", '"', "'", ",", ",,", "\t", "\x00",
-          "\ufeff", "é", "\r", "\n", "[", "]", "{", "}", ":", ": ", "- ", "&a", "*a", "*b",
-          "!!python/object:os.system", "!!binary", "<<: *a", "? ", "|", ">", "%YAML 1.1",
-          "---", "...", "<", ">", "</object>", "<object>", "&amp;", "&xxe;", "<!DOCTYPE x>",
-          "<![CDATA[", "]]>", "<?xml ?>", "1", "-1", "0", "1e3", "180", "-90"]  # fmt: skip
+TOKENS = [
+    "",
+    " ",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e309",
+    "-1e400",
+    "1e-400",
+    "abc",
+    "true",
+    "no",
+    "~",
+    "null",
+    "0x10",
+    "1_000",
+    "9" * 400,
+    "-",
+    "#",
+    '"',
+    "'",
+    ",",
+    ",,",
+    "\t",
+    "\x00",
+    "\ufeff",
+    "é",
+    "\r",
+    "\n",
+    "[",
+    "]",
+    "{",
+    "}",
+    ":",
+    ": ",
+    "- ",
+    "&a",
+    "*a",
+    "*b",
+    "!!python/object:os.system",
+    "!!binary",
+    "<<: *a",
+    "? ",
+    "|",
+    ">",
+    "%YAML 1.1",
+    "---",
+    "...",
+    "<",
+    ">",
+    "</object>",
+    "<object>",
+    "&amp;",
+    "&xxe;",
+    "<!DOCTYPE x>",
+    "<![CDATA[",
+    "]]>",
+    "<?xml ?>",
+    "1",
+    "-1",
+    "0",
+    "1e3",
+    "180",
+    "-90",
+]
 
 
 @st.composite
@@ -81,8 +146,9 @@ def _write(folder: Path, name: str, text: str) -> Path:
 _rng = np.random.default_rng(20240615)
 _CSV = "# observations\nq1,q2,q3,q4,q5,q6,x,y,z,sigma\n" + "".join(
     ",".join(f"{v:.3f}" for v in (*_rng.uniform(-60, 60, 6), *_rng.uniform(-500, 500, 3), 0.05))
-    + "\n" for _ in range(8)
-)  # fmt: skip
+    + "\n"
+    for _ in range(8)
+)
 
 
 @FUZZ
@@ -147,9 +213,13 @@ def test_project_yaml_reader(text: str) -> None:
 
 
 def test_project_fuzz_seed_is_valid(tmp_path: Path) -> None:
-    for name, text in (("joints.csv", "t,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,30,0\n1,1,0,0,0,30,0\n"),
-                       ("val.csv", _CSV), ("calib.yaml", _CALIB), ("p.yaml", _PROJECT),
-                       ("track.csv", "frame,t,u,v,score,status\n0,0,10,10,1,ok\n")):  # fmt: skip
+    for name, text in (
+        ("joints.csv", "t,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,30,0\n1,1,0,0,0,30,0\n"),
+        ("val.csv", _CSV),
+        ("calib.yaml", _CALIB),
+        ("p.yaml", _PROJECT),
+        ("track.csv", "frame,t,u,v,score,status\n0,0,10,10,1,ok\n"),
+    ):
         _write(tmp_path, name, text)
     assert load_project(tmp_path / "p.yaml").robot.n_joints == 6
 
@@ -182,15 +252,22 @@ def test_tracker_reader(text: str) -> None:
     [
         ("r.yaml", _ROBOT.replace("d: 290", "d: [290"), ["fk", "j.csv", "--robot", "r.yaml"]),
         ("r.yaml", _ROBOT + "name: twice\n", ["fk", "j.csv", "--robot", "r.yaml"]),
-        ("o.csv", _CSV.replace("0.050", "1e309", 1), ["identify", "o.csv", "--robot", "irb120",
-                                                     "--out", "r.json"]),
-        ("p.yaml", _PROJECT.replace("  - name", "  -name", 1), ["calibrate", "p.yaml",
-                                                                "--out", "out"]),
+        (
+            "o.csv",
+            _CSV.replace("0.050", "1e309", 1),
+            ["identify", "o.csv", "--robot", "irb120", "--out", "r.json"],
+        ),
+        (
+            "p.yaml",
+            _PROJECT.replace("  - name", "  -name", 1),
+            ["calibrate", "p.yaml", "--out", "out"],
+        ),
         ("t.trk", _TRK[: len(_TRK) // 2], ["import-tracker", "t.trk", "--out", "t.csv"]),
     ],
-)  # fmt: skip
-def test_mutated_files_through_the_cli(name: str, text: str, args: list[str],
-                                       tmp_path: Path) -> None:  # fmt: skip
+)
+def test_mutated_files_through_the_cli(
+    name: str, text: str, args: list[str], tmp_path: Path
+) -> None:
     _write(tmp_path, "j.csv", "q1,q2,q3,q4,q5,q6\n0,0,0,0,30,0\n")
     _write(tmp_path, name, text)
     before = sorted(p.name for p in tmp_path.iterdir())

@@ -55,8 +55,7 @@ def test_robot_yaml_round_trip(tmp_path, rng, name):
     assert back.convention == chain.convention
     assert back.name == chain.name
     q = chain.random_joints(50, rng)
-    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q),
-                               atol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q), atol=1e-8)
     assert "joints:\n  - {theta:" in robot_to_yaml(chain)
 
 
@@ -71,8 +70,10 @@ def test_load_robot_by_name_or_path(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda t: t.replace("alpha: 0,   min: -110, max: 110", "alpha: x, min: -110, max: 110"),
-         r"field 'joints\[2\]\.alpha'"),
+        (
+            lambda t: t.replace("alpha: 0,   min: -110, max: 110", "alpha: x, min: -110, max: 110"),
+            r"field 'joints\[2\]\.alpha'",
+        ),
         (lambda t: t.replace("d: 302, ", ""), r"field 'joints\[4\]\.d'.*[Ff]ield required"),
         (lambda t: t.replace("convention: dh", "convention: xyz"), r"field 'convention'"),
         (lambda t: t.replace("tool: [0, 0, 0]", "tool: [0, 0]"), r"field 'tool'"),
@@ -83,7 +84,7 @@ def test_load_robot_by_name_or_path(tmp_path):
         (lambda t: "joints: [\n", "not valid YAML"),
         (lambda t: t.replace("d: 290", "d: .nan"), r"joints\[1\]\.d"),
     ],
-)  # fmt: skip
+)
 def test_invalid_robot_files_name_the_field(tmp_path, edit, message):
     path = tmp_path / "bad.yaml"
     path.write_text(edit(INTERFACE_EXAMPLE))
@@ -184,8 +185,7 @@ def test_robot_yaml_base_and_beta_round_trip(tmp_path, rng):
     assert "beta: 0.0498" in text
     back = read_robot_yaml(write_robot_yaml(chain, tmp_path / "r.yaml"))
     q = chain.random_joints(50, rng)
-    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q),
-                               atol=1e-8)  # fmt: skip
+    np.testing.assert_allclose(forward_kinematics(back, q), forward_kinematics(chain, q), atol=1e-8)
     assert "base" not in robot_to_yaml(builtin_robot("irb120"))
     assert "beta" not in robot_to_yaml(builtin_robot("irb120"))
 
@@ -195,16 +195,18 @@ def test_robot_yaml_base_is_fixed_axis_rpy_in_degrees(tmp_path):
     chain = read_robot_yaml(_obs_file(tmp_path, text, "r.yaml"))
     # yaw 90° turns the robot's x axis onto the world y axis; then the translation
     np.testing.assert_allclose(chain.base[:3, :3] @ [1, 0, 0], [0, 1, 0], atol=1e-15)
-    np.testing.assert_allclose(forward_kinematics(chain, np.zeros(6))[0, :3, 3],
-                               [10, 20 + 526, 30 + 630], atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        forward_kinematics(chain, np.zeros(6))[0, :3, 3], [10, 20 + 526, 30 + 630], atol=1e-9
+    )
     bad = INTERFACE_EXAMPLE + "base: {xyz: [10, 20], rpy: [0, 0, 90]}\n"
     with pytest.raises(RobotModelError, match=r"field 'base\.xyz'"):
         read_robot_yaml(_obs_file(tmp_path, bad, "b.yaml"))
 
 
 def test_distance_files(tmp_path):
-    path = _obs_file(tmp_path, "q1,q2,q3,q4,q5,q6,distance,sigma\n0,0,0,0,0,0,500,0.1\n"
-                     "0,90,0,0,0,0,510.5,0.2\n")  # fmt: skip
+    path = _obs_file(
+        tmp_path, "q1,q2,q3,q4,q5,q6,distance,sigma\n0,0,0,0,0,0,500,0.1\n0,90,0,0,0,0,510.5,0.2\n"
+    )
     obs = read_distance_csv(path, 6)
     np.testing.assert_array_equal(obs.distance, [500.0, 510.5])
     np.testing.assert_array_equal(obs.sigma, [0.1, 0.2])

@@ -150,11 +150,23 @@ def test_size_options_are_capped(args: list[str], message: str, tmp_path: Path) 
 def test_render_size_and_preset_are_checked(tmp_path: Path) -> None:
     joints = tmp_path / "j.csv"
     joints.write_text("t,q1,q2,q3,q4,q5,q6\n0,0,0,0,0,30,0\n1,1,0,0,0,30,0\n")
-    for extra, message in ((["--size", "16000x9000"], "at most"),
-                           (["--preset", "foo"], "preset"),
-                           (["--fps", "1e9"], "frames")):  # fmt: skip
-        res = run_cli("render", str(joints), "--robot", "irb120", "--plane", "xz",
-                      "--out", str(tmp_path / "v.mp4"), "--quiet", *extra)  # fmt: skip
+    for extra, message in (
+        (["--size", "16000x9000"], "at most"),
+        (["--preset", "foo"], "preset"),
+        (["--fps", "1e9"], "frames"),
+    ):
+        res = run_cli(
+            "render",
+            str(joints),
+            "--robot",
+            "irb120",
+            "--plane",
+            "xz",
+            "--out",
+            str(tmp_path / "v.mp4"),
+            "--quiet",
+            *extra,
+        )
         assert res.returncode == 2, res.stderr
         lines = res.stderr.strip().splitlines()
         assert len(lines) == 1, res.stderr

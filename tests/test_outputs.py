@@ -13,29 +13,46 @@ from tests.conftest import run_cli
 CASES = {
     "fk": (["fk", "in.csv", "--robot", "irb120", "--out", "OUT"], "--out"),
     "identify-out": (["identify", "in.csv", "--robot", "irb120", "--out", "OUT"], "--out"),
-    "identify-robot-out": (["identify", "in.csv", "--robot", "irb120", "--out", "r.json",
-                            "--robot-out", "OUT"], "--robot-out"),
+    "identify-robot-out": (
+        ["identify", "in.csv", "--robot", "irb120", "--out", "r.json", "--robot-out", "OUT"],
+        "--robot-out",
+    ),
     "validate": (["validate", "in.csv", "--robot", "irb120", "--out", "OUT"], "--out"),
     "plan-out": (["plan", "--robot", "irb120", "--plane", "xz", "--out", "OUT"], "--out"),
-    "plan-rapid": (["plan", "--robot", "irb120", "--plane", "xz", "--out", "p.csv",
-                    "--rapid", "OUT"], "--rapid"),
-    "simulate-true-robot": (["simulate", "in.csv", "--robot", "irb120", "--plane", "xz",
-                             "--out", "o.csv", "--true-robot", "OUT"], "--true-robot"),
+    "plan-rapid": (
+        ["plan", "--robot", "irb120", "--plane", "xz", "--out", "p.csv", "--rapid", "OUT"],
+        "--rapid",
+    ),
+    "simulate-true-robot": (
+        [
+            "simulate",
+            "in.csv",
+            "--robot",
+            "irb120",
+            "--plane",
+            "xz",
+            "--out",
+            "o.csv",
+            "--true-robot",
+            "OUT",
+        ],
+        "--true-robot",
+    ),
     "study": (["study", "--robot", "irb120", "--out", "OUT"], "--out"),
     "measure": (["measure", "in.csv", "--calib", "c.yaml", "--out", "OUT"], "--out"),
-    "camera-calibrate": (["camera-calibrate", "a.png", "--square", "10", "--board", "9x6",
-                          "--out", "OUT"], "--out"),
-    "sync": (["sync", "in.csv", "--robot", "irb120", "--joints", "j.csv", "--out", "OUT"],
-             "--out"),
+    "camera-calibrate": (
+        ["camera-calibrate", "a.png", "--square", "10", "--board", "9x6", "--out", "OUT"],
+        "--out",
+    ),
+    "sync": (["sync", "in.csv", "--robot", "irb120", "--joints", "j.csv", "--out", "OUT"], "--out"),
     "track": (["track", "in.mp4", "--start", "1,2", "--out", "OUT"], "--out"),
-    "render": (["render", "in.csv", "--robot", "irb120", "--plane", "xz", "--out", "OUT"],
-               "--out"),
+    "render": (["render", "in.csv", "--robot", "irb120", "--plane", "xz", "--out", "OUT"], "--out"),
     "import-tracker": (["import-tracker", "in.trk", "--out", "OUT"], "--out"),
     "urdf-import": (["urdf-import", "in.urdf", "--out", "OUT"], "--out"),
     "urdf-export": (["urdf-export", "--robot", "irb120", "--out", "OUT"], "--out"),
     "init-force": (["init", "OUT", "--force"], "PATH"),
     "pick-calib": (["pick", "in.mp4", "--calib", "OUT", "--no-browser"], "--calib"),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("kind", ["folder", "missing-parent"])
@@ -91,12 +108,22 @@ def test_calibrate_bogus_parameters_fail_before_tracking(quick_demo, tmp_path: P
 
 def test_identify_leaves_no_result_when_robot_out_fails(tmp_path: Path) -> None:
     joints = tmp_path / "j.csv"
-    joints.write_text("q1,q2,q3,q4,q5,q6\n" + "".join(
-        f"{i},{i % 7 - 3},{i % 5},{i % 3},{30 + i % 4},{i % 6}\n" for i in range(40)))  # fmt: skip
+    joints.write_text(
+        "q1,q2,q3,q4,q5,q6\n"
+        + "".join(f"{i},{i % 7 - 3},{i % 5},{i % 3},{30 + i % 4},{i % 6}\n" for i in range(40))
+    )
     obs = tmp_path / "o.csv"
     res = run_cli("simulate", str(joints), "--robot", "irb120", "--plane", "3d", "--out", str(obs))
     assert res.returncode == 0, res.stderr
-    res = run_cli("identify", str(obs), "--robot", "irb120", "--out", str(tmp_path / "r.json"),
-                  "--robot-out", str(tmp_path / "nodir" / "c.yaml"))  # fmt: skip
+    res = run_cli(
+        "identify",
+        str(obs),
+        "--robot",
+        "irb120",
+        "--out",
+        str(tmp_path / "r.json"),
+        "--robot-out",
+        str(tmp_path / "nodir" / "c.yaml"),
+    )
     assert res.returncode == 2, res.stderr
     assert not (tmp_path / "r.json").exists()

@@ -25,16 +25,22 @@ def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
         scene = read_scene(inputs / f"{key}-scene.yaml")
         px_per_mm = scene.camera.focal / scene.distance
         entry = {
-            "name": plane, "plane": plane, "video": str(inputs / f"{key}.mp4"),
-            "track": {"start": [round(float(truth.uv[0, 0]) + 0.8, 1),
-                                round(float(truth.uv[0, 1]) - 0.6, 1)],
-                      "radius": SETTINGS.template_radius,
-                      "snap_radius": SNAP_FRACTION * scene.ring_radius * px_per_mm,
-                      "rest_frames": REST_FRAMES},
+            "name": plane,
+            "plane": plane,
+            "video": str(inputs / f"{key}.mp4"),
+            "track": {
+                "start": [
+                    round(float(truth.uv[0, 0]) + 0.8, 1),
+                    round(float(truth.uv[0, 1]) - 0.6, 1),
+                ],
+                "radius": SETTINGS.template_radius,
+                "snap_radius": SNAP_FRACTION * scene.ring_radius * px_per_mm,
+                "rest_frames": REST_FRAMES,
+            },
             "calibration": str(inputs / f"{key}-homography.yaml"),
             "joints": str(inputs / f"{key}-joints.csv"),
             "sync": {"mode": "continuous"},
-        }  # fmt: skip
+        }
         entry.update(plane_changes.get(plane, {}))
         planes.append(entry)
     validation = [{"observations": str(inputs / "clearances-validation.csv")}]
@@ -171,8 +177,13 @@ def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -
     out = tmp_path / "out"
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr
-    names = ["result.json", "planes/xz/observations.csv", "planes/xz/track.csv",
-             "planes/yz/sync.json", "planes/yz/plane.csv"]  # fmt: skip
+    names = [
+        "result.json",
+        "planes/xz/observations.csv",
+        "planes/xz/track.csv",
+        "planes/yz/sync.json",
+        "planes/yz/plane.csv",
+    ]
     good = {n: (out / n).read_bytes() for n in names}
 
     def truncate(p: Path) -> None:

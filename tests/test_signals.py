@@ -32,8 +32,9 @@ def _interrupt(
     """Start ``robocal ARGS``, wait until ``ready()``, send ``sig``; return status, stderr and
     the number of processes of its tree seen before the signal."""
     cmd = [sys.executable, "-m", "robocal", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 120
         while not ready():
@@ -65,8 +66,12 @@ def _check(status: int, stderr: str, sig: signal.Signals, folder: Path) -> None:
 def test_demo_stops_its_workers(sig: signal.Signals, tmp_path: Path) -> None:
     out = tmp_path / "demo"
     # ready once the workers have written something: they are busy rendering
-    status, stderr, n = _interrupt(["demo", "--quick", "--quiet", "--out", str(out)], sig,
-                                   lambda: len(_files(out / "inputs")) > 0, tmp_path)  # fmt: skip
+    status, stderr, n = _interrupt(
+        ["demo", "--quick", "--quiet", "--out", str(out)],
+        sig,
+        lambda: len(_files(out / "inputs")) > 0,
+        tmp_path,
+    )
     _check(status, stderr, sig, tmp_path)
     assert n >= 2  # the workers (and the forkserver) were there, and are gone
 
@@ -83,12 +88,25 @@ def test_interrupt_while_importing(sig: signal.Signals, tmp_path: Path) -> None:
 def test_render_removes_its_staging_file(sig: signal.Signals, tmp_path: Path) -> None:
     joints = tmp_path / "joints.csv"
     rows = ["t,q1,q2,q3,q4,q5,q6"]
-    rows += [f"{0.1 * i:.1f},{10 * math.sin(0.02 * i):.4f},{5 * math.sin(0.014 * i):.4f},"
-             "0,0,30,0" for i in range(1201)]  # fmt: skip
+    rows += [
+        f"{0.1 * i:.1f},{10 * math.sin(0.02 * i):.4f},{5 * math.sin(0.014 * i):.4f},0,0,30,0"
+        for i in range(1201)
+    ]
     joints.write_text("\n".join(rows) + "\n")
     video = tmp_path / "v.mp4"
-    args = ["render", str(joints), "--robot", "irb120", "--plane", "xz", "--out", str(video),
-            "--size", "640x360", "--quiet"]  # fmt: skip
+    args = [
+        "render",
+        str(joints),
+        "--robot",
+        "irb120",
+        "--plane",
+        "xz",
+        "--out",
+        str(video),
+        "--size",
+        "640x360",
+        "--quiet",
+    ]
     status, stderr, _ = _interrupt(
         args, sig, lambda: any("staging" in p.name for p in tmp_path.iterdir()), tmp_path
     )
@@ -101,7 +119,11 @@ def test_calibrate_stops_cleanly(quick_demo, sig: signal.Signals, tmp_path: Path
     demo_out, _ = quick_demo
     project = _project(demo_out, tmp_path)
     out = tmp_path / "out"
-    status, stderr, _ = _interrupt(["calibrate", str(project), "--out", str(out), "--quiet"],
-                                   sig, lambda: (out / "planes").exists(), tmp_path)  # fmt: skip
+    status, stderr, _ = _interrupt(
+        ["calibrate", str(project), "--out", str(out), "--quiet"],
+        sig,
+        lambda: (out / "planes").exists(),
+        tmp_path,
+    )
     _check(status, stderr, sig, tmp_path)
     assert not (out / "result.json").exists()

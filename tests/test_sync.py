@@ -140,8 +140,7 @@ def test_observations_pair_frames_with_the_log_at_the_mapped_times(
     expected = np.column_stack([np.interp(tau, raster.t, qj) for qj in raster.q.T])
     np.testing.assert_allclose(obs.q, expected, atol=1e-12)
     # the joint angles at the estimated times are those at the true times to ≪ 1 mm of motion
-    true_q = np.column_stack([np.interp(true_log_times(obs.t), raster.t, qj)
-                              for qj in raster.q.T])  # fmt: skip
+    true_q = np.column_stack([np.interp(true_log_times(obs.t), raster.t, qj) for qj in raster.q.T])
     moved = tcp_position(nominal, obs.q) - tcp_position(nominal, true_q)
     assert np.max(np.abs(moved)) < 0.05
 
@@ -169,8 +168,16 @@ def test_analytic_jacobian_matches_central_differences(nominal, raster, continuo
     s = continuous_track
     sel = slice(50, 250)
     log = JointLog(raster.t, raster.q)
-    prob = _Problem(nominal, log, (0, 2), s.t[sel], s.coords[sel],
-                    np.full(200, 1 / 0.05), float(s.t[sel].mean()), None)  # fmt: skip
+    prob = _Problem(
+        nominal,
+        log,
+        (0, 2),
+        s.t[sel],
+        s.coords[sel],
+        np.full(200, 1 / 0.05),
+        float(s.t[sel].mean()),
+        None,
+    )
     x = np.array([prob.t_ref * RATE + OFFSET + 0.003, RATE, 0.1, 0.4])
     jac = _jacobian(x, prob)
     num = np.empty_like(jac)
@@ -237,14 +244,14 @@ def test_interpolation_refuses_times_outside_the_log(raster):
 # ----------------------------------------------------------------------------- refusals
 def test_spans_that_cannot_overlap_are_refused(nominal, raster, continuous_track):
     with pytest.raises(SyncError, match="cannot overlap by 50 %"):
-        synchronise(nominal, log_of(raster), continuous_track, max_offset=5.0,
-                    offset_guess=100.0)  # fmt: skip
+        synchronise(nominal, log_of(raster), continuous_track, max_offset=5.0, offset_guess=100.0)
     # a 10 s log and a 21.5 s video: offsets within −20 ± 2 s overlap 3.5 s of the log at most
     short = JointTable(raster.q[raster.t <= 10], raster.t[raster.t <= 10])
     with pytest.raises(SyncError, match="cannot overlap"):
         synchronise(nominal, short, continuous_track, max_offset=2.0, offset_guess=-20.0)
-    res = synchronise(nominal, short, continuous_track, max_offset=2.0, offset_guess=0.0,
-                      estimate_rate=True)  # fmt: skip
+    res = synchronise(
+        nominal, short, continuous_track, max_offset=2.0, offset_guess=0.0, estimate_rate=True
+    )
     assert abs(res.offset - OFFSET) < 1e-3
     assert res.n_outside > continuous_track.n_frames / 2
 
@@ -477,9 +484,14 @@ def test_the_measure_stage_plane_files_are_read(tmp_path, continuous_track):
     """PLANE.csv as ``robocal measure`` writes it (robocal.measure.plane_track) reads here."""
     n = continuous_track.n_frames
     status = ("ok",) * (n - 1) + ("uncertain",)
-    track = PlaneTrack(frame=np.arange(n), t=continuous_track.t, plane="xz",
-                       coords=continuous_track.coords, sigma=np.full(n, 0.07),
-                       status=status)  # fmt: skip
+    track = PlaneTrack(
+        frame=np.arange(n),
+        t=continuous_track.t,
+        plane="xz",
+        coords=continuous_track.coords,
+        sigma=np.full(n, 0.07),
+        status=status,
+    )
     path = write_plane_csv(tmp_path / "plane.csv", track)
     back = read_plane_track(path)
     direct = PlaneSamples.from_plane_track(track)
@@ -499,11 +511,23 @@ def test_the_measure_stage_plane_files_are_read(tmp_path, continuous_track):
 # ----------------------------------------------------------------------------- CLI
 def test_cli_sync_writes_observations(tmp_path, nominal, raster, continuous_track):
     plane = write_plane(tmp_path / "plane.csv", continuous_track)
-    joints = write_csv(tmp_path / "log.csv", ["t", *(f"q{i}" for i in range(1, 7))],
-                       [raster.t, *np.degrees(raster.q).T])  # fmt: skip
+    joints = write_csv(
+        tmp_path / "log.csv",
+        ["t", *(f"q{i}" for i in range(1, 7))],
+        [raster.t, *np.degrees(raster.q).T],
+    )
     out = tmp_path / "obs.csv"
-    res = run_cli("sync", "--robot", "irb120", "--joints", str(joints), str(plane),
-                  "--out", str(out), "--rate")  # fmt: skip
+    res = run_cli(
+        "sync",
+        "--robot",
+        "irb120",
+        "--joints",
+        str(joints),
+        str(plane),
+        "--out",
+        str(out),
+        "--rate",
+    )
     assert res.returncode == 0, res.stderr
     assert "offset" in res.stdout
     assert "residual RMS" in res.stdout
@@ -520,19 +544,24 @@ def test_cli_sync_writes_observations(tmp_path, nominal, raster, continuous_trac
 def test_cli_sync_errors_write_nothing(tmp_path, truth, circles):
     tv = video_times(0.0, circles.t[-1] - OFFSET - 2.0, seed=17)
     plane = write_plane(tmp_path / "plane.csv", measure(truth, circles, tv, rate=1.0, seed=18))
-    joints = write_csv(tmp_path / "log.csv", ["t", *(f"q{i}" for i in range(1, 7))],
-                       [circles.t, *np.degrees(circles.q).T])  # fmt: skip
+    joints = write_csv(
+        tmp_path / "log.csv",
+        ["t", *(f"q{i}" for i in range(1, 7))],
+        [circles.t, *np.degrees(circles.q).T],
+    )
     out = tmp_path / "obs.csv"
-    res = run_cli("sync", "--robot", "irb120", "--joints", str(joints), str(plane),
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "sync", "--robot", "irb120", "--joints", str(joints), str(plane), "--out", str(out)
+    )
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1
     assert lines[0].startswith("error: ambiguous time offset")
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv", "plane.csv"]
-    res = run_cli("sync", "--robot", "irb120", "--joints", str(plane), str(plane),
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "sync", "--robot", "irb120", "--joints", str(plane), str(plane), "--out", str(out)
+    )
     assert res.returncode == 2
     assert res.stderr.startswith("error:")
     assert "q1" in res.stderr

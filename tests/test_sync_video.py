@@ -27,16 +27,26 @@ def rendered(tmp_path_factory: pytest.TempPathFactory):
     chain = irb120()
     s = demo_settings(True)
     t, q = dense_log(plan_plane(chain, "xz", s))
-    config = RenderConfig(width=640, height=360, distance=600.0, marker_radius=8.0,
-                          reference_size=14.0, lead_in=0.6, lead_out=0.3, seed=3,
-                          tilt=(math.radians(0.2), 0.0), preset="veryfast")  # fmt: skip
+    config = RenderConfig(
+        width=640,
+        height=360,
+        distance=600.0,
+        marker_radius=8.0,
+        reference_size=14.0,
+        lead_in=0.6,
+        lead_out=0.3,
+        seed=3,
+        tilt=(math.radians(0.2), 0.0),
+        preset="veryfast",
+    )
     video = tmp_path_factory.mktemp("sync") / "xz.mp4"
     res = render_video(video, joint_motion(chain, t, q), plane="xz", config=config)
     scene = res.scene
     calib = PlaneCalibration.from_points("xz", scene.reference_pixel, scene.reference_plane)
     ring_px = scene.ring_radius * scene.camera.focal / scene.distance
-    track, _ = track_symmetric_marker(video, res.truth.uv[0] + 0.7, radius=9.0,
-                                      snap_radius=0.7 * ring_px, rest_frames=12)  # fmt: skip
+    track, _ = track_symmetric_marker(
+        video, res.truth.uv[0] + 0.7, radius=9.0, snap_radius=0.7 * ring_px, rest_frames=12
+    )
     samples = PlaneSamples.from_plane_track(measure_track(track, calib))
     return chain, t, q, samples, scene, video
 

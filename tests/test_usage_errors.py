@@ -14,13 +14,15 @@ from tests.conftest import run_cli
     ("args", "expected"),
     [
         (["fk", "j.csv"], "error: fk: Missing option '--robot'"),
-        (["plan", "--robot", "irb120", "--plane", "xz", "--out", "p.csv", "--n", "abc"],
-         "error: plan: Invalid value for '--n'"),
+        (
+            ["plan", "--robot", "irb120", "--plane", "xz", "--out", "p.csv", "--n", "abc"],
+            "error: plan: Invalid value for '--n'",
+        ),
         (["no-such-command"], "error: No such command 'no-such-command'"),
         (["fk", "--robot", "irb120", "j.csv", "--bogus"], "error: fk: No such option: --bogus"),
         (["fk"], "error: fk: Missing"),
     ],
-)  # fmt: skip
+)
 def test_usage_error_is_one_line(args: list[str], expected: str, tmp_path: Path) -> None:
     res = run_cli(*args, cwd=tmp_path)
     assert res.returncode == 2, res.stderr
@@ -57,14 +59,29 @@ def test_warning_is_one_plain_line() -> None:
 @pytest.mark.parametrize(
     ("args", "option"),
     [
-        (["simulate", "j.csv", "--robot", "irb120", "--plane", "xz", "--out", "o.csv",
-          "--seed", "-1"], "--seed"),
+        (
+            [
+                "simulate",
+                "j.csv",
+                "--robot",
+                "irb120",
+                "--plane",
+                "xz",
+                "--out",
+                "o.csv",
+                "--seed",
+                "-1",
+            ],
+            "--seed",
+        ),
         (["demo", "--seed", "-1"], "--seed"),
-        (["track", "v.mp4", "--start", "1,2", "--out", "t.csv", "--snap-radius", "-1"],
-         "--snap-radius"),
+        (
+            ["track", "v.mp4", "--start", "1,2", "--out", "t.csv", "--snap-radius", "-1"],
+            "--snap-radius",
+        ),
         (["pick", "v.mp4", "--snap-radius", "-1", "--no-browser"], "--snap-radius"),
     ],
-)  # fmt: skip
+)
 def test_bad_option_values_are_user_errors(args: list[str], option: str, tmp_path: Path) -> None:
     res = run_cli(*args, cwd=tmp_path)
     assert res.returncode == 2, res.stderr

@@ -78,8 +78,12 @@ def test_surface_metrics_by_hand():
     assert m["relative_error_percent"] is None
     assert m["n_equations"] == 2
     assert list(m["surfaces"]) == ["t", "w"]
-    assert m["surfaces"]["w"] == {"normal": [0.0, 1.0, 0.0], "d": 530.0, "n_rows": 1,
-                                  "from": "calibration"}  # fmt: skip
+    assert m["surfaces"]["w"] == {
+        "normal": [0.0, 1.0, 0.0],
+        "d": 530.0,
+        "n_rows": 1,
+        "from": "calibration",
+    }
 
 
 def test_fit_surfaces_exact_and_degenerate(rng):

@@ -42,22 +42,36 @@ if TYPE_CHECKING:
 # cheap and the command line handles signals from its first milliseconds.
 _LAZY = {
     **dict.fromkeys(
-        ("IdentificationResult", "identify", "identify_lengths", "predict_uncertainty",
-         "resolve_parameters"), "robocal.identify",
+        (
+            "IdentificationResult",
+            "identify",
+            "identify_lengths",
+            "predict_uncertainty",
+            "resolve_parameters",
+        ),
+        "robocal.identify",
     ),
     **dict.fromkeys(
         ("load_robot", "read_observations_csv", "read_robot_yaml", "write_robot_yaml"),
         "robocal.io",
     ),
     **dict.fromkeys(
-        ("SerialChain", "builtin_robot", "builtin_robot_names", "forward_kinematics",
-         "length_regressor", "position_jacobian", "tcp_position"), "robocal.model",
+        (
+            "SerialChain",
+            "builtin_robot",
+            "builtin_robot_names",
+            "forward_kinematics",
+            "length_regressor",
+            "position_jacobian",
+            "tcp_position",
+        ),
+        "robocal.model",
     ),
     **dict.fromkeys(
         ("DistanceObservations", "Observations", "stack_observations"), "robocal.observations"
     ),
     **dict.fromkeys(("compare_models", "metrics"), "robocal.validate"),
-}  # fmt: skip
+}
 
 
 def __getattr__(name: str) -> Any:

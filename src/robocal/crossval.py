@@ -22,8 +22,11 @@ __all__ = ["cross_validate"]
 
 def _summary(values: Sequence[float]) -> dict[str, float]:
     arr = np.asarray(values, dtype=float)
-    return {"mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
-            "max": float(arr.max())}  # fmt: skip
+    return {
+        "mean": float(arr.mean()),
+        "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0,
+        "max": float(arr.max()),
+    }
 
 
 def cross_validate(
@@ -83,11 +86,16 @@ def cross_validate(
         else:
             nominal = metrics(chain, held)
             calibrated = metrics(result.robot, held, result.registration)
-        rows.append({
-            "fold": f, "n_train": int(train_mask.sum()), "n_test": len(test),
-            "nominal": nominal, "calibrated": calibrated,
-            "fixed": [x.name for x in result.fixed],
-        })  # fmt: skip
+        rows.append(
+            {
+                "fold": f,
+                "n_train": int(train_mask.sum()),
+                "n_test": len(test),
+                "nominal": nominal,
+                "calibrated": calibrated,
+                "fixed": [x.name for x in result.fixed],
+            }
+        )
     return {
         "k": k,
         "seed": seed,

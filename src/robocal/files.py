@@ -235,9 +235,10 @@ def load_yaml(text: str, source: str, *, error: type[InputError] = InputError) -
         raise error(f"YAML document refused: {exc}", source=source, line=exc.line) from None
     except _DuplicateKey as exc:
         raise error(
-            f"duplicate key {exc.key!r} (first on line {exc.first})", source=source,
+            f"duplicate key {exc.key!r} (first on line {exc.first})",
+            source=source,
             line=exc.line,
-        ) from None  # fmt: skip
+        ) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else None

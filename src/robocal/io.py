@@ -179,8 +179,11 @@ class Table:
                 if not allow_empty:
                     raise InputError(
                         f"expected a number{unit}, got an empty cell",
-                        source=self.source, row=r + 1, line=line, column=name,
-                    )  # fmt: skip
+                        source=self.source,
+                        row=r + 1,
+                        line=line,
+                        column=name,
+                    )
                 out[r] = np.nan
                 continue
             try:
@@ -193,8 +196,11 @@ class Table:
             if not ok:
                 raise InputError(
                     f"expected a finite number{unit}, got '{cell}'",
-                    source=self.source, row=r + 1, line=line, column=name,
-                )  # fmt: skip
+                    source=self.source,
+                    row=r + 1,
+                    line=line,
+                    column=name,
+                )
             out[r] = value
         return out
 
@@ -228,8 +234,10 @@ def read_table(path: str | os.PathLike[str]) -> Table:
         if len(cells) > len(header):
             raise InputError(
                 f"expected at most {len(header)} cells (the header's count), got {len(cells)}",
-                source=source, row=len(rows) + 1, line=line_no,
-            )  # fmt: skip
+                source=source,
+                row=len(rows) + 1,
+                line=line_no,
+            )
         rows.append(cells)
         lines.append(line_no)
     if header is None:
@@ -248,8 +256,9 @@ def _joint_columns(table: Table, n_joints: int) -> list[str]:
     if extra:
         raise InputError(
             f"the robot has {n_joints} joints but the file has a column {extra[-1]}",
-            source=table.source, column=extra[-1],
-        )  # fmt: skip
+            source=table.source,
+            column=extra[-1],
+        )
     table.require(names)
     return names
 
@@ -312,13 +321,15 @@ def read_observations_csv(
             raise InputError(
                 "this is a distance file (draw-wire / ball-bar): expected x, y, z columns "
                 "here; read it with read_distance_csv or read_measurements_csv",
-                source=table.source, column="distance",
-            )  # fmt: skip
+                source=table.source,
+                column="distance",
+            )
         raise InputError(
             "missing columns x, y, z: expected at least one measured coordinate column "
             f"(header has: {', '.join(table.header)})",
-            source=table.source, column="x",
-        )  # fmt: skip
+            source=table.source,
+            column="x",
+        )
     q = np.column_stack([table.numbers(n, what="degrees") for n in names])
     position = np.full((len(table.rows), 3), np.nan)
     for a in axes:
@@ -328,8 +339,11 @@ def read_observations_csv(
         r = int(empty[0])
         raise InputError(
             "row measures none of x, y, z (every coordinate cell is empty)",
-            source=table.source, row=r + 1, line=table.lines[r], column=axes[0],
-        )  # fmt: skip
+            source=table.source,
+            row=r + 1,
+            line=table.lines[r],
+            column=axes[0],
+        )
     row_sigma = None
     if "sigma" in table.header:
         row_sigma = table.numbers("sigma", allow_empty=sigma is not None, what="mm")
@@ -340,8 +354,11 @@ def read_observations_csv(
             r = int(bad[0])
             raise InputError(
                 f"sigma must be positive (mm), got {row_sigma[r]:g}",
-                source=table.source, row=r + 1, line=table.lines[r], column="sigma",
-            )  # fmt: skip
+                source=table.source,
+                row=r + 1,
+                line=table.lines[r],
+                column="sigma",
+            )
     elif sigma is not None:
         row_sigma = np.full(len(table.rows), float(sigma))
     t = table.numbers("t", what="seconds") if "t" in table.header else None
@@ -352,8 +369,11 @@ def read_observations_csv(
             if not PLANE_LABEL_PATTERN.match(label):
                 raise InputError(
                     f"expected a plane label of letters and digits, got {label!r}",
-                    source=table.source, row=r + 1, line=table.lines[r], column="plane",
-                )  # fmt: skip
+                    source=table.source,
+                    row=r + 1,
+                    line=table.lines[r],
+                    column="plane",
+                )
         plane = np.array(labels)
     return Observations(
         q=np.radians(q),
@@ -377,8 +397,11 @@ def _row_sigma(table: Table, sigma: float | None) -> NDArray | None:
         r = int(bad[0])
         raise InputError(
             f"sigma must be positive (mm), got {row_sigma[r]:g}",
-            source=table.source, row=r + 1, line=table.lines[r], column="sigma",
-        )  # fmt: skip
+            source=table.source,
+            row=r + 1,
+            line=table.lines[r],
+            column="sigma",
+        )
     return row_sigma
 
 
@@ -454,16 +477,20 @@ def read_surface_csv(
         raise InputError(
             f"a plane-contact file has joint angles and a surface label only, got a column "
             f"{other[0]!r}: expected positions (x, y, z) or distances in a file of their own",
-            source=table.source, column=other[0],
-        )  # fmt: skip
+            source=table.source,
+            column=other[0],
+        )
     q = np.column_stack([table.numbers(n, what="degrees") for n in names])
     labels = [c.lower() or DEFAULT_SURFACE_LABEL for c in table.strings("surface")]
     for r, label in enumerate(labels):
         if not PLANE_LABEL_PATTERN.match(label):
             raise InputError(
                 f"expected a surface label of letters and digits, got {label!r}",
-                source=table.source, row=r + 1, line=table.lines[r], column="surface",
-            )  # fmt: skip
+                source=table.source,
+                row=r + 1,
+                line=table.lines[r],
+                column="surface",
+            )
     t = table.numbers("t", what="seconds") if "t" in table.header else None
     return PlaneContactObservations(
         q=np.radians(q),

@@ -106,9 +106,11 @@ def _check_optional(value: ArrayLike | None, n: int, what: str, source: str) -> 
     if what == "sigma" and np.any(arr <= 0):
         bad = int(np.flatnonzero(arr <= 0)[0])
         raise InputError(
-            f"sigma must be positive (mm), got {arr[bad]:g}", source=source, row=bad + 1,
+            f"sigma must be positive (mm), got {arr[bad]:g}",
+            source=source,
+            row=bad + 1,
             column="sigma",
-        )  # fmt: skip
+        )
     return readonly(arr)
 
 
@@ -227,18 +229,28 @@ class Observations:
     def with_sigma(self, sigma: float) -> Observations:
         """A copy where every row has standard deviation ``sigma`` (mm)."""
         return Observations(
-            self.q, self.position, np.full(self.n_rows, float(sigma)), self.t, self.source,
-            self.lines, self.plane,
-        )  # fmt: skip
+            self.q,
+            self.position,
+            np.full(self.n_rows, float(sigma)),
+            self.t,
+            self.source,
+            self.lines,
+            self.plane,
+        )
 
     def subset(self, rows: ArrayLike) -> Observations:
         """The rows ``rows`` (indices or a boolean mask of shape (n_rows,)), labels kept."""
         idx = np.arange(self.n_rows)[np.asarray(rows)]
         pick = lambda a: None if a is None else a[idx]  # noqa: E731
         return Observations(
-            self.q[idx], self.position[idx], pick(self.sigma), pick(self.t), self.source,
-            pick(self.lines), pick(self.plane),
-        )  # fmt: skip
+            self.q[idx],
+            self.position[idx],
+            pick(self.sigma),
+            pick(self.t),
+            self.source,
+            pick(self.lines),
+            pick(self.plane),
+        )
 
     def __len__(self) -> int:
         return self.n_rows
@@ -285,9 +297,11 @@ class DistanceObservations:
         if not np.all(np.isfinite(dist)):
             bad = int(np.flatnonzero(~np.isfinite(dist))[0])
             raise InputError(
-                "distances must be finite numbers (mm)", source=self.source, row=bad + 1,
+                "distances must be finite numbers (mm)",
+                source=self.source,
+                row=bad + 1,
                 column="distance",
-            )  # fmt: skip
+            )
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "distance", readonly(dist))
         for attr in ("sigma", "t"):
@@ -315,18 +329,26 @@ class DistanceObservations:
     def with_sigma(self, sigma: float) -> DistanceObservations:
         """A copy where every row has standard deviation ``sigma`` (mm)."""
         return DistanceObservations(
-            self.q, self.distance, np.full(self.n_rows, float(sigma)), self.t, self.source,
+            self.q,
+            self.distance,
+            np.full(self.n_rows, float(sigma)),
+            self.t,
+            self.source,
             self.lines,
-        )  # fmt: skip
+        )
 
     def subset(self, rows: ArrayLike) -> DistanceObservations:
         """The rows ``rows`` (indices or a boolean mask of shape (n_rows,))."""
         idx = np.arange(self.n_rows)[np.asarray(rows)]
         pick = lambda a: None if a is None else a[idx]  # noqa: E731
         return DistanceObservations(
-            self.q[idx], self.distance[idx], pick(self.sigma), pick(self.t), self.source,
+            self.q[idx],
+            self.distance[idx],
+            pick(self.sigma),
+            pick(self.t),
+            self.source,
             pick(self.lines),
-        )  # fmt: skip
+        )
 
     def __len__(self) -> int:
         return self.n_rows
@@ -403,18 +425,26 @@ class PlaneContactObservations:
     def with_sigma(self, sigma: float) -> PlaneContactObservations:
         """A copy where every row has standard deviation ``sigma`` (mm)."""
         return PlaneContactObservations(
-            self.q, self.surface, np.full(self.n_rows, float(sigma)), self.t, self.source,
+            self.q,
+            self.surface,
+            np.full(self.n_rows, float(sigma)),
+            self.t,
+            self.source,
             self.lines,
-        )  # fmt: skip
+        )
 
     def subset(self, rows: ArrayLike) -> PlaneContactObservations:
         """The rows ``rows`` (indices or a boolean mask of shape (n_rows,)), labels kept."""
         idx = np.arange(self.n_rows)[np.asarray(rows)]
         pick = lambda a: None if a is None else a[idx]  # noqa: E731
         return PlaneContactObservations(
-            self.q[idx], pick(self.surface), pick(self.sigma), pick(self.t), self.source,
+            self.q[idx],
+            pick(self.surface),
+            pick(self.sigma),
+            pick(self.t),
+            self.source,
             pick(self.lines),
-        )  # fmt: skip
+        )
 
     def __len__(self) -> int:
         return self.n_rows

@@ -182,10 +182,15 @@ def _plane_stages(
             cb = None if progress is None else (lambda i: progress(label, i + 1, 0))
             if ts.snap:
                 track, _ = track_symmetric_marker(
-                    lp.video_path, ts.start, frame=ts.frame, radius=ts.radius,
-                    snap_radius=ts.snap_radius, rest_frames=ts.rest_frames, mode=ts.mode,
+                    lp.video_path,
+                    ts.start,
+                    frame=ts.frame,
+                    radius=ts.radius,
+                    snap_radius=ts.snap_radius,
+                    rest_frames=ts.rest_frames,
+                    mode=ts.mode,
                     progress=cb,
-                )  # fmt: skip
+                )
             else:
                 track = track_video(lp.video_path, [target], progress=cb)[target.name]
             write_track_csv(track_csv, track)
@@ -199,9 +204,9 @@ def _plane_stages(
     calib = PlaneCalibration.from_yaml(lp.calibration_path)
     if calib.plane != e.plane:
         raise InputError(
-            f"the calibration file is for plane {calib.plane}, the project entry says "
-            f"{e.plane}", source=str(lp.calibration_path),
-        )  # fmt: skip
+            f"the calibration file is for plane {calib.plane}, the project entry says {e.plane}",
+            source=str(lp.calibration_path),
+        )
     plane_csv = folder / "plane.csv"
     include_uncertain = bool(e.track.include_uncertain) if e.track is not None else False
     fp_measure = cache.fingerprint(
@@ -223,19 +228,32 @@ def _plane_stages(
     def do_sync() -> None:
         samples = read_plane_track(plane_csv)
         res: SyncResult = synchronise(
-            chain, lp.joints, samples, estimate_rate=e.sync.rate, max_offset=e.sync.max_offset,
-            mode=e.sync.mode, include_uncertain=include_uncertain, source=str(lp.joints_path),
-        )  # fmt: skip
+            chain,
+            lp.joints,
+            samples,
+            estimate_rate=e.sync.rate,
+            max_offset=e.sync.max_offset,
+            mode=e.sync.mode,
+            include_uncertain=include_uncertain,
+            source=str(lp.joints_path),
+        )
         write_observations_csv(obs_csv, res.observations)
         write_json(sync_json, _sync_summary(res))
 
     cache.run(f"{key}/sync", fp_sync, [obs_csv, sync_json], do_sync)
     obs = read_observations_csv(obs_csv, chain.n_joints)
     return PlaneRun(
-        name=e.name, plane=e.plane, video=lp.video_path, track_csv=track_csv,
-        plane_csv=plane_csv, observations_csv=obs_csv, sync=read_json(sync_json),
-        calibration=calib, calibration_path=lp.calibration_path, observations=obs,
-    )  # fmt: skip
+        name=e.name,
+        plane=e.plane,
+        video=lp.video_path,
+        track_csv=track_csv,
+        plane_csv=plane_csv,
+        observations_csv=obs_csv,
+        sync=read_json(sync_json),
+        calibration=calib,
+        calibration_path=lp.calibration_path,
+        observations=obs,
+    )
 
 
 def _sync_summary(res: SyncResult) -> dict[str, Any]:
@@ -285,8 +303,9 @@ def run_project(
     out = Path(out_dir)
     cache = StageCache(out)
     chain = lp.robot
-    planes = [_plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress)
-              for p in lp.planes]  # fmt: skip
+    planes = [
+        _plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress) for p in lp.planes
+    ]
     d = lp.data
     result_json = out / "result.json"
     robot_yaml = out / "robot-calibrated.yaml"
@@ -308,8 +327,9 @@ def run_project(
     rule = DeterminabilityRule(*d.max_std, *d.max_change)
 
     def do_identify() -> None:
-        result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict, mapping, rule)  # fmt: skip
+        result = identify_observations(
+            chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule
+        )
         holder["result"] = result
         write_json(result_json, result.to_dict())
         write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_yaml)
@@ -317,15 +337,17 @@ def run_project(
     cache.run("identify", fp_identify, [result_json, robot_yaml], do_identify)
     result = holder.get("result")
     if result is None:  # cached: recompute (cheap) so the report has the full result object
-        result = identify_observations(chain, [p.observations for p in planes], d.parameters,
-                                       d.loss, d.strict, mapping, rule)  # fmt: skip
+        result = identify_observations(
+            chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule
+        )
 
     val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
     val_parts += [
-        _plane_stages(cache, chain, p, out / "validation" / p.entry.name, progress,
-                      prefix="validation/").observations
+        _plane_stages(
+            cache, chain, p, out / "validation" / p.entry.name, progress, prefix="validation/"
+        ).observations
         for p in lp.validation_planes
-    ]  # fmt: skip
+    ]
     validation = None
     val_obs = None
     if val_parts:

@@ -147,40 +147,56 @@ def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -
     if entry.video is None and entry.track_csv is None:
         raise InputError("expected 'video' (with 'track') or 'track_csv'", source=where)
     if entry.track_csv is None and entry.track is None:
-        raise InputError("a plane with a 'video' needs 'track' (the start point) or a ready "
-                         "'track_csv'", source=where)  # fmt: skip
+        raise InputError(
+            "a plane with a 'video' needs 'track' (the start point) or a ready 'track_csv'",
+            source=where,
+        )
     if entry.track_csv is not None and entry.track is not None:
-        raise InputError("give either 'track' (track the video) or 'track_csv' (a ready track), "
-                         "not both", source=where)  # fmt: skip
+        raise InputError(
+            "give either 'track' (track the video) or 'track_csv' (a ready track), not both",
+            source=where,
+        )
     joints_path = _existing(base, entry.joints, "joint log", where)
     calib_path = _existing(base, entry.calibration, "calibration file", where)
     calib = PlaneCalibration.from_yaml(calib_path)
     if calib.plane != entry.plane:
-        raise InputError(f"the calibration file {entry.calibration!r} is for plane {calib.plane}, "
-                         f"this entry says plane {entry.plane}", source=where)  # fmt: skip
+        raise InputError(
+            f"the calibration file {entry.calibration!r} is for plane {calib.plane}, "
+            f"this entry says plane {entry.plane}",
+            source=where,
+        )
     video_path = None if entry.video is None else _existing(base, entry.video, "video", where)
     if video_path is not None and entry.track is not None:
         info = probe_video(video_path)
         u, v = entry.track.start
         if not (0 <= u <= info.width - 1 and 0 <= v <= info.height - 1):
-            raise InputError(f"track.start ({u}, {v}) px is outside the {info.width}×"
-                             f"{info.height} video {entry.video!r}", source=where)  # fmt: skip
+            raise InputError(
+                f"track.start ({u}, {v}) px is outside the {info.width}×"
+                f"{info.height} video {entry.video!r}",
+                source=where,
+            )
         if info.n_frames is not None and entry.track.frame >= info.n_frames:
-            raise InputError(f"track.frame {entry.track.frame} is beyond the video's "
-                             f"{info.n_frames} frames", source=where)  # fmt: skip
+            raise InputError(
+                f"track.frame {entry.track.frame} is beyond the video's {info.n_frames} frames",
+                source=where,
+            )
     joints = read_joints_csv(joints_path, chain.n_joints)
     if joints.t is None:
-        raise InputError("the joint log needs a time column 't' (s) for synchronisation",
-                         source=str(joints_path))  # fmt: skip
+        raise InputError(
+            "the joint log needs a time column 't' (s) for synchronisation", source=str(joints_path)
+        )
     return LoadedPlane(
         entry=entry,
         joints_path=joints_path,
         calibration_path=calib_path,
         video_path=video_path,
-        track_csv_path=(None if entry.track_csv is None
-                        else _existing(base, entry.track_csv, "track CSV", where)),
+        track_csv_path=(
+            None
+            if entry.track_csv is None
+            else _existing(base, entry.track_csv, "track CSV", where)
+        ),
         joints=joints,
-    )  # fmt: skip
+    )
 
 
 def load_project(path: str | os.PathLike[str]) -> LoadedProject:

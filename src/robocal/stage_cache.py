@@ -80,8 +80,10 @@ class StageCache:
         if problem is not None:
             warnings.warn(
                 f"{self.folder / MANIFEST}: unreadable stage manifest ({problem}); every stage "
-                "runs again", StageCacheWarning, stacklevel=2,
-            )  # fmt: skip
+                "runs again",
+                StageCacheWarning,
+                stacklevel=2,
+            )
         else:
             self._manifest = raw
 

@@ -171,10 +171,12 @@ def compare_models(
     dict
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see :func:`metrics`).
     """
-    return _with_verdict({
-        "nominal": metrics(nominal, obs),
-        "calibrated": None if calibrated is None else metrics(calibrated, obs, registration),
-    })  # fmt: skip
+    return _with_verdict(
+        {
+            "nominal": metrics(nominal, obs),
+            "calibrated": None if calibrated is None else metrics(calibrated, obs, registration),
+        }
+    )
 
 
 #: Calibrated RMS above this multiple of the nominal counts as "worse" (not just noise).
@@ -275,8 +277,9 @@ def distance_metrics(
     pred = np.linalg.norm(tcp_position(robot, obs.q) - c, axis=1) + float(offset)  # type: ignore[arg-type]
     err = pred - obs.distance
     ok = np.abs(obs.distance) > 0
-    relative = (float(np.mean(np.abs(err[ok]) / np.abs(obs.distance[ok])) * 100)
-                if ok.any() else None)  # fmt: skip
+    relative = (
+        float(np.mean(np.abs(err[ok]) / np.abs(obs.distance[ok])) * 100) if ok.any() else None
+    )
     return {
         **_scalar_metrics(err, "distance", relative),
         "n_rows": obs.n_rows,
@@ -316,12 +319,14 @@ def compare_distance_models(
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
         :func:`distance_metrics`).
     """
-    return _with_verdict({
-        "nominal": distance_metrics(nominal, obs),
-        "calibrated": None
-        if calibrated is None
-        else distance_metrics(calibrated, obs, pivot, offset),
-    })  # fmt: skip
+    return _with_verdict(
+        {
+            "nominal": distance_metrics(nominal, obs),
+            "calibrated": None
+            if calibrated is None
+            else distance_metrics(calibrated, obs, pivot, offset),
+        }
+    )
 
 
 def surfaces_from_dict(data: Any, source: str | None = None) -> dict[str, ContactSurface]:
@@ -346,8 +351,9 @@ def surfaces_from_dict(data: Any, source: str | None = None) -> dict[str, Contac
         Not a mapping, a normal that is not 3 finite non-zero numbers, a non-finite ``d``.
     """
     if not isinstance(data, Mapping):
-        raise InputError(f"surfaces: expected a mapping of label to plane, got {data!r}",
-                         source=source)  # fmt: skip
+        raise InputError(
+            f"surfaces: expected a mapping of label to plane, got {data!r}", source=source
+        )
     out = {}
     for label, entry in data.items():
         where = f"surfaces.{label}"
@@ -450,7 +456,11 @@ def compare_surface_models(
         ``{"nominal": METRICS, "calibrated": METRICS or None}`` (see
         :func:`surface_metrics`).
     """
-    return _with_verdict({
-        "nominal": surface_metrics(nominal, obs),
-        "calibrated": None if calibrated is None else surface_metrics(calibrated, obs, surfaces),
-    })  # fmt: skip
+    return _with_verdict(
+        {
+            "nominal": surface_metrics(nominal, obs),
+            "calibrated": None
+            if calibrated is None
+            else surface_metrics(calibrated, obs, surfaces),
+        }
+    )

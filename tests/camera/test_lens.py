@@ -32,11 +32,19 @@ BOARD = (9, 6)  # inner corners
 SQ = 20.0  # mm
 # (rot x, rot y, rot z in degrees, board centre direction x/Z, y/Z, distance Z in mm)
 POSES = [
-    (0, 0, 0, 0.0, 0.0, 380), (25, 0, 5, 0.12, 0.08, 400), (-25, 10, -5, -0.12, 0.08, 400),
-    (10, -28, 0, 0.15, -0.1, 420), (-15, 25, 10, -0.15, -0.1, 420), (30, 20, -10, 0.05, 0.1, 450),
-    (-30, -20, 15, -0.05, -0.12, 450), (0, 30, 0, 0.18, 0.0, 430), (20, -10, 30, -0.18, 0.05, 400),
-    (-10, -30, -20, 0.0, 0.1, 440), (15, 15, 40, 0.1, -0.1, 450), (-20, 5, -40, -0.1, 0.1, 450),
-]  # fmt: skip
+    (0, 0, 0, 0.0, 0.0, 380),
+    (25, 0, 5, 0.12, 0.08, 400),
+    (-25, 10, -5, -0.12, 0.08, 400),
+    (10, -28, 0, 0.15, -0.1, 420),
+    (-15, 25, 10, -0.15, -0.1, 420),
+    (30, 20, -10, 0.05, 0.1, 450),
+    (-30, -20, 15, -0.05, -0.12, 450),
+    (0, 30, 0, 0.18, 0.0, 430),
+    (20, -10, 30, -0.18, 0.05, 400),
+    (-10, -30, -20, 0.0, 0.1, 440),
+    (15, 15, 40, 0.1, -0.1, 450),
+    (-20, 5, -40, -0.1, 0.1, 450),
+]
 
 
 def _undistort_fixed_point(xd: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -78,8 +86,9 @@ def _board_coordinates(R: np.ndarray, t: np.ndarray, supersample: int = 1):
     return (b[0] / b[2]).reshape(u.shape), (b[1] / b[2]).reshape(u.shape)
 
 
-def render_checkerboard(R: np.ndarray, t: np.ndarray, rng: np.random.Generator,
-                        noise: float = 1.0) -> np.ndarray:  # fmt: skip
+def render_checkerboard(
+    R: np.ndarray, t: np.ndarray, rng: np.random.Generator, noise: float = 1.0
+) -> np.ndarray:
     """A grey 640×480 view of the board: squares box-filtered over each pixel's footprint."""
     bx, by = _board_coordinates(R, t)
     jac_det = np.gradient(bx, axis=1) * np.gradient(by, axis=0) - np.gradient(
@@ -115,8 +124,9 @@ def test_undistort_inverts_opencv_projection() -> None:
     dist = np.array([-0.12, 0.09, 8e-4, -5e-4, 0.01])
     cam = LensModel(K_TRUE, dist, (W, H))
     xy = rng.uniform(-0.55, 0.55, (500, 2))
-    observed, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3),
-                                    np.zeros(3), K_TRUE, dist)  # fmt: skip
+    observed, _ = cv2.projectPoints(
+        np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3), K_TRUE, dist
+    )
     observed = observed.reshape(-1, 2)
     ideal = xy @ K_TRUE[:2, :2].T + K_TRUE[:2, 2]
     np.testing.assert_allclose(cam.undistort_points(observed), ideal, atol=1e-9)
@@ -135,8 +145,9 @@ def test_normalized_maps_match_opencv() -> None:
         cam = LensModel(k, dist, (W, H))
         xy = rng.uniform(-0.55, 0.55, (400, 2))
         # OpenCV ignores a skew: distort with K = I, then apply K
-        xyd, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3),
-                                   np.zeros(3), np.eye(3), dist)  # fmt: skip
+        xyd, _ = cv2.projectPoints(
+            np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3), np.eye(3), dist
+        )
         observed = xyd.reshape(-1, 2) @ k[:2, :2].T + k[:2, 2]
         np.testing.assert_allclose(cam.normalized_to_pixels(xy), observed, atol=1e-9)
         np.testing.assert_allclose(cam.pixels_to_normalized(observed), xy, atol=1e-12)
@@ -162,8 +173,13 @@ def test_undistortion_jacobian_matches_finite_differences() -> None:
     cam = LensModel(K_TRUE, [-0.12, 0.09, 8e-4, -5e-4, 0.01], (W, H))
     uv = np.array([[10.0, 15.0], [320.0, 240.0], [600.0, 400.0], [100.0, 450.0]])
     h = 1e-4
-    fd = np.stack([(cam.undistort_points(uv + d) - cam.undistort_points(uv - d)) / (2 * h)
-                   for d in np.eye(2) * h], axis=-1)  # fmt: skip
+    fd = np.stack(
+        [
+            (cam.undistort_points(uv + d) - cam.undistort_points(uv - d)) / (2 * h)
+            for d in np.eye(2) * h
+        ],
+        axis=-1,
+    )
     np.testing.assert_allclose(cam.undistortion_jacobian(uv), fd, rtol=1e-6, atol=1e-8)
 
 
@@ -267,18 +283,23 @@ def test_charuco_calibration() -> None:
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_5X5_100)
     board = cv2.aruco.CharucoBoard((BOARD[0] + 1, BOARD[1] + 1), SQ, 0.7 * SQ, dictionary)
     ppm = 8  # board image px per mm
-    flat = board.generateImage((int((BOARD[0] + 1) * SQ * ppm), int((BOARD[1] + 1) * SQ * ppm)),
-                               marginSize=0, borderBits=1)  # fmt: skip
+    flat = board.generateImage(
+        (int((BOARD[0] + 1) * SQ * ppm), int((BOARD[1] + 1) * SQ * ppm)), marginSize=0, borderBits=1
+    )
     images = []
     for p in POSES[:8]:
         # ChArUco inner corners start at (SQ, SQ) in board coordinates
         X, Y = _board_coordinates(*_pose(p, origin_offset=SQ), supersample=2)
         mx, my = (X * ppm - 0.5).astype(np.float32), (Y * ppm - 0.5).astype(np.float32)
-        big = cv2.remap(flat, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                        borderValue=255)  # fmt: skip
+        big = cv2.remap(
+            flat, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=255
+        )
         img = cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA).astype(float)
-        images.append(np.clip(np.round(40 + 0.75 * img + rng.normal(0, 1, img.shape)), 0, 255)
-                      .astype(np.uint8))  # fmt: skip
+        images.append(
+            np.clip(np.round(40 + 0.75 * img + rng.normal(0, 1, img.shape)), 0, 255).astype(
+                np.uint8
+            )
+        )
     model = calibrate_camera(images, "charuco", BOARD, SQ, dictionary="DICT_5X5_100")
     assert model.n_views == 8
     assert model.pattern == "charuco"
@@ -297,8 +318,17 @@ def test_cli_camera_calibrate_from_images(tmp_path: Path, views: list[np.ndarray
         files.append(tmp_path / f"view{k:02d}.png")
         cv2.imwrite(str(files[-1]), img)
     out = tmp_path / "CAMERA.yaml"
-    res = run_cli("camera-calibrate", *map(str, files), "--board", "9x6", "--square", "20",
-                  "--out", str(out), "--quiet")  # fmt: skip
+    res = run_cli(
+        "camera-calibrate",
+        *map(str, files),
+        "--board",
+        "9x6",
+        "--square",
+        "20",
+        "--out",
+        str(out),
+        "--quiet",
+    )
     assert res.returncode == 0, res.stderr
     assert "RMS reprojection error" in res.stdout
     assert "12 views" in res.stdout
@@ -312,16 +342,18 @@ def test_cli_camera_calibrate_too_few_views(tmp_path: Path, views: list[np.ndarr
         files.append(tmp_path / f"view{k}.png")
         cv2.imwrite(str(files[-1]), img)
     out = tmp_path / "CAMERA.yaml"
-    res = run_cli("camera-calibrate", *map(str, files), "--board", "9x6", "--square", "20",
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "camera-calibrate", *map(str, files), "--board", "9x6", "--square", "20", "--out", str(out)
+    )
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1
     assert lines[0].startswith("error:")
     assert "at least 5" in lines[0]
     assert not out.exists()
-    res = run_cli("camera-calibrate", str(files[0]), "--board", "9by6", "--square", "20",
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "camera-calibrate", str(files[0]), "--board", "9by6", "--square", "20", "--out", str(out)
+    )
     assert res.returncode == 2
     assert res.stderr.startswith("error: --board")
     assert not out.exists()
@@ -342,7 +374,18 @@ def test_cli_camera_calibrate_from_video(tmp_path: Path, views: list[np.ndarray]
             container.mux(packet)
     assert sum(1 for _ in video.iter_frames(path)) == 2 * len(views)
     out = tmp_path / "CAMERA.yaml"
-    res = run_cli("camera-calibrate", str(path), "--board", "9x6", "--square", "20", "--every",
-                  "2", "--out", str(out), "--quiet")  # fmt: skip
+    res = run_cli(
+        "camera-calibrate",
+        str(path),
+        "--board",
+        "9x6",
+        "--square",
+        "20",
+        "--every",
+        "2",
+        "--out",
+        str(out),
+        "--quiet",
+    )
     assert res.returncode == 0, res.stderr
     assert LensModel.from_yaml(out).n_views == len(views)

@@ -32,8 +32,14 @@ def test_results_follow_the_interface(quick_demo) -> None:
         for p in sc["parameters"]:
             assert {"name", "nominal", "true", "value", "std"} <= set(p)
         for model in ("nominal", "calibrated"):
-            assert {"rms", "mean_abs", "max_abs", "mean_3d", "max_3d",
-                    "relative_error_percent"} <= set(sc["validation"][model])  # fmt: skip
+            assert {
+                "rms",
+                "mean_abs",
+                "max_abs",
+                "mean_3d",
+                "max_3d",
+                "relative_error_percent",
+            } <= set(sc["validation"][model])
 
 
 def test_clearance_lengths_within_50_micrometres(quick_demo) -> None:

@@ -87,8 +87,9 @@ def test_the_cli_holds_d6_at_nominal_and_strict_refuses(tmp_path, yz_d6):
     data = json.loads((tmp_path / "r.json").read_text())
     assert [f["name"] for f in data["fixed"]] == ["d6"]
     assert all(abs(p["value"] - p["nominal"]) < 50 for p in data["parameters"])
-    res = run_cli("identify", "--robot", "irb120", str(path), "--strict",
-                  "--out", str(tmp_path / "s.json"))  # fmt: skip
+    res = run_cli(
+        "identify", "--robot", "irb120", str(path), "--strict", "--out", str(tmp_path / "s.json")
+    )
     assert res.returncode == 2
     assert res.stderr.count("\n") == 1
     assert res.stderr.startswith("error:")
@@ -111,10 +112,18 @@ def test_the_precision_bound_is_the_users(nominal, rng):
         DeterminabilityRule(max_std_mm=-1)
 
 
-@settings(max_examples=15, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fmt: skip
-@given(n=st.integers(12, 80), noise=st.floats(0.01, 3.0), bound=st.floats(0.05, 1.0),
-       seed=st.integers(0, 10_000))  # fmt: skip
+@settings(
+    max_examples=15,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    n=st.integers(12, 80),
+    noise=st.floats(0.01, 3.0),
+    bound=st.floats(0.05, 1.0),
+    seed=st.integers(0, 10_000),
+)
 def test_every_reported_parameter_meets_its_bound(nominal, n, noise, bound, seed):
     """Property: whatever the data, each identified length's std is within the bound and its
     estimate within the plausible range; the rest are listed as fixed."""
@@ -150,10 +159,12 @@ def test_positions_in_metres_and_angles_in_radians_are_named(nominal, rng):
 
 
 def test_a_gross_outlier_is_named_not_absorbed(nominal, rng):
-    obs = stack_observations([
-        simulate_observations(nominal, irb120_plane_joints(p, 80), p, NOISE, rng)
-        for p in ("xz", "yz")
-    ])  # fmt: skip
+    obs = stack_observations(
+        [
+            simulate_observations(nominal, irb120_plane_joints(p, 80), p, NOISE, rng)
+            for p in ("xz", "yz")
+        ]
+    )
     pos = np.array(obs.position)
     z = pos[17, 2]
     pos[17, 2] = 1e6

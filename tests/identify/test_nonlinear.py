@@ -64,8 +64,9 @@ def perturbed(irb120):
 def full_fit(irb120, perturbed):
     true, _ = perturbed
     rng = np.random.default_rng(7)
-    obs = simulate_observations(true, irb120.random_joints(400, rng), "3d", NOISE, rng,
-                                with_sigma=True)  # fmt: skip
+    obs = simulate_observations(
+        true, irb120.random_joints(400, rng), "3d", NOISE, rng, with_sigma=True
+    )
     return identify(irb120, obs, "all"), obs
 
 
@@ -86,23 +87,45 @@ def test_model_jacobian_matches_central_differences(irb120):
         DistanceObservations(q, np.linalg.norm(p - [500.0, 0, 0], axis=1)),
     ]
     pos, dist = split_observations(obs)
-    names = (*chain.all_parameter_names, "plane_xz_rot", "plane_xz_u", "plane_xz_v",
-             "plane_xz_scale", "plane_yz_rot", "plane_yz_scale", "pivot_x", "pivot_y",
-             "pivot_z", "distance_offset")  # fmt: skip
+    names = (
+        *chain.all_parameter_names,
+        "plane_xz_rot",
+        "plane_xz_u",
+        "plane_xz_v",
+        "plane_xz_scale",
+        "plane_yz_rot",
+        "plane_yz_scale",
+        "pivot_x",
+        "pivot_y",
+        "pivot_z",
+        "distance_offset",
+    )
     regs = {"xz": PlaneRegistration(rot=0.2, u=3.0, v=-1.0, scale=1.01)}
     model = _Model(chain, _data(pos, dist, 6), names, regs)
-    special = {"plane_xz_rot": 0.2, "plane_xz_u": 3.0, "plane_xz_v": -1.0,
-               "plane_xz_scale": 1.01, "plane_yz_rot": 0.3, "plane_yz_scale": 1.02,
-               "pivot_x": 400.0, "pivot_y": 10.0, "pivot_z": -20.0, "distance_offset": 2.0,
-               "base_rx": 0.05, "base_ry": -0.04, "base_rz": 0.03}  # fmt: skip
+    special = {
+        "plane_xz_rot": 0.2,
+        "plane_xz_u": 3.0,
+        "plane_xz_v": -1.0,
+        "plane_xz_scale": 1.01,
+        "plane_yz_rot": 0.3,
+        "plane_yz_scale": 1.02,
+        "pivot_x": 400.0,
+        "pivot_y": 10.0,
+        "pivot_z": -20.0,
+        "distance_offset": 2.0,
+        "base_rx": 0.05,
+        "base_ry": -0.04,
+        "base_rz": 0.03,
+    }
     values = np.array([special[n] if n in special else chain.get(n) for n in names])
     _, analytic = model.evaluate(values, jac=True)
     numeric = np.empty_like(analytic)
     for k in range(len(names)):
         h = np.zeros(len(names))
         h[k] = 1e-6
-        numeric[:, k] = (model.evaluate(values + h, jac=False)[0]
-                         - model.evaluate(values - h, jac=False)[0]) / 2e-6  # fmt: skip
+        numeric[:, k] = (
+            model.evaluate(values + h, jac=False)[0] - model.evaluate(values - h, jac=False)[0]
+        ) / 2e-6
     np.testing.assert_allclose(analytic, numeric, rtol=0, atol=2e-5 * np.abs(analytic).max())
 
 
@@ -171,8 +194,9 @@ def test_hayati_beta_recovers_a_small_non_parallelism(irb120):
     beta = np.radians(0.05)
     true = irb120.shifted({"beta2": beta, "a2": 0.2, "alpha3": np.radians(0.02)})
     rng = np.random.default_rng(21)
-    obs = simulate_observations(true, irb120.random_joints(300, rng), "3d", 0.02, rng,
-                                with_sigma=True)  # fmt: skip
+    obs = simulate_observations(
+        true, irb120.random_joints(300, rng), "3d", 0.02, rng, with_sigma=True
+    )
     val = simulate_observations(true, irb120_validation_joints(200), "3d", 0.02, rng)
     hayati = identify(irb120, obs, "joints")
     k = hayati.names.index("beta2")
@@ -195,14 +219,16 @@ def test_hayati_beta_recovers_a_small_non_parallelism(irb120):
 def planar_parts(irb120):
     rng = np.random.default_rng(31)
     true = irb120.shifted({"d1": 0.5, "a2": -0.3, "a3": 0.4, "d4": 0.5, "d6": -0.4})
-    regs = {"xz": PlaneRegistration(rot=0.01, u=3.0, v=-2.0),
-            "yz": PlaneRegistration(rot=-0.02, u=-1.0, v=4.0)}  # fmt: skip
+    regs = {
+        "xz": PlaneRegistration(rot=0.01, u=3.0, v=-2.0),
+        "yz": PlaneRegistration(rot=-0.02, u=-1.0, v=4.0),
+    }
     parts = []
     for plane, axes in (("xz", (0, 2)), ("yz", (1, 2))):
-        o = simulate_observations(true, irb120_plane_joints(plane, 100), plane, NOISE, rng,
-                                  with_sigma=True)  # fmt: skip
-        parts.append(Observations(o.q, apply_registration(o.position, axes, regs[plane]),
-                                  o.sigma))  # fmt: skip
+        o = simulate_observations(
+            true, irb120_plane_joints(plane, 100), plane, NOISE, rng, with_sigma=True
+        )
+        parts.append(Observations(o.q, apply_registration(o.position, axes, regs[plane]), o.sigma))
     return true, regs, parts
 
 
@@ -253,8 +279,15 @@ def test_distance_only_recovers_the_identifiable_set(irb120):
 def test_huber_loss_resists_tracking_outliers(irb120):
     rng = np.random.default_rng(51)
     true = irb120.shifted({"d1": 0.5, "a2": -0.3, "a3": 0.4})
-    obs = simulate_observations(true, irb120.random_joints(300, rng), "3d", NOISE, rng,
-                                outlier_fraction=0.05, outlier_scale=5.0)  # fmt: skip
+    obs = simulate_observations(
+        true,
+        irb120.random_joints(300, rng),
+        "3d",
+        NOISE,
+        rng,
+        outlier_fraction=0.05,
+        outlier_scale=5.0,
+    )
     with pytest.warns(DataWarning, match=r"rows \(\d+, .*residuals over 10 robust std"):
         plain = identify(irb120, obs, "d1,a2,a3")
     robust = identify(irb120, obs, "d1,a2,a3", loss="huber")  # expects outliers: no warning

@@ -53,8 +53,9 @@ def _view(name, true, q, plane, tilt, rng, *, focal_guess=None, refs=None):
 
 def test_two_planes_through_the_camera_recover_every_length(nominal):
     rng = np.random.default_rng(3)
-    deltas = {n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3)
-              for n in nominal.length_names}  # fmt: skip
+    deltas = {
+        n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3) for n in nominal.length_names
+    }
     deltas["theta1"] = np.radians(0.08)  # the marker leaves both planes by ~0.7 mm
     true = nominal.shifted(deltas)
     views = []

@@ -26,8 +26,9 @@ def test_the_full_fit_converges_and_validates_better_than_nominal(session):
     # what the data cannot determine (most of the still wrist) is held at nominal, named
     assert len(fit.fixed) > 10
     assert all("fixed at nominal" in f.reason for f in fit.fixed)
-    report = compare_distance_models(session.nominal, fit.robot, session.validation,
-                                     fit.pivot, fit.distance_offset)  # fmt: skip
+    report = compare_distance_models(
+        session.nominal, fit.robot, session.validation, fit.pivot, fit.distance_offset
+    )
     assert report["calibrated"]["rms"] < 0.85 * report["nominal"]["rms"]
     assert report["verdict"]["improved"]
     # the std is honest about the noise and the compliance: no std from a perfect model

@@ -93,8 +93,9 @@ def test_model_jacobian_matches_central_differences(irb120):
     surface_names = [f"surface_{s}_{f}" for s in "abc" for f in "abd"]
     names = (*chain.all_parameter_names, *surface_names)
     model = _Model(chain, _data(None, None, 6, surf), names, {}, {"a": 2, "b": 0, "c": 1})
-    special = dict(zip(surface_names, [0.1, -0.2, 100.0, 0.3, 0.05, -50.0, -0.1, 0.4, 10.0],
-                       strict=True))  # fmt: skip
+    special = dict(
+        zip(surface_names, [0.1, -0.2, 100.0, 0.3, 0.05, -50.0, -0.1, 0.4, 10.0], strict=True)
+    )
     special |= {"base_rx": 0.05, "base_ry": -0.04, "base_rz": 0.03}
     values = np.array([special[n] if n in special else chain.get(n) for n in names])
     _, analytic = model.evaluate(values, jac=True)
@@ -102,8 +103,9 @@ def test_model_jacobian_matches_central_differences(irb120):
     for k in range(len(names)):
         h = np.zeros(len(names))
         h[k] = 1e-6
-        numeric[:, k] = (model.evaluate(values + h, jac=False)[0]
-                         - model.evaluate(values - h, jac=False)[0]) / 2e-6  # fmt: skip
+        numeric[:, k] = (
+            model.evaluate(values + h, jac=False)[0] - model.evaluate(values - h, jac=False)[0]
+        ) / 2e-6
     np.testing.assert_allclose(analytic, numeric, rtol=0, atol=2e-5 * np.abs(analytic).max())
     # the planes: unit normals, tilt angles about the reference axis
     for label, (normal, d, _, _) in model.surface_planes(values).items():
@@ -178,8 +180,9 @@ def test_single_table_reports_what_it_cannot_separate(irb120, perturbed):
     assert {f"surface_{label}_a", f"surface_{label}_b", f"surface_{label}_d"} <= set(result.names)
     assert abs(result.surfaces[label].normal[2]) == pytest.approx(1.0, abs=1e-6)
     with pytest.raises(IdentifiabilityError, match="strict mode"):
-        identify(irb120, PlaneContactObservations(q, sigma=np.full(200, NOISE)), "lengths",
-                 strict=True)  # fmt: skip
+        identify(
+            irb120, PlaneContactObservations(q, sigma=np.full(200, NOISE)), "lengths", strict=True
+        )
 
 
 # ------------------------------------------------------------------ bad input
@@ -247,8 +250,16 @@ def test_cli_identify_round_trip(tmp_path, three_planes):
         paths.append(tmp_path / obs.source)
         _write_surface_csv(paths[-1], obs)
     out = tmp_path / "RESULT.json"
-    res = run_cli("identify", "--robot", "irb120", *map(str, paths), "--params",
-                  "lengths,offsets", "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        *map(str, paths),
+        "--params",
+        "lengths,offsets",
+        "--out",
+        str(out),
+    )
     assert res.returncode == 0, res.stderr
     data = json.loads(out.read_text())
     params = {p["name"]: p for p in data["parameters"]}
@@ -257,8 +268,16 @@ def test_cli_identify_round_trip(tmp_path, three_planes):
     assert {"d1", "theta1", "theta6"} <= {f["name"] for f in data["fixed"]}
     assert data["method"] == "trf"
     assert data["n_equations"] == 3 * N_PER_PLANE
-    res = run_cli("identify", "--robot", "irb120", str(paths[0]), "--kfold", "3",
-                  "--out", str(tmp_path / "r2.json"))  # fmt: skip
+    res = run_cli(
+        "identify",
+        "--robot",
+        "irb120",
+        str(paths[0]),
+        "--kfold",
+        "3",
+        "--out",
+        str(tmp_path / "r2.json"),
+    )
     assert res.returncode == 0, res.stderr
     cv = json.loads((tmp_path / "r2.json").read_text())["cross_validation"]
     assert cv["k"] == 3
@@ -280,11 +299,17 @@ def fitted(irb120, three_planes):
 def validation_planes(perturbed):
     """Other poses on the same three planes (60 per plane)."""
     rng = np.random.default_rng(21)
-    return stack_surface_observations([
-        PlaneContactObservations(_touch(perturbed, normal, d, 60, rng, NOISE), label,
-                                 np.full(60, NOISE), source="validation.csv")
-        for label, (normal, d) in PLANES.items()
-    ])  # fmt: skip
+    return stack_surface_observations(
+        [
+            PlaneContactObservations(
+                _touch(perturbed, normal, d, 60, rng, NOISE),
+                label,
+                np.full(60, NOISE),
+                source="validation.csv",
+            )
+            for label, (normal, d) in PLANES.items()
+        ]
+    )
 
 
 def test_validate_on_other_poses(irb120, fitted, validation_planes):
@@ -337,8 +362,9 @@ def test_cli_validate_contacts(tmp_path, fitted, validation_planes):
     result.write_text(json.dumps(fitted.to_dict()))
     _write_surface_csv(surf, validation_planes)
     out = tmp_path / "V.json"
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result), str(surf),
-                  "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "validate", "--robot", "irb120", "--calibration", str(result), str(surf), "--out", str(out)
+    )
     assert res.returncode == 0, res.stderr
     report = json.loads(out.read_text())
     assert set(report["calibrated"]["mean_abs"]) == {"surface"}
@@ -349,8 +375,16 @@ def test_cli_validate_contacts(tmp_path, fitted, validation_planes):
     data = fitted.to_dict()
     data["surfaces"]["table"]["normal"] = [0, 0]
     result.write_text(json.dumps(data))
-    res = run_cli("validate", "--robot", "irb120", "--calibration", str(result), str(surf),
-                  "--out", str(tmp_path / "V2.json"))  # fmt: skip
+    res = run_cli(
+        "validate",
+        "--robot",
+        "irb120",
+        "--calibration",
+        str(result),
+        str(surf),
+        "--out",
+        str(tmp_path / "V2.json"),
+    )
     assert res.returncode == 2
     assert "surfaces.table" in res.stderr
     assert not (tmp_path / "V2.json").exists()

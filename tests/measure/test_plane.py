@@ -50,8 +50,9 @@ def camera_pose(tilt_deg: float, side: str = "front") -> tuple[np.ndarray, np.nd
     return R, -R @ C
 
 
-def project(plane_xz: np.ndarray, pose: tuple[np.ndarray, np.ndarray],
-            dist: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+def project(
+    plane_xz: np.ndarray, pose: tuple[np.ndarray, np.ndarray], dist: np.ndarray | None = None
+) -> np.ndarray:
     """Image points (px) of plane points (x, z) at y = 0, via cv2.projectPoints."""
     R, t = pose
     pts = np.column_stack([plane_xz[:, 0], np.zeros(len(plane_xz)), plane_xz[:, 1]])
@@ -65,8 +66,11 @@ def grid(n: int, half: float = HALF) -> np.ndarray:
     return np.column_stack([a.ravel() + X0, b.ravel() + Z0])
 
 
-def stick_calibration(pose: tuple[np.ndarray, np.ndarray], dist: np.ndarray | None = None,
-                      camera: LensModel | None = None) -> PlaneCalibration:  # fmt: skip
+def stick_calibration(
+    pose: tuple[np.ndarray, np.ndarray],
+    dist: np.ndarray | None = None,
+    camera: LensModel | None = None,
+) -> PlaneCalibration:
     """Tracker's calibration: a 300 mm stick across the centre, origin at the centre, +x axis."""
     ends = np.array([[X0 - HALF, Z0], [X0 + HALF, Z0], [X0, Z0], [X0 + 100.0, Z0]])
     a, b, o, q = project(ends, pose, dist)
@@ -170,8 +174,9 @@ def test_camera_seeing_the_plane_from_behind_is_mirrored() -> None:
 
 def test_second_axis_left_right_for_a_vertical_first_axis() -> None:
     # first axis pointing up in the image (axis point above the origin), second axis to the right
-    cal = PlaneCalibration.from_stick("yz", (0, 0), (0, 100), 50.0, (500, 500), (500, 400),
-                                      "right", (10.0, 20.0))  # fmt: skip
+    cal = PlaneCalibration.from_stick(
+        "yz", (0, 0), (0, 100), 50.0, (500, 500), (500, 400), "right", (10.0, 20.0)
+    )
     got = cal.to_plane(np.array([[500.0, 300.0], [700.0, 500.0]]))
     np.testing.assert_allclose(got, [[110.0, 20.0], [10.0, 120.0]], atol=1e-12)
     with pytest.raises(InputError, match=r"axes\.second_axis"):
@@ -186,8 +191,9 @@ def _strong_calibrations() -> list[PlaneCalibration]:
     ref = grid(3)
     cam = LensModel(K, dist, (WIDTH, HEIGHT))
     hom = PlaneCalibration.from_points("xz", project(ref, pose, dist), ref, camera=cam)
-    stick = PlaneCalibration.from_stick("xz", (100, 200), (400, 600), 250.0, (900, 500),
-                                        (1000, 440), "up", (1.0, 2.0))  # fmt: skip
+    stick = PlaneCalibration.from_stick(
+        "xz", (100, 200), (400, 600), 250.0, (900, 500), (1000, 440), "up", (1.0, 2.0)
+    )
     return [hom, stick]
 
 
@@ -214,8 +220,9 @@ def test_propagated_sigma_matches_monte_carlo() -> None:
         spread = float(np.sqrt(np.mean(np.var(samples, axis=0))))
         assert spread == pytest.approx(predicted[k], rel=0.1)
     # per-frame pixel sigma scales the result
-    np.testing.assert_allclose(cal.plane_sigma(uv, [0.4, 0.8, 0.0]),
-                               predicted * [1, 2, 0], rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        cal.plane_sigma(uv, [0.4, 0.8, 0.0]), predicted * [1, 2, 0], rtol=1e-12
+    )
 
 
 def test_to_image_inverts_to_plane() -> None:
@@ -261,11 +268,16 @@ def test_stick_yaml_round_trip(tmp_path: Path) -> None:
 
 
 BASE_STICK = {
-    "plane": "xz", "method": "stick",
+    "plane": "xz",
+    "method": "stick",
     "stick": {"a": [100, 500], "b": [400, 500], "length": 300},
-    "axes": {"origin": [250, 500], "origin_mm": [374, 630], "axis_point": [350, 500],
-             "second_axis": "up"},
-}  # fmt: skip
+    "axes": {
+        "origin": [250, 500],
+        "origin_mm": [374, 630],
+        "axis_point": [350, 500],
+        "second_axis": "up",
+    },
+}
 BASE_POINTS = [
     {"px": [0, 0], "mm": [0, 0]},
     {"px": [100, 0], "mm": [100, 0]},
@@ -333,8 +345,7 @@ def test_bad_calibration_names_the_field(change: dict, field: str) -> None:
 def test_good_base_calibrations_are_valid() -> None:
     stick = PlaneCalibration.from_dict(BASE_STICK)
     np.testing.assert_allclose(stick.to_plane([[250, 400]]), [[374, 730]])
-    hom = PlaneCalibration.from_dict({"plane": "yz", "method": "homography",
-                                      "points": BASE_POINTS})  # fmt: skip
+    hom = PlaneCalibration.from_dict({"plane": "yz", "method": "homography", "points": BASE_POINTS})
     np.testing.assert_allclose(hom.to_plane([[50, 50]]), [[50, -50]], atol=1e-9)
     assert hom.axis_names == ("y", "z")
 
@@ -342,10 +353,15 @@ def test_good_base_calibrations_are_valid() -> None:
 # --------------------------------------------------------------------------- tracks and CSV
 def _track() -> Track:
     uv = np.array([[250, 500], [260, 490], [np.nan, np.nan], [270, 480], [280, 470]], float)
-    return Track(frame=[0, 1, 2, 3, 4], t=[0.0, 0.033, 0.067, 0.1, 0.133], uv=uv,
-                 score=[0.99, 0.98, np.nan, 0.6, 1.0],
-                 status=("ok", "ok", "lost", "uncertain", "manual"),
-                 sigma=[0.1, np.nan, np.nan, 0.2, 0.02], source="TRACK.csv")  # fmt: skip
+    return Track(
+        frame=[0, 1, 2, 3, 4],
+        t=[0.0, 0.033, 0.067, 0.1, 0.133],
+        uv=uv,
+        score=[0.99, 0.98, np.nan, 0.6, 1.0],
+        status=("ok", "ok", "lost", "uncertain", "manual"),
+        sigma=[0.1, np.nan, np.nan, 0.2, 0.02],
+        source="TRACK.csv",
+    )
 
 
 def test_measure_track_keeps_reliable_frames_and_propagates_sigma() -> None:
@@ -431,13 +447,20 @@ def test_plane_track_validates() -> None:
     with pytest.raises(InputError, match="plane"):
         PlaneTrack(frame=[0], t=[0.0], plane="xy", coords=[[0, 0]], sigma=[0.1], status=("ok",))
     with pytest.raises(InputError, match="finite"):
-        PlaneTrack(frame=[0], t=[0.0], plane="xz", coords=[[np.nan, 0]], sigma=[0.1],
-                   status=("ok",))  # fmt: skip
+        PlaneTrack(
+            frame=[0], t=[0.0], plane="xz", coords=[[np.nan, 0]], sigma=[0.1], status=("ok",)
+        )
     with pytest.raises(InputError, match="lost row"):
         PlaneTrack(frame=[0], t=[0.0], plane="xz", coords=[[1, 0]], sigma=None, status=("lost",))
     with pytest.raises(InputError, match="one length"):
-        PlaneTrack(frame=[0, 1], t=[0.0, 0.1], plane="xz", coords=[[1, 0], [1, 1]], sigma=[0.1],
-                   status=("ok", "ok"))  # fmt: skip
+        PlaneTrack(
+            frame=[0, 1],
+            t=[0.0, 0.1],
+            plane="xz",
+            coords=[[1, 0], [1, 1]],
+            sigma=[0.1],
+            status=("ok", "ok"),
+        )
 
 
 # --------------------------------------------------------------------------- command line
@@ -459,8 +482,15 @@ def test_cli_measure_writes_plane_csv(tmp_path: Path) -> None:
     back = read_plane_csv(tmp_path / "P.csv")
     assert back.plane == "yz"
     np.testing.assert_allclose(back.coords, [[250, -500], [260, -490], [280, -470]], atol=1e-6)
-    res = run_cli("measure", str(track), "--calib", str(cal), "--out", str(tmp_path / "Q.csv"),
-                  "--include-uncertain")  # fmt: skip
+    res = run_cli(
+        "measure",
+        str(track),
+        "--calib",
+        str(cal),
+        "--out",
+        str(tmp_path / "Q.csv"),
+        "--include-uncertain",
+    )
     assert res.returncode == 0, res.stderr
     assert read_plane_csv(tmp_path / "Q.csv").n_frames == 4
 

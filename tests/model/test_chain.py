@@ -122,8 +122,11 @@ def test_rpy_round_trip_and_convention():
 
     def axis_rot(k, t):
         c, s = np.cos(t), np.sin(t)
-        m = {0: [[1, 0, 0], [0, c, -s], [0, s, c]], 1: [[c, 0, s], [0, 1, 0], [-s, 0, c]],
-             2: [[c, -s, 0], [s, c, 0], [0, 0, 1]]}[k]  # fmt: skip
+        m = {
+            0: [[1, 0, 0], [0, c, -s], [0, s, c]],
+            1: [[c, 0, s], [0, 1, 0], [-s, 0, c]],
+            2: [[c, -s, 0], [s, c, 0], [0, 0, 1]],
+        }[k]
         return np.array(m)
 
     np.testing.assert_allclose(r, axis_rot(2, yaw) @ axis_rot(1, pitch) @ axis_rot(0, roll))

@@ -114,8 +114,9 @@ def test_position_is_exactly_linear_in_lengths(chain, seed):
 def test_rotation_part_is_orthonormal(chain, seed):
     t = forward_kinematics(chain, chain.random_joints(10, np.random.default_rng(seed)))
     r = t[:, :3, :3]
-    np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape),
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
 
 
@@ -226,8 +227,9 @@ def test_base_applies_as_a_rigid_transform(chain, seed):
     np.testing.assert_allclose(
         length_regressor(moved, q) @ lengths + t, tcp_position(moved, q), rtol=0, atol=1e-8
     )
-    with_base_cols = length_regressor(moved, q, [*all_length_names(moved), "base_x", "base_y",
-                                                 "base_z"])  # fmt: skip
+    with_base_cols = length_regressor(
+        moved, q, [*all_length_names(moved), "base_x", "base_y", "base_z"]
+    )
     np.testing.assert_allclose(
         with_base_cols @ np.concatenate([lengths, t]), tcp_position(moved, q), atol=1e-8
     )

@@ -25,15 +25,17 @@ def test_convention_is_fixed_axis_xyz() -> None:
     rng = np.random.default_rng(0)
     for roll, pitch, yaw in rng.uniform(-math.pi, math.pi, (50, 3)):
         np.testing.assert_allclose(
-            rpy_matrix(roll, pitch, yaw), _axis(2, yaw) @ _axis(1, pitch) @ _axis(0, roll),
+            rpy_matrix(roll, pitch, yaw),
+            _axis(2, yaw) @ _axis(1, pitch) @ _axis(0, roll),
             atol=1e-15,
-        )  # fmt: skip
+        )
 
 
 def test_random_angles_round_trip_to_the_same_angles() -> None:
     rng = np.random.default_rng(1)
-    angles = rng.uniform([-math.pi, -math.pi / 2, -math.pi], [math.pi, math.pi / 2, math.pi],
-                         (500, 3))  # fmt: skip
+    angles = rng.uniform(
+        [-math.pi, -math.pi / 2, -math.pi], [math.pi, math.pi / 2, math.pi], (500, 3)
+    )
     for rpy in angles:
         back = matrix_rpy(rpy_matrix(*rpy))
         np.testing.assert_allclose(back, rpy, atol=1e-12)
@@ -57,9 +59,13 @@ def test_gimbal_lock_round_trips_to_the_same_matrix(pitch: float) -> None:
 @pytest.mark.parametrize("pitch", [math.pi / 2, -math.pi / 2])
 def test_exact_gimbal_lock_puts_the_rotation_in_yaw(pitch: float) -> None:
     sp = round(math.sin(pitch))
-    m = np.array([[0.0, -math.sin(0.4), sp * math.cos(0.4)],
-                  [0.0, math.cos(0.4), sp * math.sin(0.4)],
-                  [-sp, 0.0, 0.0]])  # fmt: skip
+    m = np.array(
+        [
+            [0.0, -math.sin(0.4), sp * math.cos(0.4)],
+            [0.0, math.cos(0.4), sp * math.sin(0.4)],
+            [-sp, 0.0, 0.0],
+        ]
+    )
     roll, p, yaw = matrix_rpy(m)
     assert roll == 0.0
     assert p == pytest.approx(pitch, abs=1e-15)

@@ -47,8 +47,16 @@ def _urdf(body: str, name: str = "t") -> ET.Element:
     return parse_xml(f'<robot name="{name}" {XACRO_NS}>{body}</robot>', "test.urdf")
 
 
-def _joint(name, parent, child, kind="revolute", xyz="0 0 0", rpy="0 0 0", axis="0 0 1",
-           limit='<limit lower="-1" upper="1" effort="0" velocity="0"/>'):  # fmt: skip
+def _joint(
+    name,
+    parent,
+    child,
+    kind="revolute",
+    xyz="0 0 0",
+    rpy="0 0 0",
+    axis="0 0 1",
+    limit='<limit lower="-1" upper="1" effort="0" velocity="0"/>',
+):
     return (
         f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
         f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
@@ -67,8 +75,12 @@ def test_fixture_expands_without_xacro_elements(irb120_xacro):
     assert root.get("name") == "abb_irb120_3_58"
     assert not [e for e in root.iter() if "xacro" in e.tag]
     assert [e.get("name") for e in root.findall("link")] == [
-        "base_link", *(f"link_{i}" for i in range(1, 7)), "base", "flange", "tool0",
-    ]  # fmt: skip
+        "base_link",
+        *(f"link_{i}" for i in range(1, 7)),
+        "base",
+        "flange",
+        "tool0",
+    ]
     tool0 = next(j for j in root.findall("joint") if j.get("name") == "link_6-tool0")
     assert tool0.find("origin").get("rpy") == f"0 {math.pi / 2!r} 0"  # ${radians(90)}
     assert len(result.notes) == 1
@@ -81,9 +93,10 @@ def test_fixture_imports_the_six_joints(irb120_xacro):
     assert u.joint_names == tuple(f"joint_{i}" for i in range(1, 7))
     xyz = np.array([j.xyz for j in u.joints])
     np.testing.assert_allclose(
-        xyz, [[0, 0, 0], [0, 0, 290], [0, 0, 270], [0, 0, 70], [302, 0, 0], [72, 0, 0]],
+        xyz,
+        [[0, 0, 0], [0, 0, 290], [0, 0, 270], [0, 0, 70], [302, 0, 0], [72, 0, 0]],
         atol=1e-12,
-    )  # fmt: skip
+    )
     axes = np.array([j.axis for j in u.joints])
     np.testing.assert_array_equal(axes, np.eye(3)[[2, 1, 1, 0, 1, 0]])
     np.testing.assert_array_equal(u.qmax, [2.87979, 1.91986, 1.22173, 2.79253, 2.094395, 6.98132])
@@ -196,8 +209,9 @@ def test_export_import_round_trip(which, tmp_path):
     assert np.max(np.linalg.norm(back[:, :3, 3] - ref[:, :3, 3], axis=1)) < 1e-9
     np.testing.assert_allclose(conv.tool_rotation, np.eye(3), atol=1e-12)
     if chain.convention == "dh" and which != "perturbed":  # the same table comes back
-        np.testing.assert_allclose(conv.chain.parameter_vector(), chain.parameter_vector(),
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            conv.chain.parameter_vector(), chain.parameter_vector(), atol=1e-9
+        )
         np.testing.assert_allclose(conv.chain.beta, chain.beta, atol=1e-15)
         np.testing.assert_allclose(conv.chain.base, chain.base, atol=1e-12)
 
@@ -212,11 +226,13 @@ def test_irb120_round_trip_recovers_the_table():
 
 def test_chain_with_base_round_trip_or_clear_error():
     """A URDF whose joint 1 axis is not the base z axis through the origin."""
-    body = _links("b", "l1", "l2", "tip") + "".join([
-        _joint("j1", "b", "l1", xyz="0.1 0.2 0.3", rpy="0.3 -0.2 0.5", axis="0 1 0"),
-        _joint("j2", "l1", "l2", xyz="0.4 0 0.05", axis="0 0 1"),
-        _joint("t", "l2", "tip", kind="fixed", xyz="0.1 0 0"),
-    ])  # fmt: skip
+    body = _links("b", "l1", "l2", "tip") + "".join(
+        [
+            _joint("j1", "b", "l1", xyz="0.1 0.2 0.3", rpy="0.3 -0.2 0.5", axis="0 1 0"),
+            _joint("j2", "l1", "l2", xyz="0.4 0 0.05", axis="0 0 1"),
+            _joint("t", "l2", "tip", kind="fixed", xyz="0.1 0 0"),
+        ]
+    )
     u = parse_urdf(_urdf(body))
     if not hasattr(SerialChain, "with_base"):
         with pytest.raises(RobotModelError, match="base transform"):
@@ -225,8 +241,9 @@ def test_chain_with_base_round_trip_or_clear_error():
     conv = urdf_to_dh(u)
     q = np.random.default_rng(3).uniform(-1, 1, (200, 2))
     ref = urdf_forward(u, q)
-    np.testing.assert_allclose(forward_kinematics(conv.chain, q)[:, :3, 3], ref[:, :3, 3],
-                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        forward_kinematics(conv.chain, q)[:, :3, 3], ref[:, :3, 3], atol=1e-9
+    )
     # and the chain with its base exports and re-imports
     u2 = parse_urdf(parse_xml(serial_chain_to_urdf(conv.chain), "x.urdf"))
     np.testing.assert_allclose(urdf_forward(u2, q)[:, :3, 3], ref[:, :3, 3], atol=1e-9)
@@ -245,10 +262,17 @@ def test_generic_urdf_converts_exactly():
     ]
     names = ["b", *(f"l{i}" for i in range(1, 7)), "tip"]
     joints = [
-        _joint(f"j{i + 1}", names[i], names[i + 1], xyz=xyz, rpy=rpy, axis=axis,
-               limit='<limit lower="-3" upper="3" effort="0" velocity="0"/>')
+        _joint(
+            f"j{i + 1}",
+            names[i],
+            names[i + 1],
+            xyz=xyz,
+            rpy=rpy,
+            axis=axis,
+            limit='<limit lower="-3" upper="3" effort="0" velocity="0"/>',
+        )
         for i, (xyz, rpy, axis) in enumerate(specs)
-    ]  # fmt: skip
+    ]
     joints.append(_joint("t", "l6", "tip", kind="fixed", xyz="0.02 0.03 0.1", rpy="0.2 0.1 0.3"))
     u = parse_urdf(_urdf(_links(*names) + "".join(joints)))
     conv = urdf_to_dh(u)
@@ -267,17 +291,21 @@ def test_generic_urdf_converts_exactly():
 
 # --------------------------------------------------------------------------- FK, rotations
 def test_urdf_forward_matches_plain_matrix_products():
-    body = _links("b", "l1", "l2") + "".join([
-        _joint("j1", "b", "l1", xyz="0.1 0 0.2", rpy="0.1 0.2 0.3", axis="0 0.6 0.8"),
-        _joint("j2", "l1", "l2", xyz="0 0.3 0", rpy="-0.4 0 1.0", axis="1 0 0"),
-    ])  # fmt: skip
+    body = _links("b", "l1", "l2") + "".join(
+        [
+            _joint("j1", "b", "l1", xyz="0.1 0 0.2", rpy="0.1 0.2 0.3", axis="0 0.6 0.8"),
+            _joint("j2", "l1", "l2", xyz="0 0.3 0", rpy="-0.4 0 1.0", axis="1 0 0"),
+        ]
+    )
     u = parse_urdf(_urdf(body))
     q = np.array([[0.7, -1.1], [0.0, 0.0], [-0.3, 0.9]])
     got = urdf_forward(u, q)
     for k in range(len(q)):
         t = np.eye(4)
-        specs = [((100, 0, 200), (0.1, 0.2, 0.3), (0, 0.6, 0.8)),
-                 ((0, 300, 0), (-0.4, 0, 1.0), (1, 0, 0))]  # fmt: skip
+        specs = [
+            ((100, 0, 200), (0.1, 0.2, 0.3), (0, 0.6, 0.8)),
+            ((0, 300, 0), (-0.4, 0, 1.0), (1, 0, 0)),
+        ]
         for (xyz, rpy, axis), angle in zip(specs, q[k], strict=True):
             origin = np.eye(4)
             origin[:3, :3] = _rot("z", rpy[2]) @ _rot("y", rpy[1]) @ _rot("x", rpy[0])
@@ -303,8 +331,9 @@ def test_rpy_round_trip_including_gimbal_lock():
         angles += [np.array([r, pitch, y]) for r, y in rng.uniform(-3, 3, (20, 2))]
     for rpy in angles:
         m = rpy_matrix(*rpy)
-        np.testing.assert_allclose(m, _rot("z", rpy[2]) @ _rot("y", rpy[1]) @ _rot("x", rpy[0]),
-                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            m, _rot("z", rpy[2]) @ _rot("y", rpy[1]) @ _rot("x", rpy[0]), atol=1e-15
+        )
         np.testing.assert_allclose(rpy_matrix(*matrix_rpy(m)), m, atol=2e-15)
 
 
@@ -337,13 +366,15 @@ def test_malformed_xml_names_the_line(tmp_path):
 
 def test_include_outside_the_folder_is_not_read(tmp_path):
     secret = tmp_path / "secret.xacro"
-    secret.write_text(f'<robot {XACRO_NS}><xacro:macro name="m" params=""><link name="x"/>'
-                      "</xacro:macro></robot>")  # fmt: skip
+    secret.write_text(
+        f'<robot {XACRO_NS}><xacro:macro name="m" params=""><link name="x"/></xacro:macro></robot>'
+    )
     sub = tmp_path / "pkg"
     sub.mkdir()
     robot = sub / "r.xacro"
-    robot.write_text(f'<robot name="r" {XACRO_NS}><xacro:include filename="../secret.xacro"/>'
-                     "<xacro:m/></robot>")  # fmt: skip
+    robot.write_text(
+        f'<robot name="r" {XACRO_NS}><xacro:include filename="../secret.xacro"/><xacro:m/></robot>'
+    )
     with pytest.raises(InputError, match=r"unknown xacro element or macro 'xacro:m'.*secret"):
         read_urdf(robot)
 
@@ -490,11 +521,13 @@ def test_cli_import_and_export(tmp_path, irb120_xacro):
     assert "joint_6" in res.stdout
     assert "common_materials" in res.stdout
     chain = read_robot_yaml(yaml_path)
-    np.testing.assert_allclose(chain.parameter_vector(), irb120_flange().parameter_vector(),
-                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        chain.parameter_vector(), irb120_flange().parameter_vector(), atol=1e-9
+    )
     urdf_path = tmp_path / "irb.urdf"
-    res = run_cli("urdf-export", "--robot", str(yaml_path), "--out", str(urdf_path),
-                  "--name", "cal")  # fmt: skip
+    res = run_cli(
+        "urdf-export", "--robot", str(yaml_path), "--out", str(urdf_path), "--name", "cal"
+    )
     assert res.returncode == 0, res.stderr
     u = read_urdf(urdf_path)
     assert u.name == "cal"
@@ -534,14 +567,21 @@ def test_cli_bad_input_in_a_process(tmp_path):
 def test_cli_bad_input(tmp_path, irb120_xacro, monkeypatch, capsys):
     out = tmp_path / "out.yaml"
     run = functools.partial(_main, monkeypatch, capsys)
-    _assert_error(run("urdf-import", str(irb120_xacro), "--tip", "nope", "--out", str(out)),
-                  "unknown tip link 'nope'")  # fmt: skip
-    _assert_error(run("urdf-import", str(tmp_path / "missing.urdf"), "--out", str(out)),
-                  "file not found")  # fmt: skip
-    _assert_error(run("urdf-import", str(irb120_xacro), "--out", str(tmp_path / "no" / "x.yaml")),
-                  "output folder does not exist")  # fmt: skip
+    _assert_error(
+        run("urdf-import", str(irb120_xacro), "--tip", "nope", "--out", str(out)),
+        "unknown tip link 'nope'",
+    )
+    _assert_error(
+        run("urdf-import", str(tmp_path / "missing.urdf"), "--out", str(out)), "file not found"
+    )
+    _assert_error(
+        run("urdf-import", str(irb120_xacro), "--out", str(tmp_path / "no" / "x.yaml")),
+        "output folder does not exist",
+    )
     urdf_out = tmp_path / "r.urdf"
     _assert_error(run("urdf-export", "--robot", "kuka", "--out", str(urdf_out)), "kuka")
-    _assert_error(run("urdf-export", "--robot", "irb120", "--out", str(urdf_out),
-                      "--prefix", "a b"), "whitespace")  # fmt: skip
+    _assert_error(
+        run("urdf-export", "--robot", "irb120", "--out", str(urdf_out), "--prefix", "a b"),
+        "whitespace",
+    )
     assert list(tmp_path.iterdir()) == []

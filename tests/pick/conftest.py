@@ -34,8 +34,9 @@ def small_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
         stream.width, stream.height, stream.pix_fmt = WIDTH, HEIGHT, "yuv420p"
         stream.options = {"crf": "10"}
         for i in range(N_FRAMES):
-            frame = av.VideoFrame.from_ndarray(np.repeat(disc_frame(i)[..., None], 3, axis=2),
-                                               format="rgb24")  # fmt: skip
+            frame = av.VideoFrame.from_ndarray(
+                np.repeat(disc_frame(i)[..., None], 3, axis=2), format="rgb24"
+            )
             container.mux(stream.encode(frame))
         container.mux(stream.encode())
     return path
@@ -71,8 +72,7 @@ def subpixel_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
         stream.options = {"crf": "10"}
         for i in range(len(SUBPIXEL_CENTRES)):
             img = subpixel_disc_frame(i, rng)
-            frame = av.VideoFrame.from_ndarray(np.repeat(img[..., None], 3, axis=2),
-                                               format="rgb24")  # fmt: skip
+            frame = av.VideoFrame.from_ndarray(np.repeat(img[..., None], 3, axis=2), format="rgb24")
             container.mux(stream.encode(frame))
         container.mux(stream.encode())
     return path

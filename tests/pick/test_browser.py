@@ -27,8 +27,11 @@ from tests.conftest import REPO, run_cli
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 if not Path(CHROMIUM).is_file():
-    pytest.skip(f"Chromium not installed (looked for 'chromium' on PATH and {CHROMIUM}); "
-                "the browser tests need Debian's chromium", allow_module_level=True)  # fmt: skip
+    pytest.skip(
+        f"Chromium not installed (looked for 'chromium' on PATH and {CHROMIUM}); "
+        "the browser tests need Debian's chromium",
+        allow_module_level=True,
+    )
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
 
 ARTIFACTS = REPO / "tests" / "artifacts"
@@ -45,11 +48,24 @@ def rendered(tmp_path_factory: pytest.TempPathFactory) -> RenderResult:
     t = np.arange(N_FRAMES) / 30.0
     angle = 2 * np.pi * t / t[-1]
     xyz = np.column_stack([400 + 60 * np.cos(angle), np.zeros_like(t), 500 + 40 * np.sin(angle)])
-    config = RenderConfig(width=640, height=360, fps=30, distance=420, exposure=0.0, noise=1.0,
-                          occlusions=((0.6, 0.7),), seed=7)  # fmt: skip
-    return render_video(folder / "clip.mp4", point_motion(t, xyz), plane="xz", config=config,
-                        truth_path=folder / "TRUTH.csv",
-                        scene_path=folder / "SCENE.yaml")  # fmt: skip
+    config = RenderConfig(
+        width=640,
+        height=360,
+        fps=30,
+        distance=420,
+        exposure=0.0,
+        noise=1.0,
+        occlusions=((0.6, 0.7),),
+        seed=7,
+    )
+    return render_video(
+        folder / "clip.mp4",
+        point_motion(t, xyz),
+        plane="xz",
+        config=config,
+        truth_path=folder / "TRUTH.csv",
+        scene_path=folder / "SCENE.yaml",
+    )
 
 
 @pytest.fixture(scope="module")
@@ -89,18 +105,21 @@ def click_image(page: object, uv: np.ndarray) -> None:
     x, y = page.evaluate(where, [float(uv[0]), float(uv[1])])  # type: ignore[attr-defined]
     page.mouse.click(x, y)  # type: ignore[attr-defined]
     page.mouse.wheel(0, 900)  # type: ignore[attr-defined]
-    page.wait_for_function("s => Math.abs(window.robocalPick.view().scale - s) < 1e-6 * s",
-                           arg=scale)  # type: ignore[attr-defined]  # fmt: skip
+    page.wait_for_function(
+        "s => Math.abs(window.robocalPick.view().scale - s) < 1e-6 * s", arg=scale
+    )  # type: ignore[attr-defined]
 
 
 def wait_message(page: object, text: str) -> str:
-    page.wait_for_function("t => document.querySelector('#message').textContent.includes(t)",
-                           arg=text)  # type: ignore[attr-defined]  # fmt: skip
+    page.wait_for_function(
+        "t => document.querySelector('#message').textContent.includes(t)", arg=text
+    )  # type: ignore[attr-defined]
     return page.text_content("#message")  # type: ignore[attr-defined]
 
 
-def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderResult,
-                                             video: Path) -> None:  # fmt: skip
+def test_set_up_click_track_save_and_measure(
+    browser: object, rendered: RenderResult, video: Path
+) -> None:
     scene, truth = rendered.scene, rendered.truth
     calib_path, track_path = video.with_name("clip.calib.yaml"), video.with_name("clip.track.csv")
     with PickServer(video, close_grace=0.3).start() as server:
@@ -163,8 +182,11 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         assert "tracked 35 frames" in tracked
         assert "recentred by" in tracked
         # the occluded frames are flagged: N jumps to the first, a click corrects it by hand
-        flagged = [f for f, r in page.evaluate("window.robocalPick.state().track")
-                   if r["status"] in ("uncertain", "lost")]  # fmt: skip
+        flagged = [
+            f
+            for f, r in page.evaluate("window.robocalPick.state().track")
+            if r["status"] in ("uncertain", "lost")
+        ]
         assert flagged, "the occlusion should leave uncertain or lost frames"
         assert set(flagged) <= set(np.flatnonzero(truth.occluded)) | {22, 23}
         page.uncheck("#snap")  # the marker is (partly) hidden: click it as is
@@ -202,8 +224,9 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         assert np.sqrt(np.mean(err_px[ok] ** 2)) < 0.1, err_px[ok]
         # robocal measure on the two saved files
         plane_csv = video.with_name("clip.plane.csv")
-        result = run_cli("measure", str(track_path), "--calib", str(calib_path),
-                         "--out", str(plane_csv))  # fmt: skip
+        result = run_cli(
+            "measure", str(track_path), "--calib", str(calib_path), "--out", str(plane_csv)
+        )
         assert result.returncode == 0, result.stderr
         measured = read_plane_csv(plane_csv)
         rows = np.searchsorted(truth.frame, measured.frame)
@@ -211,16 +234,19 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         err = np.linalg.norm(measured.coords - truth.plane_uv[rows], axis=1)
         assert err.max() < 0.3, err.max()
         rms = np.sqrt(np.mean(err_px[ok] ** 2))
-        print(f"snapped stick ends {stick_err.round(4)} px; stick calibration max error "
-              f"{err_mm.max():.4f} mm; snapped marker max error {err_px[:N_CLICKED].max():.4f} "
-              f"px; tracked RMS {rms:.4f} px over {ok.sum()} ok frames; measure max error "
-              f"{err.max():.4f} mm over {len(rows)} frames")  # fmt: skip
+        print(
+            f"snapped stick ends {stick_err.round(4)} px; stick calibration max error "
+            f"{err_mm.max():.4f} mm; snapped marker max error {err_px[:N_CLICKED].max():.4f} "
+            f"px; tracked RMS {rms:.4f} px over {ok.sum()} ok frames; measure max error "
+            f"{err.max():.4f} mm over {len(rows)} frames"
+        )
 
         # (3) the homography from the four reference crosses, typed plane coordinates
         page.select_option("#method", "homography")
         page.keyboard.press("3")
-        for i, (px, mm) in enumerate(zip(scene.reference_pixel, scene.reference_plane,
-                                         strict=True)):  # fmt: skip
+        for i, (px, mm) in enumerate(
+            zip(scene.reference_pixel, scene.reference_plane, strict=True)
+        ):
             click_image(page, px)
             page.fill(f"#pt-{i}-0", f"{mm[0]:.6f}")
             page.fill(f"#pt-{i}-1", f"{mm[1]:.6f}")
@@ -265,8 +291,9 @@ def test_set_up_click_track_save_and_measure(browser: object, rendered: RenderRe
         assert server.closed_by_page
 
 
-def test_browser_requests_without_token_or_outside_are_refused(browser: object,
-                                                               video: Path) -> None:  # fmt: skip
+def test_browser_requests_without_token_or_outside_are_refused(
+    browser: object, video: Path
+) -> None:
     with PickServer(video).start() as server:
         page = browser.new_page()  # type: ignore[attr-defined]
         root = f"http://127.0.0.1:{server.port}"
@@ -278,8 +305,9 @@ def test_browser_requests_without_token_or_outside_are_refused(browser: object,
         assert page.goto(server.url).status == 200
         # a script on the page's own origin without the token gets nothing either
         assert page.evaluate("fetch('/api/state').then(r => r.status)") == 403
-        assert page.evaluate(
-            "fetch('/api/save', {method: 'POST', body: '{}'}).then(r => r.status)"
-        ) == 403  # fmt: skip
+        assert (
+            page.evaluate("fetch('/api/save', {method: 'POST', body: '{}'}).then(r => r.status)")
+            == 403
+        )
         page.close()
     assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]

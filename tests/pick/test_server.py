@@ -27,8 +27,13 @@ from tests.conftest import run_cli
 from tests.pick.conftest import HEIGHT, N_FRAMES, SUBPIXEL_CENTRES, WIDTH, disc_centre
 
 
-def request(server: PickServer, method: str, path: str, body: bytes | None = None,
-            headers: dict[str, str] | None = None) -> tuple[int, bytes]:  # fmt: skip
+def request(
+    server: PickServer,
+    method: str,
+    path: str,
+    body: bytes | None = None,
+    headers: dict[str, str] | None = None,
+) -> tuple[int, bytes]:
     """Send one raw request (path sent exactly as given) and return status and body."""
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
     try:
@@ -44,9 +49,13 @@ def api(server: PickServer, path: str, data: object = None) -> tuple[int, dict]:
     if data is None:
         status, body = request(server, "GET", f"/{server.token}/{path}")
     else:
-        status, body = request(server, "POST", f"/{server.token}/{path}",
-                               json.dumps(data).encode(),
-                               {"Content-Type": "application/json"})  # fmt: skip
+        status, body = request(
+            server,
+            "POST",
+            f"/{server.token}/{path}",
+            json.dumps(data).encode(),
+            {"Content-Type": "application/json"},
+        )
     return status, json.loads(body)
 
 
@@ -74,9 +83,18 @@ def test_url_is_loopback_with_a_long_random_token(server: PickServer, video: Pat
 
 @pytest.mark.parametrize(
     "path",
-    ["/", "/index.html", "/static/pick.js", "/api/info", "/api/state", "/frame/0.jpg",
-     "/WRONGTOKEN/", "/WRONGTOKEN/api/info", "/WRONGTOKEN/static/pick.js"],
-)  # fmt: skip
+    [
+        "/",
+        "/index.html",
+        "/static/pick.js",
+        "/api/info",
+        "/api/state",
+        "/frame/0.jpg",
+        "/WRONGTOKEN/",
+        "/WRONGTOKEN/api/info",
+        "/WRONGTOKEN/static/pick.js",
+    ],
+)
 def test_requests_without_the_token_are_forbidden(server: PickServer, path: str) -> None:
     status, body = request(server, "GET", path)
     assert status == 403
@@ -100,22 +118,39 @@ def test_posts_without_the_token_change_nothing(server: PickServer, video: Path)
 
 def test_a_foreign_host_header_is_forbidden(server: PickServer) -> None:
     """DNS rebinding: a page on evil.example resolving to 127.0.0.1 must not drive the server."""
-    status, _ = request(server, "GET", f"/{server.token}/api/info",
-                        headers={"Host": f"evil.example:{server.port}"})  # fmt: skip
+    status, _ = request(
+        server, "GET", f"/{server.token}/api/info", headers={"Host": f"evil.example:{server.port}"}
+    )
     assert status == 403
-    status, _ = request(server, "GET", f"/{server.token}/api/info",
-                        headers={"Host": f"localhost:{server.port}"})  # fmt: skip
+    status, _ = request(
+        server, "GET", f"/{server.token}/api/info", headers={"Host": f"localhost:{server.port}"}
+    )
     assert status == 200
 
 
 @pytest.mark.parametrize(
     "rest",
-    ["static/../server.py", "static/%2e%2e/server.py", "static/..%2fstate.py",
-     "static/%2e%2e%2f%2e%2e%2fio.py", "static//etc/passwd", "static/%2fetc%2fpasswd",
-     "static/", "static/.", "clip.mp4", "../clip.mp4", "%2e%2e/clip.mp4",
-     "frame/../../clip.mp4", "api/../../clip.mp4", "static/..\\server.py",
-     "frame/-1.jpg", "frame/1.gif", f"frame/{N_FRAMES}.jpg", "api/nothing"],
-)  # fmt: skip
+    [
+        "static/../server.py",
+        "static/%2e%2e/server.py",
+        "static/..%2fstate.py",
+        "static/%2e%2e%2f%2e%2e%2fio.py",
+        "static//etc/passwd",
+        "static/%2fetc%2fpasswd",
+        "static/",
+        "static/.",
+        "clip.mp4",
+        "../clip.mp4",
+        "%2e%2e/clip.mp4",
+        "frame/../../clip.mp4",
+        "api/../../clip.mp4",
+        "static/..\\server.py",
+        "frame/-1.jpg",
+        "frame/1.gif",
+        f"frame/{N_FRAMES}.jpg",
+        "api/nothing",
+    ],
+)
 def test_paths_outside_the_allowed_set_are_not_served(server: PickServer, rest: str) -> None:
     status, body = request(server, "GET", f"/{server.token}/{rest}")
     assert status in (403, 404)
@@ -177,8 +212,9 @@ def test_oversized_and_malformed_bodies_are_refused(server: PickServer) -> None:
     big = b'{"points": [' + b" " * MAX_BODY + b"]}"
     assert request(server, "POST", path, big, hdr)[0] == 413
     assert request(server, "POST", path, b"{not json", hdr)[0] == 400
-    assert request(server, "POST", path, b'{"plane": "xz"}', {"Content-Type": "text/plain"})[0] \
-        == 415  # fmt: skip
+    assert (
+        request(server, "POST", path, b'{"plane": "xz"}', {"Content-Type": "text/plain"})[0] == 415
+    )
     status, body = api(server, "api/picks", {"plane": "xz", "stick_a": [1e9, 1]})
     assert status == 400
     assert "stick_a" in body["error"]
@@ -199,13 +235,22 @@ def test_other_methods_are_not_allowed(server: PickServer) -> None:
 
 
 def stick_picks() -> dict:
-    return {"plane": "xz", "method": "stick", "stick_a": [20.0, 100.0], "stick_b": [140.0, 100.0],
-            "stick_length": 120.0, "origin": [20.0, 100.0], "origin_plane": [0.0, 0.0],
-            "axis_point": [140.0, 100.0], "second_axis": "up"}  # fmt: skip
+    return {
+        "plane": "xz",
+        "method": "stick",
+        "stick_a": [20.0, 100.0],
+        "stick_b": [140.0, 100.0],
+        "stick_length": 120.0,
+        "origin": [20.0, 100.0],
+        "origin_plane": [0.0, 0.0],
+        "axis_point": [140.0, 100.0],
+        "second_axis": "up",
+    }
 
 
-def test_save_writes_only_the_two_files_and_reload_restores(server: PickServer,
-                                                            video: Path) -> None:  # fmt: skip
+def test_save_writes_only_the_two_files_and_reload_restores(
+    server: PickServer, video: Path
+) -> None:
     assert api(server, "api/picks", stick_picks())[0] == 200
     for i in (0, 1, 2):
         u, v = disc_centre(i)
@@ -214,8 +259,11 @@ def test_save_writes_only_the_two_files_and_reload_restores(server: PickServer,
     assert status == 200, saved
     calib, track = default_output_paths(video)
     assert (saved["calib"], saved["track"]) == (str(calib), str(track))
-    assert sorted(p.name for p in video.parent.iterdir()) == \
-        ["clip.calib.yaml", "clip.mp4", "clip.track.csv"]  # fmt: skip
+    assert sorted(p.name for p in video.parent.iterdir()) == [
+        "clip.calib.yaml",
+        "clip.mp4",
+        "clip.track.csv",
+    ]
     t = read_track_csv(track)
     assert t.status == ("manual",) * 3
     np.testing.assert_allclose(t.uv, [disc_centre(i) for i in range(3)])
@@ -247,8 +295,9 @@ def test_nothing_to_save_is_an_error_and_writes_nothing(server: PickServer, vide
 
 
 def test_closing_the_page_stops_the_server(server: PickServer) -> None:
-    status, _ = request(server, "POST", f"/{server.token}/api/close", b"{}",
-                        {"Content-Type": "text/plain"})  # sendBeacon's type  # fmt: skip
+    status, _ = request(
+        server, "POST", f"/{server.token}/api/close", b"{}", {"Content-Type": "text/plain"}
+    )  # sendBeacon's type
     assert status == 200
     thread = server._thread
     assert thread is not None
@@ -309,16 +358,19 @@ def test_autotracker_runs_from_the_api_and_keeps_manual_points(server: PickServe
     assert all(rows[f][4] == "ok" for f in tracked)
     # the template follows the clicked point: the start row is the click, later rows keep its
     # offset from the disc centre
-    offset = np.array([[rows[f][1] - disc_centre(f)[0], rows[f][2] - disc_centre(f)[1]]
-                       for f in tracked])  # fmt: skip
+    offset = np.array(
+        [[rows[f][1] - disc_centre(f)[0], rows[f][2] - disc_centre(f)[1]] for f in tracked]
+    )
     np.testing.assert_allclose(offset[0], [0.4, -0.3], atol=1e-9)
     np.testing.assert_allclose(offset, [[0.4, -0.3]] * len(tracked), atol=0.05)
 
 
 def test_cli_refuses_a_broken_calibration_file(video: Path) -> None:
     calib, _ = default_output_paths(video)
-    calib.write_text("plane: xz\nmethod: stick\nstick: {a: [1, 1], b: [1, 1], length: 100}\n"
-                     "axes: {origin: [5, 5], axis_point: [50, 5], second_axis: up}\n")  # fmt: skip
+    calib.write_text(
+        "plane: xz\nmethod: stick\nstick: {a: [1, 1], b: [1, 1], length: 100}\n"
+        "axes: {origin: [5, 5], axis_point: [50, 5], second_axis: up}\n"
+    )
     result = run_cli("pick", str(video), "--no-browser")
     assert result.returncode == 2
     assert result.stderr.startswith("error:")
@@ -338,8 +390,9 @@ def test_one_autotracker_run_at_a_time(server: PickServer) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_cli_serves_until_interrupted(video: Path, sig: signal.Signals) -> None:
     cmd = [sys.executable, "-m", "robocal", "pick", str(video), "--no-browser"]
-    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          start_new_session=True) as proc:  # fmt: skip
+    with subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    ) as proc:
         try:
             url = None
             assert proc.stdout is not None
@@ -377,8 +430,12 @@ def test_a_refused_request_closes_its_connection(server: PickServer) -> None:
     """An unread body must not be parsed as the next request on a kept-alive connection."""
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
     try:
-        conn.request("POST", "/api/save", body=b"GET /x HTTP/1.1\r\n\r\n",
-                     headers={"Content-Type": "application/json"})  # fmt: skip
+        conn.request(
+            "POST",
+            "/api/save",
+            body=b"GET /x HTTP/1.1\r\n\r\n",
+            headers={"Content-Type": "application/json"},
+        )
         resp = conn.getresponse()
         resp.read()
         assert resp.status == 403
@@ -407,8 +464,9 @@ def snap_server(tmp_path: Path, subpixel_video: Path) -> Iterator[PickServer]:
 
 
 @pytest.mark.parametrize("offset", [(1.5, 0.0), (0.0, -1.5), (-1.2, 0.9), (1.06, 1.06)])
-def test_snap_centres_a_click_on_the_disc(snap_server: PickServer,
-                                          offset: tuple[float, float]) -> None:  # fmt: skip
+def test_snap_centres_a_click_on_the_disc(
+    snap_server: PickServer, offset: tuple[float, float]
+) -> None:
     revision = snap_server.session.revision
     for frame, truth in enumerate(SUBPIXEL_CENTRES):
         click = truth + np.array(offset)
@@ -438,12 +496,14 @@ def test_snap_on_flat_background_keeps_the_click(snap_server: PickServer) -> Non
 
 def test_snap_requests_are_checked(snap_server: PickServer) -> None:
     s = snap_server
-    bad = [({"frame": 3, "uv": [60, 50]}, "0..2"),
-           ({"frame": 0, "uv": [500, 50]}, "inside the 160×120 image"),
-           ({"frame": 0, "uv": [60, 50], "radius": 1}, "radius"),
-           ({"frame": 0, "uv": [60, 50], "radius": 80}, "radius"),
-           ({"frame": 0, "uv": [60, 50], "search": 20}, "search"),
-           ({"frame": 0}, "uv")]  # fmt: skip
+    bad = [
+        ({"frame": 3, "uv": [60, 50]}, "0..2"),
+        ({"frame": 0, "uv": [500, 50]}, "inside the 160×120 image"),
+        ({"frame": 0, "uv": [60, 50], "radius": 1}, "radius"),
+        ({"frame": 0, "uv": [60, 50], "radius": 80}, "radius"),
+        ({"frame": 0, "uv": [60, 50], "search": 20}, "search"),
+        ({"frame": 0}, "uv"),
+    ]
     for body, text in bad:
         status, r = api(s, "api/snap", body)
         assert status == 400, body
@@ -452,8 +512,7 @@ def test_snap_requests_are_checked(snap_server: PickServer) -> None:
     ok = json.dumps({"frame": 0, "uv": [60, 50]}).encode()
     assert request(s, "POST", "/api/snap", ok, hdr)[0] == 403
     assert request(s, "POST", f"/{s.token[:-1]}/api/snap", ok, hdr)[0] == 403
-    assert request(s, "POST", f"/{s.token}/api/snap", ok, {"Content-Type": "text/plain"})[0] \
-        == 415  # fmt: skip
+    assert request(s, "POST", f"/{s.token}/api/snap", ok, {"Content-Type": "text/plain"})[0] == 415
     big = b'{"frame": 0, "uv": [60, 50], "x": "' + b" " * MAX_BODY + b'"}'
     assert request(s, "POST", f"/{s.token}/api/snap", big, hdr)[0] == 413
     assert request(s, "GET", f"/{s.token}/api/snap")[0] == 404
@@ -475,8 +534,7 @@ def wait_for_job(server: PickServer) -> dict:
 
 def test_autotracker_with_snapping_removes_the_offset(server: PickServer) -> None:
     u0, v0 = disc_centre(0)
-    assert api(server, "api/start", {"frame": 0, "uv": [u0 + 0.4, v0 - 0.3], "radius": 9})[0] \
-        == 200  # fmt: skip
+    assert api(server, "api/start", {"frame": 0, "uv": [u0 + 0.4, v0 - 0.3], "radius": 9})[0] == 200
     status, job = api(server, "api/track", {"snap_radius": 5})
     assert status == 200, job
     job = wait_for_job(server)
@@ -509,8 +567,9 @@ def test_autotracker_recentring_failure_is_reported_and_changes_nothing(server: 
 
 
 # ---------------------------------------------------------------------- hostile requests
-def _raw(server: PickServer, method: str, path: str, headers: list[tuple[str, str]],
-         body: bytes = b"") -> tuple[int, bytes]:  # fmt: skip
+def _raw(
+    server: PickServer, method: str, path: str, headers: list[tuple[str, str]], body: bytes = b""
+) -> tuple[int, bytes]:
     """A request with exactly these headers (repeats allowed, no automatic Host)."""
     conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
     try:
@@ -533,27 +592,42 @@ def test_hostile_requests_get_a_proper_4xx(server: PickServer, capsys) -> None:
         status, _ = _raw(server, "GET", path, [host])
         assert status == 400, path
     deep = b"[" * 100_000 + b"]" * 100_000  # 200 kB of nested JSON
-    status, body = _raw(server, "POST", f"/{token}/api/picks",
-                        [host, ("Content-Type", "application/json")], deep)  # fmt: skip
+    status, body = _raw(
+        server, "POST", f"/{token}/api/picks", [host, ("Content-Type", "application/json")], deep
+    )
     assert status == 400
     assert "nested too deeply" in json.loads(body)["error"]
     deep_obj = b'{"a":' * 40_000 + b"1" + b"}" * 40_000
-    status, _ = _raw(server, "POST", f"/{token}/api/marker",
-                     [host, ("Content-Type", "application/json")], deep_obj)  # fmt: skip
+    status, _ = _raw(
+        server,
+        "POST",
+        f"/{token}/api/marker",
+        [host, ("Content-Type", "application/json")],
+        deep_obj,
+    )
     assert status == 400
     # a repeated Host header is refused, whatever the first one says
     for hosts in ([host, ("Host", "evil.example")], [("Host", "evil.example"), host], []):
         status, _ = _raw(server, "GET", f"/{token}/api/info", hosts)
         assert status == 403, hosts
     # Origin: only the page's own
-    for origin in ("http://evil.example", "null", f"http://localhost:{server.port}",
-                   f"https://127.0.0.1:{server.port}"):  # fmt: skip
+    for origin in (
+        "http://evil.example",
+        "null",
+        f"http://localhost:{server.port}",
+        f"https://127.0.0.1:{server.port}",
+    ):
         headers = [host, ("Origin", origin), ("Content-Type", "application/json")]
         status, _ = _raw(server, "POST", f"/{token}/api/clear-track", headers, b"{}")
         assert status == 403, origin
     own = ("Origin", f"http://127.0.0.1:{server.port}")
-    status, _ = _raw(server, "POST", f"/{token}/api/clear-track",
-                     [host, own, ("Content-Type", "application/json")], b"{}")  # fmt: skip
+    status, _ = _raw(
+        server,
+        "POST",
+        f"/{token}/api/clear-track",
+        [host, own, ("Content-Type", "application/json")],
+        b"{}",
+    )
     assert status == 200
     status, _ = _raw(server, "GET", f"/{token}/api/info", [host, own, own])
     assert status == 403

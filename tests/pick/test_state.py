@@ -16,21 +16,38 @@ TIMES = np.array([0.0, 0.04, 0.081, 0.12, 0.16, 0.2])  # s, slightly irregular (
 
 
 def session(tmp_path: Path) -> PickSession:
-    return PickSession(tmp_path / "clip.mp4", TIMES, width=160, height=120,
-                       calib_path=tmp_path / "c.yaml", track_path=tmp_path / "t.csv")  # fmt: skip
+    return PickSession(
+        tmp_path / "clip.mp4",
+        TIMES,
+        width=160,
+        height=120,
+        calib_path=tmp_path / "c.yaml",
+        track_path=tmp_path / "t.csv",
+    )
 
 
-STICK = CalibrationPicks(plane="xz", method="stick", stick_a=(10.25, 100.0), stick_b=(150.5, 99.0),
-                         stick_length=152.0, origin=(20.0, 90.0), origin_plane=(300.0, 500.0),
-                         axis_point=(140.0, 91.5), second_axis="up")  # fmt: skip
+STICK = CalibrationPicks(
+    plane="xz",
+    method="stick",
+    stick_a=(10.25, 100.0),
+    stick_b=(150.5, 99.0),
+    stick_length=152.0,
+    origin=(20.0, 90.0),
+    origin_plane=(300.0, 500.0),
+    axis_point=(140.0, 91.5),
+    second_axis="up",
+)
 HOMOGRAPHY = CalibrationPicks(
-    plane="yz", method="homography",
-    points=[ReferencePoint(uv=(10.0, 10.0), plane=(-100.0, 700.0)),
-            ReferencePoint(uv=(150.0, 12.0), plane=(100.0, 700.0)),
-            ReferencePoint(uv=(148.0, 110.0), plane=(100.0, 560.0)),
-            ReferencePoint(uv=(12.0, 108.0), plane=(-100.0, 560.0)),
-            ReferencePoint(uv=(80.0, 60.0), plane=None)],
-)  # fmt: skip
+    plane="yz",
+    method="homography",
+    points=[
+        ReferencePoint(uv=(10.0, 10.0), plane=(-100.0, 700.0)),
+        ReferencePoint(uv=(150.0, 12.0), plane=(100.0, 700.0)),
+        ReferencePoint(uv=(148.0, 110.0), plane=(100.0, 560.0)),
+        ReferencePoint(uv=(12.0, 108.0), plane=(-100.0, 560.0)),
+        ReferencePoint(uv=(80.0, 60.0), plane=None),
+    ],
+)
 
 
 def test_marker_edits_are_manual_and_timed_from_the_video(tmp_path: Path) -> None:
@@ -50,12 +67,15 @@ def test_marker_edits_are_manual_and_timed_from_the_video(tmp_path: Path) -> Non
 
 @pytest.mark.parametrize(
     ("edit", "field"),
-    [(MarkerEdit(frame=6, uv=(1.0, 1.0)), "frame"),
-     (MarkerEdit(frame=0, uv=(159.6, 1.0)), "uv"),
-     (MarkerEdit(frame=0, uv=(1.0, -0.6)), "uv")],
-)  # fmt: skip
-def test_marker_outside_video_or_image_is_refused(tmp_path: Path, edit: MarkerEdit,
-                                                  field: str) -> None:  # fmt: skip
+    [
+        (MarkerEdit(frame=6, uv=(1.0, 1.0)), "frame"),
+        (MarkerEdit(frame=0, uv=(159.6, 1.0)), "uv"),
+        (MarkerEdit(frame=0, uv=(1.0, -0.6)), "uv"),
+    ],
+)
+def test_marker_outside_video_or_image_is_refused(
+    tmp_path: Path, edit: MarkerEdit, field: str
+) -> None:
     s = session(tmp_path)
     with pytest.raises(InputError, match=f"column '{field}'"):
         s.set_marker(edit)
@@ -78,10 +98,14 @@ def test_picks_outside_the_image_are_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("data", "field"),
-    [({"stick_length": -3}, "stick_length"), ({"plane": "xy"}, "plane"),
-     ({"stick_a": [1, "nan"]}, "stick_a.1"), ({"colour": "red"}, "colour"),
-     ({"points": [{"uv": [1, 2]}] * 65}, "points")],
-)  # fmt: skip
+    [
+        ({"stick_length": -3}, "stick_length"),
+        ({"plane": "xy"}, "plane"),
+        ({"stick_a": [1, "nan"]}, "stick_a.1"),
+        ({"colour": "red"}, "colour"),
+        ({"points": [{"uv": [1, 2]}] * 65}, "points"),
+    ],
+)
 def test_parse_model_names_the_bad_field(data: dict, field: str) -> None:
     with pytest.raises(InputError, match=f"column '{field}'"):
         parse_model(CalibrationPicks, data)
@@ -90,9 +114,13 @@ def test_parse_model_names_the_bad_field(data: dict, field: str) -> None:
 def test_merge_keeps_manual_points(tmp_path: Path) -> None:
     s = session(tmp_path)
     s.set_marker(MarkerEdit(frame=3, uv=(42.0, 60.0)))
-    auto = Track(frame=[1, 2, 3, 4, 5], t=TIMES[1:], score=[0.99, 0.8, 0.97, np.nan, 0.95],
-                 uv=[[30, 50], [32, 51], [41, 59], [np.nan, np.nan], [50, 62]],
-                 status=["ok", "uncertain", "ok", "lost", "ok"])  # fmt: skip
+    auto = Track(
+        frame=[1, 2, 3, 4, 5],
+        t=TIMES[1:],
+        score=[0.99, 0.8, 0.97, np.nan, 0.95],
+        uv=[[30, 50], [32, 51], [41, 59], [np.nan, np.nan], [50, 62]],
+        status=["ok", "uncertain", "ok", "lost", "ok"],
+    )
     assert s.merge_track(auto) == 4
     track = s.track()
     assert track is not None
@@ -106,8 +134,9 @@ def test_merge_keeps_manual_points(tmp_path: Path) -> None:
 
 def test_merge_refuses_frames_beyond_the_video(tmp_path: Path) -> None:
     s = session(tmp_path)
-    auto = Track(frame=[5, 6], t=[0.2, 0.24], uv=[[1, 1], [2, 2]], score=[1, 1],
-                 status=["ok", "ok"])  # fmt: skip
+    auto = Track(
+        frame=[5, 6], t=[0.2, 0.24], uv=[[1, 1], [2, 2]], score=[1, 1], status=["ok", "ok"]
+    )
     with pytest.raises(InputError, match=r"0\.\.5"):
         s.merge_track(auto)
     assert s.track() is None
@@ -118,8 +147,12 @@ def test_start_is_validated(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="frame"):
         s.set_start(TrackStart(frame=9, uv=(10.0, 10.0)))
     s.set_start(TrackStart(frame=1, uv=(10.0, 10.0), radius=8, mode="centroid"))
-    assert s.snapshot()["start"] == {"frame": 1, "uv": [10.0, 10.0], "radius": 8.0,
-                                     "mode": "centroid"}  # fmt: skip
+    assert s.snapshot()["start"] == {
+        "frame": 1,
+        "uv": [10.0, 10.0],
+        "radius": 8.0,
+        "mode": "centroid",
+    }
 
 
 @pytest.mark.parametrize("picks", [STICK, HOMOGRAPHY], ids=["stick", "homography"])
@@ -127,8 +160,15 @@ def test_save_then_load_restores_the_state(tmp_path: Path, picks: CalibrationPic
     s = session(tmp_path)
     s.set_picks(picks)
     s.set_marker(MarkerEdit(frame=0, uv=(40.5, 60.25)))
-    s.merge_track(Track(frame=[1, 2], t=TIMES[1:3], uv=[[41, 60], [np.nan, np.nan]],
-                        score=[0.97, np.nan], status=["ok", "lost"]))  # fmt: skip
+    s.merge_track(
+        Track(
+            frame=[1, 2],
+            t=TIMES[1:3],
+            uv=[[41, 60], [np.nan, np.nan]],
+            score=[0.97, np.nan],
+            status=["ok", "lost"],
+        )
+    )
     result = s.save()
     assert result["calib"] == str(tmp_path / "c.yaml")
     assert result["track"] == str(tmp_path / "t.csv")
@@ -145,8 +185,7 @@ def test_save_then_load_restores_the_state(tmp_path: Path, picks: CalibrationPic
     if picks.method == "homography":  # only points with plane coordinates are saved
         expected = picks.model_copy(update={"points": picks.points[:4]})
     skip = {"camera": True, "pixel_sigma": True, "points": {"__all__": {"name"}}}
-    assert again.picks.model_dump(exclude=skip) == \
-        expected.model_dump(exclude=skip)  # fmt: skip
+    assert again.picks.model_dump(exclude=skip) == expected.model_dump(exclude=skip)
     assert again.snapshot()["track"] == s.snapshot()["track"]
 
 
@@ -221,7 +260,7 @@ def test_a_camera_file_is_passed_through(tmp_path: Path) -> None:
         "plane: xz\nmethod: stick\ncamera: lens/CAMERA.yaml\n"
         "stick: {a: [10, 100], b: [150, 100], length: 152}\n"
         "axes: {origin: [20, 90], axis_point: [140, 90], second_axis: up}\n"
-    )  # fmt: skip
+    )
     s = session(tmp_path)
     s.load()
     assert s.picks.camera == "lens/CAMERA.yaml"

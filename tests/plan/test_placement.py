@@ -21,16 +21,16 @@ def robot():
     return robocal.builtin_robot("irb120")
 
 
-@pytest.mark.parametrize(("plane", "at"), [("yz", 400.0), ("yz", 250.0), ("yz", -350.0),
-                                           ("xz", 300.0), ("xz", -200.0)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("plane", "at"), [("yz", 400.0), ("yz", 250.0), ("yz", -350.0), ("xz", 300.0), ("xz", -200.0)]
+)
 def test_a_plane_at_an_offset_is_planned_in_it_with_one_orientation(robot, plane, at):
     spec = default_spec(robot, plane, at)
     traj = plan_from_spec(robot, spec, 60)
     frames = forward_kinematics(robot, traj.poses)
     normal_axis = 0 if plane == "yz" else 1
     np.testing.assert_allclose(frames[:, normal_axis, 3], at, atol=1e-6)  # in the plane
-    np.testing.assert_allclose(frames[:, :3, :3], np.repeat(frames[:1, :3, :3], 60, 0),
-                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(frames[:, :3, :3], np.repeat(frames[:1, :3, :3], 60, 0), atol=1e-9)
     assert np.all(robot.within_limits(traj.q))
     assert np.all(np.abs(np.sin(traj.poses[:, 4])) > np.sin(np.radians(14.0)))
     assert spec.width >= 100.0
@@ -57,13 +57,35 @@ def test_an_impossible_placement_is_a_clear_error(robot):
 
 def test_the_cli_plans_at_an_offset_and_names_what_it_cannot_see(tmp_path):
     out = tmp_path / "yz.csv"
-    res = run_cli("plan", "--robot", "irb120", "--plane", "yz", "--at", "400",
-                  "--tool-direction", "1,0,0", "--n", "40", "--out", str(out))  # fmt: skip
+    res = run_cli(
+        "plan",
+        "--robot",
+        "irb120",
+        "--plane",
+        "yz",
+        "--at",
+        "400",
+        "--tool-direction",
+        "1,0,0",
+        "--n",
+        "40",
+        "--out",
+        str(out),
+    )
     assert res.returncode == 0, res.stderr
     assert "cannot determine" in res.stdout.replace("\n", " ")
     assert "d6" in res.stdout
     assert out.is_file()
-    res = run_cli("plan", "--robot", "irb120", "--plane", "yz", "--tool-direction", "1,x",
-                  "--out", str(tmp_path / "bad.csv"))  # fmt: skip
+    res = run_cli(
+        "plan",
+        "--robot",
+        "irb120",
+        "--plane",
+        "yz",
+        "--tool-direction",
+        "1,x",
+        "--out",
+        str(tmp_path / "bad.csv"),
+    )
     assert res.returncode == 2
     assert "--tool-direction" in res.stderr

@@ -63,8 +63,10 @@ def test_structure(q: np.ndarray, mode: str) -> None:
     assert sum(ln.strip().startswith("FOR ") for ln in lines) == 1
     assert sum(ln.strip() == "ENDFOR" for ln in lines) == 1
     # blocks nest: MODULE < PROC < FOR
-    idx = {k: next(i for i, ln in enumerate(lines) if ln.strip().startswith(k)) for k in (
-        "PROC", "FOR ", "ENDFOR", "ENDPROC")}  # fmt: skip
+    idx = {
+        k: next(i for i, ln in enumerate(lines) if ln.strip().startswith(k))
+        for k in ("PROC", "FOR ", "ENDFOR", "ENDPROC")
+    }
     assert 0 < idx["PROC"] < idx["FOR "] < idx["ENDFOR"] < idx["ENDPROC"] < len(lines) - 1
 
     n = len(q)

@@ -16,9 +16,27 @@ CHAIN = irb120()
 #: Parameters of the IRB 120 (standard DH, TCP position measured in 3-D) that are jointly
 #: identifiable on random poses: a greedy full-rank pick from parameter_names.
 IDENTIFIABLE = (
-    "theta1", "d1", "a1", "alpha1", "theta2", "d2", "a2", "alpha2", "theta3", "a3", "alpha3",
-    "theta4", "d4", "a4", "alpha4", "theta5", "d5", "d6", "a6", "tool_y",
-)  # fmt: skip
+    "theta1",
+    "d1",
+    "a1",
+    "alpha1",
+    "theta2",
+    "d2",
+    "a2",
+    "alpha2",
+    "theta3",
+    "a3",
+    "alpha3",
+    "theta4",
+    "d4",
+    "a4",
+    "alpha4",
+    "theta5",
+    "d5",
+    "d6",
+    "a6",
+    "tool_y",
+)
 
 
 def brute_logdet(m: np.ndarray) -> float:

@@ -23,8 +23,13 @@ def irb120():
 @pytest.mark.parametrize("shape", [s for s in SHAPES if s != "polyline"])
 @pytest.mark.parametrize("plane", ["xz", "yz"])
 def test_planned_paths_stay_in_plane_with_constant_orientation(irb120, shape, plane):
-    traj = plan_from_spec(irb120, default_spec(irb120, plane) if shape == "raster" else
-                          _with_shape(default_spec(irb120, plane), shape), 120)  # fmt: skip
+    traj = plan_from_spec(
+        irb120,
+        default_spec(irb120, plane)
+        if shape == "raster"
+        else _with_shape(default_spec(irb120, plane), shape),
+        120,
+    )
     frames = forward_kinematics(irb120, traj.q)
     off_axis = 1 if plane == "xz" else 0
     assert np.abs(frames[:, off_axis, 3]).max() < 1e-6
@@ -57,8 +62,9 @@ def test_polyline_and_tilted_plane(irb120):
     pts = [(-560, 400), (-520, 500), (-600, 520)]
     q0 = np.zeros(6)
     q0[0] = 0.3
-    traj = plan_planar(irb120, plane, "polyline", 30, center=(0, 0), width=1, height=1,
-                       points=pts, q_start=q0)  # fmt: skip
+    traj = plan_planar(
+        irb120, plane, "polyline", 30, center=(0, 0), width=1, height=1, points=pts, q_start=q0
+    )
     p = tcp_position(irb120, traj.poses)
     np.testing.assert_allclose(p @ plane.normal, 0.0, atol=1e-6)
 
@@ -105,8 +111,10 @@ def test_simulate_identify_recovers_paper_scenario_within_cramer_rao(irb120):
     plans = {p: plan_from_spec(irb120, default_spec(irb120, p), 150).poses for p in ("xz", "yz")}
     obs = [simulate_observations(true, q, p, sigma, rng) for p, q in plans.items()]
     result = identify_lengths(irb120, obs)
-    rows = [length_regressor(irb120, q, result.names)[:, list(PLANES[p]), :].reshape(-1, 5)
-            for p, q in plans.items()]  # fmt: skip
+    rows = [
+        length_regressor(irb120, q, result.names)[:, list(PLANES[p]), :].reshape(-1, 5)
+        for p, q in plans.items()
+    ]
     a = np.concatenate(rows)
     bound = np.sqrt(np.diag(sigma**2 * np.linalg.inv(a.T @ a)))
     truth = np.array([true.get(n) for n in result.names])

@@ -80,9 +80,12 @@ def window(scene: rd.SceneInfo) -> int:
 def random_camera(rng: np.random.Generator, distortion: bool = True) -> PosedCamera:
     plane = named_plane("xz", 20.0)
     r, t = look_at_plane(
-        plane, np.array([500.0, 20.0, 400.0]), 1300.0,
-        tilt=rng.uniform(-0.2, 0.2, 2), roll=rng.uniform(-0.3, 0.3),
-    )  # fmt: skip
+        plane,
+        np.array([500.0, 20.0, 400.0]),
+        1300.0,
+        tilt=rng.uniform(-0.2, 0.2, 2),
+        roll=rng.uniform(-0.3, 0.3),
+    )
     dist = [0.12, -0.08, 0.002, -0.0015, 0.02] if distortion else [0.0] * 5
     k = camera_matrix(W, H)
     k[0, 1] = 0.0
@@ -126,8 +129,7 @@ def test_project_round_trips_through_the_lens_model(rng: np.random.Generator) ->
     np.testing.assert_allclose(ideal, pinhole.reshape(-1, 2), atol=1e-9)
     assert np.abs(ideal - uv).max() > 1.0  # the distortion is not negligible here
     np.testing.assert_allclose(cam.lens.distort_points(ideal), uv, atol=1e-9)
-    np.testing.assert_allclose(undistort_pixels(cam, uv), project_normalized(cam, pts),
-                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(undistort_pixels(cam, uv), project_normalized(cam, pts), atol=1e-12)
 
 
 def test_lens_is_the_camera_yaml_model(tmp_path: Path, rng: np.random.Generator) -> None:
@@ -140,8 +142,7 @@ def test_lens_is_the_camera_yaml_model(tmp_path: Path, rng: np.random.Generator)
     np.testing.assert_allclose(back.dist, cam.dist, rtol=1e-11)
     assert back.image_size == (W, H)
     uv = rng.uniform([0, 0], [W - 1, H - 1], (50, 2))
-    np.testing.assert_allclose(back.undistort_points(uv), cam.lens.undistort_points(uv),
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(back.undistort_points(uv), cam.lens.undistort_points(uv), atol=1e-6)
 
 
 def test_camera_needs_an_upper_triangular_camera_matrix(rng: np.random.Generator) -> None:
@@ -187,14 +188,18 @@ def clips(tmp_path_factory: pytest.TempPathFactory) -> dict[str, rd.RenderResult
     out = {}
     # lossless, variable frame rate, noise: decoded frames are the rendered ones exactly
     out["vfr"] = rd.render_video(
-        d / "vfr.mp4", motion, config=config(crf=0, pts_jitter=0.2, noise=2.0, exposure=1 / 120),
-        truth_path=d / "vfr.truth.csv", scene_path=d / "vfr.scene.yaml",
-    )  # fmt: skip
+        d / "vfr.mp4",
+        motion,
+        config=config(crf=0, pts_jitter=0.2, noise=2.0, exposure=1 / 120),
+        truth_path=d / "vfr.truth.csv",
+        scene_path=d / "vfr.scene.yaml",
+    )
     # a high-quality (crf 16) clip of a large marker on a flat background, for centroids
     out["flat"] = rd.render_video(
-        d / "flat.mp4", motion,
+        d / "flat.mp4",
+        motion,
         config=config(texture_contrast=0.0, marker_radius=20.0, exposure=0.0),
-    )  # fmt: skip
+    )
     return out
 
 
@@ -264,9 +269,11 @@ def test_marker_centroid_matches_truth_uncompressed() -> None:
     renderer, truth, scene = rd.prepare_scene(line_motion(), "xz", 0.0, cfg)
     radius = window(scene)
     err = np.array(
-        [centroid(renderer.render(float(t)), renderer.static, uv, radius) - uv
-         for t, uv in zip(truth.t_log[::2], truth.uv[::2], strict=True)]
-    )  # fmt: skip
+        [
+            centroid(renderer.render(float(t)), renderer.static, uv, radius) - uv
+            for t, uv in zip(truth.t_log[::2], truth.uv[::2], strict=True)
+        ]
+    )
     assert np.abs(err).max() < 0.04, np.abs(err).max(axis=0)  # centroid pixel-phase bias
     assert np.abs(err.mean(axis=0)).max() < 0.005
 
@@ -280,9 +287,11 @@ def test_marker_centroid_tilted_and_distorted() -> None:
     assert np.hypot(*(truth.uv[0] - [(W - 1) / 2, (H - 1) / 2])) > 20  # distortion matters
     radius = window(scene)
     err = np.array(
-        [centroid(renderer.render(float(t)), renderer.static, uv, radius) - uv
-         for t, uv in zip(truth.t_log[::3], truth.uv[::3], strict=True)]
-    )  # fmt: skip
+        [
+            centroid(renderer.render(float(t)), renderer.static, uv, radius) - uv
+            for t, uv in zip(truth.t_log[::3], truth.uv[::3], strict=True)
+        ]
+    )
     assert np.abs(err).max() < 0.1, np.abs(err).max(axis=0)
     assert np.abs(err.mean(axis=0)).max() < 0.045
 
@@ -310,9 +319,11 @@ def test_small_default_marker_is_unbiased() -> None:
         line_motion(), "xz", 0.0, config(texture_contrast=0.0, exposure=0.0)
     )
     err = np.array(
-        [centroid(renderer.render(float(t)), renderer.static, uv, window(scene)) - uv
-         for t, uv in zip(truth.t_log, truth.uv, strict=True)]
-    )  # fmt: skip
+        [
+            centroid(renderer.render(float(t)), renderer.static, uv, window(scene)) - uv
+            for t, uv in zip(truth.t_log, truth.uv, strict=True)
+        ]
+    )
     assert np.abs(err).max() < 0.12
     assert np.abs(err.mean(axis=0)).max() < 0.015
 
@@ -389,9 +400,13 @@ def apply_h(h: np.ndarray, p: np.ndarray) -> np.ndarray:
 def test_plane_consistency_through_the_reference_crosses() -> None:
     """Measured reference crosses → homography → predicts the stick and the marker."""
     cfg = config(
-        tilt=(math.radians(3), math.radians(-2)), roll=math.radians(1), texture_contrast=0.0,
-        marker_radius=12.0, exposure=0.0, reference_margin=60.0,
-    )  # fmt: skip
+        tilt=(math.radians(3), math.radians(-2)),
+        roll=math.radians(1),
+        texture_contrast=0.0,
+        marker_radius=12.0,
+        exposure=0.0,
+        reference_margin=60.0,
+    )
     renderer, truth, scene = rd.prepare_scene(line_motion(), "xz", 0.0, cfg)
     static = renderer.static.astype(float)
     signal = static - 150.0  # white square (+85) with a black cross (-130), flat background
@@ -463,9 +478,15 @@ def test_occlusion_hides_the_marker(tmp_path: Path) -> None:
 def test_links_are_drawn() -> None:
     chain = builtin_robot("irb120")
     traj = plan_planar(
-        chain, named_plane("xz"), "circle", 24, center=(560, 450), width=120, height=120,
+        chain,
+        named_plane("xz"),
+        "circle",
+        24,
+        center=(560, 450),
+        width=120,
+        height=120,
         max_speed=math.radians(40),
-    )  # fmt: skip
+    )
     motion = rd.joint_motion(chain, traj.t, traj.q)
     cfg = config(distance=1450.0, links=True, exposure=0.0, texture_contrast=0.0)
     renderer, truth, _ = rd.prepare_scene(motion, "xz", 0.0, cfg)
@@ -569,9 +590,12 @@ def test_bad_settings(kw: dict[str, object], message: str) -> None:
 def test_scene_must_fit_in_the_image(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="falls outside the 640 × 360 image"):
         rd.render_video(
-            tmp_path / "v.mp4", line_motion(speed=200.0), config=config(distance=200.0),
-            truth_path=tmp_path / "t.csv", scene_path=tmp_path / "s.yaml",
-        )  # fmt: skip
+            tmp_path / "v.mp4",
+            line_motion(speed=200.0),
+            config=config(distance=200.0),
+            truth_path=tmp_path / "t.csv",
+            scene_path=tmp_path / "s.yaml",
+        )
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(InputError, match="strictly increasing"):
         rd.point_motion([0.0, 1.0, 1.0], np.zeros((3, 3)))
@@ -582,9 +606,15 @@ def test_scene_must_fit_in_the_image(tmp_path: Path) -> None:
 def joints_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     chain = builtin_robot("irb120")
     traj = plan_planar(
-        chain, named_plane("xz"), "circle", 20, center=(560, 450), width=100, height=100,
+        chain,
+        named_plane("xz"),
+        "circle",
+        20,
+        center=(560, 450),
+        width=100,
+        height=100,
         max_speed=math.radians(60),
-    )  # fmt: skip
+    )
     path = tmp_path_factory.mktemp("cli") / "joints.csv"
     write_csv(path, ["t", *(f"q{i + 1}" for i in range(6))], [traj.t, *np.degrees(traj.q).T])
     return path
@@ -593,9 +623,22 @@ def joints_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_cli_render(joints_csv: Path, tmp_path: Path) -> None:
     video = tmp_path / "v.mp4"
     proc = run_cli(
-        "render", str(joints_csv), "--robot", "irb120", "--plane", "xz", "--out", str(video),
-        "--size", "320x240", "--tilt", "1,-1", "--distortion", "0.05,-0.01", "--quiet",
-    )  # fmt: skip
+        "render",
+        str(joints_csv),
+        "--robot",
+        "irb120",
+        "--plane",
+        "xz",
+        "--out",
+        str(video),
+        "--size",
+        "320x240",
+        "--tilt",
+        "1,-1",
+        "--distortion",
+        "0.05,-0.01",
+        "--quiet",
+    )
     assert proc.returncode == 0, proc.stderr
     truth = rd.read_truth(tmp_path / "v.truth.csv")
     scene = rd.read_scene(tmp_path / "v.scene.yaml")
@@ -625,8 +668,20 @@ def test_cli_bad_input(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     """In-process (the entry point's error mapping, without a process start each)."""
-    base = ["robocal", "render", str(joints_csv), "--robot", "irb120", "--plane", "xz",
-            "--out", str(tmp_path / "v.mp4"), "--size", "320x240", "--quiet"]  # fmt: skip
+    base = [
+        "robocal",
+        "render",
+        str(joints_csv),
+        "--robot",
+        "irb120",
+        "--plane",
+        "xz",
+        "--out",
+        str(tmp_path / "v.mp4"),
+        "--size",
+        "320x240",
+        "--quiet",
+    ]
     monkeypatch.setattr(sys, "argv", [*base, *args])
     with pytest.raises(SystemExit) as exit_info:
         cli_main()
@@ -663,6 +718,11 @@ def test_a_failing_side_file_leaves_nothing_behind(tmp_path) -> None:
     blocked.mkdir()
     cfg = RenderConfig(width=160, height=120, distance=400.0, preset="ultrafast", seed=2)
     with pytest.raises((OSError, _InputError)):
-        render_video(tmp_path / "v.mp4", point_motion(t, xyz), config=cfg,
-                     truth_path=tmp_path / "truth.csv", scene_path=blocked)  # fmt: skip
+        render_video(
+            tmp_path / "v.mp4",
+            point_motion(t, xyz),
+            config=cfg,
+            truth_path=tmp_path / "truth.csv",
+            scene_path=blocked,
+        )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]

@@ -27,9 +27,15 @@ def plans() -> dict[str, np.ndarray]:
 
 def assert_same(a: StudyResult, b: StudyResult) -> None:
     for field in (
-        "deltas", "errors", "std", "rms_nominal", "rms_calibrated", "max3d_nominal",
-        "max3d_calibrated", "failed",
-    ):  # fmt: skip
+        "deltas",
+        "errors",
+        "std",
+        "rms_nominal",
+        "rms_calibrated",
+        "max3d_nominal",
+        "max3d_calibrated",
+        "failed",
+    ):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
     assert a.messages == b.messages
     assert a.to_dict() == b.to_dict()
@@ -84,9 +90,14 @@ def test_paper_setup_statistics(nominal) -> None:
     plans = {"xz": irb120_plane_joints("xz", 80), "yz": irb120_plane_joints("yz", 80)}
     n = 150
     res = run_study(
-        nominal, plans, tolerance=0.5, noise=0.05, n_trials=n, seed=5,
+        nominal,
+        plans,
+        tolerance=0.5,
+        noise=0.05,
+        n_trials=n,
+        seed=5,
         validation_q=irb120_validation_joints(100),
-    )  # fmt: skip
+    )
     assert res.names == ("d1", "a2", "a3", "d4", "d6")
     assert res.n_failed == 0
     assert res.errors.shape == (n, 5)
@@ -131,9 +142,13 @@ def test_unidentifiable_trials_are_recorded(nominal) -> None:
     assert data["trials"][0]["validation"]["calibrated"] is None
     # fixing d6 makes the same plan identifiable
     ok = run_study(
-        nominal, {"xz": q}, tolerance=0.5, n_trials=2, identify_params=["d1", "a2", "a3", "d4"],
+        nominal,
+        {"xz": q},
+        tolerance=0.5,
+        n_trials=2,
+        identify_params=["d1", "a2", "a3", "d4"],
         perturb_names=["d1", "a2", "a3", "d4"],
-    )  # fmt: skip
+    )
     assert ok.n_failed == 0
 
 

@@ -18,10 +18,15 @@ class _Stop(Exception):
 
 @pytest.mark.parametrize(
     ("extra", "expected"),
-    [([], {"processes": "cpu"}), (["--scheduler", "tcp://10.0.0.1:8786"],
-      {"processes": None, "scheduler": "tcp://10.0.0.1:8786"}),
-     (["--processes", "2"], {"processes": 2, "scheduler": None})],
-)  # fmt: skip
+    [
+        ([], {"processes": "cpu"}),
+        (
+            ["--scheduler", "tcp://10.0.0.1:8786"],
+            {"processes": None, "scheduler": "tcp://10.0.0.1:8786"},
+        ),
+        (["--processes", "2"], {"processes": 2, "scheduler": None}),
+    ],
+)
 def test_scheduler_does_not_get_a_process_count(
     extra: list[str], expected: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -32,8 +37,16 @@ def test_scheduler_does_not_get_a_process_count(
         raise _Stop
 
     monkeypatch.setattr(core, "run_study", fake_run_study)
-    args = ["study", "--robot", "irb120", "--trials", "2", "--out",
-            str(tmp_path / "s.json"), *extra]  # fmt: skip
+    args = [
+        "study",
+        "--robot",
+        "irb120",
+        "--trials",
+        "2",
+        "--out",
+        str(tmp_path / "s.json"),
+        *extra,
+    ]
     res = CliRunner().invoke(app, args)
     assert isinstance(res.exception, _Stop), res.output
     for key, value in expected.items():

@@ -57,8 +57,10 @@ def _by_hand(key: tuple[float, ...], u: float, v: float) -> tuple[float, float]:
     xo, yo, deg, xs, ys = key
     th = deg * math.pi / 180.0
     du, dv = u - xo, v - yo
-    return (math.cos(th) * du / xs - math.sin(th) * dv / ys,
-            -math.sin(th) * du / xs - math.cos(th) * dv / ys)  # fmt: skip
+    return (
+        math.cos(th) * du / xs - math.sin(th) * dv / ys,
+        -math.sin(th) * du / xs - math.cos(th) * dv / ys,
+    )
 
 
 @pytest.fixture
@@ -99,8 +101,9 @@ def test_angry_birds_step_function_over_61_key_frames(fixtures):
     assert 63 not in keys
     for frame in (0, 5, 22, 52, 63, 90):
         key = keys[max(k for k in keys if k <= frame)]
-        np.testing.assert_allclose(exp.xy[frames.index(frame)], _by_hand(key, *pts[frame]),
-                                   rtol=0, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            exp.xy[frames.index(frame)], _by_hand(key, *pts[frame]), rtol=0, atol=1e-12
+        )
     # frames 23..51 (the bird off screen) hold key frame 22's values
     for frame in (23, 30, 51):
         got = project.coords.image_to_world(frame, [[200.0, 100.0]])[0]
@@ -108,8 +111,10 @@ def test_angry_birds_step_function_over_61_key_frames(fixtures):
     dt = float(re.search(r'name="delta_t" type="double">([^<]+)<', text).group(1))
     np.testing.assert_allclose(exp.t, np.array(frames) * dt / 1000.0, rtol=0, atol=1e-12)
     # the tools: a stick, a tape, an offset origin (new-style world_coordinates {{5.2,0.0}})
-    assert [(t.name, t.stick) for t in project.tapes] == [("calibration stick", True),
-                                                          ("tape A", False)]  # fmt: skip
+    assert [(t.name, t.stick) for t in project.tapes] == [
+        ("calibration stick", True),
+        ("tape A", False),
+    ]
     assert project.tapes[0].world_length.tolist() == [1.0]
     (origin,) = project.offset_origins
     assert origin.world.tolist() == [[5.2, 0.0]]
@@ -135,24 +140,37 @@ def _framedata(cls: str, entries: dict[int, dict[str, float]]) -> str:
 
 def _point_mass(name: str, pts: dict[int, tuple[float, float]]) -> str:
     fd = _framedata(T + "PointMass$FrameData", {n: {"x": u, "y": v} for n, (u, v) in pts.items()})
-    return (f'<property name="item" type="object"><object class="{T}PointMass">'
-            f'<property name="name" type="string">{name}</property>{_d("mass", 1.0)}{fd}'
-            "</object></property>")  # fmt: skip
+    return (
+        f'<property name="item" type="object"><object class="{T}PointMass">'
+        f'<property name="name" type="string">{name}</property>{_d("mass", 1.0)}{fd}'
+        "</object></property>"
+    )
 
 
-def _trk(keys: dict[int, tuple[float, float, float, float, float]], tracks: str, *,
-         fixed: tuple[bool, bool, bool] = (False, False, False), clip: str = "",
-         root_extra: str = "", header: str = "") -> str:  # fmt: skip
+def _trk(
+    keys: dict[int, tuple[float, float, float, float, float]],
+    tracks: str,
+    *,
+    fixed: tuple[bool, bool, bool] = (False, False, False),
+    clip: str = "",
+    root_extra: str = "",
+    header: str = "",
+) -> str:
     names = ("xorigin", "yorigin", "angle", "xscale", "yscale")
-    coords = _framedata(M + "ImageCoordSystem$FrameData",
-                        {n: dict(zip(names, k, strict=True)) for n, k in keys.items()})  # fmt: skip
-    flags = "".join(f'<property name="{n}" type="boolean">{str(f).lower()}</property>'
-                    for n, f in zip(("fixedorigin", "fixedangle", "fixedscale"), fixed,
-                                    strict=True))  # fmt: skip
-    clip = clip or ('<property name="startframe" type="int">0</property>'
-                    '<property name="stepsize" type="int">1</property>'
-                    '<property name="stepcount" type="int">100</property>'
-                    f'{_d("starttime", 0.0)}')  # fmt: skip
+    coords = _framedata(
+        M + "ImageCoordSystem$FrameData",
+        {n: dict(zip(names, k, strict=True)) for n, k in keys.items()},
+    )
+    flags = "".join(
+        f'<property name="{n}" type="boolean">{str(f).lower()}</property>'
+        for n, f in zip(("fixedorigin", "fixedangle", "fixedscale"), fixed, strict=True)
+    )
+    clip = clip or (
+        '<property name="startframe" type="int">0</property>'
+        '<property name="stepsize" type="int">1</property>'
+        '<property name="stepcount" type="int">100</property>'
+        f"{_d('starttime', 0.0)}"
+    )
     return (
         f'<?xml version="1.0" encoding="UTF-8"?>{header}\n<object class="{T}TrackerPanel">'
         '<property name="semantic_version" type="string">6.1.6</property>'
@@ -240,27 +258,36 @@ def test_clip_keeps_steps_only_and_times_from_start_time(tmp_path):
 
 
 def test_tools_both_generations_and_number_arrays(tmp_path):
-    cal_new = (f'<property name="item" type="object"><object class="{T}Calibration">'
-               '<property name="name" type="string">points</property>'
-               '<property name="axes" type="string">X</property>'
-               '<property name="world_coordinates" type="array" class="[[D">'
-               '<property name="array" type="string">{null,{0.0,0.0,{1e3},5.0}}</property>'
-               "</property></object></property>")  # fmt: skip
+    cal_new = (
+        f'<property name="item" type="object"><object class="{T}Calibration">'
+        '<property name="name" type="string">points</property>'
+        '<property name="axes" type="string">X</property>'
+        '<property name="world_coordinates" type="array" class="[[D">'
+        '<property name="array" type="string">{null,{0.0,0.0,{1e3},5.0}}</property>'
+        "</property></object></property>"
+    )
     cal_bad = cal_new.replace("{1e3}", "250.0")
-    cal_old = (f'<property name="item" type="object"><object class="{T}Calibration">'
-               '<property name="name" type="string">old points</property>'
-               f'{_d("worldX0", 1.0)}{_d("worldY0", 2.0)}{_d("worldX1", 3.0)}{_d("worldY1", 4.0)}'
-               "</object></property>")  # fmt: skip
-    off_old = (f'<property name="item" type="object"><object class="{T}OffsetOrigin">'
-               '<property name="name" type="string">off</property>'
-               f'{_d("worldX", -2.5)}{_d("worldY", 4.0)}</object></property>')  # fmt: skip
-    stick = (f'<property name="item" type="object"><object class="{T}TapeMeasure">'
-             '<property name="name" type="string">stick</property>'
-             '<property name="stickmode" type="boolean">true</property>'
-             + _framedata(T + "TapeMeasure$FrameData",
-                          {0: {"x1": 100.0, "y1": 200.0, "x2": 100.0, "y2": 150.0}})
-             + '<property name="worldlengths" type="array" class="[Ljava.lang.Double;">'
-             f'{_d("[0]", 20.0)}</property></object></property>')  # fmt: skip
+    cal_old = (
+        f'<property name="item" type="object"><object class="{T}Calibration">'
+        '<property name="name" type="string">old points</property>'
+        f"{_d('worldX0', 1.0)}{_d('worldY0', 2.0)}{_d('worldX1', 3.0)}{_d('worldY1', 4.0)}"
+        "</object></property>"
+    )
+    off_old = (
+        f'<property name="item" type="object"><object class="{T}OffsetOrigin">'
+        '<property name="name" type="string">off</property>'
+        f"{_d('worldX', -2.5)}{_d('worldY', 4.0)}</object></property>"
+    )
+    stick = (
+        f'<property name="item" type="object"><object class="{T}TapeMeasure">'
+        '<property name="name" type="string">stick</property>'
+        '<property name="stickmode" type="boolean">true</property>'
+        + _framedata(
+            T + "TapeMeasure$FrameData", {0: {"x1": 100.0, "y1": 200.0, "x2": 100.0, "y2": 150.0}}
+        )
+        + '<property name="worldlengths" type="array" class="[Ljava.lang.Double;">'
+        f"{_d('[0]', 20.0)}</property></object></property>"
+    )
     with pytest.raises(InputError, match="expected 4 numbers"):
         read_tracker_project(_write(tmp_path, _trk(KEYS2, cal_new)))
     p = read_tracker_project(_write(tmp_path, _trk(KEYS2, cal_bad + cal_old + off_old + stick)))
@@ -281,14 +308,16 @@ def test_tools_both_generations_and_number_arrays(tmp_path):
 
 
 def test_osp_parser_arrays_and_types():
-    xml = (b'<object class="X"><property name="a" type="array" class="[[I">'
-           b'<property name="array" type="string">{{1,2},{},null,{3}}</property></property>'
-           b'<property name="s" type="array" class="[Ljava.lang.String;">'
-           b'<property name="[2]" type="string">two</property></property>'
-           b'<property name="c" type="collection" class="java.util.ArrayList">'
-           b'<property name="item" type="int">4</property>'
-           b'<property name="item" type="boolean">false</property></property>'
-           b'<property name="o" type="object">null</property></object>')  # fmt: skip
+    xml = (
+        b'<object class="X"><property name="a" type="array" class="[[I">'
+        b'<property name="array" type="string">{{1,2},{},null,{3}}</property></property>'
+        b'<property name="s" type="array" class="[Ljava.lang.String;">'
+        b'<property name="[2]" type="string">two</property></property>'
+        b'<property name="c" type="collection" class="java.util.ArrayList">'
+        b'<property name="item" type="int">4</property>'
+        b'<property name="item" type="boolean">false</property></property>'
+        b'<property name="o" type="object">null</property></object>'
+    )
     root = parse_osp_xml(xml)
     a = root.props["a"]
     assert a.length == 4
@@ -343,9 +372,11 @@ def test_plane_mapping_matches_coords_in_robocal_pixels(tmp_path):
 
 
 def test_video_path_fallback_to_basename(tmp_path):
-    video = ('<property name="video" type="object"><object class="x.XuggleVideo">'
-             '<property name="path" type="string">C:/Users/someone/clip.mp4</property>'
-             "</object></property>")  # fmt: skip
+    video = (
+        '<property name="video" type="object"><object class="x.XuggleVideo">'
+        '<property name="path" type="string">C:/Users/someone/clip.mp4</property>'
+        "</object></property>"
+    )
     clip = video + '<property name="stepcount" type="int">10</property>'
     (tmp_path / "clip.mp4").write_bytes(b"")
     p = read_tracker_project(_write(tmp_path, _trk(KEYS2, "", clip=clip)))
@@ -449,10 +480,15 @@ def test_cli_refuses_trz_without_trk(tmp_path):
 def test_cli_track_choice_errors(tmp_path):
     tracks = _point_mass("alpha", {0: (1.0, 2.0)}) + _point_mass("beta", {0: (3.0, 4.0)})
     src, out = _write(tmp_path, _trk(KEYS2, tracks)), tmp_path / "out.csv"
-    _assert_cli_error(run_cli("import-tracker", str(src), "--out", str(out)), out,
-                      "'alpha', 'beta'", "--track")  # fmt: skip
-    _assert_cli_error(run_cli("import-tracker", str(src), "--track", "gamma", "--out", str(out)),
-                      out, "gamma", "'alpha', 'beta'")  # fmt: skip
+    _assert_cli_error(
+        run_cli("import-tracker", str(src), "--out", str(out)), out, "'alpha', 'beta'", "--track"
+    )
+    _assert_cli_error(
+        run_cli("import-tracker", str(src), "--track", "gamma", "--out", str(out)),
+        out,
+        "gamma",
+        "'alpha', 'beta'",
+    )
 
 
 def test_cli_import_writes_track_csv_with_unit(fixtures, tmp_path):
@@ -478,8 +514,9 @@ def test_imported_track_reads_in_robocal_pixels(shared, tmp_path) -> None:
     from robocal.video.tracks import read_track_csv
 
     out = tmp_path / "ball.csv"
-    res = run_cli("import-tracker", str(shared / "fixtures/tracker/BallToss.trz"), "--out",
-                  str(out))  # fmt: skip
+    res = run_cli(
+        "import-tracker", str(shared / "fixtures/tracker/BallToss.trz"), "--out", str(out)
+    )
     assert res.returncode == 0, res.stderr
     table = read_table(out)
     raw = np.column_stack([table.numbers("u"), table.numbers("v")])

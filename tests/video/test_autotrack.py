@@ -67,9 +67,14 @@ def ring_marker(
 
 
 def make_frames(
-    uv: np.ndarray, *, shape: tuple[int, int] = (120, 160), noise: float = 0.0, seed: int = 7,
-    psf: float = 0.5, dtype: type = np.uint8,
-) -> list[Frame]:  # fmt: skip
+    uv: np.ndarray,
+    *,
+    shape: tuple[int, int] = (120, 160),
+    noise: float = 0.0,
+    seed: int = 7,
+    psf: float = 0.5,
+    dtype: type = np.uint8,
+) -> list[Frame]:
     rng = np.random.default_rng(seed)
     frames = []
     for i, (u, v) in enumerate(uv):
@@ -147,8 +152,15 @@ def test_refinement_agrees_with_ecc_and_the_truth_on_a_smooth_pattern() -> None:
     # interpolation tables quantised to 1/32 px, hence the looser tolerance
     warp = np.array([[1.0, 0.0, 31.0 - 10], [0.0, 1.0, 31.0 - 10]], np.float32)
     criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 200, 1e-6)
-    _, warp = cv2.findTransformECC(tpl.astype(np.float32), img.astype(np.float32), warp,
-                                   cv2.MOTION_TRANSLATION, criteria, None, 1)  # fmt: skip
+    _, warp = cv2.findTransformECC(
+        tpl.astype(np.float32),
+        img.astype(np.float32),
+        warp,
+        cv2.MOTION_TRANSLATION,
+        criteria,
+        None,
+        1,
+    )
     ecc = (warp[0, 2] - 21.0, warp[1, 2] - 21.0)
     assert ecc == pytest.approx(shift, abs=0.03)
     assert (res.u - 31.0, res.v - 31.0) == pytest.approx(ecc, abs=0.03)
@@ -356,10 +368,15 @@ def _track(video: Path, truth: object, **kwargs: object) -> object:
     return track_video(video, [TrackTarget(start=(uv0[0], uv0[1]), **kwargs)])["marker"]  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize(("clip", "mode", "limit"), [("sharp", "template", 0.05),
-                                                    ("sharp", "centroid", 0.05),
-                                                    ("blur", "template", 0.15),
-                                                    ("blur", "centroid", 0.15)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("clip", "mode", "limit"),
+    [
+        ("sharp", "template", 0.05),
+        ("sharp", "centroid", 0.05),
+        ("blur", "template", 0.15),
+        ("blur", "centroid", 0.15),
+    ],
+)
 def test_rendered_video_is_tracked_to_the_truth(
     videos: dict, clip: str, mode: str, limit: float
 ) -> None:
@@ -416,8 +433,18 @@ def test_cli_tracks_several_points_in_one_pass(videos: dict, tmp_path: Path) -> 
     video, truth = videos["occluded"]
     u, v = truth.uv[0]
     out = tmp_path / "TRACK.csv"
-    res = run_cli("track", str(video), "--start", f"{u},{v}", "--out", str(out),
-                  "--point", f"copy={u},{v}", "--radius", "9")  # fmt: skip
+    res = run_cli(
+        "track",
+        str(video),
+        "--start",
+        f"{u},{v}",
+        "--out",
+        str(out),
+        "--point",
+        f"copy={u},{v}",
+        "--radius",
+        "9",
+    )
     assert res.returncode == 0, res.stderr
     assert "error" not in res.stderr
     assert "tracking summary" in res.stdout

@@ -61,11 +61,24 @@ def test_snap_refuses_the_border_flat_and_asymmetric() -> None:
 def moving_marker(tmp_path_factory: pytest.TempPathFactory):
     t = np.linspace(0.0, 2.0, 21)
     xyz = np.column_stack([500 + 40 * np.sin(t), np.zeros_like(t), 450 + 30 * np.cos(1.3 * t)])
-    cfg = RenderConfig(width=320, height=240, distance=400.0, marker_radius=6.0, lead_in=0.4,
-                       seed=5, preset="veryfast", tilt=(math.radians(0.3), 0.0))  # fmt: skip
+    cfg = RenderConfig(
+        width=320,
+        height=240,
+        distance=400.0,
+        marker_radius=6.0,
+        lead_in=0.4,
+        seed=5,
+        preset="veryfast",
+        tilt=(math.radians(0.3), 0.0),
+    )
     folder = tmp_path_factory.mktemp("snap")
-    res = render_video(folder / "m.mp4", point_motion(t, xyz), plane="xz", config=cfg,
-                       truth_path=folder / "m.truth.csv")  # fmt: skip
+    res = render_video(
+        folder / "m.mp4",
+        point_motion(t, xyz),
+        plane="xz",
+        config=cfg,
+        truth_path=folder / "m.truth.csv",
+    )
     return res, folder
 
 
@@ -76,8 +89,17 @@ def test_track_snap_removes_the_click_offset(moving_marker) -> None:
     click = truth.uv[0] + np.array([1.6, -1.2])
     start = f"{click[0]:.2f},{click[1]:.2f}"
     for snap, name in ((False, "plain.csv"), (True, "snapped.csv")):
-        args = ["track", str(res.video), "--start", start, "--radius", "8", "--quiet",
-                "--out", str(folder / name)]  # fmt: skip
+        args = [
+            "track",
+            str(res.video),
+            "--start",
+            start,
+            "--radius",
+            "8",
+            "--quiet",
+            "--out",
+            str(folder / name),
+        ]
         if snap:
             args += ["--snap", "--snap-radius", f"{0.7 * ring_px:.2f}"]
         done = run_cli(*args)

@@ -223,8 +223,9 @@ class LensModel:
     def __post_init__(self) -> None:
         K = np.array(self.K, dtype=float)
         if K.shape != (3, 3):
-            raise InputError(f"expected a 3×3 camera matrix, got shape {K.shape}",
-                             source=self.source)  # fmt: skip
+            raise InputError(
+                f"expected a 3×3 camera matrix, got shape {K.shape}", source=self.source
+            )
         _check_camera_matrix(K, self.source)
         dist = np.zeros(5)
         given = np.asarray(self.dist, dtype=float).ravel()
@@ -397,8 +398,10 @@ class LensModel:
         """The CAMERA.yaml mapping (see the module docstring)."""
         data: dict[str, Any] = {}
         if self.image_size is not None:
-            data["image_size"] = {"width": int(self.image_size[0]),
-                                  "height": int(self.image_size[1])}  # fmt: skip
+            data["image_size"] = {
+                "width": int(self.image_size[0]),
+                "height": int(self.image_size[1]),
+            }
         data["camera_matrix"] = [[_num(v) for v in row] for row in self.K]
         data["distortion"] = {n: _num(v) for n, v in zip(DIST_NAMES, self.dist, strict=True)}
         info: dict[str, Any] = {}
@@ -498,8 +501,9 @@ def _board_shape(board: tuple[int, int]) -> tuple[int, int]:
     try:
         cols, rows = (int(b) for b in board)
     except (TypeError, ValueError):
-        raise InputError(f"expected board = (columns, rows) of inner corners, got {board!r}",
-                         source="board") from None  # fmt: skip
+        raise InputError(
+            f"expected board = (columns, rows) of inner corners, got {board!r}", source="board"
+        ) from None
     if cols < 2 or rows < 2:
         raise InputError(f"expected at least 2×2 inner corners, got {cols}×{rows}", source="board")
     return cols, rows
@@ -522,8 +526,9 @@ class _Charuco:
     board: Any
 
 
-def _charuco(board: tuple[int, int], square: float, marker: float | None,
-             dictionary: str) -> _Charuco:  # fmt: skip
+def _charuco(
+    board: tuple[int, int], square: float, marker: float | None, dictionary: str
+) -> _Charuco:
     if not hasattr(cv2, "aruco") or not hasattr(cv2.aruco, "CharucoDetector"):
         raise InputError(
             "ChArUco detection needs cv2.aruco.CharucoDetector (OpenCV ≥ 4.7); this OpenCV "
@@ -532,8 +537,9 @@ def _charuco(board: tuple[int, int], square: float, marker: float | None,
         )
     name = dictionary.upper()
     if not name.startswith("DICT_") or not hasattr(cv2.aruco, name):
-        raise InputError(f"unknown ArUco dictionary {dictionary!r} (e.g. DICT_5X5_100)",
-                         source="--dictionary")  # fmt: skip
+        raise InputError(
+            f"unknown ArUco dictionary {dictionary!r} (e.g. DICT_5X5_100)", source="--dictionary"
+        )
     marker_len = 0.7 * square if marker is None else float(marker)
     if not 0 < marker_len < square:
         raise InputError(
@@ -616,8 +622,9 @@ def detect_board(
             return None
         obj = np.asarray(ch.board.getChessboardCorners(), dtype=float)[ids.ravel()]
         return obj, corners.reshape(-1, 2).astype(float)
-    raise InputError(f"expected pattern 'checkerboard' or 'charuco', got {pattern!r}",
-                     source="--pattern")  # fmt: skip
+    raise InputError(
+        f"expected pattern 'checkerboard' or 'charuco', got {pattern!r}", source="--pattern"
+    )
 
 
 # --------------------------------------------------------------------------- calibration
@@ -672,25 +679,41 @@ def calibrate_from_points(
     criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
     try:
         rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
-            obj, img, (int(image_size[0]), int(image_size[1])), None, None,
-            flags=flags, criteria=criteria,
-        )  # fmt: skip
+            obj,
+            img,
+            (int(image_size[0]), int(image_size[1])),
+            None,
+            None,
+            flags=flags,
+            criteria=criteria,
+        )
     except cv2.error as exc:
         raise InputError(f"the camera calibration failed: {exc.err}", source=source) from None
     dist = np.asarray(dist, dtype=float).ravel()[:5]
     if not (np.isfinite(rms) and np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
-        raise InputError("the camera calibration did not give finite values (too few or too "
-                         "similar views?)", source=source)  # fmt: skip
+        raise InputError(
+            "the camera calibration did not give finite values (too few or too similar views?)",
+            source=source,
+        )
     std_in = np.asarray(std_in, dtype=float).ravel()
     fixed = ({"k3"} if fix_k3 else set()) | ({"p1", "p2"} if zero_tangential else set())
     names = ("fx", "fy", "cx", "cy", *DIST_NAMES)
-    std = {n: float(v) for n, v in zip(names, std_in[:9], strict=False)
-           if np.isfinite(v) and n not in fixed}  # fmt: skip
+    std = {
+        n: float(v)
+        for n, v in zip(names, std_in[:9], strict=False)
+        if np.isfinite(v) and n not in fixed
+    }
     return LensModel(
-        K=K, dist=dist, image_size=(int(image_size[0]), int(image_size[1])), rms=float(rms),
-        n_views=n_views, per_view_errors=tuple(np.asarray(per_view, dtype=float).ravel()),
-        std=std, fix_k3=fix_k3, source=source,
-    )  # fmt: skip
+        K=K,
+        dist=dist,
+        image_size=(int(image_size[0]), int(image_size[1])),
+        rms=float(rms),
+        n_views=n_views,
+        per_view_errors=tuple(np.asarray(per_view, dtype=float).ravel()),
+        std=std,
+        fix_k3=fix_k3,
+        source=source,
+    )
 
 
 def calibrate_camera(
@@ -752,11 +775,15 @@ def calibrate_camera(
         if size is None:
             size = this
         elif this != size:
-            raise InputError(f"expected images of one size {size[0]}×{size[1]} px, got "
-                             f"{this[0]}×{this[1]} (image {seen + 1})", source=source)  # fmt: skip
+            raise InputError(
+                f"expected images of one size {size[0]}×{size[1]} px, got "
+                f"{this[0]}×{this[1]} (image {seen + 1})",
+                source=source,
+            )
         seen += 1
-        found = detect_board(gray, pattern, board, square, marker=marker, dictionary=dictionary,
-                             _charuco_cache=cache)  # fmt: skip
+        found = detect_board(
+            gray, pattern, board, square, marker=marker, dictionary=dictionary, _charuco_cache=cache
+        )
         if found is not None:
             obj_pts.append(found[0])
             img_pts.append(found[1])
@@ -770,11 +797,26 @@ def calibrate_camera(
             f"{seen} images; need at least {min_views} views (check --board and the pattern)",
             source=source,
         )
-    model = calibrate_from_points(obj_pts, img_pts, size, fix_k3=fix_k3,
-                                  zero_tangential=zero_tangential, min_views=min_views,
-                                  source=source)  # fmt: skip
+    model = calibrate_from_points(
+        obj_pts,
+        img_pts,
+        size,
+        fix_k3=fix_k3,
+        zero_tangential=zero_tangential,
+        min_views=min_views,
+        source=source,
+    )
     return LensModel(
-        K=model.K, dist=model.dist, image_size=model.image_size, rms=model.rms,
-        n_views=model.n_views, per_view_errors=model.per_view_errors, std=model.std,
-        pattern=pattern, board=board, square=float(square), fix_k3=fix_k3, source=source,
-    )  # fmt: skip
+        K=model.K,
+        dist=model.dist,
+        image_size=model.image_size,
+        rms=model.rms,
+        n_views=model.n_views,
+        per_view_errors=model.per_view_errors,
+        std=model.std,
+        pattern=pattern,
+        board=board,
+        square=float(square),
+        fix_k3=fix_k3,
+        source=source,
+    )

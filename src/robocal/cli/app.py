@@ -176,9 +176,13 @@ def _main(
 
 
 def _show_warning(
-    message: Warning | str, category: type[Warning], filename: str, lineno: int,
-    file: Any = None, line: str | None = None,
-) -> None:  # fmt: skip
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
     """Warnings as one plain line each: ``warning: MESSAGE`` (no source line)."""
     text = " ".join(str(message).split())
     print(f"warning: {text}", file=sys.stderr if file is None else file)

@@ -88,11 +88,21 @@ def _cv_table(report: dict[str, Any]) -> Table:
     for col in ("fold", "train rows", "test rows", "nominal", "calibrated"):
         table.add_column(col, justify="right")
     for f in report["folds"]:
-        table.add_row(str(f["fold"] + 1), str(f["n_train"]), str(f["n_test"]),
-                      f"{f['nominal']['rms']:.4f}", f"{f['calibrated']['rms']:.4f}")  # fmt: skip
+        table.add_row(
+            str(f["fold"] + 1),
+            str(f["n_train"]),
+            str(f["n_test"]),
+            f"{f['nominal']['rms']:.4f}",
+            f"{f['calibrated']['rms']:.4f}",
+        )
     s = report["summary"]
-    table.add_row("mean", "", "", f"{s['nominal']['rms']['mean']:.4f}",
-                  f"{s['calibrated']['rms']['mean']:.4f}")  # fmt: skip
+    table.add_row(
+        "mean",
+        "",
+        "",
+        f"{s['nominal']['rms']['mean']:.4f}",
+        f"{s['calibrated']['rms']['mean']:.4f}",
+    )
     return table
 
 
@@ -186,9 +196,12 @@ def identify_command(
     obs = _read_all(observations, chain, sigma)
     pos, dist, surf = split_measurements(obs)
     names = resolve_parameters(
-        chain, params, planes=_planar(pos), distances=dist is not None,
+        chain,
+        params,
+        planes=_planar(pos),
+        distances=dist is not None,
         surfaces=() if surf is None else surf.surfaces,
-    )  # fmt: skip
+    )
     options: dict[str, Any] = {"loss": loss, "strict": strict, "rule": rule}
     mapping = _mapping(calib or [], _planar(pos))
     if mapping:
@@ -246,8 +259,10 @@ def _mapping(paths: list[Path], planes: tuple[str, ...]) -> dict[str, MappingUnc
         cal = PlaneCalibration.from_yaml(path)
         if cal.plane not in planes:
             have = ", ".join(planes) or "none"
-            raise InputError(f"a calibration of plane {cal.plane}, but the planar observation "
-                             f"groups are {have}", source=str(path))  # fmt: skip
+            raise InputError(
+                f"a calibration of plane {cal.plane}, but the planar observation groups are {have}",
+                source=str(path),
+            )
         if cal.plane in out:
             raise InputError(f"a second calibration of plane {cal.plane}", source=str(path))
         unc = MappingUncertainty.from_calibration(cal)
@@ -321,8 +336,9 @@ def validate(
         if calibrated.n_joints != chain.n_joints:
             raise InputError(
                 f"the calibrated robot has {calibrated.n_joints} joints, --robot has "
-                f"{chain.n_joints}", source=str(calibration),
-            )  # fmt: skip
+                f"{chain.n_joints}",
+                source=str(calibration),
+            )
     pos, dist, surf = split_measurements(_read_all(observations, chain, None))
     if sum(x is not None for x in (pos, dist, surf)) > 1:
         raise InputError(

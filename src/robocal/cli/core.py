@@ -116,11 +116,15 @@ def demo(
         for p in sc.parameters():
             paper = p["paper"]
             table.add_row(
-                p["name"], f"{p['nominal']:.4f}", f"{p['true']:.4f}", f"{p['value']:.4f}",
-                f"{p['std']:.4f}", f"{p['value'] - p['true']:+.4f}",
+                p["name"],
+                f"{p['nominal']:.4f}",
+                f"{p['true']:.4f}",
+                f"{p['value']:.4f}",
+                f"{p['std']:.4f}",
+                f"{p['value'] - p['true']:+.4f}",
                 "" if paper is None else f"{paper:.4f}",
                 "" if paper is None else f"{paper - p['true']:+.4f}",
-            )  # fmt: skip
+            )
         out.print(table)
         v = sc.run.validation
         conds = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
@@ -131,14 +135,15 @@ def demo(
             f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f} mm, relative error "
             f"{v['nominal']['relative_error_percent']:.4f} → "
             f"{v['calibrated']['relative_error_percent']:.4f} % · {sc.run.result.std_note()}\n"
-        )  # fmt: skip
+        )
         warning = (v.get("verdict") or {}).get("warning")
         if warning:
             err.print(f"[bold red]warning:[/] {sc.spec.name}: {warning}")
     times = " · ".join(f"{k.replace('_', ' ')} {t:.1f} s" for k, t in result.timings.items())
     out.print(f"time: {times}")
-    out.print(f"wrote {out_dir / 'results.json'}, {out_dir / 'report.html'} and "
-              f"{out_dir / 'report.md'}")  # fmt: skip
+    out.print(
+        f"wrote {out_dir / 'results.json'}, {out_dir / 'report.html'} and {out_dir / 'report.md'}"
+    )
 
 
 _PAIR = "two numbers A,B (mm)"
@@ -233,8 +238,10 @@ def plan(
     out.print(table)
     blind = undetermined_parameters(chain, traj.poses, measured)
     if blind:
-        out.print("this plan alone cannot determine (lengths and offsets, 0.05 mm noise): "
-                  + "; ".join(f.reason for f in blind))  # fmt: skip
+        out.print(
+            "this plan alone cannot determine (lengths and offsets, 0.05 mm noise): "
+            + "; ".join(f.reason for f in blind)
+        )
     out.print(f"wrote {out_path}" + (f" and {rapid}" if rapid else ""))
 
 
@@ -276,9 +283,16 @@ def simulate(
     truth = chain.shifted(deltas).renamed(f"{chain.name}-true")
     table = read_joints_csv(joints, chain.n_joints)
     obs = simulate_observations(
-        truth, table.q, plane, noise, np.random.default_rng(seed), t=table.t,
-        with_sigma=with_sigma, outlier_fraction=outliers, source=str(joints),
-    )  # fmt: skip
+        truth,
+        table.q,
+        plane,
+        noise,
+        np.random.default_rng(seed),
+        t=table.t,
+        with_sigma=with_sigma,
+        outlier_fraction=outliers,
+        source=str(joints),
+    )
     write_observations_csv(out_path, obs)
     if true_robot is not None:
         write_robot_yaml(truth, true_robot)
@@ -325,18 +339,30 @@ def study(
     with Progress(console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task("trials", total=trials)
         result = run_study(
-            chain, plans, tolerance=tolerance, noise=noise, n_trials=trials, seed=seed,
-            validation_q=validation, processes=workers,
-            scheduler=scheduler, progress=lambda done, total: bar.update(task, completed=done),
-        )  # fmt: skip
+            chain,
+            plans,
+            tolerance=tolerance,
+            noise=noise,
+            n_trials=trials,
+            seed=seed,
+            validation_q=validation,
+            processes=workers,
+            scheduler=scheduler,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
     write_json(out_path, result.to_dict())
     summary = result.summary()
     table = Table(title=f"tolerance study: {trials} trials, ±{tolerance} mm, noise {noise} mm")
     for col in ("parameter", "mean error", "std", "mean reported std", "p95 |error|", "max"):
         table.add_column(col, justify="right")
     for name, s in summary["parameters"].items():
-        row = (s["mean"], s["std"], s["mean_reported_std"], s["abs_error"]["p95"],
-               s["abs_error"]["max"])  # fmt: skip
+        row = (
+            s["mean"],
+            s["std"],
+            s["mean_reported_std"],
+            s["abs_error"]["p95"],
+            s["abs_error"]["max"],
+        )
         table.add_row(name, *(f"{v:.4f}" for v in row))
     out.print(table)
     val = summary["validation"]

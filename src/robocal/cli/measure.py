@@ -23,8 +23,9 @@ from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.video.decode import iter_frames
 from robocal.video.tracks import STATUSES, read_track_csv
 
-IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm",
-                            ".ppm"})  # fmt: skip
+IMAGE_SUFFIXES = frozenset(
+    {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm"}
+)
 
 
 def _fmt(value: float | None, digits: int = 4) -> str:
@@ -71,10 +72,14 @@ def measure(
     track = read_track_csv(track_path)
     plane = measure_track(track, calib, include_uncertain=include_uncertain)
     desc = calib.describe()
-    write_plane_csv(out_path, plane, comments=[
-        f"from {track_path.name} with {calib_path.name}: method {desc['method']}, scale "
-        f"{desc['scale_mm_per_px']:.6g} mm/px",
-    ])  # fmt: skip
+    write_plane_csv(
+        out_path,
+        plane,
+        comments=[
+            f"from {track_path.name} with {calib_path.name}: method {desc['method']}, scale "
+            f"{desc['scale_mm_per_px']:.6g} mm/px",
+        ],
+    )
     out.print(calibration_table(calib))
     counts = {s: track.status.count(s) for s in STATUSES}
     dropped = track.n_frames - plane.n_frames
@@ -144,8 +149,13 @@ def camera_calibrate(
     check_outputs([("--out", out_path)])
     shape = _parse_board(board)
     source = str(inputs[0]) if len(inputs) == 1 else f"{len(inputs)} inputs"
-    columns = (TextColumn("board found in {task.fields[found]} of"), MofNCompleteColumn(),
-               TextColumn("views"), BarColumn(), TimeElapsedColumn())  # fmt: skip
+    columns = (
+        TextColumn("board found in {task.fields[found]} of"),
+        MofNCompleteColumn(),
+        TextColumn("views"),
+        BarColumn(),
+        TimeElapsedColumn(),
+    )
     seen = [0]
 
     def progress(n_seen: int, n_found: int) -> None:
@@ -156,11 +166,17 @@ def camera_calibrate(
         total = len(inputs) if all(p.suffix.lower() in IMAGE_SUFFIXES for p in inputs) else None
         task = bar.add_task("views", total=total, found=0)
         model = calibrate_camera(
-            _views(inputs, every), pattern, shape, square,  # type: ignore[arg-type]
-            fix_k3=fix_k3, marker=marker, dictionary=dictionary, min_views=min_views,
+            _views(inputs, every),
+            pattern,
+            shape,
+            square,  # type: ignore[arg-type]
+            fix_k3=fix_k3,
+            marker=marker,
+            dictionary=dictionary,
+            min_views=min_views,
             progress=progress,
             source=source,
-        )  # fmt: skip
+        )
     model.to_yaml(out_path)
     _print_camera(model)
     out.print(f"board found in {model.n_views} of {seen[0]} images · wrote {out_path}")
@@ -177,8 +193,12 @@ def _print_camera(model: LensModel) -> None:
     out.print(table)
     errs = np.asarray(model.per_view_errors)
     size = model.image_size or (0, 0)
-    per_view = (f" · per view min / median / max {errs.min():.3g} / {np.median(errs):.3g} / "
-                f"{errs.max():.3g} px" if errs.size else "")  # fmt: skip
+    per_view = (
+        f" · per view min / median / max {errs.min():.3g} / {np.median(errs):.3g} / "
+        f"{errs.max():.3g} px"
+        if errs.size
+        else ""
+    )
     out.print(
         f"RMS reprojection error {_fmt(model.rms)} px over {model.n_views} views "
         f"({size[0]}×{size[1]} px){per_view}"

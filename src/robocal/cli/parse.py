@@ -87,8 +87,9 @@ def named_pair(text: str, source: str) -> tuple[str, tuple[float, float]]:
     name, sep, uv = text.partition("=")
     name = name.strip()
     if not sep or not name or any(c in name for c in "/\\,"):
-        raise InputError(f"expected NAME=U,V (a name without '/', '\\' or ','), got {text!r}",
-                         source=source)  # fmt: skip
+        raise InputError(
+            f"expected NAME=U,V (a name without '/', '\\' or ','), got {text!r}", source=source
+        )
     return name, number_pair(uv, source, "U,V in pixels (two numbers)")
 
 

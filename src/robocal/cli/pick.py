@@ -53,8 +53,9 @@ def pick(
         raise InputError(f"expected a port in 0..65535, got {port}", source="--port")
     check_outputs([("--calib", calib), ("--track", track)])
     if not 2.0 <= snap_radius <= 50.0:
-        raise InputError(f"expected a radius from 2 to 50 px, got {snap_radius}",
-                         source="--snap-radius")  # fmt: skip
+        raise InputError(
+            f"expected a radius from 2 to 50 px, got {snap_radius}", source="--snap-radius"
+        )
     server = PickServer(video, calib, track, port=port, snap_radius=snap_radius)
     try:
         for line in server.load_messages:

@@ -46,8 +46,12 @@ def calibrate(
     if quiet:
         run = run_project(loaded, out_dir)
     else:
-        columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}"),
-                   TimeElapsedColumn())  # fmt: skip
+        columns = (
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}"),
+            TimeElapsedColumn(),
+        )
         with Progress(*columns, console=err, transient=True) as bar:
             tasks: dict[str, int] = {}
 
@@ -59,12 +63,17 @@ def calibrate(
             run = run_project(loaded, out_dir, progress=progress)
     report = calibration_report(run)
     paths = write_report(report, out_dir)
-    write_json(out_dir / "results.json", {
-        "result": run.result.to_dict(), "validation": run.validation,
-        "sync": {p.name: p.sync for p in run.planes},
-        "stages": [{"stage": s.key, "status": s.status, "seconds": s.seconds}
-                   for s in run.stages],
-    })  # fmt: skip
+    write_json(
+        out_dir / "results.json",
+        {
+            "result": run.result.to_dict(),
+            "validation": run.validation,
+            "sync": {p.name: p.sync for p in run.planes},
+            "stages": [
+                {"stage": s.key, "status": s.status, "seconds": s.seconds} for s in run.stages
+            ],
+        },
+    )
     stages = Table(title="stages")
     for col in ("stage", "status", "s"):
         stages.add_column(col, justify="right" if col == "s" else "left")
@@ -77,10 +86,14 @@ def calibrate(
         out.print(f"fixed at nominal: {f.name} — {f.reason}")
     if run.validation is not None:
         v = run.validation
-        out.print(f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
-                  f"{v['calibrated']['rms']:.4f} mm (calibrated)")  # fmt: skip
+        out.print(
+            f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
+            f"{v['calibrated']['rms']:.4f} mm (calibrated)"
+        )
         warning = (v.get("verdict") or {}).get("warning")
         if warning:
             err.print(f"[bold red]warning:[/] {warning}")
-    out.print(f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
-              f"{paths['html']} and {paths['markdown']}")  # fmt: skip
+    out.print(
+        f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
+        f"{paths['html']} and {paths['markdown']}"
+    )

@@ -92,27 +92,51 @@ def render(
     if plane not in ("xz", "yz"):
         raise InputError(f"expected xz or yz, got {plane!r}", source="--plane")
     config = RenderConfig(
-        width=width, height=height, focal=focal, distortion=tuple(dist),  # type: ignore[arg-type]
-        distance=distance, tilt=(math.radians(tilts[0]), math.radians(tilts[1])),
-        roll=math.radians(roll), marker_radius=marker, links=links,
+        width=width,
+        height=height,
+        focal=focal,
+        distortion=tuple(dist),  # type: ignore[arg-type]
+        distance=distance,
+        tilt=(math.radians(tilts[0]), math.radians(tilts[1])),
+        roll=math.radians(roll),
+        marker_radius=marker,
+        links=links,
         occlusions=intervals(occlude, "--occlude"),
-        fps=fps, pts_jitter=vfr, exposure=exposure, row_time=row_time, noise=noise,
-        lead_in=lead_in, lead_out=lead_out, crf=crf, preset=preset, seed=seed,
-    )  # fmt: skip
+        fps=fps,
+        pts_jitter=vfr,
+        exposure=exposure,
+        row_time=row_time,
+        noise=noise,
+        lead_in=lead_in,
+        lead_out=lead_out,
+        crf=crf,
+        preset=preset,
+        seed=seed,
+    )
     motion = joint_motion(chain, table.t, table.q)
     if quiet:
         result = render_video(
-            out_path, motion, plane=plane, at=at, config=config,
-            truth_path=truth_path, scene_path=scene_path,
-        )  # fmt: skip
+            out_path,
+            motion,
+            plane=plane,
+            at=at,
+            config=config,
+            truth_path=truth_path,
+            scene_path=scene_path,
+        )
     else:
         with Progress(console=Console(stderr=True), transient=True) as bar:
             task = bar.add_task("rendering", total=None)
             result = render_video(
-                out_path, motion, plane=plane, at=at, config=config,
-                truth_path=truth_path, scene_path=scene_path,
+                out_path,
+                motion,
+                plane=plane,
+                at=at,
+                config=config,
+                truth_path=truth_path,
+                scene_path=scene_path,
                 progress=lambda done, total: bar.update(task, completed=done, total=total),
-            )  # fmt: skip
+            )
     cam = result.scene.camera
     t = result.truth.t
     summary = Table(

@@ -50,22 +50,35 @@ def sync_command(
     log = read_joints_csv(joints, chain.n_joints)
     samples = read_plane_track(plane)
     result = synchronise(
-        chain, log, samples, estimate_rate=rate, max_offset=max_offset,
-        offset_guess=offset_guess, mode=mode, include_uncertain=include_uncertain,  # type: ignore[arg-type]
-        loss=loss, max_residual=max_residual, source=str(joints),
-    )  # fmt: skip
+        chain,
+        log,
+        samples,
+        estimate_rate=rate,
+        max_offset=max_offset,
+        offset_guess=offset_guess,
+        mode=mode,
+        include_uncertain=include_uncertain,  # type: ignore[arg-type]
+        loss=loss,
+        max_residual=max_residual,
+        source=str(joints),
+    )
     write_observations_csv(out_path, result.observations)
     table = Table(title=f"sync ({result.mode}, axes {', '.join(result.axes)})")
     table.add_column("quantity")
     table.add_column("value", justify="right")
-    table.add_row("offset t_log − rate·t_video",
-                  f"{1e3 * result.offset:.3f} ± {1e3 * result.offset_std:.3f} ms")  # fmt: skip
-    table.add_row("rate", f"{result.rate:.6f}"
-                  + (f" ± {result.rate_std:.6f}" if rate else " (fixed)"))  # fmt: skip
+    table.add_row(
+        "offset t_log − rate·t_video",
+        f"{1e3 * result.offset:.3f} ± {1e3 * result.offset_std:.3f} ms",
+    )
+    table.add_row(
+        "rate", f"{result.rate:.6f}" + (f" ± {result.rate_std:.6f}" if rate else " (fixed)")
+    )
     table.add_row("residual RMS", f"{result.residual_rms:.3f} mm")
-    table.add_row("translation (measured − nominal)",
-                  ", ".join(f"{a} {v:+.3f}" for a, v in zip(result.axes, result.translation,
-                                                             strict=True)) + " mm")  # fmt: skip
+    table.add_row(
+        "translation (measured − nominal)",
+        ", ".join(f"{a} {v:+.3f}" for a, v in zip(result.axes, result.translation, strict=True))
+        + " mm",
+    )
     table.add_row("speed correlation at the peak", f"{result.correlation:.3f}")
     table.add_row("frames used / in file", f"{result.n_used} / {result.n_frames}")
     table.add_row("dropped: status", str(result.n_excluded))

@@ -34,8 +34,15 @@ def _summary(tracks: dict[str, Track], paths: dict[str, Path]) -> Table:
         counts = {s: trk.status.count(s) for s in ("ok", "uncertain", "lost")}
         found = trk.found
         mean = float(np.mean(trk.score[found])) if found.any() else math.nan
-        table.add_row(name, str(trk.n_frames), str(counts["ok"]), str(counts["uncertain"]),
-                      str(counts["lost"]), f"{mean:.3f}", str(paths[name]))  # fmt: skip
+        table.add_row(
+            name,
+            str(trk.n_frames),
+            str(counts["ok"]),
+            str(counts["uncertain"]),
+            str(counts["lost"]),
+            f"{mean:.3f}",
+            str(paths[name]),
+        )
     return table
 
 
@@ -82,8 +89,11 @@ def track(
     names = ["marker"] + [n for n, _ in extra]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        raise InputError(f"expected unique point names (the --start point is 'marker'), got "
-                         f"{dup} more than once", source="--point")  # fmt: skip
+        raise InputError(
+            f"expected unique point names (the --start point is 'marker'), got "
+            f"{dup} more than once",
+            source="--point",
+        )
     targets = [
         TrackTarget(start=uv, name=name, frame=frame, radius=radius, mode=mode)  # type: ignore[arg-type]
         for name, uv in [
@@ -102,14 +112,16 @@ def track(
     if quiet:
         tracks = track_video(video, targets, start=frame, stop=stop)
     else:
-        columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(),
-                   TimeRemainingColumn())  # fmt: skip
+        columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
         with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
             task = bar.add_task("tracking", total=total)
             tracks = track_video(
-                video, targets, start=frame, stop=stop,
+                video,
+                targets,
+                start=frame,
+                stop=stop,
                 progress=lambda index: bar.update(task, completed=index - frame + 1),
-            )  # fmt: skip
+            )
     if snap and mode == "template":
         tracks = {name: recentre_track(video, trk, sr)[0] for name, trk in tracks.items()}
     for name, trk in tracks.items():

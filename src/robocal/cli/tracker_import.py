@@ -40,8 +40,10 @@ def _summary(p: TrackerProject) -> Table:
         v = p.video
         table.add_row("video (stored path)", escape(v.path or "?"))
         table.add_row("video (found)", escape(v.resolved or "not found"))
-        extra = [f"{v.frame_count} frames" if v.frame_count is not None else "",
-                 f"{v.frame_rate:g} fps" if v.frame_rate is not None else ""]  # fmt: skip
+        extra = [
+            f"{v.frame_count} frames" if v.frame_count is not None else "",
+            f"{v.frame_rate:g} fps" if v.frame_rate is not None else "",
+        ]
         if any(extra):
             table.add_row("video frames", ", ".join(e for e in extra if e))
         table.add_row("video filters", ", ".join(v.filters) or "none")
@@ -62,29 +64,60 @@ def _list(p: TrackerProject) -> None:
     for col in ("name", "positions", "frames", "in clip", "mass"):
         tracks.add_column(col, justify="left" if col == "name" else "right")
     for t in p.point_masses:
-        tracks.add_row(escape(t.name), str(t.n_positions), _frames(t.frame),
-                       str(int(p.clip.includes(t.frame).sum())), f"{t.mass:g}")  # fmt: skip
+        tracks.add_row(
+            escape(t.name),
+            str(t.n_positions),
+            _frames(t.frame),
+            str(int(p.clip.includes(t.frame).sum())),
+            f"{t.mass:g}",
+        )
     out.print(tracks)
     cs = p.coords
-    fixed = [n for n, f in (("origin", cs.fixed_origin), ("angle", cs.fixed_angle),
-                            ("scale", cs.fixed_scale)) if f]  # fmt: skip
+    fixed = [
+        n
+        for n, f in (
+            ("origin", cs.fixed_origin),
+            ("angle", cs.fixed_angle),
+            ("scale", cs.fixed_scale),
+        )
+        if f
+    ]
     keys = Table(
         title=f"coordinate key frames ({cs.n_keys}; fixed: {', '.join(fixed) or 'none'})",
         box=box.SIMPLE_HEAD,
     )
-    for col in ("frame", "xorigin (px)", "yorigin (px)", "angle (deg)",
-                f"xscale (px/{p.length_unit})", f"yscale (px/{p.length_unit})"):  # fmt: skip
+    for col in (
+        "frame",
+        "xorigin (px)",
+        "yorigin (px)",
+        "angle (deg)",
+        f"xscale (px/{p.length_unit})",
+        f"yscale (px/{p.length_unit})",
+    ):
         keys.add_column(col, justify="right")
     for i in range(cs.n_keys):
-        keys.add_row(str(cs.frames[i]), _f(cs.origin[i, 0], 3), _f(cs.origin[i, 1], 3),
-                     _f(math.degrees(cs.angle[i]), 4), _f(cs.scale[i, 0], 4),
-                     _f(cs.scale[i, 1], 4))  # fmt: skip
+        keys.add_row(
+            str(cs.frames[i]),
+            _f(cs.origin[i, 0], 3),
+            _f(cs.origin[i, 1], 3),
+            _f(math.degrees(cs.angle[i]), 4),
+            _f(cs.scale[i, 0], 4),
+            _f(cs.scale[i, 1], 4),
+        )
     out.print(keys)
     if p.tapes:
         tapes = Table(title="tape measures and calibration sticks", box=box.SIMPLE_HEAD)
         unit = p.length_unit
-        for col in ("name", "kind", "frame", "end 1 (px)", "end 2 (px)", "length (px)",
-                    f"stored length ({unit})", f"length via coords ({unit})"):  # fmt: skip
+        for col in (
+            "name",
+            "kind",
+            "frame",
+            "end 1 (px)",
+            "end 2 (px)",
+            "length (px)",
+            f"stored length ({unit})",
+            f"length via coords ({unit})",
+        ):
             tapes.add_column(col, justify="left" if col in ("name", "kind") else "right")
         for t in p.tapes:
             via = t.length_from_coords(p.coords)
@@ -92,16 +125,30 @@ def _list(p: TrackerProject) -> None:
             kind = "calibration stick" if t.stick else "tape measure"
             for k in range(len(t.frame)):
                 e1, e2 = t.ends[k]
-                tapes.add_row(escape(t.name), kind, str(t.frame[k]), f"{e1[0]:.2f}, {e1[1]:.2f}",
-                              f"{e2[0]:.2f}, {e2[1]:.2f}", _f(t.pixel_length()[k], 2),
-                              stored if k == 0 else "", _f(via[k], 4))  # fmt: skip
+                tapes.add_row(
+                    escape(t.name),
+                    kind,
+                    str(t.frame[k]),
+                    f"{e1[0]:.2f}, {e1[1]:.2f}",
+                    f"{e2[0]:.2f}, {e2[1]:.2f}",
+                    _f(t.pixel_length()[k], 2),
+                    stored if k == 0 else "",
+                    _f(via[k], 4),
+                )
             if not len(t.frame):
                 tapes.add_row(escape(t.name), kind, "–", "–", "–", "–", stored, "–")
         out.print(tapes)
     if p.calibrations or p.offset_origins:
         cal = Table(title=f"calibration points ({p.length_unit})", box=box.SIMPLE_HEAD)
-        for col in ("name", "kind", "frame", "axes", "point 1 (x, y)", "point 2 (x, y)",
-                    "image position (px)"):  # fmt: skip
+        for col in (
+            "name",
+            "kind",
+            "frame",
+            "axes",
+            "point 1 (x, y)",
+            "point 2 (x, y)",
+            "image position (px)",
+        ):
             cal.add_column(col)
         for c in p.calibrations:
             for k in range(len(c.frame)):
@@ -112,9 +159,15 @@ def _list(p: TrackerProject) -> None:
         for o in p.offset_origins:
             img = o.image_position(p.coords)
             for k in range(len(o.frame)):
-                cal.add_row(escape(o.name), "offset origin" + (" (legacy)" if o.legacy else ""),
-                            str(o.frame[k]), "XY", f"{o.world[k, 0]:g}, {o.world[k, 1]:g}", "",
-                            f"{img[k, 0]:.2f}, {img[k, 1]:.2f} (via coords)")  # fmt: skip
+                cal.add_row(
+                    escape(o.name),
+                    "offset origin" + (" (legacy)" if o.legacy else ""),
+                    str(o.frame[k]),
+                    "XY",
+                    f"{o.world[k, 0]:g}, {o.world[k, 1]:g}",
+                    "",
+                    f"{img[k, 0]:.2f}, {img[k, 1]:.2f} (via coords)",
+                )
         out.print(cal)
     if p.other_tracks:
         out.print("other tracks: " + escape(", ".join(f"{n} ({c})" for c, n in p.other_tracks)))

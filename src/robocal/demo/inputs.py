@@ -86,10 +86,46 @@ class DemoSettings:
 def demo_settings(quick: bool) -> DemoSettings:
     """The full experiment (1280×720 videos of the default 300 mm rasters) or a quick one."""
     if quick:
-        return DemoSettings(True, 800, 450, 60, 200.0, 45.0, (0.5, 0.3), 600.0, 0.6, 0.3, 10.0,
-                            16.0, 13.0, 2.0, 2, 1.0, 80, 0.05)  # fmt: skip
-    return DemoSettings(False, 1280, 720, 200, 300.0, 30.0, (0.5, 0.3), 1450.0, 1.0, 0.5, 6.0,
-                        8.0, 9.0, 2.0, 2, 1.0, 200, 0.05)  # fmt: skip
+        return DemoSettings(
+            True,
+            800,
+            450,
+            60,
+            200.0,
+            45.0,
+            (0.5, 0.3),
+            600.0,
+            0.6,
+            0.3,
+            10.0,
+            16.0,
+            13.0,
+            2.0,
+            2,
+            1.0,
+            80,
+            0.05,
+        )
+    return DemoSettings(
+        False,
+        1280,
+        720,
+        200,
+        300.0,
+        30.0,
+        (0.5, 0.3),
+        1450.0,
+        1.0,
+        0.5,
+        6.0,
+        8.0,
+        9.0,
+        2.0,
+        2,
+        1.0,
+        200,
+        0.05,
+    )
 
 
 def dense_log(
@@ -166,8 +202,15 @@ class PlaneVideo:
     auto_track: Track
 
 
-def _render(key: str, plane: str, truth_robot: SerialChain, nominal: SerialChain,
-            s: DemoSettings, folder: Path, seed: int):  # fmt: skip
+def _render(
+    key: str,
+    plane: str,
+    truth_robot: SerialChain,
+    nominal: SerialChain,
+    s: DemoSettings,
+    folder: Path,
+    seed: int,
+):
     traj = plan_plane(nominal, plane, s)
     t, q = dense_log(traj)
     joints_csv = folder / f"{key}-joints.csv"
@@ -175,16 +218,29 @@ def _render(key: str, plane: str, truth_robot: SerialChain, nominal: SerialChain
     note = f"joint log of the {plane} plan (deg, s)"
     write_csv(joints_csv, header, [t, *np.degrees(q).T], comments=[note])
     config = RenderConfig(
-        width=s.width, height=s.height, distance=s.distance,
+        width=s.width,
+        height=s.height,
+        distance=s.distance,
         tilt=tuple(math.radians(v) for v in s.tilt_deg),
-        marker_radius=s.marker_radius, reference_size=s.reference_size, lead_in=s.lead_in,
-        lead_out=s.lead_out, noise=s.noise_grey, seed=seed, threads=1, preset=s.preset,
-    )  # fmt: skip
+        marker_radius=s.marker_radius,
+        reference_size=s.reference_size,
+        lead_in=s.lead_in,
+        lead_out=s.lead_out,
+        noise=s.noise_grey,
+        seed=seed,
+        threads=1,
+        preset=s.preset,
+    )
     config = replace(config, references=_references(truth_robot, q, plane, config))
     video = folder / f"{key}.mp4"
-    res = render_video(video, joint_motion(truth_robot, t, q), plane=plane, config=config,
-                       truth_path=folder / f"{key}-truth.csv",
-                       scene_path=folder / f"{key}-scene.yaml")  # fmt: skip
+    res = render_video(
+        video,
+        joint_motion(truth_robot, t, q),
+        plane=plane,
+        config=config,
+        truth_path=folder / f"{key}-truth.csv",
+        scene_path=folder / f"{key}-scene.yaml",
+    )
     return joints_csv, res
 
 
@@ -252,17 +308,22 @@ def make_plane_video(
         return snap_to_center(still, guess, radius)[0]
 
     names = ["stick_a", "stick_b", *(f"ref{i + 1}" for i in range(len(scene.reference_pixel)))]
-    located = {n: click(p, STICK_END_RADIUS_MM)
-               for n, p in zip(names[:2], scene.stick_pixel, strict=True)}  # fmt: skip
-    located |= {n: click(p, s.reference_size)
-                for n, p in zip(names[2:], scene.reference_pixel, strict=True)}  # fmt: skip
+    located = {
+        n: click(p, STICK_END_RADIUS_MM) for n, p in zip(names[:2], scene.stick_pixel, strict=True)
+    }
+    located |= {
+        n: click(p, s.reference_size) for n, p in zip(names[2:], scene.reference_pixel, strict=True)
+    }
     marker_click = truth.uv[0] + rng.uniform(-1.5, 1.5, 2)
     snap_radius = SNAP_FRACTION * scene.ring_radius * px_per_mm
     t0 = time.perf_counter()
     marker, _ = track_symmetric_marker(
-        res.video, marker_click, radius=s.template_radius, snap_radius=snap_radius,
+        res.video,
+        marker_click,
+        radius=s.template_radius,
+        snap_radius=snap_radius,
         rest_frames=REST_FRAMES,
-    )  # fmt: skip
+    )
     track_seconds = time.perf_counter() - t0
     auto_csv = folder / f"{key}-track.csv"
     write_track_csv(auto_csv, marker)
@@ -273,24 +334,41 @@ def make_plane_video(
     refs_px = np.array([located[f"ref{i + 1}"] for i in range(len(scene.reference_pixel))])
     calib = {
         "stick": PlaneCalibration.from_stick(
-            plane, stick_a, stick_b, scene.stick_length, origin=stick_a, axis_point=stick_b,
-            second_axis="up", origin_mm=scene.stick_plane[0], check_px=refs_px,
+            plane,
+            stick_a,
+            stick_b,
+            scene.stick_length,
+            origin=stick_a,
+            axis_point=stick_b,
+            second_axis="up",
+            origin_mm=scene.stick_plane[0],
+            check_px=refs_px,
             check_mm=scene.reference_plane,
         ),
         "homography": PlaneCalibration.from_points(plane, refs_px, scene.reference_plane),
-    }  # fmt: skip
+    }
     calib_paths = {}
     for method, c in calib.items():
         calib_paths[method] = folder / f"{key}-{method}.yaml"
         c.to_yaml(calib_paths[method])
     return PlaneVideo(
-        key=key, plane=plane, video=res.video, joints_csv=joints_csv,
-        truth_csv=res.truth_path, scene_yaml=res.scene_path, auto_track_csv=auto_csv,
-        manual_track_csv=manual_csv, calib=calib_paths, truth_uv=truth.uv,
-        truth_plane=truth.plane_uv, time_offset=float(scene.settings.get("time_offset", 0.0)),
-        render_seconds=res.seconds, track_seconds=track_seconds, n_frames=len(truth),
+        key=key,
+        plane=plane,
+        video=res.video,
+        joints_csv=joints_csv,
+        truth_csv=res.truth_path,
+        scene_yaml=res.scene_path,
+        auto_track_csv=auto_csv,
+        manual_track_csv=manual_csv,
+        calib=calib_paths,
+        truth_uv=truth.uv,
+        truth_plane=truth.plane_uv,
+        time_offset=float(scene.settings.get("time_offset", 0.0)),
+        render_seconds=res.seconds,
+        track_seconds=track_seconds,
+        n_frames=len(truth),
         auto_track=marker,
-    )  # fmt: skip
+    )
 
 
 def manual_track(
@@ -321,9 +399,16 @@ def manual_track(
     clicked = np.round(uv[sel] + rng.normal(0.0, s.manual_scatter_px, (len(sel), 2)))
     # a click is good to about ±0.5 px of quantisation on top of the scatter
     sigma = np.full(len(sel), math.hypot(s.manual_scatter_px, 1 / math.sqrt(12)))
-    return Track(frame=frame[sel], t=t[sel], uv=clicked, score=np.full(len(sel), np.nan),
-                 status=("manual",) * len(sel), sigma=sigma, name="marker",
-                 source="simulated clicks")  # fmt: skip
+    return Track(
+        frame=frame[sel],
+        t=t[sel],
+        uv=clicked,
+        score=np.full(len(sel), np.nan),
+        status=("manual",) * len(sel),
+        sigma=sigma,
+        name="marker",
+        source="simulated clicks",
+    )
 
 
 def write_validation(
@@ -355,6 +440,5 @@ def write_validation(
     """
     spec = default_spec(nominal, "validation")
     q = plan_from_spec(nominal, spec, s.validation_points).poses
-    obs = simulate_observations(truth_robot, q, "3d", s.validation_noise, rng,
-                                source="validation")  # fmt: skip
+    obs = simulate_observations(truth_robot, q, "3d", s.validation_noise, rng, source="validation")
     return write_observations_csv(path, obs)

@@ -44,15 +44,23 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
     for p in sc.parameters():
         link = PAPER_LINK_NAMES[names.index(p["name"])] if p["name"] in names else ""
         paper = p["paper"]
-        rows.append([
-            f"{link} {p['name']}".strip(), _f(p["nominal"]), _f(p["true"]), _f(p["value"]),
-            _f(p["std"]), f"{p['value'] - p['true']:+.4f}", _f(paper),
-            "—" if paper is None else f"{paper - p['true']:+.4f}",
-        ])  # fmt: skip
+        rows.append(
+            [
+                f"{link} {p['name']}".strip(),
+                _f(p["nominal"]),
+                _f(p["true"]),
+                _f(p["value"]),
+                _f(p["std"]),
+                f"{p['value'] - p['true']:+.4f}",
+                _f(paper),
+                "—" if paper is None else f"{paper - p['true']:+.4f}",
+            ]
+        )
     return TableBlock(
-        ["parameter", "nominal", "true", "robocal", "std", "robocal error", "paper",
-         "paper error"], rows, caption=sc.spec.title,
-    )  # fmt: skip
+        ["parameter", "nominal", "true", "robocal", "std", "robocal error", "paper", "paper error"],
+        rows,
+        caption=sc.spec.title,
+    )
 
 
 def _summary(result: DemoResult) -> TableBlock:
@@ -68,17 +76,36 @@ def _summary(result: DemoResult) -> TableBlock:
         paper_rel = None
         if sc.spec.paper is not None:
             paper_rel = PAPER_VALIDATION.get(sc.spec.paper[0], {}).get(sc.spec.paper[1])
-        rows.append([
-            sc.spec.name, sc.spec.measurement, sc.spec.method, "+".join(sc.spec.planes),
-            _f(sc.run.result.condition_number, 2), _f(worst), _f(paper_worst),
-            f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f}",
-            _f(v["calibrated"]["relative_error_percent"], 4), _f(paper_rel, 4),
-        ])  # fmt: skip
+        rows.append(
+            [
+                sc.spec.name,
+                sc.spec.measurement,
+                sc.spec.method,
+                "+".join(sc.spec.planes),
+                _f(sc.run.result.condition_number, 2),
+                _f(worst),
+                _f(paper_worst),
+                f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f}",
+                _f(v["calibrated"]["relative_error_percent"], 4),
+                _f(paper_rel, 4),
+            ]
+        )
     return TableBlock(
-        ["scenario", "tracking", "plane calibration", "planes", "condition number",
-         "max |length error| (mm)", "paper's", "validation RMS (mm)", "relative error %",
-         "paper's %"], rows, caption="all scenarios (errors against the true robot)",
-    )  # fmt: skip
+        [
+            "scenario",
+            "tracking",
+            "plane calibration",
+            "planes",
+            "condition number",
+            "max |length error| (mm)",
+            "paper's",
+            "validation RMS (mm)",
+            "relative error %",
+            "paper's %",
+        ],
+        rows,
+        caption="all scenarios (errors against the true robot)",
+    )
 
 
 def _budget(result: DemoResult) -> TableBlock:
@@ -89,8 +116,11 @@ def _budget(result: DemoResult) -> TableBlock:
         err = tr.uv[ok] - v.truth_uv[tr.frame[ok]]
         rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
         rows.append([key, str(v.n_frames), f"{rms:.3f}", f"{v.time_offset:+.4f}"])
-    return TableBlock(["video", "frames", "tracking RMS vs truth (px)", "true clock offset (s)"],
-                      rows, caption="measurement quality per video")  # fmt: skip
+    return TableBlock(
+        ["video", "frames", "tracking RMS vs truth (px)", "true clock offset (s)"],
+        rows,
+        caption="measurement quality per video",
+    )
 
 
 def _sync_table(result: DemoResult) -> TableBlock:
@@ -99,10 +129,20 @@ def _sync_table(result: DemoResult) -> TableBlock:
         for p in sc.run.planes:
             v = result.videos[f"{sc.spec.robot}-{p.plane}"]
             err_ms = (p.sync["offset_s"] - v.time_offset) * 1e3
-            rows.append([sc.spec.name, p.name, f"{p.sync['offset_s']:+.5f}", f"{err_ms:+.3f}",
-                         f"{p.sync['residual_rms_mm']:.4f}"])  # fmt: skip
-    return TableBlock(["scenario", "plane", "offset found (s)", "error (ms)",
-                       "residual RMS (mm)"], rows, caption="time synchronisation")  # fmt: skip
+            rows.append(
+                [
+                    sc.spec.name,
+                    p.name,
+                    f"{p.sync['offset_s']:+.5f}",
+                    f"{err_ms:+.3f}",
+                    f"{p.sync['residual_rms_mm']:.4f}",
+                ]
+            )
+    return TableBlock(
+        ["scenario", "plane", "offset found (s)", "error (ms)", "residual RMS (mm)"],
+        rows,
+        caption="time synchronisation",
+    )
 
 
 def demo_report(result: DemoResult) -> dict[str, Path]:
@@ -127,14 +167,16 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         f"{len(result.scenarios)} scenarios" + (" — quick run" if s.quick else ""),
     )
     intro = rep.section("what was done")
-    intro.add(Text(
-        "The robot follows the default XZ and YZ raster plans; a simulated phone films the "
-        "tool marker, a 152 mm calibration stick and eight reference crosses; the autotracker "
-        "follows the marker (a simulated person clicks it, for the manual mode); the video and "
-        "the joint log are aligned in time; the link lengths are identified by the paper's "
-        "eq. (7) and validated on a different trajectory measured in 3-D. The 'paper' columns "
-        "are the published values of Tables 2–4 (from Tracker, on the authors' own videos)."
-    ))  # fmt: skip
+    intro.add(
+        Text(
+            "The robot follows the default XZ and YZ raster plans; a simulated phone films the "
+            "tool marker, a 152 mm calibration stick and eight reference crosses; the autotracker "
+            "follows the marker (a simulated person clicks it, for the manual mode); the video and "
+            "the joint log are aligned in time; the link lengths are identified by the paper's "
+            "eq. (7) and validated on a different trajectory measured in 3-D. The 'paper' columns "
+            "are the published values of Tables 2–4 (from Tracker, on the authors' own videos)."
+        )
+    )
     for sc in result.scenarios:
         warning = (sc.run.validation.get("verdict") or {}).get("warning")
         if warning:
@@ -147,12 +189,14 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         tables.add(scenario_table(sc))
         v = sc.run.validation
         cond = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
-        tables.add(Text(
-            f"condition number {sc.run.result.condition_number:.3g}"
-            + (f" ({cond})" if cond else "")
-            + f"; residual RMS {sc.run.result.rms_residual:.3f} mm; validation RMS "
-            f"{v['nominal']['rms']:.3f} mm (nominal) → {v['calibrated']['rms']:.3f} mm."
-        ))  # fmt: skip
+        tables.add(
+            Text(
+                f"condition number {sc.run.result.condition_number:.3g}"
+                + (f" ({cond})" if cond else "")
+                + f"; residual RMS {sc.run.result.rms_residual:.3f} mm; validation RMS "
+                f"{v['nominal']['rms']:.3f} mm (nominal) → {v['calibrated']['rms']:.3f} mm."
+            )
+        )
         fixed = [f"{f.name} ({f.reason})" for f in getattr(sc.run.result, "fixed", ())]
         if fixed:
             tables.add(Text("Fixed at nominal: " + "; ".join(fixed), kind="note"))
@@ -164,22 +208,38 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         names = [n for n in pa if n in pb]  # both identified (none held at nominal)
         err = lambda ps, key="value": [ps[n][key] - ps[n]["true"] for n in names]  # noqa: E731
         fig = Section("where the error comes from")
-        fig.add(Figure(plot_parameter_errors(
-            names,
-            {"stick + axes, XZ (paper's method)": err(pa),
-             "homography, XZ + YZ (robocal)": err(pb),
-             "paper, Table 4": err(pa, "paper")},
-            [pa[n]["std"] for n in names], "identified − true, robot with 0.5 mm clearances"),
-            "Length errors against the true robot: the stick-and-axes calibration keeps the "
-            "camera tilt's perspective error; the homography removes it.",
-            "clearance-errors.png"))  # fmt: skip
+        fig.add(
+            Figure(
+                plot_parameter_errors(
+                    names,
+                    {
+                        "stick + axes, XZ (paper's method)": err(pa),
+                        "homography, XZ + YZ (robocal)": err(pb),
+                        "paper, Table 4": err(pa, "paper"),
+                    },
+                    [pa[n]["std"] for n in names],
+                    "identified − true, robot with 0.5 mm clearances",
+                ),
+                "Length errors against the true robot: the stick-and-axes calibration keeps the "
+                "camera tilt's perspective error; the homography removes it.",
+                "clearance-errors.png",
+            )
+        )
         fig.add(_budget(result), _sync_table(result))
         rep.sections.append(fig)
     if "clearances-homography" in by:
         sc = by["clearances-homography"]
-        rep.sections.append(Section(f"full report: {sc.spec.title}", [
-            Text("The complete calibration report of this scenario, as robocal calibrate "
-                 "writes it (true values known because the data are simulated).")]))  # fmt: skip
+        rep.sections.append(
+            Section(
+                f"full report: {sc.spec.title}",
+                [
+                    Text(
+                        "The complete calibration report of this scenario, as robocal calibrate "
+                        "writes it (true values known because the data are simulated)."
+                    )
+                ],
+            )
+        )
         rep.sections.extend(calibration_sections(sc.run, sc.true_robot, name_prefix="main-"))
     val = rep.section("validation tables")
     for sc in result.scenarios:

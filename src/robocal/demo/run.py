@@ -69,24 +69,67 @@ class ScenarioSpec:
 
 
 SCENARIOS: tuple[ScenarioSpec, ...] = (
-    ScenarioSpec("xz-manual", "XZ plane, manual clicks, stick + axes (paper Table 2, manual)",
-                 "nominal", ("xz",), "manual", "stick", "lengths", ("table2", "manual")),
-    ScenarioSpec("xz-automatic", "XZ plane, autotracker, stick + axes (paper Table 2)",
-                 "nominal", ("xz",), "automatic", "stick", "lengths", ("table2", "automatic")),
-    ScenarioSpec("xz+yz-automatic", "XZ + YZ planes, autotracker, stick + axes (paper Table 3)",
-                 "nominal", ("xz", "yz"), "automatic", "stick", "lengths",
-                 ("table3", "automatic")),
-    ScenarioSpec("clearances-automatic",
-                 "0.5 mm clearances, XZ plane, autotracker, stick + axes (paper Table 4)",
-                 "clearances", ("xz",), "automatic", "stick", "lengths", ("table4", "automatic")),
-    ScenarioSpec("clearances-homography",
-                 "0.5 mm clearances, XZ + YZ, autotracker, homography (robocal)",
-                 "clearances", ("xz", "yz"), "automatic", "homography", "lengths", None),
-    ScenarioSpec("clearances-full",
-                 "0.5 mm clearances, XZ + YZ, homography, lengths + joint offsets, nonlinear "
-                 "(robocal)", "clearances", ("xz", "yz"), "automatic", "homography",
-                 "lengths,offsets", None),
-)  # fmt: skip
+    ScenarioSpec(
+        "xz-manual",
+        "XZ plane, manual clicks, stick + axes (paper Table 2, manual)",
+        "nominal",
+        ("xz",),
+        "manual",
+        "stick",
+        "lengths",
+        ("table2", "manual"),
+    ),
+    ScenarioSpec(
+        "xz-automatic",
+        "XZ plane, autotracker, stick + axes (paper Table 2)",
+        "nominal",
+        ("xz",),
+        "automatic",
+        "stick",
+        "lengths",
+        ("table2", "automatic"),
+    ),
+    ScenarioSpec(
+        "xz+yz-automatic",
+        "XZ + YZ planes, autotracker, stick + axes (paper Table 3)",
+        "nominal",
+        ("xz", "yz"),
+        "automatic",
+        "stick",
+        "lengths",
+        ("table3", "automatic"),
+    ),
+    ScenarioSpec(
+        "clearances-automatic",
+        "0.5 mm clearances, XZ plane, autotracker, stick + axes (paper Table 4)",
+        "clearances",
+        ("xz",),
+        "automatic",
+        "stick",
+        "lengths",
+        ("table4", "automatic"),
+    ),
+    ScenarioSpec(
+        "clearances-homography",
+        "0.5 mm clearances, XZ + YZ, autotracker, homography (robocal)",
+        "clearances",
+        ("xz", "yz"),
+        "automatic",
+        "homography",
+        "lengths",
+        None,
+    ),
+    ScenarioSpec(
+        "clearances-full",
+        "0.5 mm clearances, XZ + YZ, homography, lengths + joint offsets, nonlinear (robocal)",
+        "clearances",
+        ("xz", "yz"),
+        "automatic",
+        "homography",
+        "lengths,offsets",
+        None,
+    ),
+)
 
 
 @dataclass
@@ -108,10 +151,13 @@ class DemoScenario:
             paper = dict(zip(self.nominal.length_names, PAPER_TABLES[table][mode], strict=True))
         n = self.nominal.n_joints
         return [
-            {**r, "true": self.true_robot.get(r["name"]) * file_unit_factor(r["name"], n),
-             "paper": None if paper is None else paper.get(r["name"])}
+            {
+                **r,
+                "true": self.true_robot.get(r["name"]) * file_unit_factor(r["name"], n),
+                "paper": None if paper is None else paper.get(r["name"]),
+            }
             for r in rows
-        ]  # fmt: skip
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario entry of results.json (INTERFACE.md)."""
@@ -175,27 +221,35 @@ def _make_video(args: tuple) -> PlaneVideo:
     return make_plane_video(*args)
 
 
-def _project(spec: ScenarioSpec, videos: dict[str, PlaneVideo], validation: Path,
-             folder: Path) -> Path:  # fmt: skip
+def _project(
+    spec: ScenarioSpec, videos: dict[str, PlaneVideo], validation: Path, folder: Path
+) -> Path:
     planes = []
     for plane in spec.planes:
         v = videos[f"{spec.robot}-{plane}"]
         track = v.manual_track_csv if spec.measurement == "manual" else v.auto_track_csv
-        planes.append({
-            "name": plane, "plane": plane, "track_csv": os.path.relpath(track, folder),
-            "video": os.path.relpath(v.video, folder),
-            "calibration": os.path.relpath(v.calib[spec.method], folder),
-            "joints": os.path.relpath(v.joints_csv, folder),
-            "sync": {"mode": "continuous"},
-        })  # fmt: skip
+        planes.append(
+            {
+                "name": plane,
+                "plane": plane,
+                "track_csv": os.path.relpath(track, folder),
+                "video": os.path.relpath(v.video, folder),
+                "calibration": os.path.relpath(v.calib[spec.method], folder),
+                "joints": os.path.relpath(v.joints_csv, folder),
+                "sync": {"mode": "continuous"},
+            }
+        )
     data = {
-        "title": spec.title, "robot": "irb120", "parameters": spec.parameters,
-        "loss": "linear", "planes": planes,
+        "title": spec.title,
+        "robot": "irb120",
+        "parameters": spec.parameters,
+        "loss": "linear",
+        "planes": planes,
         # the paper's method (stick + axes on a tilted camera) determines lengths only to
         # tenths of a mm; a 2 mm bound still reports all five, comparable with its tables
         **({"max_std": [2.0, 0.2]} if spec.method == "stick" else {}),
         "validation": [{"observations": os.path.relpath(validation, folder)}],
-    }  # fmt: skip
+    }
     path = folder / f"{spec.name}.yaml"
     atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
     return path
@@ -239,8 +293,10 @@ def run_demo(
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
-    jobs = [(f"{r}-{p}", p, robots[r], nominal, s, inputs, seed + 11 * i)
-            for i, (r, p) in enumerate([(r, p) for r in robots for p in ("xz", "yz")])]  # fmt: skip
+    jobs = [
+        (f"{r}-{p}", p, robots[r], nominal, s, inputs, seed + 11 * i)
+        for i, (r, p) in enumerate([(r, p) for r in robots for p in ("xz", "yz")])
+    ]
     say(f"rendering and tracking {len(jobs)} videos ({s.width}×{s.height})")
     workers = max(1, min(len(jobs), processes or min(2, os.cpu_count() or 1)))
     if workers > 1:
@@ -254,8 +310,10 @@ def run_demo(
     timings["track_cpu"] = sum(v.track_seconds for v in made)
 
     rng = np.random.default_rng(seed + 1)
-    validation = {r: write_validation(robots[r], nominal, s, inputs / f"{r}-validation.csv", rng)
-                  for r in robots}  # fmt: skip
+    validation = {
+        r: write_validation(robots[r], nominal, s, inputs / f"{r}-validation.csv", rng)
+        for r in robots
+    }
     t0 = time.perf_counter()
     scenarios = []
     for spec in SCENARIOS:
@@ -264,8 +322,12 @@ def run_demo(
         run = run_project(path, out / "runs" / spec.name)
         conds = {}
         if len(spec.planes) > 1:
-            conds = {p.name: excitation(nominal, p.observations.q, nominal.length_names,
-                                        p.plane).condition_number for p in run.planes}  # fmt: skip
+            conds = {
+                p.name: excitation(
+                    nominal, p.observations.q, nominal.length_names, p.plane
+                ).condition_number
+                for p in run.planes
+            }
         scenarios.append(DemoScenario(spec, run, robots[spec.robot], nominal, conds))
     timings["calibrate"] = time.perf_counter() - t0
     result = DemoResult(out, s, videos, scenarios, timings)

@@ -85,7 +85,21 @@ def identify_auto(
     if not options and uses_linear_solver(chain, observations, params, loss):
         pos, _, _ = split_measurements(observations)
         names = resolve_parameters(chain, params, planes=tuple(planar_groups(pos)))
-        return identify_lengths(chain, observations, names, strict=strict, rule=rule,  # type: ignore[arg-type]
-                                mapping=mapping)  # fmt: skip
-    return identify(chain, observations, params, loss=loss, strict=strict, rule=rule,  # type: ignore[arg-type]
-                    mapping=mapping, **options)  # fmt: skip
+        return identify_lengths(
+            chain,
+            observations,
+            names,
+            strict=strict,
+            rule=rule,  # type: ignore[arg-type]
+            mapping=mapping,
+        )
+    return identify(
+        chain,
+        observations,
+        params,
+        loss=loss,
+        strict=strict,
+        rule=rule,  # type: ignore[arg-type]
+        mapping=mapping,
+        **options,
+    )

@@ -442,9 +442,10 @@ def weakest_parameter(
     with np.errstate(invalid="ignore", divide="ignore"):
         rho = covariance[:, worst] / (std * std[worst])
     group = [
-        k for k in range(len(names))
+        k
+        for k in range(len(names))
         if excess[k] > 1.0 and (k == worst or abs(rho[k]) > 0.5 or not np.isfinite(rho[k]))
-    ]  # fmt: skip
+    ]
     pick = max(group, key=lambda k: (tiers[k], excess[k]))
     partners: dict[str, float] = {}
     if np.isfinite(var[pick]) and var[pick] > 0:
@@ -530,9 +531,13 @@ def select_determined(
     while keep:
         idx = np.array(keep, dtype=np.intp)
         weak = weakest_parameter(
-            cov_of(idx), [names[k] for k in idx], [tiers[k] for k in idx], bounds[idx],
-            n_joints, what=what,
-        )  # fmt: skip
+            cov_of(idx),
+            [names[k] for k in idx],
+            [tiers[k] for k in idx],
+            bounds[idx],
+            n_joints,
+            what=what,
+        )
         if weak is None:
             break
         keep.remove(names.index(weak.name))

@@ -164,12 +164,18 @@ def identify_lengths(
     tiers = [parameter_tier(n) for n in names]
     bounds = rule.std_bounds(names, chain.n_joints)
 
-    planes = {label: (np.flatnonzero(np.asarray(obs.plane) == label), axes)
-              for label in obs.planes if len(axes := obs.plane_axes(label)) == 2}  # fmt: skip
+    planes = {
+        label: (np.flatnonzero(np.asarray(obs.plane) == label), axes)
+        for label in obs.planes
+        if len(axes := obs.plane_axes(label)) == 2
+    }
     mapped = mapping_sensitivity(
-        np.asarray(obs.position), mask,
-        np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma, planes, mapping or {},
-    )  # fmt: skip
+        np.asarray(obs.position),
+        mask,
+        np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma,
+        planes,
+        mapping or {},
+    )
     systematic = stack_systematic(mapped)
     noise = 1.0 if has_sigma else _residual_scatter(aw, bw, nominal, names, tiers)
     what = "predicted from sigma" if has_sigma else "predicted from the residual scatter"
@@ -188,13 +194,23 @@ def identify_lengths(
         outliers = outlier_rows(wres, row)
         hint = describe_outliers(outliers, obs.source) if outliers.size else ""
         check_changes(kept, value, nominal[k], chain.n_joints, rule, hint=hint)
-        unc = estimate_uncertainty(aw[:, k], wres, row, sequence, has_sigma=has_sigma,
-                                   systematic=systematic,
-                                   sources=(MAPPING_SOURCE,))  # fmt: skip
+        unc = estimate_uncertainty(
+            aw[:, k],
+            wres,
+            row,
+            sequence,
+            has_sigma=has_sigma,
+            systematic=systematic,
+            sources=(MAPPING_SOURCE,),
+        )
         weak = weakest_parameter(
-            unc.covariance, [names[j] for j in k], [tiers[j] for j in k], bounds[k],
-            chain.n_joints, what="with the misfit",
-        )  # fmt: skip
+            unc.covariance,
+            [names[j] for j in k],
+            [tiers[j] for j in k],
+            bounds[k],
+            chain.n_joints,
+            what="with the misfit",
+        )
         if weak is None:
             break
         fixed.append(weak)
@@ -205,9 +221,16 @@ def identify_lengths(
     # a length held at nominal because it cannot be separated leaves its error in the others
     held = [names.index(f.name) for f in fixed if f.confounded_with]
     if held:
-        unc = estimate_uncertainty(aw[:, k], wres, row, sequence, has_sigma=has_sigma,
-                                   systematic=systematic, sources=(MAPPING_SOURCE,),
-                                   held=(aw[:, held], np.diag(bounds[held] ** 2)))  # fmt: skip
+        unc = estimate_uncertainty(
+            aw[:, k],
+            wres,
+            row,
+            sequence,
+            has_sigma=has_sigma,
+            systematic=systematic,
+            sources=(MAPPING_SOURCE,),
+            held=(aw[:, held], np.diag(bounds[held] ** 2)),
+        )
     full = nominal.copy()
     full[k] = value
     return IdentificationResult(
@@ -232,9 +255,12 @@ def identify_lengths(
 
 
 def _residual_scatter(
-    aw: np.ndarray, bw: np.ndarray, nominal: np.ndarray, names: Sequence[str],
+    aw: np.ndarray,
+    bw: np.ndarray,
+    nominal: np.ndarray,
+    names: Sequence[str],
     tiers: Sequence[int],
-) -> float:  # fmt: skip
+) -> float:
     """Robust residual std of a fit on a rank-selected subset: the noise when sigma is
     unknown. Equations far off at the nominal (≥ 10 robust std: outliers) are left out of
     that fit, so that one bad row cannot make every parameter look undetermined."""

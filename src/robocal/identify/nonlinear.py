@@ -601,9 +601,14 @@ def _solve(
     fit = solve(
         lambda x: model.evaluate(full(x), jac=False)[0],
         lambda x: model.evaluate(full(x), jac=True)[1][:, free],  # type: ignore[index]
-        values[free], step_tol=step_tol, x_scale=x_scale, method=method, loss=loss,
-        f_scale=f_scale, max_nfev=max_nfev,
-    )  # fmt: skip
+        values[free],
+        step_tol=step_tol,
+        x_scale=x_scale,
+        method=method,
+        loss=loss,
+        f_scale=f_scale,
+        max_nfev=max_nfev,
+    )
     return _Fit(full(fit.x), fit.nfev, fit.njev, fit.termination)
 
 
@@ -713,8 +718,10 @@ def identify(
     requested = resolve_parameters(
         chain, params, planes=tuple(planes), distances=dist is not None, surfaces=surfaces
     )
-    nuisance = (*(DISTANCE_NAMES if dist is not None else ()),
-                *(f"surface_{s}_{f}" for s in surfaces for f in SURFACE_FIELDS))  # fmt: skip
+    nuisance = (
+        *(DISTANCE_NAMES if dist is not None else ()),
+        *(f"surface_{s}_{f}" for s in surfaces for f in SURFACE_FIELDS),
+    )
     auto = tuple(n for n in nuisance if n not in requested)
     names = (*requested, *auto)
     data = _data(pos, dist, chain.n_joints, surf)
@@ -744,8 +751,18 @@ def identify(
     # without sigma, the scatter left by one linearised (Gauss–Newton) step from the start
     noise = 1.0 if has_sigma else _linearised_scatter(j0, r0, names, tiers, rank_tolerance)
     what = "predicted from sigma" if has_sigma else "predicted from the residual scatter"
-    selection = _select(j0, r0, start, names, tiers, n_joints, rank_tolerance,  # type: ignore[arg-type]
-                        bounds=bounds, noise=noise, what=what)  # fmt: skip
+    selection = _select(
+        j0,
+        r0,
+        start,
+        names,
+        tiers,
+        n_joints,
+        rank_tolerance,  # type: ignore[arg-type]
+        bounds=bounds,
+        noise=noise,
+        what=what,
+    )
     fixed = list(selection.fixed)
     free = np.array(selection.keep, dtype=np.intp)
     refuse_fixed(fixed, requested, strict, "at the nominal")
@@ -768,37 +785,65 @@ def identify(
         if has_sigma:
             scale = DEFAULT_F_SCALE_SIGMAS
         else:
-            fit = _solve(model, values, free, loss="linear", f_scale=1.0,  # type: ignore[arg-type]
-                         x_scale=1.0 / _column_norms(j0[:, free]),  # type: ignore[index]
-                         step_tol=0.01 * predicted_std(j0, free, noise), **kwargs)  # type: ignore[index, arg-type]  # fmt: skip
+            fit = _solve(
+                model,
+                values,
+                free,
+                loss="linear",
+                f_scale=1.0,  # type: ignore[arg-type]
+                x_scale=1.0 / _column_norms(j0[:, free]),  # type: ignore[index]
+                step_tol=0.01 * predicted_std(j0, free, noise),
+                **kwargs,
+            )  # type: ignore[index, arg-type]
             values, nfev_total, njev_total = fit.values, fit.nfev, fit.njev
             r = model.evaluate(values, jac=False)[0]
             scale = max(DEFAULT_F_SCALE_SIGMAS * robust_std(r), 1e-9)
     jac_now = j0
     termination = "converged"
     for attempt in range(4):
-        fit = _solve(model, values, free, loss=loss, f_scale=scale or 1.0,  # type: ignore[arg-type]
-                     x_scale=1.0 / _column_norms(jac_now[:, free]),  # type: ignore[index]
-                     step_tol=0.01 * predicted_std(jac_now, free, noise), **kwargs)  # type: ignore[index, arg-type]  # fmt: skip
+        fit = _solve(
+            model,
+            values,
+            free,
+            loss=loss,
+            f_scale=scale or 1.0,  # type: ignore[arg-type]
+            x_scale=1.0 / _column_norms(jac_now[:, free]),  # type: ignore[index]
+            step_tol=0.01 * predicted_std(jac_now, free, noise),
+            **kwargs,
+        )  # type: ignore[index, arg-type]
         values, termination = fit.values, fit.termination
         nfev_total += fit.nfev
         njev_total += fit.njev
         residual, jac_now = model.evaluate(values, jac=True)
         # determinability again at the solution, now with the honest covariance
-        unc = _uncertainty(model, values, free, jac_now, residual, row, sequence,
-                           has_sigma, robust, mapping)  # fmt: skip
-        again = _select(jac_now, residual, values, names, tiers, n_joints, rank_tolerance,  # type: ignore[arg-type]
-                        free, bounds=bounds, noise=unc.noise_scale,
-                        what="at the solution, with the misfit")  # fmt: skip
+        unc = _uncertainty(
+            model, values, free, jac_now, residual, row, sequence, has_sigma, robust, mapping
+        )
+        again = _select(
+            jac_now,
+            residual,
+            values,
+            names,
+            tiers,
+            n_joints,
+            rank_tolerance,  # type: ignore[arg-type]
+            free,
+            bounds=bounds,
+            noise=unc.noise_scale,
+            what="at the solution, with the misfit",
+        )
         new = list(again.fixed)
         sub = free[list(again.keep)]
         if not new and unc.std_systematic is not None:  # the plane calibrations' share too
             pick = [int(np.flatnonzero(free == k)[0]) for k in sub]
             weak = weakest_parameter(
-                unc.covariance[np.ix_(pick, pick)], [names[k] for k in sub],
-                [tiers[k] for k in sub], bounds[sub], n_joints,
+                unc.covariance[np.ix_(pick, pick)],
+                [names[k] for k in sub],
+                [tiers[k] for k in sub],
+                bounds[sub],
+                n_joints,
                 what="with the misfit and the plane calibrations' uncertainty",
-            )  # fmt: skip
+            )
             if weak is not None:
                 new = [weak]
                 sub = np.array([k for k in sub if names[k] != weak.name], dtype=np.intp)
@@ -806,8 +851,9 @@ def identify(
             break
         fixed += new
         bad = outlier_rows(residual, row)
-        refuse_fixed(fixed, requested, strict, "at the solution",
-                     describe_outliers(bad) if bad.size else "")  # fmt: skip
+        refuse_fixed(
+            fixed, requested, strict, "at the solution", describe_outliers(bad) if bad.size else ""
+        )
         for f in new:
             values[names.index(f.name)] = nominal[names.index(f.name)]
         free = sub
@@ -815,10 +861,24 @@ def identify(
     residual, jac_all = model.evaluate(values, jac=True)
     jw = jac_all[:, free]  # type: ignore[index]
     weights = data.row_weights
-    held = [(k, float(bounds[k])) for k in (names.index(f.name) for f in fixed if f.confounded_with)
-            if np.isfinite(bounds[k])]  # fmt: skip
-    unc = _uncertainty(model, values, free, jac_all, residual, row, sequence, has_sigma,  # type: ignore[arg-type]
-                       robust, mapping, held)  # fmt: skip
+    held = [
+        (k, float(bounds[k]))
+        for k in (names.index(f.name) for f in fixed if f.confounded_with)
+        if np.isfinite(bounds[k])
+    ]
+    unc = _uncertainty(
+        model,
+        values,
+        free,
+        jac_all,
+        residual,
+        row,
+        sequence,
+        has_sigma,  # type: ignore[arg-type]
+        robust,
+        mapping,
+        held,
+    )
     exc_w = excitation_measures(jw)
     raw_cond = exc_w.condition_number  # unweighted = weighted when every sigma is equal
     if np.ptp(weights) > 0:
@@ -893,10 +953,16 @@ def _uncertainty(
         j_sys[: j_pos.shape[0]] = j_pos
         mapped = (j_sys, cov)
     return estimate_uncertainty(
-        jac[:, free], residual, row, sequence, has_sigma=has_sigma, robust=robust,
-        systematic=mapped, sources=(MAPPING_SOURCE,),
+        jac[:, free],
+        residual,
+        row,
+        sequence,
+        has_sigma=has_sigma,
+        robust=robust,
+        systematic=mapped,
+        sources=(MAPPING_SOURCE,),
         held=(jac[:, [k for k, _ in held]], np.diag([s**2 for _, s in held])) if held else None,
-    )  # fmt: skip
+    )
 
 
 def _equation_rows(
@@ -904,11 +970,13 @@ def _equation_rows(
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """Data row of every equation, and the sequence (video, file, surface) of every row."""
     n_dist = data.distance.size
-    row = np.concatenate([
-        np.nonzero(data.mask)[0],
-        data.n_pos + np.arange(n_dist),
-        data.n_pos + n_dist + np.arange(data.n_surf),
-    ]).astype(np.intp)  # fmt: skip
+    row = np.concatenate(
+        [
+            np.nonzero(data.mask)[0],
+            data.n_pos + np.arange(n_dist),
+            data.n_pos + n_dist + np.arange(data.n_surf),
+        ]
+    ).astype(np.intp)
     labels = [
         *([] if pos is None else [f"p:{p}" for p in pos.plane]),
         *(["distance"] * n_dist),
@@ -946,8 +1014,9 @@ def _select(
     length is fixed and reported with the reason.
     """
     cols = np.arange(len(names)) if free is None else free
-    v = np.array([values[k] if parameter_unit(n, n_joints) == "mm" else 0.0
-                  for k, n in enumerate(names)])  # fmt: skip
+    v = np.array(
+        [values[k] if parameter_unit(n, n_joints) == "mm" else 0.0 for k, n in enumerate(names)]
+    )
     jv = jac @ v
     scale_free = bool(np.any(jv)) and float(np.linalg.norm(jv - residual)) <= 1e-9 * (
         float(np.linalg.norm(jv) + np.linalg.norm(residual)) + 1e-300
@@ -955,8 +1024,16 @@ def _select(
     sub_names, sub_tiers = [names[k] for k in cols], [tiers[k] for k in cols]
 
     def select(matrix: Array) -> ParameterSelection:
-        return select_determined(matrix[:, cols], sub_names, sub_tiers, bounds[cols], n_joints,
-                                 noise=noise, tolerance=tolerance, what=what)  # fmt: skip
+        return select_determined(
+            matrix[:, cols],
+            sub_names,
+            sub_tiers,
+            bounds[cols],
+            n_joints,
+            noise=noise,
+            tolerance=tolerance,
+            what=what,
+        )
 
     plain = select(jac)
     if not scale_free:

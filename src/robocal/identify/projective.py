@@ -96,15 +96,21 @@ class PixelView:
     def __post_init__(self) -> None:
         q = np.asarray(self.q, dtype=np.float64)
         uv = np.asarray(self.uv, dtype=np.float64)
-        pts, ppx = (np.asarray(self.points_xyz, float).reshape(-1, 3),
-                    np.asarray(self.points_uv, float).reshape(-1, 2))  # fmt: skip
+        pts, ppx = (
+            np.asarray(self.points_xyz, float).reshape(-1, 3),
+            np.asarray(self.points_uv, float).reshape(-1, 2),
+        )
         k = np.asarray(self.camera_matrix, dtype=np.float64)
         if q.ndim != 2 or uv.shape != (len(q), 2):
-            raise InputError(f"view {self.name}: expected q (n, n_joints) and uv (n, 2), got "
-                             f"{q.shape} and {uv.shape}")  # fmt: skip
+            raise InputError(
+                f"view {self.name}: expected q (n, n_joints) and uv (n, 2), got "
+                f"{q.shape} and {uv.shape}"
+            )
         if len(pts) != len(ppx) or k.shape != (3, 3) or not (self.sigma > 0 < self.points_sigma):
-            raise InputError(f"view {self.name}: expected matching calibration points, a 3×3 "
-                             "camera matrix and positive sigmas")  # fmt: skip
+            raise InputError(
+                f"view {self.name}: expected matching calibration points, a 3×3 "
+                "camera matrix and positive sigmas"
+            )
         for attr, value in (
             ("q", q),
             ("uv", uv),
@@ -113,7 +119,7 @@ class PixelView:
             ("camera_matrix", k),
             ("distortion", np.asarray(self.distortion, float).reshape(5)),
         ):
-            object.__setattr__(self, attr, value)  # fmt: skip
+            object.__setattr__(self, attr, value)
 
 
 @dataclass(frozen=True)
@@ -140,8 +146,9 @@ class CameraEstimate:
 class _PixelModel:
     """Weighted pixel residuals and their Jacobian for a full value vector."""
 
-    def __init__(self, chain: SerialChain, views: Sequence[PixelView], names: Sequence[str],
-                 focal: Focal) -> None:  # fmt: skip
+    def __init__(
+        self, chain: SerialChain, views: Sequence[PixelView], names: Sequence[str], focal: Focal
+    ) -> None:
         self.chain, self.views, self.names, self.focal = chain, list(views), tuple(names), focal
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [n for n in names if not is_measurement_name(n)]
@@ -213,17 +220,20 @@ def _start_pose(chain: SerialChain, v: PixelView) -> tuple[Array, Array]:
     xyz = np.vstack([v.points_xyz, tcp])
     uv = np.vstack([v.points_uv, v.uv[keep]])
     if len(xyz) < 6:
-        raise InputError(f"view {v.name}: expected at least 6 points to place the camera, "
-                         f"got {len(xyz)}")  # fmt: skip
-    ok, rvec, tvec = cv2.solvePnP(xyz, uv, v.camera_matrix, v.distortion,
-                                  flags=cv2.SOLVEPNP_ITERATIVE)  # fmt: skip
+        raise InputError(
+            f"view {v.name}: expected at least 6 points to place the camera, got {len(xyz)}"
+        )
+    ok, rvec, tvec = cv2.solvePnP(
+        xyz, uv, v.camera_matrix, v.distortion, flags=cv2.SOLVEPNP_ITERATIVE
+    )
     if not ok:
         raise InputError(f"view {v.name}: the camera could not be placed from its points")
     return rvec.reshape(3), tvec.reshape(3)
 
 
-def _fit(model: _PixelModel, values: Array, free: NDArray[np.intp], jac: Array,
-         max_nfev: int | None):  # fmt: skip
+def _fit(
+    model: _PixelModel, values: Array, free: NDArray[np.intp], jac: Array, max_nfev: int | None
+):
     """One data-tied solve of the free parameters from ``values``."""
     norms = np.linalg.norm(jac[:, free], axis=0)
     std0 = np.sqrt(np.clip(np.diag(normal_covariance(jac[:, free])), 0, None))
@@ -291,8 +301,7 @@ def identify_from_pixels(
     labels = [v.name for v in views]
     if len(set(labels)) != len(labels):
         raise InputError(f"expected distinct view names, got {labels}")
-    requested = tuple(n for n in resolve_parameters(chain, params)
-                      if n not in BASE_ROTATION_NAMES)  # fmt: skip
+    requested = tuple(n for n in resolve_parameters(chain, params) if n not in BASE_ROTATION_NAMES)
     cam_fields = CAMERA_FIELDS if focal == "each" else CAMERA_FIELDS[:6]
     cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in cam_fields)
     names = (*requested, *cam_names)
@@ -310,8 +319,9 @@ def identify_from_pixels(
     bounds = rule.std_bounds(names, chain.n_joints)
     r0, j0 = model.evaluate(start)
     if r0.size <= len(names):
-        raise IdentifiabilityError(f"{r0.size} pixel coordinates for {len(names)} parameters: "
-                                   "expected more samples")  # fmt: skip
+        raise IdentifiabilityError(
+            f"{r0.size} pixel coordinates for {len(names)} parameters: expected more samples"
+        )
     selection = select_determined(j0, names, tiers, bounds, chain.n_joints)
     fixed = list(selection.fixed)
     refuse_fixed(fixed, requested, strict, "from pixels")
@@ -352,20 +362,36 @@ def identify_from_pixels(
         cameras[v.name] = CameraEstimate(cv2.Rodrigues(rvec)[0], tvec, km, rms)
     sig = np.concatenate(
         [
-            np.r_[np.full(2 * int(model.keep[k].sum()), v.sigma),
-                  np.full(2 * len(v.points_xyz), v.points_sigma)]
+            np.r_[
+                np.full(2 * int(model.keep[k].sum()), v.sigma),
+                np.full(2 * len(v.points_xyz), v.points_sigma),
+            ]
             for k, v in enumerate(views)
         ]
-    )  # fmt: skip
+    )
     return IdentificationResult(
-        names=free_names, nominal=nominal[free], value=values[free], std=unc.std,
-        covariance=unc.covariance, robot=model.robot(values),
+        names=free_names,
+        nominal=nominal[free],
+        value=values[free],
+        std=unc.std,
+        covariance=unc.covariance,
+        robot=model.robot(values),
         condition_number=float(np.linalg.cond(jac_now[:, free] * sig[:, None])),
-        scaled_condition_number=float(np.linalg.cond(
-            jac_now[:, free] / np.linalg.norm(jac_now[:, free], axis=0))),
-        residuals=-residual * sig, n_equations=int(residual.size), std_from=unc.std_from,
-        reduced_chi2=unc.reduced_chi2, fixed=tuple(fixed),
+        scaled_condition_number=float(
+            np.linalg.cond(jac_now[:, free] / np.linalg.norm(jac_now[:, free], axis=0))
+        ),
+        residuals=-residual * sig,
+        n_equations=int(residual.size),
+        std_from=unc.std_from,
+        reduced_chi2=unc.reduced_chi2,
+        fixed=tuple(fixed),
         fixed_nominal={f.name: float(nominal[names.index(f.name)]) for f in fixed},
-        loss="linear", method="trf", nfev=nfev, njev=njev, std_sigma=unc.std_sigma,
-        uncertainty=unc.to_dict(), termination=fit.termination, cameras=cameras,
-    )  # fmt: skip
+        loss="linear",
+        method="trf",
+        nfev=nfev,
+        njev=njev,
+        std_sigma=unc.std_sigma,
+        uncertainty=unc.to_dict(),
+        termination=fit.termination,
+        cameras=cameras,
+    )

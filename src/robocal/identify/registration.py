@@ -78,8 +78,9 @@ def registrations_from_dict(
 ) -> dict[str, PlaneRegistration]:
     """``{label: {rot (deg), u, v, scale}}`` (file units) → registrations (radians)."""
     if not isinstance(data, Mapping):
-        raise InputError(f"expected a mapping of plane label to registration, got {data!r}",
-                         source=source)  # fmt: skip
+        raise InputError(
+            f"expected a mapping of plane label to registration, got {data!r}", source=source
+        )
     out = {}
     for label, reg in data.items():
         if not isinstance(reg, Mapping) or not set(reg) <= {"rot", "u", "v", "scale"}:

@@ -225,11 +225,16 @@ class IdentificationResult:
             self.names, self.nominal, self.value, self.std, noise, held, strict=True
         ):
             f = file_unit_factor(name, n)
-            rows.append({
-                "name": name, "nominal": nom * f, "value": val * f, "std": sd * f,
-                "std_sigma": None if sn is None else sn * f,
-                "std_held": None if sh is None else sh * f,
-            })  # fmt: skip
+            rows.append(
+                {
+                    "name": name,
+                    "nominal": nom * f,
+                    "value": val * f,
+                    "std": sd * f,
+                    "std_sigma": None if sn is None else sn * f,
+                    "std_held": None if sh is None else sh * f,
+                }
+            )
         return rows
 
     def to_dict(self) -> dict[str, Any]:
@@ -291,12 +296,14 @@ class IdentificationResult:
             out["surfaces"] = {k: sf.to_dict() for k, sf in self.surfaces.items()}
         if self.cameras:
             out["cameras"] = {
-                k: {"rotation": np.asarray(c.rotation).tolist(),
+                k: {
+                    "rotation": np.asarray(c.rotation).tolist(),
                     "translation_mm": np.asarray(c.translation).tolist(),
                     "camera_matrix": np.asarray(c.camera_matrix).tolist(),
-                    "reprojection_rms_px": c.reprojection_rms_px}
+                    "reprojection_rms_px": c.reprojection_rms_px,
+                }
                 for k, c in self.cameras.items()
-            }  # fmt: skip
+            }
         return out
 
 

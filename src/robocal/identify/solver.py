@@ -100,10 +100,19 @@ def solve(
             raise StopIteration
 
     res = least_squares(
-        fun, x0, jac=jac, method=method, loss=loss, f_scale=f_scale, x_scale=x_scale,
-        max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10,
+        fun,
+        x0,
+        jac=jac,
+        method=method,
+        loss=loss,
+        f_scale=f_scale,
+        x_scale=x_scale,
+        max_nfev=max_nfev,
+        ftol=1e-10,
+        xtol=1e-10,
+        gtol=1e-10,
         callback=small_step if method == "trf" else None,
-    )  # fmt: skip
+    )
     njev = int(res.njev or 0)
     if not np.all(np.isfinite(res.x)):
         raise ConvergenceError(

@@ -68,20 +68,27 @@ def _second_axis(e1: NDArray, which: str, source: str) -> NDArray:
     return perp if comp > 0 else -perp
 
 
-def stick_homography(stick: StickSpec, axes: AxesSpec, camera: LensModel | None,
-                      source: str) -> NDArray:  # fmt: skip
+def stick_homography(
+    stick: StickSpec, axes: AxesSpec, camera: LensModel | None, source: str
+) -> NDArray:
     raw = np.array([stick.a, stick.b, axes.origin, axes.axis_point], dtype=float)
     a, b, o, q = camera.undistort_points(raw) if camera is not None else raw
     px_len = float(np.hypot(*(b - a)))
     if px_len < 1e-6:
-        raise InputError(f"field 'stick.b': the stick's ends a and b are the same pixel "
-                         f"({stick.a[0]:g}, {stick.a[1]:g}); expected a stick of non-zero "
-                         "length in the image", source=source)  # fmt: skip
+        raise InputError(
+            f"field 'stick.b': the stick's ends a and b are the same pixel "
+            f"({stick.a[0]:g}, {stick.a[1]:g}); expected a stick of non-zero "
+            "length in the image",
+            source=source,
+        )
     axis_len = float(np.hypot(*(q - o)))
     if axis_len < 1e-6:
-        raise InputError("field 'axes.axis_point': expected a point away from the origin on "
-                         f"the first axis, got the origin itself ({axes.origin[0]:g}, "
-                         f"{axes.origin[1]:g})", source=source)  # fmt: skip
+        raise InputError(
+            "field 'axes.axis_point': expected a point away from the origin on "
+            f"the first axis, got the origin itself ({axes.origin[0]:g}, "
+            f"{axes.origin[1]:g})",
+            source=source,
+        )
     scale = stick.length / px_len
     e1 = (q - o) / axis_len
     e2 = _second_axis(e1, axes.second_axis, source)
@@ -132,23 +139,30 @@ def _refine(H: NDArray, px: NDArray, mm: NDArray, steps: int = 20) -> NDArray:
 def fit_homography(px: NDArray, mm: NDArray, source: str) -> NDArray:
     n = len(px)
     if n < 4:
-        raise InputError(f"field 'points': method homography needs at least 4 reference points "
-                         f"(no three in a line), got {n}", source=source)  # fmt: skip
+        raise InputError(
+            f"field 'points': method homography needs at least 4 reference points "
+            f"(no three in a line), got {n}",
+            source=source,
+        )
     if not dlt_rank_ok(px, mm):
-        raise InputError("field 'points': the reference points are degenerate (coincident or "
-                         "collinear: expected at least 4 with no three in a line, in the image "
-                         "and in the plane)", source=source)  # fmt: skip
+        raise InputError(
+            "field 'points': the reference points are degenerate (coincident or "
+            "collinear: expected at least 4 with no three in a line, in the image "
+            "and in the plane)",
+            source=source,
+        )
     H, _ = cv2.findHomography(px.astype(np.float64), mm.astype(np.float64), 0)
     if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-300:
-        raise InputError("field 'points': no homography fits these reference points",
-                         source=source)  # fmt: skip
+        raise InputError("field 'points': no homography fits these reference points", source=source)
     H = _refine(H / H[2, 2], px, mm)
     # non-singular (in normalised coordinates) and every point in front of the horizon
     Hn = _normalizer(mm) @ H @ np.linalg.solve(_normalizer(px), np.eye(3))
     s = np.linalg.svd(Hn, compute_uv=False)
     _, w = apply_homography(H, px)
     if s[2] <= _DEGENERATE * s[0] or not (np.all(w > 0) or np.all(w < 0)):
-        raise InputError("field 'points': the reference points are degenerate or inconsistent "
-                         "(no three in a line; check that px and mm belong together)",
-                         source=source)  # fmt: skip
+        raise InputError(
+            "field 'points': the reference points are degenerate or inconsistent "
+            "(no three in a line; check that px and mm belong together)",
+            source=source,
+        )
     return H if np.all(w > 0) else -H

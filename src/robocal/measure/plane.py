@@ -138,12 +138,15 @@ class PlaneCalibration:
 
     def __post_init__(self) -> None:
         if self.plane not in PLANE_AXES:
-            raise InputError(f"field 'plane': expected one of {', '.join(PLANE_AXES)}, got "
-                             f"{self.plane!r}", source=self.source)  # fmt: skip
+            raise InputError(
+                f"field 'plane': expected one of {', '.join(PLANE_AXES)}, got {self.plane!r}",
+                source=self.source,
+            )
         H = np.asarray(self.H, dtype=float)
         if H.shape != (3, 3) or not np.all(np.isfinite(H)) or H[2, 2] == 0:
-            raise InputError("expected a finite 3×3 homography with H[2, 2] ≠ 0",
-                             source=self.source)  # fmt: skip
+            raise InputError(
+                "expected a finite 3×3 homography with H[2, 2] ≠ 0", source=self.source
+            )
         object.__setattr__(self, "H", readonly(H / abs(H[2, 2]), float))
         object.__setattr__(
             self, "points_px", readonly(np.asarray(self.points_px).reshape(-1, 2), float)
@@ -152,13 +155,16 @@ class PlaneCalibration:
             self, "points_mm", readonly(np.asarray(self.points_mm).reshape(-1, 2), float)
         )
         if len(self.points_px) != len(self.points_mm):
-            raise InputError("expected as many reference pixels as plane points",
-                             source=self.source)  # fmt: skip
+            raise InputError(
+                "expected as many reference pixels as plane points", source=self.source
+            )
         names = tuple(self.point_names) or tuple(f"P{i + 1}" for i in range(len(self.points_px)))
         object.__setattr__(self, "point_names", names)
         if not (math.isfinite(self.pixel_sigma) and self.pixel_sigma > 0):
-            raise InputError(f"field 'pixel_sigma': expected a number > 0 px, got "
-                             f"{self.pixel_sigma}", source=self.source)  # fmt: skip
+            raise InputError(
+                f"field 'pixel_sigma': expected a number > 0 px, got {self.pixel_sigma}",
+                source=self.source,
+            )
 
     # ---------------------------------------------------------------- constructors
     @classmethod
@@ -204,11 +210,17 @@ class PlaneCalibration:
             Check points (px, mm) whose residuals :meth:`describe` reports.
         """
         spec = {
-            "plane": plane, "method": "stick", "pixel_sigma": pixel_sigma,
+            "plane": plane,
+            "method": "stick",
+            "pixel_sigma": pixel_sigma,
             "stick": {"a": _pair(a), "b": _pair(b), "length": float(length)},
-            "axes": {"origin": _pair(origin), "origin_mm": _pair(origin_mm),
-                     "axis_point": _pair(axis_point), "second_axis": second_axis},
-        }  # fmt: skip
+            "axes": {
+                "origin": _pair(origin),
+                "origin_mm": _pair(origin_mm),
+                "axis_point": _pair(axis_point),
+                "second_axis": second_axis,
+            },
+        }
         if check_px is not None and check_mm is not None:
             spec["points"] = _point_list(check_px, check_mm)
         return cls._from_spec(spec, source=source, camera=camera)
@@ -240,8 +252,12 @@ class PlaneCalibration:
         pixel_sigma : float
             Default pixel standard deviation — px.
         """
-        spec = {"plane": plane, "method": "homography", "pixel_sigma": pixel_sigma,
-                "points": _point_list(px, mm, names)}  # fmt: skip
+        spec = {
+            "plane": plane,
+            "method": "homography",
+            "pixel_sigma": pixel_sigma,
+            "points": _point_list(px, mm, names),
+        }
         return cls._from_spec(spec, source=source, camera=camera)
 
     @classmethod
@@ -289,28 +305,40 @@ class PlaneCalibration:
             try:
                 camera = LensModel.from_dict(spec.camera, source=f"{source}: camera")
             except InputError as exc:
-                raise InputError(exc.message.replace("field '", "field 'camera.", 1),
-                                 source=source) from None  # fmt: skip
+                raise InputError(
+                    exc.message.replace("field '", "field 'camera.", 1), source=source
+                ) from None
         pts = spec.points or []
         px = np.array([p.px for p in pts], dtype=float).reshape(-1, 2)
         mm = np.array([p.mm for p in pts], dtype=float).reshape(-1, 2)
         names = tuple(p.name or f"P{i + 1}" for i, p in enumerate(pts))
         ideal = camera.undistort_points(px) if camera is not None and len(px) else px
-        common = {"plane": spec.plane, "camera": camera, "pixel_sigma": spec.pixel_sigma,
-                  "points_px": px, "points_mm": mm, "point_names": names,
-                  "camera_path": camera_path, "source": source}  # fmt: skip
+        common = {
+            "plane": spec.plane,
+            "camera": camera,
+            "pixel_sigma": spec.pixel_sigma,
+            "points_px": px,
+            "points_mm": mm,
+            "point_names": names,
+            "camera_path": camera_path,
+            "source": source,
+        }
         if spec.method == "stick":
             stick, axes = spec.stick, spec.axes
             if stick is None or axes is None:
                 key = "stick" if stick is None else "axes"
                 raise InputError(f"field '{key}': required by method stick", source=source)
             H = stick_homography(stick, axes, camera, source)
-            return cls(method="stick", H=H, stick=stick.model_dump(), axes=axes.model_dump(),
-                       **common)  # fmt: skip
+            return cls(
+                method="stick", H=H, stick=stick.model_dump(), axes=axes.model_dump(), **common
+            )
         for key in ("stick", "axes"):
             if getattr(spec, key) is not None:
-                raise InputError(f"field '{key}': not used by method homography (remove it or "
-                                 "use method: stick)", source=source)  # fmt: skip
+                raise InputError(
+                    f"field '{key}': not used by method homography (remove it or "
+                    "use method: stick)",
+                    source=source,
+                )
         H = fit_homography(ideal, mm, source)
         return cls(method="homography", H=H, **common)
 
@@ -407,17 +435,22 @@ class PlaneCalibration:
         if sig.ndim == 0:
             sig = np.full(len(jac), float(sig))
         if sig.shape != (len(jac),):
-            raise InputError(f"expected pixel_sigma as one number or {len(jac)} numbers (px), "
-                             f"got shape {sig.shape}", source=self.source)  # fmt: skip
+            raise InputError(
+                f"expected pixel_sigma as one number or {len(jac)} numbers (px), "
+                f"got shape {sig.shape}",
+                source=self.source,
+            )
         if np.any(~np.isfinite(sig)) or np.any(sig < 0):
             raise InputError("expected pixel_sigma ≥ 0 px (finite)", source=self.source)
         return sig * np.sqrt(np.sum(jac**2, axis=(1, 2)) / 2)
 
     def _check_side(self, w: NDArray) -> None:
         if np.any(w <= 0):
-            raise InputError("a pixel lies beyond the plane's horizon (the homography maps it "
-                             "to infinity); is it outside the measured plane?",
-                             source=self.source)  # fmt: skip
+            raise InputError(
+                "a pixel lies beyond the plane's horizon (the homography maps it "
+                "to infinity); is it outside the measured plane?",
+                source=self.source,
+            )
 
     # ---------------------------------------------------------------- residuals and summary
     @property
@@ -464,11 +497,12 @@ class PlaneCalibration:
             "scale_mm_per_px": math.sqrt(abs(det)),
             "angle_deg": math.degrees(math.atan2(-first_dir[1], first_dir[0])),
             "second_axis_turn": "counterclockwise" if det < 0 else "clockwise",
-            "camera": None if self.camera is None else (
-                str(self.camera_path) if self.camera_path is not None else "inline"),
+            "camera": None
+            if self.camera is None
+            else (str(self.camera_path) if self.camera_path is not None else "inline"),
             "pixel_sigma": self.pixel_sigma,
             "reference": None,
-        }  # fmt: skip
+        }
         if len(self.points_px):
             r_mm = np.hypot(*self.residuals.T)
             r_px = np.hypot(*self.residuals_px.T)
@@ -488,18 +522,21 @@ class PlaneCalibration:
         data: dict[str, Any] = {"plane": self.plane, "method": self.method}
         if self.camera is not None:
             if self.camera_path is not None:
-                cam = (os.path.relpath(self.camera_path, Path(base_dir).resolve())
-                       if base_dir is not None else str(self.camera_path))  # fmt: skip
+                cam = (
+                    os.path.relpath(self.camera_path, Path(base_dir).resolve())
+                    if base_dir is not None
+                    else str(self.camera_path)
+                )
                 data["camera"] = Path(cam).as_posix()
             else:
                 data["camera"] = self.camera.to_dict()
         data["pixel_sigma"] = float(self.pixel_sigma)
         if self.stick is not None:
-            data["stick"] = {k: list(v) if isinstance(v, tuple) else v
-                             for k, v in self.stick.items()}  # fmt: skip
+            data["stick"] = {
+                k: list(v) if isinstance(v, tuple) else v for k, v in self.stick.items()
+            }
         if self.axes is not None:
-            data["axes"] = {k: list(v) if isinstance(v, tuple) else v
-                            for k, v in self.axes.items()}  # fmt: skip
+            data["axes"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.axes.items()}
         if len(self.points_px):
             data["points"] = _point_list(self.points_px, self.points_mm, self.point_names)
         return data
@@ -535,8 +572,10 @@ def _point_list(px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None
     px_a = np.asarray(px, dtype=float).reshape(-1, 2)
     mm_a = np.asarray(mm, dtype=float).reshape(-1, 2)
     if len(px_a) != len(mm_a):
-        raise InputError(f"expected as many pixel points as plane points, got {len(px_a)} and "
-                         f"{len(mm_a)}", source="points")  # fmt: skip
+        raise InputError(
+            f"expected as many pixel points as plane points, got {len(px_a)} and {len(mm_a)}",
+            source="points",
+        )
     out = []
     for i, (p, m) in enumerate(zip(px_a, mm_a, strict=True)):
         item: dict[str, Any] = {"px": [float(p[0]), float(p[1])], "mm": [float(m[0]), float(m[1])]}

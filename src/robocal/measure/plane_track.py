@@ -90,8 +90,9 @@ class PlaneTrack:
     def __post_init__(self) -> None:
         src = self.source
         if self.plane not in PLANE_AXES:
-            raise InputError(f"expected plane one of {', '.join(PLANE_AXES)}, got {self.plane!r}",
-                             source=src)  # fmt: skip
+            raise InputError(
+                f"expected plane one of {', '.join(PLANE_AXES)}, got {self.plane!r}", source=src
+            )
         object.__setattr__(self, "frame", readonly(self.frame, np.int64))
         object.__setattr__(self, "t", readonly(self.t, float))
         object.__setattr__(
@@ -104,28 +105,38 @@ class PlaneTrack:
         arrays = [self.t, self.coords, self.status] + ([] if self.sigma is None else [self.sigma])
         sizes = {len(x) for x in arrays}
         if sizes != {n}:
-            raise InputError(f"expected arrays of one length {n}, got lengths {sorted(sizes)}",
-                             source=src)  # fmt: skip
+            raise InputError(
+                f"expected arrays of one length {n}, got lengths {sorted(sizes)}", source=src
+            )
         bad = sorted(set(self.status) - set(STATUSES))
         if bad:
-            raise InputError(f"expected statuses {', '.join(STATUSES)}, got {bad}",
-                             source=src)  # fmt: skip
+            raise InputError(f"expected statuses {', '.join(STATUSES)}, got {bad}", source=src)
         lost = self.lost
         finite = np.isfinite(self.coords)
         rows = np.flatnonzero(~lost & ~np.all(finite, axis=1))
         if rows.size:
-            raise InputError("expected finite plane coordinates (mm) on every row that is not "
-                             "lost", source=src, row=int(rows[0]) + 1)  # fmt: skip
+            raise InputError(
+                "expected finite plane coordinates (mm) on every row that is not lost",
+                source=src,
+                row=int(rows[0]) + 1,
+            )
         rows = np.flatnonzero(lost & np.any(finite, axis=1))
         if rows.size:
-            raise InputError("expected no coordinates on a lost row (empty cells), got a "
-                             "position", source=src, row=int(rows[0]) + 1)  # fmt: skip
+            raise InputError(
+                "expected no coordinates on a lost row (empty cells), got a position",
+                source=src,
+                row=int(rows[0]) + 1,
+            )
         if self.sigma is not None:
             rows = np.flatnonzero(~lost & ~(np.isfinite(self.sigma) & (self.sigma >= 0)))
             if rows.size:
-                raise InputError(f"expected a finite sigma ≥ 0 mm on every row that is not "
-                                 f"lost, got {self.sigma[rows[0]]}", source=src,
-                                 row=int(rows[0]) + 1, column="sigma")  # fmt: skip
+                raise InputError(
+                    f"expected a finite sigma ≥ 0 mm on every row that is not "
+                    f"lost, got {self.sigma[rows[0]]}",
+                    source=src,
+                    row=int(rows[0]) + 1,
+                    column="sigma",
+                )
 
     @property
     def n_frames(self) -> int:
@@ -172,8 +183,9 @@ def measure_track(
         raise InputError(
             "expected a frame time t (s) on every frame with a position, got empty cells: "
             "add the t column (the video's presentation times, e.g. from robocal track)",
-            source=track.source, column="t",
-        )  # fmt: skip
+            source=track.source,
+            column="t",
+        )
     if not np.any(keep):
         what = "a position" if include_uncertain else "status ok or manual"
         hint = "" if include_uncertain else " (--include-uncertain keeps uncertain frames)"
@@ -205,8 +217,10 @@ def write_plane_csv(
     """
     a, b = track.axis_names
     unit = f"{a}, {b} and sigma" if track.sigma is not None else f"{a}, {b}"
-    head = [f"robocal plane track: plane {track.plane}; {unit} in mm (robot base frame); t in s",
-            *comments]  # fmt: skip
+    head = [
+        f"robocal plane track: plane {track.plane}; {unit} in mm (robot base frame); t in s",
+        *comments,
+    ]
     header = ["frame", "t", a, b]
     columns: list[Any] = [track.frame, track.t, track.coords[:, 0], track.coords[:, 1]]
     if track.sigma is not None:
@@ -254,16 +268,24 @@ def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> Pl
     frame_f = table.numbers("frame", what="frame index")
     if np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):
         r = int(np.flatnonzero((frame_f != np.round(frame_f)) | (frame_f < 0))[0])
-        raise InputError(f"expected a non-negative integer frame index, got {frame_f[r]:g}",
-                         source=source, row=r + 1, line=table.lines[r],
-                         column="frame")  # fmt: skip
+        raise InputError(
+            f"expected a non-negative integer frame index, got {frame_f[r]:g}",
+            source=source,
+            row=r + 1,
+            line=table.lines[r],
+            column="frame",
+        )
     n = len(frame_f)
     status = tuple(table.strings("status")) if "status" in table.header else ("ok",) * n
     for r, s in enumerate(status):
         if s not in STATUSES:
-            raise InputError(f"expected status {', '.join(STATUSES)}, got {s!r}",
-                             source=source, row=r + 1, line=table.lines[r],
-                             column="status")  # fmt: skip
+            raise InputError(
+                f"expected status {', '.join(STATUSES)}, got {s!r}",
+                source=source,
+                row=r + 1,
+                line=table.lines[r],
+                column="status",
+            )
     lost = np.array([s == "lost" for s in status], dtype=bool)
     t = (
         table.numbers("t", what="s", allow_empty=True)
@@ -275,14 +297,29 @@ def read_plane_csv(path: str | os.PathLike[str], plane: str | None = None) -> Pl
     empty = ~lost[:, None] & np.isnan(cols)
     if np.any(empty):
         r, c = (int(i[0]) for i in np.nonzero(empty))
-        raise InputError("expected a number (mm), got an empty cell", source=source,
-                         row=r + 1, line=table.lines[r], column=names[c])  # fmt: skip
+        raise InputError(
+            "expected a number (mm), got an empty cell",
+            source=source,
+            row=r + 1,
+            line=table.lines[r],
+            column=names[c],
+        )
     given = lost & np.any(~np.isnan(cols[:, :2]), axis=1)
     if np.any(given):
         r = int(np.flatnonzero(given)[0])
-        raise InputError(f"expected empty {a}, {b} cells on a lost row, got a position",
-                         source=source, row=r + 1, line=table.lines[r],
-                         column=a if np.isfinite(cols[r, 0]) else b)  # fmt: skip
-    return PlaneTrack(frame=frame_f.astype(np.int64), t=t, plane=name, coords=cols[:, :2],
-                      sigma=cols[:, 2] if len(names) == 3 else None, status=status,
-                      source=source)  # fmt: skip
+        raise InputError(
+            f"expected empty {a}, {b} cells on a lost row, got a position",
+            source=source,
+            row=r + 1,
+            line=table.lines[r],
+            column=a if np.isfinite(cols[r, 0]) else b,
+        )
+    return PlaneTrack(
+        frame=frame_f.astype(np.int64),
+        t=t,
+        plane=name,
+        coords=cols[:, :2],
+        sigma=cols[:, 2] if len(names) == 3 else None,
+        status=status,
+        source=source,
+    )

@@ -37,29 +37,43 @@ def calibration_spec(picks: CalibrationPicks, *, source: str = "calibration") ->
         When a click or a typed value the method needs is missing.
     """
     typed = [p for p in picks.points if p.plane is not None]
-    points = [{"px": list(p.uv), "mm": list(p.plane)} | ({"name": p.name} if p.name else {})
-              for p in typed if p.plane is not None]  # fmt: skip
+    points = [
+        {"px": list(p.uv), "mm": list(p.plane)} | ({"name": p.name} if p.name else {})
+        for p in typed
+        if p.plane is not None
+    ]
     data: dict[str, Any] = {"plane": picks.plane, "method": picks.method}
     if picks.camera is not None:
         data["camera"] = picks.camera
     if picks.pixel_sigma is not None:
         data["pixel_sigma"] = picks.pixel_sigma
     if picks.method == "stick":
-        missing = [name for name in ("stick_a", "stick_b", "stick_length", "origin", "axis_point")
-                   if getattr(picks, name) is None]  # fmt: skip
+        missing = [
+            name
+            for name in ("stick_a", "stick_b", "stick_length", "origin", "axis_point")
+            if getattr(picks, name) is None
+        ]
         if missing:
             raise IncompletePicks(f"missing {', '.join(missing)}", source=source)
-        data["stick"] = {"a": list(picks.stick_a), "b": list(picks.stick_b),
-                         "length": picks.stick_length}  # fmt: skip
-        data["axes"] = {"origin": list(picks.origin), "origin_mm": list(picks.origin_plane),
-                        "axis_point": list(picks.axis_point),
-                        "second_axis": picks.second_axis}  # fmt: skip
+        data["stick"] = {
+            "a": list(picks.stick_a),
+            "b": list(picks.stick_b),
+            "length": picks.stick_length,
+        }
+        data["axes"] = {
+            "origin": list(picks.origin),
+            "origin_mm": list(picks.origin_plane),
+            "axis_point": list(picks.axis_point),
+            "second_axis": picks.second_axis,
+        }
         if points:  # check points: their residuals are reported, the mapping does not use them
             data["points"] = points
     else:
         if len(typed) < 4:
-            raise IncompletePicks(f"expected ≥ 4 reference points with plane coordinates, got "
-                                  f"{len(typed)}", source=source)  # fmt: skip
+            raise IncompletePicks(
+                f"expected ≥ 4 reference points with plane coordinates, got {len(typed)}",
+                source=source,
+            )
         data["points"] = points
     return data
 
@@ -92,17 +106,25 @@ def picks_from_calibration_file(path: str | os.PathLike[str]) -> CalibrationPick
     path = Path(path)
     calib = PlaneCalibration.from_yaml(path)
     raw = load_yaml_mapping(path)
-    points = [{"uv": list(px), "plane": list(mm), "name": name}
-              for px, mm, name in zip(calib.points_px, calib.points_mm, calib.point_names,
-                                      strict=True)]  # fmt: skip
-    picks: dict[str, Any] = {"plane": calib.plane, "method": calib.method, "points": points,
-                             "camera": raw.get("camera"),
-                             "pixel_sigma": raw.get("pixel_sigma")}  # fmt: skip
+    points = [
+        {"uv": list(px), "plane": list(mm), "name": name}
+        for px, mm, name in zip(calib.points_px, calib.points_mm, calib.point_names, strict=True)
+    ]
+    picks: dict[str, Any] = {
+        "plane": calib.plane,
+        "method": calib.method,
+        "points": points,
+        "camera": raw.get("camera"),
+        "pixel_sigma": raw.get("pixel_sigma"),
+    }
     if calib.stick is not None and calib.axes is not None:
         picks |= {
-            "stick_a": calib.stick["a"], "stick_b": calib.stick["b"],
+            "stick_a": calib.stick["a"],
+            "stick_b": calib.stick["b"],
             "stick_length": calib.stick["length"],
-            "origin": calib.axes["origin"], "origin_plane": calib.axes["origin_mm"],
-            "axis_point": calib.axes["axis_point"], "second_axis": calib.axes["second_axis"],
-        }  # fmt: skip
+            "origin": calib.axes["origin"],
+            "origin_plane": calib.axes["origin_mm"],
+            "axis_point": calib.axes["axis_point"],
+            "second_axis": calib.axes["second_axis"],
+        }
     return parse_model(CalibrationPicks, picks, source=str(path))

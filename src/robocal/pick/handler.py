@@ -160,8 +160,13 @@ class Handler(BaseHTTPRequestHandler):
                 ctype = "image/jpeg" if m.group(2) == "jpg" else "image/png"
                 self._send(200, data, ctype, cache=True)
             elif rest == "api/info":
-                self._json({**self.pick.session.info(), "messages": self.pick.load_messages,
-                            "snap_radius": self.pick.snap_radius})  # fmt: skip
+                self._json(
+                    {
+                        **self.pick.session.info(),
+                        "messages": self.pick.load_messages,
+                        "snap_radius": self.pick.snap_radius,
+                    }
+                )
             elif rest == "api/state":
                 self._json(self.pick.session.snapshot())
             elif rest == "api/progress":
@@ -225,8 +230,10 @@ class Handler(BaseHTTPRequestHandler):
         length = int(length_text)
         if length > MAX_BODY:
             self.close_connection = True
-            self._error(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                        f"expected a body of at most {MAX_BODY} bytes, got {length}")  # fmt: skip
+            self._error(
+                HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                f"expected a body of at most {MAX_BODY} bytes, got {length}",
+            )
             return _REFUSED
         raw = self.rfile.read(length) if length else b""
         if not raw.strip():
@@ -234,8 +241,10 @@ class Handler(BaseHTTPRequestHandler):
         ctype = self.headers.get("Content-Type", "").split(";")[0].strip()
         if ctype != "application/json" and not (allow_text and ctype == "text/plain"):
             got = ctype or "none"
-            self._error(HTTPStatus.UNSUPPORTED_MEDIA_TYPE,
-                        f"expected Content-Type application/json, got {got}")  # fmt: skip
+            self._error(
+                HTTPStatus.UNSUPPORTED_MEDIA_TYPE,
+                f"expected Content-Type application/json, got {got}",
+            )
             return _REFUSED
         try:
             return json.loads(raw)
@@ -248,8 +257,13 @@ class Handler(BaseHTTPRequestHandler):
 
     def _static(self, name: str) -> None:
         target = (STATIC_DIR / name).resolve()
-        if (not name or "\\" in name or target.parent != STATIC_DIR or not target.is_file()
-                or target.suffix not in _CONTENT_TYPES):  # fmt: skip
+        if (
+            not name
+            or "\\" in name
+            or target.parent != STATIC_DIR
+            or not target.is_file()
+            or target.suffix not in _CONTENT_TYPES
+        ):
             self._error(HTTPStatus.NOT_FOUND, "not found")
             return
         self._send(200, target.read_bytes(), _CONTENT_TYPES[target.suffix])

@@ -94,8 +94,12 @@ class CalibrationPicks(_Model):
 
     def pixels(self) -> list[tuple[str, tuple[float, float]]]:
         """Every clicked pixel with the field it belongs to."""
-        named = [("stick_a", self.stick_a), ("stick_b", self.stick_b), ("origin", self.origin),
-                 ("axis_point", self.axis_point)]  # fmt: skip
+        named = [
+            ("stick_a", self.stick_a),
+            ("stick_b", self.stick_b),
+            ("origin", self.origin),
+            ("axis_point", self.axis_point),
+        ]
         named += [(f"points[{i}]", p.uv) for i, p in enumerate(self.points)]
         return [(name, uv) for name, uv in named if uv is not None]
 
@@ -139,5 +143,6 @@ def parse_model(model: type[M], data: Any, *, source: str = "request") -> M:
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or None
-        raise InputError(f"{first['msg']} (got {first.get('input')!r})", source=source,
-                         column=field) from None  # fmt: skip
+        raise InputError(
+            f"{first['msg']} (got {first.get('input')!r})", source=source, column=field
+        ) from None

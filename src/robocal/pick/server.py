@@ -38,8 +38,7 @@ def default_output_paths(video: str | os.PathLike[str]) -> tuple[Path, Path]:
     ``clip.mp4`` → ``clip.calib.yaml`` and ``clip.track.csv`` in the video's folder.
     """
     video = Path(video)
-    return (video.with_name(video.stem + ".calib.yaml"),
-            video.with_name(video.stem + ".track.csv"))  # fmt: skip
+    return (video.with_name(video.stem + ".calib.yaml"), video.with_name(video.stem + ".track.csv"))
 
 
 class _TrackJob:
@@ -57,8 +56,13 @@ class _TrackJob:
 
     def status(self) -> dict[str, Any]:
         with self.lock:
-            return {"running": self.running, "done": self.done, "total": self.total,
-                    "error": self.error, "message": self.message}  # fmt: skip
+            return {
+                "running": self.running,
+                "done": self.done,
+                "total": self.total,
+                "error": self.error,
+                "message": self.message,
+            }
 
 
 class PickServer:
@@ -109,8 +113,9 @@ class PickServer:
         snap_radius: float = 6.0,
     ) -> None:
         if not 2.0 <= snap_radius <= 50.0:
-            raise InputError(f"expected a snap radius in 2..50 px, got {snap_radius:g}",
-                             source="--snap-radius")  # fmt: skip
+            raise InputError(
+                f"expected a snap radius in 2..50 px, got {snap_radius:g}", source="--snap-radius"
+            )
         self.snap_radius = float(snap_radius)
         self.video = Path(video)
         default_calib, default_track = default_output_paths(self.video)
@@ -121,10 +126,13 @@ class PickServer:
             times = np.asarray(self._reader.times(), dtype=float)
             first = self._reader.read(0).gray
             self.session = PickSession(
-                self.video, times, width=first.shape[1], height=first.shape[0],
+                self.video,
+                times,
+                width=first.shape[1],
+                height=first.shape[0],
                 calib_path=Path(calib_path) if calib_path is not None else default_calib,
                 track_path=Path(track_path) if track_path is not None else default_track,
-            )  # fmt: skip
+            )
             self.load_messages = self.session.load()
             self.frames = FrameCache(self._reader)
             self._job = _TrackJob()
@@ -134,8 +142,9 @@ class PickServer:
             try:
                 self._httpd = LoopbackHTTPServer(("127.0.0.1", port), self._handler_class())
             except OSError as exc:
-                raise InputError(f"cannot listen on 127.0.0.1:{port}: {exc.strerror}",
-                                 source="--port") from None  # fmt: skip
+                raise InputError(
+                    f"cannot listen on 127.0.0.1:{port}: {exc.strerror}", source="--port"
+                ) from None
         except BaseException:
             self._reader.close()
             raise
@@ -150,8 +159,7 @@ class PickServer:
 
     def start(self) -> PickServer:
         """Serve in a background thread (for tests and embedding); returns ``self``."""
-        self._thread = threading.Thread(target=self.serve_forever, name="robocal-pick",
-                                        daemon=True)  # fmt: skip
+        self._thread = threading.Thread(target=self.serve_forever, name="robocal-pick", daemon=True)
         self._thread.start()
         return self
 
@@ -231,15 +239,24 @@ class PickServer:
         self.session.check_pixel(request.uv, "uv")
         gray = self.frames.gray(request.frame)
         try:
-            center, score = snap_to_center(gray, request.uv, request.radius,
-                                           search=max(4.0, request.radius / 2))  # fmt: skip
+            center, score = snap_to_center(
+                gray, request.uv, request.radius, search=max(4.0, request.radius / 2)
+            )
         except TrackingError as exc:
-            return {"snapped": False, "uv": list(request.uv), "message": NO_MARKER_MESSAGE,
-                    "reason": str(exc)}  # fmt: skip
+            return {
+                "snapped": False,
+                "uv": list(request.uv),
+                "message": NO_MARKER_MESSAGE,
+                "reason": str(exc),
+            }
         uv = [round(float(center[0]), 3), round(float(center[1]), 3)]
         shift = float(np.hypot(center[0] - request.uv[0], center[1] - request.uv[1]))
-        return {"snapped": True, "uv": uv, "score": round(float(score), 4),
-                "shift": round(shift, 3)}  # fmt: skip
+        return {
+            "snapped": True,
+            "uv": uv,
+            "score": round(float(score), 4),
+            "shift": round(shift, 3),
+        }
 
     # ------------------------------------------------------------------ autotracker
     def tracking_status(self) -> dict[str, Any]:
@@ -258,17 +275,19 @@ class PickServer:
         run = run or TrackRun()
         start = self.session.start
         if start is None:
-            raise InputError("set the autotracker's start point first (tool 5)",
-                             source="request")  # fmt: skip
+            raise InputError("set the autotracker's start point first (tool 5)", source="request")
         job = self._job
         with job.lock:
             if job.running:
                 raise InputError("the autotracker is already running", source="request")
             job.running, job.done, job.total = True, 0, self.session.n_frames - start.frame
             job.error, job.message = None, "tracking…"
-        job.thread = threading.Thread(target=self._track, args=(start, run.snap_radius),
-                                      daemon=True,
-                                      name="robocal-pick-track")  # fmt: skip
+        job.thread = threading.Thread(
+            target=self._track,
+            args=(start, run.snap_radius),
+            daemon=True,
+            name="robocal-pick-track",
+        )
         job.thread.start()
         return job.status()
 
@@ -282,8 +301,13 @@ class PickServer:
                 job.done = int(index) - start.frame + 1
 
         try:
-            target = TrackTarget(start=start.uv, name="marker", frame=start.frame,
-                                 radius=start.radius, mode=start.mode)  # fmt: skip
+            target = TrackTarget(
+                start=start.uv,
+                name="marker",
+                frame=start.frame,
+                radius=start.radius,
+                mode=start.mode,
+            )
             tracks = track_video(self.video, [target], start=start.frame, progress=progress)
             track = tracks["marker"]
             recentred = ""
@@ -292,19 +316,25 @@ class PickServer:
                     job.message = "removing the track's offset from the marker centre…"
                 n_ok = sum(s == "ok" for s in track.status)
                 try:
-                    track, shift, n_used = recentre_track(self.video, track, snap_radius,
-                                                          every=max(1, n_ok // 200))  # fmt: skip
+                    track, shift, n_used = recentre_track(
+                        self.video, track, snap_radius, every=max(1, n_ok // 200)
+                    )
                 except TrackingError as exc:
-                    raise TrackingError(f"tracked, but could not centre the track on the marker "
-                                        f"({exc}); turn snapping off to keep the raw "
-                                        f"track") from None  # fmt: skip
-                recentred = (f"; recentred by ({shift[0]:+.3f}, {shift[1]:+.3f}) px over "
-                             f"{n_used} frames")  # fmt: skip
+                    raise TrackingError(
+                        f"tracked, but could not centre the track on the marker "
+                        f"({exc}); turn snapping off to keep the raw "
+                        f"track"
+                    ) from None
+                recentred = (
+                    f"; recentred by ({shift[0]:+.3f}, {shift[1]:+.3f}) px over {n_used} frames"
+                )
             n = self.session.merge_track(track)
             statuses = track.status
             counts = {s: statuses.count(s) for s in ("ok", "uncertain", "lost")}
-            message = (f"tracked {len(statuses)} frames: {counts['ok']} ok, "
-                       f"{counts['uncertain']} uncertain, {counts['lost']} lost")  # fmt: skip
+            message = (
+                f"tracked {len(statuses)} frames: {counts['ok']} ok, "
+                f"{counts['uncertain']} uncertain, {counts['lost']} lost"
+            )
             if n < len(statuses):
                 message += f"; kept {len(statuses) - n} clicked frames"
             message += recentred

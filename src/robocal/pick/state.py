@@ -85,14 +85,21 @@ class PickSession:
         """Refuse (:class:`InputError` naming ``field``) a pixel (px) outside the image."""
         u, v = uv
         if not (-0.5 <= u <= self.width - 0.5 and -0.5 <= v <= self.height - 0.5):
-            raise InputError(f"expected a pixel inside the {self.width}×{self.height} image, "
-                             f"got ({u:.2f}, {v:.2f})", source="request", column=field)  # fmt: skip
+            raise InputError(
+                f"expected a pixel inside the {self.width}×{self.height} image, "
+                f"got ({u:.2f}, {v:.2f})",
+                source="request",
+                column=field,
+            )
 
     def check_frame(self, frame: int) -> None:
         """Refuse (:class:`InputError`) a frame index outside the video."""
         if not 0 <= frame < self.n_frames:
-            raise InputError(f"expected a frame index in 0..{self.n_frames - 1}, got {frame}",
-                             source="request", column="frame")  # fmt: skip
+            raise InputError(
+                f"expected a frame index in 0..{self.n_frames - 1}, got {frame}",
+                source="request",
+                column="frame",
+            )
 
     # ------------------------------------------------------------------ edits
     def set_picks(self, picks: CalibrationPicks) -> None:
@@ -104,8 +111,11 @@ class PickSession:
         for name, uv in picks.pixels():
             self.check_pixel(uv, name)
         if picks.camera != self.picks.camera:
-            raise InputError("expected the camera of the loaded calibration file (it is not set "
-                             "from the page)", source="request", column="camera")  # fmt: skip
+            raise InputError(
+                "expected the camera of the loaded calibration file (it is not set from the page)",
+                source="request",
+                column="camera",
+            )
         with self._lock:
             self.picks = picks
             self.revision += 1
@@ -144,8 +154,10 @@ class PickSession:
         """
         frame = np.asarray(track.frame)
         if len(frame) and (frame.min() < 0 or frame.max() >= self.n_frames):
-            raise InputError(f"expected frames in 0..{self.n_frames - 1}, got "
-                             f"{frame.min()}..{frame.max()}", source=track.source)  # fmt: skip
+            raise InputError(
+                f"expected frames in 0..{self.n_frames - 1}, got {frame.min()}..{frame.max()}",
+                source=track.source,
+            )
         with self._lock:
             keep = self._status[frame] != "manual"
             f = frame[keep]
@@ -170,9 +182,15 @@ class PickSession:
             frame = np.flatnonzero(self._status != "")
             if len(frame) == 0:
                 return None
-            return Track(frame=frame, t=self.times[frame], uv=self._uv[frame],
-                         score=self._score[frame], status=tuple(self._status[frame]),
-                         name="marker", source=str(self.track_path))  # fmt: skip
+            return Track(
+                frame=frame,
+                t=self.times[frame],
+                uv=self._uv[frame],
+                score=self._score[frame],
+                status=tuple(self._status[frame]),
+                name="marker",
+                source=str(self.track_path),
+            )
 
     def snapshot(self) -> dict[str, Any]:
         """The whole state as JSON-ready data for the page (NaN → ``None``)."""
@@ -231,8 +249,10 @@ class PickSession:
         except IncompletePicks as exc:
             messages.append(f"calibration not saved: {exc}")
         if calib is None and track is None:
-            raise InputError("nothing to save yet: " + "; ".join(messages)
-                             + "; no marker positions", source=str(self.video))  # fmt: skip
+            raise InputError(
+                "nothing to save yet: " + "; ".join(messages) + "; no marker positions",
+                source=str(self.video),
+            )
         out: dict[str, Any] = {"calib": None, "track": None, "messages": messages}
         if calib is not None:
             write_calibration(calib, self.calib_path)
@@ -263,15 +283,19 @@ class PickSession:
                 try:
                     self.check_pixel(uv, name)
                 except InputError as exc:
-                    raise InputError(exc.message, source=str(self.calib_path),
-                                     column=name) from None  # fmt: skip
+                    raise InputError(
+                        exc.message, source=str(self.calib_path), column=name
+                    ) from None
             messages.append(f"loaded calibration {self.calib_path.name}")
         if self.track_path.is_file():
             track = read_track_csv(self.track_path)
             if track.frame.max() >= self.n_frames:
-                raise InputError(f"expected frames in 0..{self.n_frames - 1} (the video's), got "
-                                 f"frame {track.frame.max()}", source=str(self.track_path),
-                                 column="frame")  # fmt: skip
+                raise InputError(
+                    f"expected frames in 0..{self.n_frames - 1} (the video's), got "
+                    f"frame {track.frame.max()}",
+                    source=str(self.track_path),
+                    column="frame",
+                )
             messages.append(f"loaded {track.n_frames} track rows from {self.track_path.name}")
         with self._lock:
             if picks is not None:

@@ -115,8 +115,10 @@ def default_spec(
         return _placed(chain, geometry, tool_direction)
     p = tcp_position(chain, q0)[0]
     reach = float(np.sum(np.abs(chain.a)) + np.sum(np.abs(chain.d)) + np.linalg.norm(chain.tool))
-    center = (float(np.dot(p - geometry.origin, geometry.u)),
-              float(np.dot(p - geometry.origin, geometry.v)))  # fmt: skip
+    center = (
+        float(np.dot(p - geometry.origin, geometry.u)),
+        float(np.dot(p - geometry.origin, geometry.v)),
+    )
     shape = "lissajous" if plane == "validation" else "raster"
     return PlanSpec(geometry, q0, center, reach / 4, reach / 4, shape)
 

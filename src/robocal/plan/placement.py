@@ -82,8 +82,10 @@ def tool_rotation(chain: SerialChain, direction: ArrayLike) -> NDArray[np.float6
     """
     t = np.asarray(direction, dtype=np.float64)
     if t.shape != (3,) or not np.all(np.isfinite(t)) or np.linalg.norm(t) < 1e-9:
-        raise InputError(f"expected a tool direction of 3 finite numbers, not all 0, got {t}",
-                         source="--tool-direction")  # fmt: skip
+        raise InputError(
+            f"expected a tool direction of 3 finite numbers, not all 0, got {t}",
+            source="--tool-direction",
+        )
     t = t / np.linalg.norm(t)
     home = forward_kinematics(chain, np.zeros((1, chain.n_joints)))[0, :3, :3]
     z = home[:, 2]
@@ -187,8 +189,9 @@ def place_path(
         found = _best_centre(chain, plane, rotation, width, height)
         if found is not None:
             centre, q0, margin = found
-            return Placement(centre, q0, rotation[:, 2].copy(),
-                             float(np.degrees(np.arcsin(min(margin, 1.0)))))  # fmt: skip
+            return Placement(
+                centre, q0, rotation[:, 2].copy(), float(np.degrees(np.arcsin(min(margin, 1.0))))
+            )
     which = "the tool direction given" if tool_direction is not None else "any tool direction"
     raise InputError(
         f"no place in the plane {plane.name} holds a {width:g} × {height:g} mm path reachable "

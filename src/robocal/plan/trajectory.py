@@ -152,8 +152,9 @@ def plan_planar(
     """
     if n < 2:
         raise InputError(f"expected at least 2 points, got {n}")
-    q0 = check_joint_angles(np.zeros(chain.n_joints) if q_start is None else q_start,
-                            chain.n_joints)  # fmt: skip
+    q0 = check_joint_angles(
+        np.zeros(chain.n_joints) if q_start is None else q_start, chain.n_joints
+    )
     rot = (
         forward_kinematics(chain, q0)[0, :3, :3]
         if orientation is None

@@ -72,8 +72,13 @@ def parameter_table(
         header += ["true", "error", "|error|/std"]
     rows = []
     for r in res.file_units():
-        row = [r["name"], _f(r["nominal"]), _f(r["value"]), f"{r['value'] - r['nominal']:+.4f}",
-               _f(r["std"])]  # fmt: skip
+        row = [
+            r["name"],
+            _f(r["nominal"]),
+            _f(r["value"]),
+            f"{r['value'] - r['nominal']:+.4f}",
+            _f(r["std"]),
+        ]
         if noise:
             row.append(_f(r["std_sigma"]))
         if truth is not None:
@@ -111,8 +116,9 @@ def metrics_table(validation: dict[str, Any], caption: str) -> TableBlock:
         rows.append([f"max |e{axis}| (mm)", *(_f(validation[m]["max_abs"][axis]) for m in models)])
     rows.append(["mean 3-D error (mm)", *(_f(validation[m]["mean_3d"]) for m in models)])
     rows.append(["max 3-D error (mm)", *(_f(validation[m]["max_3d"]) for m in models)])
-    rows.append(["relative error (%)",
-                 *(_f(validation[m]["relative_error_percent"]) for m in models)])  # fmt: skip
+    rows.append(
+        ["relative error (%)", *(_f(validation[m]["relative_error_percent"]) for m in models)]
+    )
     return TableBlock(["metric", *models], rows, caption=caption)
 
 
@@ -159,28 +165,44 @@ def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Se
     meas = obs.position[:, cols]
     sec = Section(f"plane {plane.name} ({plane.plane})")
     s = plane.sync
-    sec.add(TableBlock(
-        ["synchronisation", "value"],
-        [["time offset (s)", f"{s['offset_s']:.5f} ± {s['offset_std_s']:.5f}"],
-         ["clock rate", f"{s['rate']:.6f}"],
-         ["residual RMS after alignment (mm)", f"{s['residual_rms_mm']:.4f}"],
-         ["frames used / in track", f"{s['n_used']} / {s['n_frames']}"],
-         ["frames outside the joint log (dropped)", str(s["n_outside"])],
-         ["mode", str(s["mode"])]],
-        caption="video ↔ joint log", numeric=False,
-    ))  # fmt: skip
+    sec.add(
+        TableBlock(
+            ["synchronisation", "value"],
+            [
+                ["time offset (s)", f"{s['offset_s']:.5f} ± {s['offset_std_s']:.5f}"],
+                ["clock rate", f"{s['rate']:.6f}"],
+                ["residual RMS after alignment (mm)", f"{s['residual_rms_mm']:.4f}"],
+                ["frames used / in track", f"{s['n_used']} / {s['n_frames']}"],
+                ["frames outside the joint log (dropped)", str(s["n_outside"])],
+                ["mode", str(s["mode"])],
+            ],
+            caption="video ↔ joint log",
+            numeric=False,
+        )
+    )
     desc = plane.calibration.describe()
-    rows = [[k, str(v if not isinstance(v, float) else f"{v:.6g}")] for k, v in desc.items()
-            if not isinstance(v, (list, dict))]  # fmt: skip
+    rows = [
+        [k, str(v if not isinstance(v, float) else f"{v:.6g}")]
+        for k, v in desc.items()
+        if not isinstance(v, (list, dict))
+    ]
     sec.add(TableBlock(["plane calibration", "value"], rows, caption="pixels → mm", numeric=False))
     t = obs.t if obs.t is not None else np.arange(obs.n_rows, dtype=float)
-    sec.add(Figure(plot_paths(meas, meas + en, meas + ec, axes, f"{plane.name}: tool path"),
-                   "Measured path with the nominal and calibrated models' predictions at the "
-                   "same joint angles; right: the in-plane error along the path.",
-                   f"{name_prefix}{plane.name}-path.png"))  # fmt: skip
-    sec.add(Figure(plot_residuals(t, en, ec, axes, f"{plane.name}: residuals per axis"),
-                   "Model minus measurement on each measured axis, before and after.",
-                   f"{name_prefix}{plane.name}-residuals.png"))  # fmt: skip
+    sec.add(
+        Figure(
+            plot_paths(meas, meas + en, meas + ec, axes, f"{plane.name}: tool path"),
+            "Measured path with the nominal and calibrated models' predictions at the "
+            "same joint angles; right: the in-plane error along the path.",
+            f"{name_prefix}{plane.name}-path.png",
+        )
+    )
+    sec.add(
+        Figure(
+            plot_residuals(t, en, ec, axes, f"{plane.name}: residuals per axis"),
+            "Model minus measurement on each measured axis, before and after.",
+            f"{name_prefix}{plane.name}-residuals.png",
+        )
+    )
     frame = _first_frame(plane)
     if frame is not None:
         track = read_track_csv(plane.track_csv)
@@ -190,9 +212,14 @@ def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Se
             _calibration_points(plane.calibration),
             f"{plane.name}: first frame, track and calibration points",
         )
-        sec.add(Figure(png, "The video's first frame with the whole track (green ok, yellow "
-                       "uncertain) and the calibration points.",
-                       f"{name_prefix}{plane.name}-frame.png"))  # fmt: skip
+        sec.add(
+            Figure(
+                png,
+                "The video's first frame with the whole track (green ok, yellow "
+                "uncertain) and the calibration points.",
+                f"{name_prefix}{plane.name}-frame.png",
+            )
+        )
     return sec
 
 
@@ -223,12 +250,13 @@ def calibration_sections(
     if warning:
         head.add(Text(warning[0].upper() + warning[1:] + ".", kind="warning"))
     head.add(parameter_table(run, truth))
-    conds = [["condition number (unscaled, the paper's figure)", _f(res.condition_number, 3)],
-             ["condition number (scaled, decides identifiability)",
-              _f(res.scaled_condition_number, 3)],
-             ["residual RMS (mm)", _f(res.rms_residual)],
-             ["equations", str(res.n_equations)],
-             ["uncertainty", res.std_note()]]  # fmt: skip
+    conds = [
+        ["condition number (unscaled, the paper's figure)", _f(res.condition_number, 3)],
+        ["condition number (scaled, decides identifiability)", _f(res.scaled_condition_number, 3)],
+        ["residual RMS (mm)", _f(res.rms_residual)],
+        ["equations", str(res.n_equations)],
+        ["uncertainty", res.std_note()],
+    ]
     if res.reduced_chi2 is not None:
         conds.append(["reduced χ²", _f(res.reduced_chi2, 3)])
     exc = getattr(res, "excitation", None) or {}
@@ -237,11 +265,15 @@ def calibration_sections(
             conds.append([f"{k.upper()} (scaled Jacobian)", f"{exc[k]:.4g}"])
     head.add(TableBlock(["figure", "value"], conds, caption="conditioning and fit", numeric=False))
     if res.std_from == "misfit":
-        head.add(Text(
-            f"The fit leaves more than the measurement noise ({res.std_note()}): something "
-            "systematic is left (plane calibration, camera tilt, the marker leaving the plane, "
-            "lens, sync, parameters not modelled). The std includes it; the noise-only std "
-            "would be too small.", kind="note"))  # fmt: skip
+        head.add(
+            Text(
+                f"The fit leaves more than the measurement noise ({res.std_note()}): something "
+                "systematic is left (plane calibration, camera tilt, the marker leaving the plane, "
+                "lens, sync, parameters not modelled). The std includes it; the noise-only std "
+                "would be too small.",
+                kind="note",
+            )
+        )
     held = res.held_note()
     if held:
         head.add(Text(held[0].upper() + held[1:] + " (std_held in result.json).", kind="note"))
@@ -259,8 +291,12 @@ def calibration_sections(
     corr = np.abs(res.correlation - np.eye(len(res.names)))
     if len(res.names) > 1:
         i, j = np.unravel_index(np.argmax(corr), corr.shape)
-        head.add(Text(f"Largest correlation between estimates: {res.names[i]} and "
-                      f"{res.names[j]}, {res.correlation[i, j]:+.3f}."))  # fmt: skip
+        head.add(
+            Text(
+                f"Largest correlation between estimates: {res.names[i]} and "
+                f"{res.names[j]}, {res.correlation[i, j]:+.3f}."
+            )
+        )
     sections.append(head)
     sections += [_plane_section(run, p, name_prefix) for p in run.planes]
     if run.validation is not None and run.validation_observations is not None:
@@ -270,9 +306,13 @@ def calibration_sections(
         en = prediction_errors(run.project.robot, vo)
         ec = prediction_errors(res.robot, vo)
         mag = lambda e: np.sqrt(np.nansum(e**2, axis=1))  # noqa: E731
-        val.add(Figure(plot_error_histogram(mag(en), mag(ec), "validation: position error"),
-                       "Distribution of the position error over the validation poses.",
-                       f"{name_prefix}validation-histogram.png"))  # fmt: skip
+        val.add(
+            Figure(
+                plot_error_histogram(mag(en), mag(ec), "validation: position error"),
+                "Distribution of the position error over the validation poses.",
+                f"{name_prefix}validation-histogram.png",
+            )
+        )
         sections.append(val)
     return sections
 
@@ -293,8 +333,10 @@ def calibration_report(run: CalibrationRun, truth: SerialChain | None = None) ->
     Report
         With the sections of :func:`calibration_sections`.
     """
-    r = Report(run.project.data.title,
-               f"robot {run.project.robot.name} · {len(run.planes)} plane(s) · parameters "
-               f"{run.project.data.parameters} · loss {run.project.data.loss}")  # fmt: skip
+    r = Report(
+        run.project.data.title,
+        f"robot {run.project.robot.name} · {len(run.planes)} plane(s) · parameters "
+        f"{run.project.data.parameters} · loss {run.project.data.loss}",
+    )
     r.sections.extend(calibration_sections(run, truth))
     return r

@@ -71,8 +71,7 @@ def plot_paths(
     ec = np.linalg.norm(c - m, axis=1)
     idx = np.arange(len(m))
     ax1.plot(idx, en, lw=0.8, color=_COLORS["nominal"], label=f"nominal (RMS {_rms(en):.3f})")
-    ax1.plot(idx, ec, lw=0.8, color=_COLORS["calibrated"],
-             label=f"calibrated (RMS {_rms(ec):.3f})")  # fmt: skip
+    ax1.plot(idx, ec, lw=0.8, color=_COLORS["calibrated"], label=f"calibrated (RMS {_rms(ec):.3f})")
     ax1.set_xlabel("sample")
     ax1.set_ylabel("|model − measured| (mm)")
     ax1.set_title("in-plane error along the path", fontsize=10)
@@ -148,10 +147,20 @@ def plot_error_histogram(before: ArrayLike, after: ArrayLike, title: str) -> byt
     ax = fig.subplots()
     hi = max(float(np.max(b)) if b.size else 1.0, float(np.max(a)) if a.size else 1.0)
     bins = np.linspace(0.0, hi * 1.02 + 1e-12, 40)
-    ax.hist(b, bins=bins, alpha=0.6, color=_COLORS["nominal"],
-            label=f"nominal (mean {np.mean(b):.3f} mm)")  # fmt: skip
-    ax.hist(a, bins=bins, alpha=0.7, color=_COLORS["calibrated"],
-            label=f"calibrated (mean {np.mean(a):.3f} mm)")  # fmt: skip
+    ax.hist(
+        b,
+        bins=bins,
+        alpha=0.6,
+        color=_COLORS["nominal"],
+        label=f"nominal (mean {np.mean(b):.3f} mm)",
+    )
+    ax.hist(
+        a,
+        bins=bins,
+        alpha=0.7,
+        color=_COLORS["calibrated"],
+        label=f"calibrated (mean {np.mean(a):.3f} mm)",
+    )
     ax.set_xlabel("position error (mm)")
     ax.set_ylabel("poses")
     ax.set_title(title, fontsize=10)
@@ -195,13 +204,20 @@ def plot_frame_overlay(
         for s, color in _STATUS_COLORS.items():
             sel = st == s
             if np.any(sel) and s != "lost":
-                ax.plot(uv[sel, 0], uv[sel, 1], ".", ms=2, color=color,
-                        label=f"{name}: {s} ({int(sel.sum())})")  # fmt: skip
+                ax.plot(
+                    uv[sel, 0],
+                    uv[sel, 1],
+                    ".",
+                    ms=2,
+                    color=color,
+                    label=f"{name}: {s} ({int(sel.sum())})",
+                )
     for label, p in points.items():
         u, v = np.asarray(p, dtype=float)
         ax.plot(u, v, "+", ms=12, mew=1.5, color="#00e5ff")
-        ax.annotate(label, (u, v), xytext=(6, -6), textcoords="offset points", fontsize=8,
-                    color="#00e5ff")  # fmt: skip
+        ax.annotate(
+            label, (u, v), xytext=(6, -6), textcoords="offset points", fontsize=8, color="#00e5ff"
+        )
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
     ax.set_title(title, fontsize=10)
@@ -241,8 +257,14 @@ def plot_parameter_errors(
     width = 0.8 / max(len(errors), 1)
     for i, (label, e) in enumerate(errors.items()):
         yerr = 2.0 * np.asarray(std, dtype=float) if (std is not None and i == 0) else None
-        ax.bar(x + (i - (len(errors) - 1) / 2) * width, np.asarray(e, dtype=float), width,
-               yerr=yerr, capsize=3, label=label)  # fmt: skip
+        ax.bar(
+            x + (i - (len(errors) - 1) / 2) * width,
+            np.asarray(e, dtype=float),
+            width,
+            yerr=yerr,
+            capsize=3,
+            label=label,
+        )
     ax.axhline(0.0, color="#555", lw=0.6)
     ax.set_xticks(x, list(names))
     ax.set_ylabel("identified − true (mm)")

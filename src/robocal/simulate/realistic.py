@@ -94,8 +94,11 @@ def draw_wire_session(
         deltas[f"theta{i + 1}"] = float(np.radians(rng.uniform(-0.1, 0.1)))
         deltas[f"alpha{i + 1}"] = float(np.radians(rng.uniform(-0.05, 0.05)))
     deltas |= {n: float(rng.uniform(-0.5, 0.5)) for n in nominal.length_names}
-    deltas |= {"tool_x": float(rng.uniform(2, 4)), "tool_y": float(rng.uniform(-3, -1)),
-               "tool_z": float(rng.uniform(0, 2))}  # fmt: skip
+    deltas |= {
+        "tool_x": float(rng.uniform(2, 4)),
+        "tool_y": float(rng.uniform(-3, -1)),
+        "tool_z": float(rng.uniform(0, 2)),
+    }
     true = nominal.shifted(deltas)
     pivot = np.array([450.0, 700.0, -150.0]) + rng.uniform(-50, 50, 3)
     offset = float(rng.uniform(300.0, 400.0))
@@ -110,5 +113,6 @@ def draw_wire_session(
         distance = np.linalg.norm(p - pivot, axis=1) - offset + rng.normal(0.0, noise_mm, n)
         return DistanceObservations(q, distance, source="<draw-wire session>")
 
-    return DrawWireSession(nominal, true, measure(n_poses), measure(n_validation), pivot,
-                           offset, compliance_deg)  # fmt: skip
+    return DrawWireSession(
+        nominal, true, measure(n_poses), measure(n_validation), pivot, offset, compliance_deg
+    )

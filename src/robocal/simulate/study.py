@@ -442,9 +442,16 @@ def run_study(
         Dask requested but not installed, or its scheduler unreachable.
     """
     spec = _make_spec(
-        nominal, plans, tolerance, perturb_names, distribution, noise, identify_params,
-        validation_q, seed,
-    )  # fmt: skip
+        nominal,
+        plans,
+        tolerance,
+        perturb_names,
+        distribution,
+        noise,
+        identify_params,
+        validation_q,
+        seed,
+    )
     if isinstance(n_trials, bool) or not isinstance(n_trials, int | np.integer) or n_trials < 1:
         raise InputError(f"n_trials must be an integer ≥ 1, got {n_trials!r}", source="--trials")
     n_trials = int(n_trials)

@@ -193,17 +193,29 @@ def synchronise(
     ConvergenceError
         When the position fit fails.
     """
-    _check_options(mode, loss, max_offset=max_offset, f_scale=f_scale, min_overlap=min_overlap,
-                   ambiguity=ambiguity, smooth=smooth, max_residual=max_residual,
-                   dwell_speed=dwell_speed, min_dwell=min_dwell, dwell_margin=dwell_margin,
-                   joint_rest_speed=joint_rest_speed)  # fmt: skip
+    _check_options(
+        mode,
+        loss,
+        max_offset=max_offset,
+        f_scale=f_scale,
+        min_overlap=min_overlap,
+        ambiguity=ambiguity,
+        smooth=smooth,
+        max_residual=max_residual,
+        dwell_speed=dwell_speed,
+        min_dwell=min_dwell,
+        dwell_margin=dwell_margin,
+        joint_rest_speed=joint_rest_speed,
+    )
     log = joint_log(joints, chain.n_joints, source)
     use = samples.usable(include_uncertain)
     n_excluded = int(samples.n_frames - use.sum())
     if use.sum() < MIN_FIT_FRAMES:
-        raise SyncError(f"only {int(use.sum())} usable frames in {samples.source} (need "
-                        f"{MIN_FIT_FRAMES}); statuses other than ok/manual are left out unless "
-                        "uncertain frames are included")  # fmt: skip
+        raise SyncError(
+            f"only {int(use.sum())} usable frames in {samples.source} (need "
+            f"{MIN_FIT_FRAMES}); statuses other than ok/manual are left out unless "
+            "uncertain frames are included"
+        )
     t = samples.t[use]
     coords = samples.coords[use]
     sigma = None if samples.sigma is None else samples.sigma[use]
@@ -211,10 +223,22 @@ def synchronise(
     frame_dt = float(np.median(np.diff(t)))
 
     fit, r_best, video = _align(
-        chain, log, t, coords, cols, sigma, frame_dt=frame_dt, estimate_rate=estimate_rate,
-        max_offset=max_offset, offset_guess=offset_guess, loss=loss, f_scale=f_scale,
-        min_overlap=min_overlap, ambiguity=ambiguity, smooth=smooth,
-    )  # fmt: skip
+        chain,
+        log,
+        t,
+        coords,
+        cols,
+        sigma,
+        frame_dt=frame_dt,
+        estimate_rate=estimate_rate,
+        max_offset=max_offset,
+        offset_guess=offset_guess,
+        loss=loss,
+        f_scale=f_scale,
+        min_overlap=min_overlap,
+        ambiguity=ambiguity,
+        smooth=smooth,
+    )
     if fit.rms > max_residual:
         raise SyncError(
             f"residual RMS {fit.rms:.2f} mm after the best time alignment (offset "
@@ -229,24 +253,59 @@ def synchronise(
     resolved = mode
     if mode == "auto":
         resolved = "stop-and-go" if len(l_iv) >= _MIN_AUTO_DWELLS else "continuous"
-    common = dict(offset=fit.offset, rate=fit.rate, offset_std=fit.offset_std,
-                  rate_std=fit.rate_std, axes=samples.axes, correlation=r_best,
-                  n_frames=samples.n_frames, n_excluded=n_excluded,
-                  n_outside=n_outside)  # fmt: skip
+    common = dict(
+        offset=fit.offset,
+        rate=fit.rate,
+        offset_std=fit.offset_std,
+        rate_std=fit.rate_std,
+        axes=samples.axes,
+        correlation=r_best,
+        n_frames=samples.n_frames,
+        n_excluded=n_excluded,
+        n_outside=n_outside,
+    )
     if resolved == "continuous":
         q, _ = interpolate_joints(log, tau[inside])
-        obs = _observations(q, coords[inside], cols, None if sigma is None else sigma[inside],
-                            t[inside], samples.source)  # fmt: skip
-        return SyncResult(translation=fit.translation, residual_rms=fit.rms, mode=resolved,
-                          n_used=int(inside.sum()), n_transition=0, n_dwells=0,
-                          n_dwells_unmatched=0, dwell_frames=np.empty(0, np.int64),
-                          observations=obs, **common)  # fmt: skip
+        obs = _observations(
+            q,
+            coords[inside],
+            cols,
+            None if sigma is None else sigma[inside],
+            t[inside],
+            samples.source,
+        )
+        return SyncResult(
+            translation=fit.translation,
+            residual_rms=fit.rms,
+            mode=resolved,
+            n_used=int(inside.sum()),
+            n_transition=0,
+            n_dwells=0,
+            n_dwells_unmatched=0,
+            dwell_frames=np.empty(0, np.int64),
+            observations=obs,
+            **common,
+        )
 
     return _stop_and_go(
-        chain, fit, video, t, coords, cols, sigma, inside, l_iv, l_q,
-        dwell_speed=dwell_speed, min_dwell=min_dwell, dwell_margin=dwell_margin, smooth=smooth,
-        joint_rest_speed=joint_rest_speed, source=samples.source, common=common,
-    )  # fmt: skip
+        chain,
+        fit,
+        video,
+        t,
+        coords,
+        cols,
+        sigma,
+        inside,
+        l_iv,
+        l_q,
+        dwell_speed=dwell_speed,
+        min_dwell=min_dwell,
+        dwell_margin=dwell_margin,
+        smooth=smooth,
+        joint_rest_speed=joint_rest_speed,
+        source=samples.source,
+        common=common,
+    )
 
 
 def _stop_and_go(
@@ -321,11 +380,13 @@ def _stop_and_go(
 def _check_options(mode: str, loss: str, **values: float | None) -> None:
     """Refuse bad options with their name, the expected range and the given value."""
     if mode not in _MODES:
-        raise InputError(f"unknown mode {mode!r}: expected one of {', '.join(_MODES)}",
-                         source="mode")  # fmt: skip
+        raise InputError(
+            f"unknown mode {mode!r}: expected one of {', '.join(_MODES)}", source="mode"
+        )
     if loss not in _LOSSES:
-        raise InputError(f"unknown loss {loss!r}: expected one of {', '.join(_LOSSES)}",
-                         source="loss")  # fmt: skip
+        raise InputError(
+            f"unknown loss {loss!r}: expected one of {', '.join(_LOSSES)}", source="loss"
+        )
     ranges = {"min_overlap": (0.0, 1.0), "ambiguity": (0.0, 1.0)}
     for name, value in values.items():
         if value is None:
@@ -338,8 +399,14 @@ def _check_options(mode: str, loss: str, **values: float | None) -> None:
             raise InputError(f"expected {expect}, got {value}", source=name)
 
 
-def _observations(q: NDArray, coords: NDArray, cols: tuple[int, ...],
-                  sigma: NDArray | None, t: NDArray, source: str) -> Observations:  # fmt: skip
+def _observations(
+    q: NDArray,
+    coords: NDArray,
+    cols: tuple[int, ...],
+    sigma: NDArray | None,
+    t: NDArray,
+    source: str,
+) -> Observations:
     if len(q) == 0:
         raise SyncError(f"no frame of {source} falls inside the joint log after alignment")
     position = np.full((len(q), 3), np.nan)
@@ -391,28 +458,41 @@ def _align(
             "max_offset"
         )
     separation = max(4 * smooth, 10 * frame_dt)
-    cand, r_cand = peak_candidates(offsets, r, allowed, separation=separation,
-                                   ambiguity=ambiguity)  # fmt: skip
+    cand, r_cand = peak_candidates(offsets, r, allowed, separation=separation, ambiguity=ambiguity)
     margin = min(0.5, 0.05 * (log.t[-1] - log.t[0]))
     fits: list[tuple[TimeFit, float]] = []
     for off, rc in zip(cand, r_cand, strict=True):
         try:
-            fit = fit_time_map(chain, log, t, coords, cols, sigma, offset=float(off),
-                               estimate_rate=estimate_rate, loss=loss, f_scale=f_scale,
-                               margin=margin)  # fmt: skip
+            fit = fit_time_map(
+                chain,
+                log,
+                t,
+                coords,
+                cols,
+                sigma,
+                offset=float(off),
+                estimate_rate=estimate_rate,
+                loss=loss,
+                f_scale=f_scale,
+                margin=margin,
+            )
         except SyncError:
             if len(cand) == 1:
                 raise
             continue
         fits.append((fit, float(rc)))
     if not fits:
-        raise SyncError("no correlation peak leads to a position fit with enough frames "
-                        "inside the joint log")  # fmt: skip
+        raise SyncError(
+            "no correlation peak leads to a position fit with enough frames inside the joint log"
+        )
     fits.sort(key=lambda f: f[0].rms)
     best, r_best = fits[0]
-    rivals = [(f, rc) for f, rc in fits[1:]
-              if abs(f.offset - best.offset) > 2 * frame_dt
-              and f.rms < _CLEARLY_WORSE * best.rms + _RMS_FLOOR]  # fmt: skip
+    rivals = [
+        (f, rc)
+        for f, rc in fits[1:]
+        if abs(f.offset - best.offset) > 2 * frame_dt
+        and f.rms < _CLEARLY_WORSE * best.rms + _RMS_FLOOR
+    ]
     if rivals:
         other, r_other = rivals[0]
         raise SyncError(

@@ -64,22 +64,33 @@ def joint_log(joints: JointTable, n_joints: int, source: str = "joint log") -> J
     """
     q = np.asarray(joints.q, dtype=float)
     if q.ndim != 2 or q.shape[1] != n_joints:
-        raise InputError(f"expected joint angles of shape (n_rows, {n_joints}), got {q.shape}",
-                         source=source)  # fmt: skip
+        raise InputError(
+            f"expected joint angles of shape (n_rows, {n_joints}), got {q.shape}", source=source
+        )
     if joints.t is None:
-        raise InputError("expected a time column t (s) in the joint log: synchronisation needs "
-                         "the time of every row", source=source)  # fmt: skip
+        raise InputError(
+            "expected a time column t (s) in the joint log: synchronisation needs "
+            "the time of every row",
+            source=source,
+        )
     t = np.asarray(joints.t, dtype=float)
     if t.shape != (q.shape[0],) or q.shape[0] < 2:
-        raise InputError(f"expected at least 2 rows with one time each, got {q.shape[0]} rows "
-                         f"and {t.size} times", source=source)  # fmt: skip
+        raise InputError(
+            f"expected at least 2 rows with one time each, got {q.shape[0]} rows "
+            f"and {t.size} times",
+            source=source,
+        )
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
         raise InputError("expected finite times and joint angles", source=source)
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
         i = int(back[0])
-        raise InputError(f"expected strictly increasing times, got {t[i]:.6g} s then "
-                         f"{t[i + 1]:.6g} s", source=source, row=i + 2, column="t")  # fmt: skip
+        raise InputError(
+            f"expected strictly increasing times, got {t[i]:.6g} s then {t[i + 1]:.6g} s",
+            source=source,
+            row=i + 2,
+            column="t",
+        )
     return JointLog(t, q)
 
 

@@ -129,13 +129,29 @@ def fit_time_map(
             )
         selected = now
         tv = t[selected]
-        prob = _Problem(chain, log, cols, tv, coords[selected], w[selected], float(tv.mean()),
-                        None if estimate_rate else rate)  # fmt: skip
+        prob = _Problem(
+            chain,
+            log,
+            cols,
+            tv,
+            coords[selected],
+            w[selected],
+            float(tv.mean()),
+            None if estimate_rate else rate,
+        )
         q0, _ = interpolate_joints(log, np.clip(rate * tv + offset, *log.span))
         shift0 = np.mean(prob.meas - tcp_position(chain, q0)[:, list(cols)], axis=0)
         x0 = np.concatenate([[rate * prob.t_ref + offset], [rate] if estimate_rate else [], shift0])
-        res = least_squares(_residual, x0, jac=_jacobian, method="trf", loss=loss,
-                            f_scale=f_scale, x_scale="jac", args=(prob,))  # fmt: skip
+        res = least_squares(
+            _residual,
+            x0,
+            jac=_jacobian,
+            method="trf",
+            loss=loss,
+            f_scale=f_scale,
+            x_scale="jac",
+            args=(prob,),
+        )
         if res.status < 1:
             raise ConvergenceError(
                 f"the time-offset fit did not converge after {res.nfev} evaluations: {res.message}"
@@ -198,8 +214,9 @@ class _Problem:
 
     def joints(self, x: NDArray) -> tuple[NDArray, NDArray]:
         rate = self.rate_fixed if self.rate_fixed is not None else x[1]
-        return interpolate_joints(self.log, np.clip(rate * (self.tv - self.t_ref) + x[0],
-                                                    *self.log.span))  # fmt: skip
+        return interpolate_joints(
+            self.log, np.clip(rate * (self.tv - self.t_ref) + x[0], *self.log.span)
+        )
 
 
 def _residual(x: NDArray, prob: _Problem) -> NDArray:

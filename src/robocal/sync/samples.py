@@ -60,39 +60,48 @@ class PlaneSamples:
         coords = np.asarray(self.coords, dtype=float)
         axes = tuple(self.axes)
         if t.ndim != 1 or t.size == 0:
-            raise InputError(f"expected frame times of shape (n_frames,), got {t.shape}",
-                             source=src)  # fmt: skip
+            raise InputError(
+                f"expected frame times of shape (n_frames,), got {t.shape}", source=src
+            )
         n = t.size
         if not (2 <= len(axes) <= 3 and len(set(axes)) == len(axes) and set(axes) <= set(AXES)):
             raise InputError(f"expected two or three of the axes x, y, z, got {axes}", source=src)
         axes = tuple(a for a in AXES if a in axes)
         if coords.shape != (n, len(axes)):
-            raise InputError(f"expected coordinates of shape ({n}, {len(axes)}), got "
-                             f"{coords.shape}", source=src)  # fmt: skip
+            raise InputError(
+                f"expected coordinates of shape ({n}, {len(axes)}), got {coords.shape}", source=src
+            )
         if not np.all(np.isfinite(t)):
             raise InputError("frame times must be finite numbers (s)", source=src, column="t")
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
             i = int(back[0])
             raise InputError(
-                f"expected strictly increasing frame times, got {t[i]:.6g} s then "
-                f"{t[i + 1]:.6g} s", source=src, row=i + 2, column="t",
-            )  # fmt: skip
+                f"expected strictly increasing frame times, got {t[i]:.6g} s then {t[i + 1]:.6g} s",
+                source=src,
+                row=i + 2,
+                column="t",
+            )
         status = ("ok",) * n if self.status is None else tuple(self.status)
         if len(status) != n:
             raise InputError(f"expected {n} statuses, got {len(status)}", source=src)
         unknown = sorted(set(status) - set(STATUSES))
         if unknown:
-            raise InputError(f"expected status one of {', '.join(STATUSES)}, got "
-                             f"{unknown[0]!r}", source=src, column="status")  # fmt: skip
+            raise InputError(
+                f"expected status one of {', '.join(STATUSES)}, got {unknown[0]!r}",
+                source=src,
+                column="status",
+            )
         lost = np.array([s == "lost" for s in status], dtype=bool)
         finite = np.all(np.isfinite(coords), axis=1)
         bad = np.flatnonzero(~lost & ~finite)
         if bad.size:
             raise InputError(
                 f"expected finite coordinates {', '.join(axes)} (mm) on every frame that is "
-                "not lost", source=src, row=int(bad[0]) + 1,
-            )  # fmt: skip
+                "not lost",
+                source=src,
+                row=int(bad[0]) + 1,
+            )
         object.__setattr__(self, "t", readonly(t))
         object.__setattr__(self, "coords", readonly(np.where(lost[:, None], np.nan, coords)))
         object.__setattr__(self, "axes", axes)
@@ -110,8 +119,10 @@ class PlaneSamples:
             if bad.size:
                 raise InputError(
                     "expected a positive sigma (mm) on every frame that is not lost",
-                    source=src, row=int(bad[0]) + 1, column="sigma",
-                )  # fmt: skip
+                    source=src,
+                    row=int(bad[0]) + 1,
+                    column="sigma",
+                )
             object.__setattr__(self, "sigma", readonly(sigma))
 
     @classmethod
@@ -135,13 +146,22 @@ class PlaneSamples:
             hint = " (no row has one: is the t column missing?)" if missing.size == t.size else ""
             raise InputError(
                 f"expected a frame time t (s) on every row, got an empty cell{hint}",
-                source=track.source, row=int(missing[0]) + 1, column="t",
-            )  # fmt: skip
+                source=track.source,
+                row=int(missing[0]) + 1,
+                column="t",
+            )
         sigma = track.sigma
         if sigma is not None and not np.any(sigma[~track.lost] != 0):
             sigma = None
-        return cls(t=t, coords=track.coords, axes=tuple(track.axis_names), frame=track.frame,
-                   sigma=sigma, status=track.status, source=track.source)  # fmt: skip
+        return cls(
+            t=t,
+            coords=track.coords,
+            axes=tuple(track.axis_names),
+            frame=track.frame,
+            sigma=sigma,
+            status=track.status,
+            source=track.source,
+        )
 
     @property
     def n_frames(self) -> int:

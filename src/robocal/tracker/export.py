@@ -149,11 +149,16 @@ def export_tracker_track(project: TrackerProject, name: str | None = None) -> Tr
     frame, uv = track.frame[keep], track.uv[keep]
     xy = project.coords.image_to_world(frame, uv, origin=project.reference_origin(frame))
     return TrackerExport(
-        name=track.name, frame=readonly(frame, np.int64), t=readonly(project.times(frame), float),
-        uv=readonly(uv, float), xy=readonly(xy, float), length_unit=project.length_unit,
-        reference_frame=project.reference_frame, dropped=int((~keep).sum()),
+        name=track.name,
+        frame=readonly(frame, np.int64),
+        t=readonly(project.times(frame), float),
+        uv=readonly(uv, float),
+        xy=readonly(xy, float),
+        length_unit=project.length_unit,
+        reference_frame=project.reference_frame,
+        dropped=int((~keep).sum()),
         source=project.source,
-    )  # fmt: skip
+    )
 
 
 def write_tracker_csv(path: str | os.PathLike[str], export: TrackerExport) -> Path:
@@ -272,7 +277,10 @@ def tracker_plane_mapping(
             source=project.source,
         )
     return TrackerPlaneMapping(
-        frame=int(frame), origin=readonly(origin - TRACKER_PIXEL_OFFSET, float), angle=angle,
-        scale=float(scale[0]), length_unit=project.length_unit,
+        frame=int(frame),
+        origin=readonly(origin - TRACKER_PIXEL_OFFSET, float),
+        angle=angle,
+        scale=float(scale[0]),
+        length_unit=project.length_unit,
         mm_per_unit=LENGTH_UNIT_MM.get(project.length_unit),
-    )  # fmt: skip
+    )

@@ -589,8 +589,10 @@ def _coords(obj: OspObject | None, src: str) -> TrackerCoords:
         fd = data.items[n]
         if not isinstance(fd, OspObject):
             raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        vals = [_get(fd, k, "number", src, required=True)
-                for k in ("xorigin", "yorigin", "angle", "xscale", "yscale")]  # fmt: skip
+        vals = [
+            _get(fd, k, "number", src, required=True)
+            for k in ("xorigin", "yorigin", "angle", "xscale", "yscale")
+        ]
         for k, v in zip(("xorigin", "yorigin", "angle", "xscale", "yscale"), vals, strict=True):
             _finite(v, f"{obj.path}/framedata[{n}]/{k}", src)
         if vals[3] <= 0 or vals[4] <= 0:
@@ -613,10 +615,14 @@ def _coords(obj: OspObject | None, src: str) -> TrackerCoords:
         k: bool(_get(obj, k, "boolean", src)) for k in ("fixedorigin", "fixedangle", "fixedscale")
     }
     return TrackerCoords.from_key_values(
-        frames, origin, angle, scale,
-        fixed_origin=flags["fixedorigin"], fixed_angle=flags["fixedangle"],
+        frames,
+        origin,
+        angle,
+        scale,
+        fixed_origin=flags["fixedorigin"],
+        fixed_angle=flags["fixedangle"],
         fixed_scale=flags["fixedscale"],
-    )  # fmt: skip
+    )
 
 
 def _point_mass(obj: OspObject, name: str, src: str) -> PointMassTrack:
@@ -633,8 +639,12 @@ def _point_mass(obj: OspObject, name: str, src: str) -> PointMassTrack:
         frames.append(n)
         uv.append((x, y))
     mass = _get(obj, "mass", "number", src)
-    return PointMassTrack(name, 1.0 if mass is None else mass, np.array(frames, dtype=np.int64),
-                          np.array(uv, dtype=float).reshape(-1, 2))  # fmt: skip
+    return PointMassTrack(
+        name,
+        1.0 if mass is None else mass,
+        np.array(frames, dtype=np.int64),
+        np.array(uv, dtype=float).reshape(-1, 2),
+    )
 
 
 def _tape(obj: OspObject, name: str, src: str) -> TapeMeasure:
@@ -644,8 +654,10 @@ def _tape(obj: OspObject, name: str, src: str) -> TapeMeasure:
         fd = data.items[n]
         if not isinstance(fd, OspObject):
             raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        vals = [_finite(_get(fd, k, "number", src, required=True), f"{fd.path}/{k}", src)
-                for k in ("x1", "y1", "x2", "y2")]  # fmt: skip
+        vals = [
+            _finite(_get(fd, k, "number", src, required=True), f"{fd.path}/{k}", src)
+            for k in ("x1", "y1", "x2", "y2")
+        ]
         frames.append(n)
         ends.append([vals[0:2], vals[2:4]])
     lengths = _get(obj, "worldlengths", "array", src)
@@ -656,13 +668,21 @@ def _tape(obj: OspObject, name: str, src: str) -> TapeMeasure:
             raise InputError(f"{obj.path}/worldlengths[{n}]: expected a number", source=src)
         lf.append(n)
         wl.append(_finite(float(v), f"{obj.path}/worldlengths[{n}]", src))
-    flag = {k: bool(_get(obj, k, "boolean", src))
-            for k in ("stickmode", "fixedtape", "fixedlength", "readonly")}  # fmt: skip
+    flag = {
+        k: bool(_get(obj, k, "boolean", src))
+        for k in ("stickmode", "fixedtape", "fixedlength", "readonly")
+    }
     return TapeMeasure(
-        name, flag["stickmode"], flag["fixedtape"], flag["fixedlength"], flag["readonly"],
-        np.array(frames, dtype=np.int64), np.array(ends, dtype=float).reshape(-1, 2, 2),
-        np.array(lf, dtype=np.int64), np.array(wl, dtype=float),
-    )  # fmt: skip
+        name,
+        flag["stickmode"],
+        flag["fixedtape"],
+        flag["fixedlength"],
+        flag["readonly"],
+        np.array(frames, dtype=np.int64),
+        np.array(ends, dtype=float).reshape(-1, 2, 2),
+        np.array(lf, dtype=np.int64),
+        np.array(wl, dtype=float),
+    )
 
 
 def _world_rows(obj: OspObject, n_values: int, legacy_keys: Sequence[str], src: str):
@@ -670,12 +690,16 @@ def _world_rows(obj: OspObject, n_values: int, legacy_keys: Sequence[str], src: 
     arr = _get(obj, "world_coordinates", "array", src)
     if arr is not None:
         frames = sorted(arr.items)
-        rows = [_number_row(arr.items[n], n_values, f"{obj.path}/world_coordinates[{n}]", src)
-                for n in frames]  # fmt: skip
+        rows = [
+            _number_row(arr.items[n], n_values, f"{obj.path}/world_coordinates[{n}]", src)
+            for n in frames
+        ]
         return frames, rows, False
     if all(k in obj.props for k in legacy_keys):
-        row = [_finite(_get(obj, k, "number", src, required=True), f"{obj.path}/{k}", src)
-               for k in legacy_keys]  # fmt: skip
+        row = [
+            _finite(_get(obj, k, "number", src, required=True), f"{obj.path}/{k}", src)
+            for k in legacy_keys
+        ]
         return [0], [row], True
     return [], [], False
 
@@ -685,14 +709,20 @@ def _calibration(obj: OspObject, name: str, src: str) -> CalibrationPoints:
     axes = _get(obj, "axes", "text", src) or "XY"
     if axes not in ("XY", "X", "Y"):
         raise InputError(f"{obj.path}/axes: expected XY, X or Y, got {axes!r}", source=src)
-    return CalibrationPoints(name, axes, np.array(frames, dtype=np.int64),
-                             np.array(rows, dtype=float).reshape(-1, 2, 2), legacy)  # fmt: skip
+    return CalibrationPoints(
+        name,
+        axes,
+        np.array(frames, dtype=np.int64),
+        np.array(rows, dtype=float).reshape(-1, 2, 2),
+        legacy,
+    )
 
 
 def _offset_origin(obj: OspObject, name: str, src: str) -> OffsetOrigin:
     frames, rows, legacy = _world_rows(obj, 2, ("worldX", "worldY"), src)
-    return OffsetOrigin(name, np.array(frames, dtype=np.int64),
-                        np.array(rows, dtype=float).reshape(-1, 2), legacy)  # fmt: skip
+    return OffsetOrigin(
+        name, np.array(frames, dtype=np.int64), np.array(rows, dtype=float).reshape(-1, 2), legacy
+    )
 
 
 def _video(
@@ -708,9 +738,10 @@ def _video(
         count = _get(clip, "video_framecount", "integer", src)
     rate = _get(video, "frame_rate", "number", src)
     filters = tuple(
-        _short(f.cls) for f in (_get(video, "filters", "collection", src) or [])
+        _short(f.cls)
+        for f in (_get(video, "filters", "collection", src) or [])
         if isinstance(f, OspObject)
-    )  # fmt: skip
+    )
     resolved = None
     if stored:
         posix = stored.replace("\\", "/")
@@ -735,13 +766,17 @@ def _video(
             resolved = str(path.parent / base)
             notes.append(f"video {base!r} is not in the archive; using the file next to it")
         if resolved is None:
-            notes.append(f"video {stored!r} not found (neither as stored nor as {base!r} "
-                         "next to the file)")  # fmt: skip
+            notes.append(
+                f"video {stored!r} not found (neither as stored nor as {base!r} next to the file)"
+            )
     starts = _get(video, "start_times", "array", src)
     times: tuple[float, ...] = ()
     if starts is not None and starts.length == len(starts.items):
-        times = tuple(float(starts.items[i]) for i in range(starts.length)
-                      if isinstance(starts.items[i], (int, float)))  # fmt: skip
+        times = tuple(
+            float(starts.items[i])
+            for i in range(starts.length)
+            if isinstance(starts.items[i], (int, float))
+        )
     if len(times) >= 3 and len(times) == starts.length:
         gaps = np.diff(times)
         if np.ptp(gaps) > 0.5:
@@ -786,8 +821,9 @@ _TRACK_KINDS = {
 }
 
 
-def _project(root: OspObject, path: Path, src: str, members: Sequence[str],
-             notes: list[str]) -> TrackerProject:  # fmt: skip
+def _project(
+    root: OspObject, path: Path, src: str, members: Sequence[str], notes: list[str]
+) -> TrackerProject:
     if root.short_class != "TrackerPanel":
         raise InputError(
             "expected a Tracker project (root object TrackerPanel), got "
@@ -836,12 +872,22 @@ def _project(root: OspObject, path: Path, src: str, members: Sequence[str],
         )
     video = _video(clip_obj, path, members, src, notes)
     return TrackerProject(
-        source=src, version=version, image_size=None if w is None or h is None else (w, h),
-        length_unit=unit.strip(), video=video, clip=_clip(clip_obj, src), delta_t=delta_t,
-        coords=coords, reference_frame=ref, point_masses=tuple(pms), tapes=tuple(tapes),
-        calibrations=tuple(cals), offset_origins=tuple(offsets), other_tracks=tuple(others),
+        source=src,
+        version=version,
+        image_size=None if w is None or h is None else (w, h),
+        length_unit=unit.strip(),
+        video=video,
+        clip=_clip(clip_obj, src),
+        delta_t=delta_t,
+        coords=coords,
+        reference_frame=ref,
+        point_masses=tuple(pms),
+        tapes=tuple(tapes),
+        calibrations=tuple(cals),
+        offset_origins=tuple(offsets),
+        other_tracks=tuple(others),
         notes=tuple(notes),
-    )  # fmt: skip
+    )
 
 
 def read_tracker_project(path: str | os.PathLike[str]) -> TrackerProject:

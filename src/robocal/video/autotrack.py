@@ -452,9 +452,15 @@ class _TemplateTracker(_TargetTracker):
             return
         uq, vq = match.iu + match.du, match.iv + match.dv
         res = refine_translation(
-            self._spline(gray, match.iu, match.iv), self.tpl, uq, vq, weights=self.weights,
-            robust=target.robust, tol=_REFINE_TOL, max_shift=_MAX_SHIFT,
-        )  # fmt: skip
+            self._spline(gray, match.iu, match.iv),
+            self.tpl,
+            uq,
+            vq,
+            weights=self.weights,
+            robust=target.robust,
+            tol=_REFINE_TOL,
+            max_shift=_MAX_SHIFT,
+        )
         if res is None:  # at the image border, flat, or running away: the NCC peak only
             status = self._status(match.peak)
             status = "lost" if self.n_lost or status == "lost" else "uncertain"

@@ -44,11 +44,26 @@ __all__ = [
 #: Pixel formats whose first plane is 8-bit luma (taken without conversion).
 _Y_FIRST_8BIT = frozenset(
     {
-        "gray", "yuv420p", "yuvj420p", "yuv422p", "yuvj422p", "yuv444p", "yuvj444p",
-        "yuv411p", "yuv410p", "yuv440p", "yuvj440p", "yuva420p", "yuva422p", "yuva444p",
-        "nv12", "nv21", "nv16", "nv24",
+        "gray",
+        "yuv420p",
+        "yuvj420p",
+        "yuv422p",
+        "yuvj422p",
+        "yuv444p",
+        "yuvj444p",
+        "yuv411p",
+        "yuv410p",
+        "yuv440p",
+        "yuvj440p",
+        "yuva420p",
+        "yuva422p",
+        "yuva444p",
+        "nv12",
+        "nv21",
+        "nv16",
+        "nv24",
     }
-)  # fmt: skip
+)
 #: Container formats FFmpeg opens as one-frame "videos" (still images).
 _STILL_IMAGE_FORMATS = ("image2", "_pipe")
 

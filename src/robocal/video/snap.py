@@ -188,9 +188,16 @@ def recentre_track(
             f"{min_frames}): the marker is not point-symmetric or too small for radius {radius}"
         )
     shift = np.median(np.asarray(offsets), axis=0)
-    moved = Track(frame=track.frame, t=track.t, uv=track.uv + shift, score=track.score,
-                  status=track.status, sigma=track.sigma, name=track.name,
-                  source=track.source)  # fmt: skip
+    moved = Track(
+        frame=track.frame,
+        t=track.t,
+        uv=track.uv + shift,
+        score=track.score,
+        status=track.status,
+        sigma=track.sigma,
+        name=track.name,
+        source=track.source,
+    )
     return moved, shift, len(offsets)
 
 
@@ -237,15 +244,19 @@ def track_symmetric_marker(
     if not frames:
         raise TrackingError(f"start frame {frame} is beyond the video {path}")
     start, _ = snap_to_center(np.mean(frames, axis=0), click, sr)
-    target = TrackTarget(start=(float(start[0]), float(start[1])), frame=frame, radius=radius,
-                         mode=mode)  # fmt: skip
+    target = TrackTarget(
+        start=(float(start[0]), float(start[1])), frame=frame, radius=radius, mode=mode
+    )
     track = track_video(path, [target], progress=progress)[target.name]
     c = np.asarray(click, dtype=float)
     info = {"snap_shift_u": float(start[0] - c[0]), "snap_shift_v": float(start[1] - c[1])}
     if mode == "template":
         track, shift, n = recentre_track(path, track, sr)
-        info |= {"recentre_u": float(shift[0]), "recentre_v": float(shift[1]),
-                 "recentre_frames": float(n)}  # fmt: skip
+        info |= {
+            "recentre_u": float(shift[0]),
+            "recentre_v": float(shift[1]),
+            "recentre_frames": float(n),
+        }
     return track, info
 
 

@@ -179,13 +179,16 @@ class SplineImage:
             raise InputError(f"rectangle [{x0}:{x1}, {y0}:{y1}] is empty inside a {w}×{h} image")
         block = np.asarray(image[self.y0 : self.y1, self.x0 : self.x1], dtype=np.float32)
         kernel = _kernel(smooth)
-        self.coeffs = cv2.sepFilter2D(block, cv2.CV_32F, kernel, kernel,
-                                      borderType=cv2.BORDER_REFLECT_101)  # fmt: skip
+        self.coeffs = cv2.sepFilter2D(
+            block, cv2.CV_32F, kernel, kernel, borderType=cv2.BORDER_REFLECT_101
+        )
 
     def contains(self, u: float, v: float, half: int) -> bool:
         """Whether a ``(2·half + 1)²`` patch at ``(u, v)`` (image coordinates, px) fits."""
-        return (self.x0 + half + 1 <= u < self.x1 - half - 2
-                and self.y0 + half + 1 <= v < self.y1 - half - 2)  # fmt: skip
+        return (
+            self.x0 + half + 1 <= u < self.x1 - half - 2
+            and self.y0 + half + 1 <= v < self.y1 - half - 2
+        )
 
     def sample(
         self, u: float, v: float, half: int, *, gradient: bool = False
@@ -213,8 +216,10 @@ class SplineImage:
             When the patch leaves the rectangle (check :meth:`contains` first).
         """
         if not self.contains(u, v, half):
-            raise InputError(f"patch at ({u:.2f}, {v:.2f}) with half size {half} leaves the "
-                             f"rectangle [{self.x0}:{self.x1}, {self.y0}:{self.y1}]")  # fmt: skip
+            raise InputError(
+                f"patch at ({u:.2f}, {v:.2f}) with half size {half} leaves the "
+                f"rectangle [{self.x0}:{self.x1}, {self.y0}:{self.y1}]"
+            )
         n = 2 * half + 1
         iu, iv = math.floor(u), math.floor(v)
         bx, by = iu - half - 1 - self.x0, iv - half - 1 - self.y0
@@ -413,6 +418,15 @@ def refine_translation(
     sigma = math.sqrt(max(0.5 * (cov_p[0, 0] + cov_p[1, 1]), 0.0))
     score = weighted_ncc(patch, tpl, w_base.reshape(shape))
     inlier = np.divide(w, w_base, out=np.ones_like(w), where=inside).reshape(shape)
-    return RefineResult(u=u, v=v, gain=gain, offset=float(sol[3]), sigma=sigma, score=score,
-                        iterations=it, converged=converged, patch=patch,
-                        inlier=inlier)  # fmt: skip
+    return RefineResult(
+        u=u,
+        v=v,
+        gain=gain,
+        offset=float(sol[3]),
+        sigma=sigma,
+        score=score,
+        iterations=it,
+        converged=converged,
+        patch=patch,
+        inlier=inlier,
+    )

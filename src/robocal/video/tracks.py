@@ -78,8 +78,10 @@ class Track:
         if self.sigma is not None:
             sizes.add(len(self.sigma))
         if sizes != {n}:
-            raise InputError(f"expected arrays of one length {n}, got lengths {sorted(sizes)}",
-                             source=self.source)  # fmt: skip
+            raise InputError(
+                f"expected arrays of one length {n}, got lengths {sorted(sizes)}",
+                source=self.source,
+            )
         bad = sorted(set(self.status) - set(STATUSES))
         if bad:
             raise InputError(f"expected statuses {STATUSES}, got {bad}", source=self.source)
@@ -108,8 +110,13 @@ def write_track_csv(path: str | os.PathLike[str], track: Track) -> Path:
     """Write TRACK.csv atomically (``frame, t, u, v, score, status`` [, ``sigma``])."""
     header = ["frame", "t", "u", "v", "score", "status"]
     columns: list[Sequence[object]] = [
-        track.frame, track.t, track.uv[:, 0], track.uv[:, 1], track.score, track.status
-    ]  # fmt: skip
+        track.frame,
+        track.t,
+        track.uv[:, 0],
+        track.uv[:, 1],
+        track.score,
+        track.status,
+    ]
     if track.sigma is not None:
         header.append("sigma")
         columns.append(track.sigma)
@@ -141,25 +148,37 @@ def read_track_csv(path: str | os.PathLike[str], name: str = "marker") -> Track:
     table.require(["frame", "u", "v"])
     frame_f = table.numbers("frame", what="frame index")
     if np.any(np.isnan(frame_f)) or np.any(frame_f != np.round(frame_f)) or np.any(frame_f < 0):
-        raise InputError("expected non-negative integer frame indices", source=str(path),
-                         column="frame")  # fmt: skip
+        raise InputError(
+            "expected non-negative integer frame indices", source=str(path), column="frame"
+        )
     frame = frame_f.astype(np.int64)
     if np.any(np.diff(frame) <= 0):
-        raise InputError("expected strictly increasing frame indices", source=str(path),
-                         column="frame")  # fmt: skip
+        raise InputError(
+            "expected strictly increasing frame indices", source=str(path), column="frame"
+        )
     u = table.numbers("u", what="px", allow_empty=True)
     v = table.numbers("v", what="px", allow_empty=True)
     uv = np.column_stack([u, v]) - shift
     n = len(frame)
     t = table.numbers("t", what="s") if "t" in table.header else np.full(n, np.nan)
-    score = (table.numbers("score", what="score", allow_empty=True)
-             if "score" in table.header else np.full(n, np.nan))  # fmt: skip
+    score = (
+        table.numbers("score", what="score", allow_empty=True)
+        if "score" in table.header
+        else np.full(n, np.nan)
+    )
     has = np.all(np.isfinite(uv), axis=1)
     if "status" in table.header:
         status = tuple(s.strip() for s in table.strings("status"))
     else:
         status = tuple("manual" if h else "lost" for h in has)
-    sigma = (table.numbers("sigma", what="px", allow_empty=True)
-             if "sigma" in table.header else None)  # fmt: skip
-    return Track(frame=frame, t=t, uv=uv, score=score, status=status, sigma=sigma, name=name,
-                 source=str(path))  # fmt: skip
+    sigma = table.numbers("sigma", what="px", allow_empty=True) if "sigma" in table.header else None
+    return Track(
+        frame=frame,
+        t=t,
+        uv=uv,
+        score=score,
+        status=status,
+        sigma=sigma,
+        name=name,
+        source=str(path),
+    )

@@ -11,8 +11,15 @@ from numpy.typing import ArrayLike, NDArray
 from robocal.camera.pinhole import camera_matrix
 from robocal.errors import InputError
 
-__all__ = ["MAX_FRAMES", "MAX_PIXELS", "MAX_SIDE", "PRESETS", "Layout", "RenderConfig",
-           "default_layout"]  # fmt: skip
+__all__ = [
+    "MAX_FRAMES",
+    "MAX_PIXELS",
+    "MAX_SIDE",
+    "PRESETS",
+    "Layout",
+    "RenderConfig",
+    "default_layout",
+]
 
 MAX_SIDE = 4096
 """Largest image width or height (px)."""
@@ -20,8 +27,18 @@ MAX_PIXELS = 3840 * 2160
 """Largest image area (px): 4K UHD."""
 MAX_FRAMES = 100_000
 """Most frames of one rendered video (about 55 min at 30 frames/s)."""
-PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower",
-           "veryslow", "placebo")  # fmt: skip
+PRESETS = (
+    "ultrafast",
+    "superfast",
+    "veryfast",
+    "faster",
+    "fast",
+    "medium",
+    "slow",
+    "slower",
+    "veryslow",
+    "placebo",
+)
 """The libx264 presets."""
 
 Array = NDArray[np.float64]
@@ -168,10 +185,15 @@ class RenderConfig:
         if not (math.isfinite(self.ring_ratio) and self.ring_ratio > 1):
             raise InputError(f"ring_ratio: expected a number > 1, got {self.ring_ratio}")
         for name, unit in (
-            ("exposure", "s"), ("row_time", "s"), ("noise", "grey levels"),
-            ("texture_contrast", "grey levels"), ("lead_in", "s"), ("lead_out", "s"),
-            ("reference_margin", "mm"), ("pts_jitter", "periods"),
-        ):  # fmt: skip
+            ("exposure", "s"),
+            ("row_time", "s"),
+            ("noise", "grey levels"),
+            ("texture_contrast", "grey levels"),
+            ("lead_in", "s"),
+            ("lead_out", "s"),
+            ("reference_margin", "mm"),
+            ("pts_jitter", "periods"),
+        ):
             non_negative(name, getattr(self, name), unit)
         if self.exposure > 1 / self.fps:
             raise InputError(

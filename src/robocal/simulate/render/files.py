@@ -71,9 +71,16 @@ TRUTH_COLUMNS = ("frame", "t", "t_log", "u", "v", "plane_u", "plane_v", "x", "y"
 def write_truth(path: str | os.PathLike[str], truth: Truth) -> Path:
     """Write TRUTH.csv (atomically)."""
     cols = [
-        truth.frame, truth.t, truth.t_log, truth.uv[:, 0], truth.uv[:, 1],
-        truth.plane_uv[:, 0], truth.plane_uv[:, 1], *truth.xyz.T, truth.occluded.astype(int),
-    ]  # fmt: skip
+        truth.frame,
+        truth.t,
+        truth.t_log,
+        truth.uv[:, 0],
+        truth.uv[:, 1],
+        truth.plane_uv[:, 0],
+        truth.plane_uv[:, 1],
+        *truth.xyz.T,
+        truth.occluded.astype(int),
+    ]
     return write_csv(path, TRUTH_COLUMNS, cols, comments=["robocal render ground truth: px, mm, s"])
 
 
@@ -213,9 +220,14 @@ def _array(data: Any, keys: str, shape: tuple[int, ...], source: str) -> Array:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         arr = np.empty(0)
-    ok_shape = arr.shape == shape if -1 not in shape else (
-        arr.ndim == len(shape) and all(s in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
-    )  # fmt: skip
+    ok_shape = (
+        arr.shape == shape
+        if -1 not in shape
+        else (
+            arr.ndim == len(shape)
+            and all(s in (-1, a) for s, a in zip(shape, arr.shape, strict=True))
+        )
+    )
     if not ok_shape or not np.all(np.isfinite(arr)):
         raise InputError(
             f"field '{keys}': expected finite numbers of shape {shape}, got {value!r}"[:300],

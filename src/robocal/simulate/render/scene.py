@@ -111,8 +111,12 @@ class SceneRenderer:
         layout: Layout,
     ) -> None:
         self.camera, self.plane, self.motion, self.config, self.layout = (
-            camera, plane, motion, config, layout,
-        )  # fmt: skip
+            camera,
+            plane,
+            motion,
+            config,
+            layout,
+        )
         self.ss = int(config.supersample)
         self.normal = plane.normal
         depth = float((camera.R @ (plane.to_base(layout.center[None])[0]) + camera.t)[2])
@@ -278,8 +282,11 @@ class SceneRenderer:
             if new is None:
                 return None
             union = (
-                min(box[0], new[0]), max(box[1], new[1]), min(box[2], new[2]), max(box[3], new[3])
-            )  # fmt: skip
+                min(box[0], new[0]),
+                max(box[1], new[1]),
+                min(box[2], new[2]),
+                max(box[3], new[3]),
+            )
             if union == box:
                 break
             box = union

@@ -132,13 +132,21 @@ def prepare_scene(
     rel_all = motion.position(np.concatenate([motion.t, sample_t])) - pl.origin
     layout = default_layout(np.column_stack([rel_all @ pl.u, rel_all @ pl.v]), config)
     r, t = look_at_plane(
-        pl, pl.to_base(layout.center[None])[0], config.distance,
-        tilt=config.tilt, roll=config.roll, side=config.side,
-    )  # fmt: skip
+        pl,
+        pl.to_base(layout.center[None])[0],
+        config.distance,
+        tilt=config.tilt,
+        roll=config.roll,
+        side=config.side,
+    )
     camera = PosedCamera(
-        config.width, config.height, camera_matrix(config.width, config.height, config.focal),
-        np.asarray(config.distortion, dtype=float), r, t,
-    )  # fmt: skip
+        config.width,
+        config.height,
+        camera_matrix(config.width, config.height, config.focal),
+        np.asarray(config.distortion, dtype=float),
+        r,
+        t,
+    )
     uv = project(camera, xyz)
     ring = config.marker_radius * config.ring_ratio
     margin = ring * camera.focal / config.distance
@@ -151,24 +159,47 @@ def prepare_scene(
     for t0, t1 in config.occlusions:
         occluded |= (t_video >= t0) & (t_video <= t1)
     truth = Truth(
-        frame=np.arange(len(t_video), dtype=np.int64), t=t_video, t_log=t_log, uv=uv,
-        plane_uv=plane_uv, xyz=xyz, occluded=occluded,
-    )  # fmt: skip
+        frame=np.arange(len(t_video), dtype=np.int64),
+        t=t_video,
+        t_log=t_log,
+        uv=uv,
+        plane_uv=plane_uv,
+        xyz=xyz,
+        occluded=occluded,
+    )
     settings = {
-        "fps": config.fps, "pts_jitter": config.pts_jitter, "exposure": config.exposure,
-        "row_time": config.row_time, "noise": config.noise, "crf": int(config.crf),
-        "preset": config.preset, "supersample": int(config.supersample), "seed": int(config.seed),
-        "time_offset": float(offset), "n_frames": len(t_video), "links": bool(config.links),
+        "fps": config.fps,
+        "pts_jitter": config.pts_jitter,
+        "exposure": config.exposure,
+        "row_time": config.row_time,
+        "noise": config.noise,
+        "crf": int(config.crf),
+        "preset": config.preset,
+        "supersample": int(config.supersample),
+        "seed": int(config.seed),
+        "time_offset": float(offset),
+        "n_frames": len(t_video),
+        "links": bool(config.links),
         "occlusions": [[float(a), float(b)] for a, b in config.occlusions],
         "texture_contrast": config.texture_contrast,
-    }  # fmt: skip
+    }
     scene = SceneInfo(
-        camera=camera, plane_name=pl.name, at=float(at), plane=pl, center=layout.center,
-        distance=float(config.distance), tilt=np.asarray(config.tilt, dtype=float),
-        roll=float(config.roll), marker_radius=config.marker_radius, ring_radius=ring,
-        stick_plane=layout.stick, stick_pixel=stick_px, reference_plane=layout.references,
-        reference_pixel=ref_px, settings=settings,
-    )  # fmt: skip
+        camera=camera,
+        plane_name=pl.name,
+        at=float(at),
+        plane=pl,
+        center=layout.center,
+        distance=float(config.distance),
+        tilt=np.asarray(config.tilt, dtype=float),
+        roll=float(config.roll),
+        marker_radius=config.marker_radius,
+        ring_radius=ring,
+        stick_plane=layout.stick,
+        stick_pixel=stick_px,
+        reference_plane=layout.references,
+        reference_pixel=ref_px,
+        settings=settings,
+    )
     renderer = SceneRenderer(camera, pl, motion, config, layout)
     return renderer, truth, scene
 
@@ -177,9 +208,11 @@ def _inside(
     uv: Array, camera: PosedCamera, margin: float, what: str, frames: Array | None = None
 ) -> None:
     bad = (
-        (uv[:, 0] < margin) | (uv[:, 0] > camera.width - 1 - margin)
-        | (uv[:, 1] < margin) | (uv[:, 1] > camera.height - 1 - margin)
-    )  # fmt: skip
+        (uv[:, 0] < margin)
+        | (uv[:, 0] > camera.width - 1 - margin)
+        | (uv[:, 1] < margin)
+        | (uv[:, 1] > camera.height - 1 - margin)
+    )
     if np.any(bad):
         k = int(np.flatnonzero(bad)[0])
         when = f" at frame {k} (t = {frames[k]:.3f} s)" if frames is not None else ""
@@ -191,9 +224,11 @@ def _inside(
 
 
 def _quantize_frames(
-    renderer: SceneRenderer, truth: Truth, config: RenderConfig,
+    renderer: SceneRenderer,
+    truth: Truth,
+    config: RenderConfig,
     progress: Callable[[int, int], None] | None,
-) -> Iterator[NDArray[np.uint8]]:  # fmt: skip
+) -> Iterator[NDArray[np.uint8]]:
     """The frames as uint8: static layer, links, marker, noise (cv2's seeded generator)."""
     h, w = config.height, config.width
     static = renderer.static
@@ -283,8 +318,10 @@ def render_video(
         write_frames_video(
             staging, frames, truth.t, crf=config.crf, preset=config.preset, threads=config.threads
         )
-        for side, write, value in ((truth_path, write_truth, truth),
-                                   (scene_path, write_scene, scene)):  # fmt: skip
+        for side, write, value in (
+            (truth_path, write_truth, truth),
+            (scene_path, write_scene, scene),
+        ):
             if side is not None:
                 existed = Path(side).exists()
                 write(side, value)
