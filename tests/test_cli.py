@@ -77,7 +77,12 @@ def test_identify_then_validate(tmp_path, obs_files):
     for name, truth in {"d1": 290.5, "a2": 270.0, "a3": 70.0, "d4": 302.5, "d6": 224.5}.items():
         assert abs(params[name]["value"] - truth) < 4 * params[name]["std"]
         assert params[name]["std"] < 0.02
-    assert read_robot_yaml(robot_path).d[0] == pytest.approx(params["d1"]["value"])
+    calibrated = read_robot_yaml(robot_path)
+    assert calibrated.d[0] == pytest.approx(params["d1"]["value"])
+    # the calibrated robot says where it came from, not the nominal robot's source
+    assert calibrated.name == "abb-irb120-calibrated"
+    assert calibrated.source.startswith("calibrated by robocal ")
+    assert str(obs_files["xz"]) in calibrated.source
 
     val_path = tmp_path / "validation.json"
     res = run_cli(

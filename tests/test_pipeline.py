@@ -67,6 +67,10 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
     assert (out / "robot-calibrated.yaml").is_file()
     first = json.loads((out / "results.json").read_text())["stages"]
     assert {s["status"] for s in first if s["stage"].endswith("/track")} == {"ran"}
+    # without a terminal (a pipe, make, CI) the progress is plain lines, not silence
+    plain = run_cli("calibrate", str(project), "--out", str(tmp_path / "piped"))
+    assert plain.returncode == 0, plain.stderr
+    assert [ln for ln in plain.stderr.splitlines() if ln.startswith("… ")], plain.stderr
     # a second run with nothing changed does no tracking work
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr

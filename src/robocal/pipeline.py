@@ -332,7 +332,7 @@ def run_project(
         )
         holder["result"] = result
         write_json(result_json, result.to_dict())
-        write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_yaml)
+        write_robot_yaml(result.calibrated_robot(chain, [str(lp.path)]), robot_yaml)
 
     cache.run("identify", fp_identify, [result_json, robot_yaml], do_identify)
     result = holder.get("result")

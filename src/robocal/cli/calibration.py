@@ -226,7 +226,7 @@ def identify_command(
         data["cross_validation"] = cv
     write_json(out_path, data)
     if robot_out is not None:
-        write_robot_yaml(result.robot.renamed(f"{chain.name}-calibrated"), robot_out)
+        write_robot_yaml(result.calibrated_robot(chain, [str(p) for p in observations]), robot_out)
     out.print(parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
     if result.fixed:
         out.print(_fixed_table(result))

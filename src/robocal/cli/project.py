@@ -45,6 +45,15 @@ def calibrate(
     loaded = load_project(project)  # every cheap check happens here, before any long work
     if quiet:
         run = run_project(loaded, out_dir)
+    elif not err.is_terminal:  # make, CI, a pipe: a plain line per stage, no bar
+        started: set[str] = set()
+
+        def plain(label: str, done: int, total: int) -> None:
+            if label not in started:
+                started.add(label)
+                err.print(f"… {label}", markup=False, highlight=False)
+
+        run = run_project(loaded, out_dir, progress=plain)
     else:
         columns = (
             TextColumn("{task.description}"),

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import date
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal import __version__
 from robocal.identify.identifiability import FixedParameter
 from robocal.identify.parameters import file_unit_factor
 from robocal.identify.registration import PlaneRegistration
@@ -154,6 +156,30 @@ class IdentificationResult:
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
     termination: str = "direct"
     cameras: Mapping[str, Any] = field(default_factory=dict)
+
+    def calibrated_robot(self, nominal: SerialChain, data: Sequence[str]) -> SerialChain:
+        """The calibrated robot named ``NOMINAL-calibrated``, its source line saying where it
+        came from (robocal version, date, parameters, method, data files, nominal robot).
+
+        Parameters
+        ----------
+        nominal : SerialChain
+            The nominal robot the identification started from.
+        data : sequence of str
+            The measurement files (or project) it was identified from.
+
+        Returns
+        -------
+        SerialChain
+        """
+        from_files = ", ".join(data) or "in-memory data"
+        source = (
+            f"calibrated by robocal {__version__} on {date.today().isoformat()} from "
+            f"{from_files}: {', '.join(self.names)} ({self.method}, {self.std_note()}); "
+            f"{len(self.fixed)} held at nominal; nominal robot {nominal.name}"
+            + (f" ({nominal.source})" if nominal.source else "")
+        )
+        return self.robot.renamed(f"{nominal.name}-calibrated", source=source)
 
     def std_note(self) -> str:
         """How ``std`` was obtained, in one phrase (CLI and reports).
