@@ -194,6 +194,9 @@ def identify_lengths(
         outliers = outlier_rows(wres, row)
         hint = describe_outliers(outliers, obs.source) if outliers.size else ""
         check_changes(kept, value, nominal[k], chain.n_joints, rule, hint=hint)
+        # a length held at nominal because it cannot be separated leaves its error in the
+        # others: reported as std_held, not in the covariance
+        held = [names.index(f.name) for f in fixed if f.confounded_with]
         unc = estimate_uncertainty(
             aw[:, k],
             wres,
@@ -202,6 +205,7 @@ def identify_lengths(
             has_sigma=has_sigma,
             systematic=systematic,
             sources=(MAPPING_SOURCE,),
+            held=(aw[:, held], np.diag(bounds[held] ** 2)) if held else None,
         )
         weak = weakest_parameter(
             unc.covariance,
@@ -218,19 +222,6 @@ def identify_lengths(
         keep.remove(names.index(weak.name))
     if outliers.size:
         warnings.warn(hint, DataWarning, stacklevel=2)
-    # a length held at nominal because it cannot be separated leaves its error in the others
-    held = [names.index(f.name) for f in fixed if f.confounded_with]
-    if held:
-        unc = estimate_uncertainty(
-            aw[:, k],
-            wres,
-            row,
-            sequence,
-            has_sigma=has_sigma,
-            systematic=systematic,
-            sources=(MAPPING_SOURCE,),
-            held=(aw[:, held], np.diag(bounds[held] ** 2)),
-        )
     full = nominal.copy()
     full[k] = value
     return IdentificationResult(
