@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +22,10 @@ import numpy as np
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
+from robocal.identify.projective import Focal, PixelView, Timing, identify_from_pixels
 from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
+from robocal.identify.views import camera_view
 from robocal.io import (
     load_yaml,
     read_json,
@@ -39,6 +41,7 @@ from robocal.observations import Observations, stack_observations
 from robocal.project import LoadedPlane, LoadedProject, load_project
 from robocal.stage_cache import StageCache, StageRecord
 from robocal.sync.align import SyncResult, synchronise
+from robocal.sync.joints import joint_log
 from robocal.sync.samples import read_plane_track
 from robocal.validate import compare_models
 from robocal.video.autotrack import TrackTarget, track_video
@@ -48,6 +51,7 @@ from robocal.video.tracks import read_track_csv, write_track_csv
 __all__ = [
     "CalibrationRun",
     "PlaneRun",
+    "camera_views",
     "identify_observations",
     "mapping_uncertainties",
     "run_project",
@@ -71,6 +75,8 @@ class PlaneRun:
     calibration: PlaneCalibration
     calibration_path: Path
     observations: Observations
+    measurement: str = "plane"
+    view: str | None = None
 
 
 @dataclass
@@ -145,6 +151,62 @@ def identify_observations(
         The identified parameters, their uncertainties and the fit residuals.
     """
     return identify_auto(chain, obs, params, loss=loss, strict=strict, mapping=mapping, rule=rule)
+
+
+def _view_labels(names: Sequence[str]) -> list[str]:
+    """Camera-parameter labels (lower-case letters and digits) for the project's video names."""
+    labels = ["".join(c for c in n.lower() if c.isascii() and c.isalnum()) for n in names]
+    if any(not lab for lab in labels) or len(set(labels)) != len(labels):
+        labels = [f"v{i + 1}" for i in range(len(names))]
+    return labels
+
+
+def camera_views(
+    chain: Any, loaded: Sequence[LoadedPlane], runs: Sequence[PlaneRun]
+) -> tuple[list[PixelView], dict[str, Focal], dict[str, Timing]]:
+    """The camera views of synchronised videos, with each one's focal and timing settings.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot.
+    loaded : sequence of LoadedPlane
+        The project's videos (``camera`` settings, joint logs, image sizes).
+    runs : sequence of PlaneRun
+        Their stage outputs (track, calibration, sync).
+
+    Returns
+    -------
+    views : list of PixelView
+    focal, timing : dict by view label
+        For :func:`~robocal.identify.projective.identify_from_pixels`.
+    """
+    views, focal, timing = [], {}, {}
+    for lp, run in zip(loaded, runs, strict=True):
+        label = run.view or run.name
+        e = lp.entry
+        include_uncertain = bool(e.track.include_uncertain) if e.track is not None else False
+        views.append(
+            camera_view(
+                label,
+                chain,
+                read_track_csv(run.track_csv),
+                run.calibration,
+                joint_log(lp.joints, chain.n_joints, str(lp.joints_path)),
+                float(run.sync["offset_s"]),
+                float(run.sync["rate"]),
+                include_uncertain=include_uncertain,
+                row_time=float(e.camera.row_time),
+                image_size=lp.image_size,
+            )
+        )
+        focal[label] = "each" if e.camera.focal == "estimate" else "known"
+        timing[label] = (
+            "rolling"
+            if e.camera.estimate_row_time
+            else ("offset" if e.camera.estimate_offset else "fixed")
+        )
+    return views, focal, timing
 
 
 def _camera_file(calib_path: Path) -> list[Path]:
@@ -253,6 +315,7 @@ def _plane_stages(
         calibration=calib,
         calibration_path=lp.calibration_path,
         observations=obs,
+        measurement=lp.measurement,
     )
 
 
@@ -303,10 +366,13 @@ def run_project(
     out = Path(out_dir)
     cache = StageCache(out)
     chain = lp.robot
+    labels = _view_labels([p.entry.name for p in lp.planes])
     planes = [
-        _plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress) for p in lp.planes
+        replace(_plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress), view=label)
+        for p, label in zip(lp.planes, labels, strict=True)
     ]
     d = lp.data
+    by_camera = all(p.measurement == "camera" for p in lp.planes)
     result_json = out / "result.json"
     robot_yaml = out / "robot-calibrated.yaml"
     fp_identify = cache.fingerprint(
@@ -318,6 +384,8 @@ def run_project(
             "robot": lp.robot_source,
             "max_std": list(d.max_std),
             "max_change": list(d.max_change),
+            "measurement": [p.measurement for p in lp.planes],
+            "camera": [p.entry.camera.model_dump() for p in lp.planes],
         },
         depends=[f"{p.name}/sync" for p in planes],
     )
@@ -326,10 +394,18 @@ def run_project(
     mapping = mapping_uncertainties(planes)
     rule = DeterminabilityRule(*d.max_std, *d.max_change)
 
-    def do_identify() -> None:
-        result = identify_observations(
+    def identify() -> IdentificationResult:
+        if by_camera:
+            views, focal, timing = camera_views(chain, lp.planes, planes)
+            return identify_from_pixels(
+                chain, views, d.parameters, focal=focal, timing=timing, strict=d.strict, rule=rule
+            )
+        return identify_observations(
             chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule
         )
+
+    def do_identify() -> None:
+        result = identify()
         holder["result"] = result
         write_json(result_json, result.to_dict())
         write_robot_yaml(result.calibrated_robot(chain, [str(lp.path)]), robot_yaml)
@@ -337,9 +413,7 @@ def run_project(
     cache.run("identify", fp_identify, [result_json, robot_yaml], do_identify)
     result = holder.get("result")
     if result is None:  # cached: recompute (cheap) so the report has the full result object
-        result = identify_observations(
-            chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule
-        )
+        result = identify()
 
     val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
     val_parts += [

@@ -27,6 +27,7 @@ from robocal.video.decode import probe_video
 
 __all__ = [
     "PROJECT_TEMPLATE",
+    "CameraSettings",
     "LoadedPlane",
     "LoadedProject",
     "PlaneEntry",
@@ -60,6 +61,16 @@ class SyncSettings(BaseModel):
     max_offset: Number | None = Field(None, gt=0.0)
 
 
+class CameraSettings(BaseModel):
+    """Identification through the camera model (``measurement: camera``)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    focal: Literal["known", "estimate"] = "known"
+    row_time: Number = Field(0.0, ge=0.0, lt=1e-3)
+    estimate_row_time: bool = False
+    estimate_offset: bool = True
+
+
 class PlaneEntry(BaseModel):
     """One filmed plane: a video (or a ready track CSV), its calibration and joint log."""
 
@@ -72,6 +83,8 @@ class PlaneEntry(BaseModel):
     track: TrackSettings | None = None
     track_csv: str | None = None
     sync: SyncSettings = SyncSettings()
+    measurement: Literal["auto", "camera", "plane"] = "auto"
+    camera: CameraSettings = CameraSettings()
 
     @field_validator("name")
     @classmethod
@@ -114,6 +127,8 @@ class LoadedPlane:
     video_path: Path | None
     track_csv_path: Path | None
     joints: JointTable
+    measurement: Literal["camera", "plane"] = "plane"
+    image_size: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -166,8 +181,8 @@ def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -
             source=where,
         )
     video_path = None if entry.video is None else _existing(base, entry.video, "video", where)
-    if video_path is not None and entry.track is not None:
-        info = probe_video(video_path)
+    info = None if video_path is None else probe_video(video_path)
+    if info is not None and entry.track is not None:
         u, v = entry.track.start
         if not (0 <= u <= info.width - 1 and 0 <= v <= info.height - 1):
             raise InputError(
@@ -185,6 +200,7 @@ def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -
         raise InputError(
             "the joint log needs a time column 't' (s) for synchronisation", source=str(joints_path)
         )
+    image_size = None if info is None else (info.width, info.height)
     return LoadedPlane(
         entry=entry,
         joints_path=joints_path,
@@ -196,7 +212,38 @@ def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -
             else _existing(base, entry.track_csv, "track CSV", where)
         ),
         joints=joints,
+        measurement=_measurement(entry, calib, image_size, where),
+        image_size=image_size,
     )
+
+
+def _measurement(
+    entry: PlaneEntry, calib: PlaneCalibration, image_size: tuple[int, int] | None, where: str
+) -> Literal["camera", "plane"]:
+    """``camera`` or ``plane``: ``auto`` is the camera model where the inputs allow it (the
+    calibration's ``at`` and either its lens model or ``camera.focal: estimate`` with the
+    video's size)."""
+    lens_ok = calib.camera is not None or (
+        entry.camera.focal == "estimate" and image_size is not None
+    )
+    if entry.measurement == "plane" or (
+        entry.measurement == "auto" and (calib.at is None or not lens_ok)
+    ):
+        return "plane"
+    if calib.at is None:
+        raise InputError(
+            "measurement camera: expected the plane's offset 'at' (mm) in the calibration file "
+            f"{entry.calibration!r}, which places its points in the robot's frame",
+            source=where,
+        )
+    if not lens_ok:
+        raise InputError(
+            "measurement camera: expected a lens model in the calibration file (camera: "
+            "CAMERA.yaml from robocal camera-calibrate), or camera.focal: estimate with the "
+            "video (for its image size)",
+            source=where,
+        )
+    return "camera"
 
 
 def load_project(path: str | os.PathLike[str]) -> LoadedProject:
@@ -233,6 +280,18 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
         _load_plane(p, base, chain, f"{source}: planes[{i + 1}] ({p.name})")
         for i, p in enumerate(data.planes)
     )
+    kinds = {p.measurement for p in planes}
+    if len(kinds) > 1:
+        which = ", ".join(f"{p.entry.name}: {p.measurement}" for p in planes)
+        raise InputError(
+            f"planes: expected one measurement for all videos, got {which} (a joint fit of "
+            "camera and plane measurements is not supported; set measurement on each)",
+            source=source,
+        )
+    if kinds == {"camera"} and data.loss != "linear":
+        raise InputError(
+            f"loss: expected linear with measurement camera, got {data.loss}", source=source
+        )
     val_obs, val_planes = [], []
     for i, v in enumerate(data.validation):
         where = f"{source}: validation[{i + 1}]"
@@ -278,6 +337,14 @@ planes:                    # one entry per filmed plane
       mode: auto           # auto | continuous | stop-and-go
       rate: false          # also estimate a clock-rate factor
       # max_offset: 5.0    # s, bound the offset search (periodic trajectories)
+    measurement: auto      # camera: fit the pixels through a projective camera model (needs
+                           # 'at' in the calibration file); plane: pixels -> plane mm first;
+                           # auto: camera where the inputs allow it
+    camera:                # measurement camera only
+      focal: known         # known (the calibration's CAMERA.yaml) | estimate
+      row_time: 0.0        # s per image row (rolling shutter; ~2e-5 for a 1080p phone)
+      estimate_row_time: false
+      estimate_offset: true  # refine the clock offset left by sync
 
 validation: []             # hold-out data, e.g.:
 #  - observations: check.csv          # an observation CSV (q1..qN, x, y, z)

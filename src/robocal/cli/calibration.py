@@ -234,7 +234,8 @@ def identify_command(
             out.print(f"note: {result.held_note()}")
     line = (
         f"condition number {result.condition_number:.4g} · scaled "
-        f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} mm · "
+        f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} "
+        f"{result.residual_unit} · "
         f"{result.n_equations} equations · {result.std_note()}"
     )
     if result.reduced_chi2 is not None:

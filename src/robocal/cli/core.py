@@ -131,7 +131,8 @@ def demo(
         out.print(
             f"condition number {sc.run.result.condition_number:.3g}"
             + (f" ({conds})" if conds else "")
-            + f" · residual RMS {sc.run.result.rms_residual:.3f} mm · validation RMS "
+            + f" · residual RMS {sc.run.result.rms_residual:.3f} "
+            f"{sc.run.result.residual_unit} · validation RMS "
             f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f} mm, relative error "
             f"{v['nominal']['relative_error_percent']:.4f} → "
             f"{v['calibrated']['relative_error_percent']:.4f} % · {sc.run.result.std_note()}\n"

@@ -81,6 +81,9 @@ class DemoSettings:
     validation_points: int
     validation_noise: float  # mm
     preset: str = "veryfast"  # libx264 preset of the rendered videos
+    fps: float = 30.0  # frames/s of the rendered videos
+    pts_jitter: float = 0.0  # frame-time jitter, std in frame periods (variable frame rate)
+    row_time: float = 0.0  # rolling shutter, s per image row
 
 
 def demo_settings(quick: bool) -> DemoSettings:
@@ -230,6 +233,9 @@ def _render(
         seed=seed,
         threads=1,
         preset=s.preset,
+        fps=s.fps,
+        pts_jitter=s.pts_jitter,
+        row_time=s.row_time,
     )
     config = replace(config, references=_references(truth_robot, q, plane, config))
     video = folder / f"{key}.mp4"
@@ -346,6 +352,11 @@ def make_plane_video(
             check_mm=scene.reference_plane,
         ),
         "homography": PlaneCalibration.from_points(plane, refs_px, scene.reference_plane),
+        # the same crosses placed in the robot's frame by the plane's offset, and the lens a
+        # checkerboard calibration would give: identification through the camera model
+        "camera": PlaneCalibration.from_points(
+            plane, refs_px, scene.reference_plane, camera=scene.camera.lens, at=scene.at
+        ),
     }
     calib_paths = {}
     for method, c in calib.items():

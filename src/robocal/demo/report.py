@@ -193,7 +193,8 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
             Text(
                 f"condition number {sc.run.result.condition_number:.3g}"
                 + (f" ({cond})" if cond else "")
-                + f"; residual RMS {sc.run.result.rms_residual:.3f} mm; validation RMS "
+                + f"; residual RMS {sc.run.result.rms_residual:.3f} "
+                f"{sc.run.result.residual_unit}; validation RMS "
                 f"{v['nominal']['rms']:.3f} mm (nominal) → {v['calibrated']['rms']:.3f} mm."
             )
         )
@@ -207,6 +208,8 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         pb = {p["name"]: p for p in b.parameters()}
         names = [n for n in pa if n in pb]  # both identified (none held at nominal)
         err = lambda ps, key="value": [ps[n][key] - ps[n]["true"] for n in names]  # noqa: E731
+        pc = _camera_parameters(by, names)
+        camera = {} if pc is None else {"camera model, XZ + YZ (robocal)": err(pc)}
         fig = Section("where the error comes from")
         fig.add(
             Figure(
@@ -215,13 +218,15 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
                     {
                         "stick + axes, XZ (paper's method)": err(pa),
                         "homography, XZ + YZ (robocal)": err(pb),
+                        **camera,
                         "paper, Table 4": err(pa, "paper"),
                     },
                     [pa[n]["std"] for n in names],
                     "identified − true, robot with 0.5 mm clearances",
                 ),
                 "Length errors against the true robot: the stick-and-axes calibration keeps the "
-                "camera tilt's perspective error; the homography removes it.",
+                "camera tilt's perspective error; the homography removes it for points in the "
+                "plane, the camera model for any point.",
                 "clearance-errors.png",
             )
         )
@@ -245,3 +250,11 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
     for sc in result.scenarios:
         val.add(metrics_table(sc.run.validation, sc.spec.title))
     return write_report(rep, result.out_dir)
+
+
+def _camera_parameters(by: dict, names: list[str]) -> dict | None:
+    """The camera-model scenario's parameters by name, if it identified all of ``names``."""
+    if "clearances-camera" not in by:
+        return None
+    pc = {p["name"]: p for p in by["clearances-camera"].parameters()}
+    return pc if all(n in pc for n in names) else None

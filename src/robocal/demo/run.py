@@ -13,6 +13,8 @@ xz+yz-automatic            Table 3, autotracker, XZ + YZ, stick + axes
 clearances-automatic       Table 4, robot with clearances, XZ only, stick + axes
 clearances-homography      robocal: XZ + YZ, homography from eight reference crosses
 clearances-full            robocal: as above, nonlinear fit of lengths and joint offsets
+clearances-camera          robocal: XZ + YZ, the pixels fitted through a projective camera
+                           model (camera poses and clock offsets estimated; no plane assumed)
 =========================  =========================================================
 
 Validation (the role of the paper's Fig. 10): a different trajectory, in a third plane,
@@ -42,7 +44,7 @@ from robocal.demo.inputs import (
 from robocal.demo.paper import PAPER_TABLES
 from robocal.demo.report import demo_report
 from robocal.files import atomic_write_text
-from robocal.identify.parameters import file_unit_factor
+from robocal.identify.parameters import file_unit_factor, is_measurement_name
 from robocal.interrupts import process_pool
 from robocal.io import write_json
 from robocal.model.chain import SerialChain
@@ -63,7 +65,7 @@ class ScenarioSpec:
     robot: str  # "nominal" or "clearances": which true robot the videos show
     planes: tuple[str, ...]
     measurement: str  # automatic | manual
-    method: str  # stick | homography
+    method: str  # stick | homography | camera
     parameters: str
     paper: tuple[str, str] | None  # (table, mode) in PAPER_TABLES
 
@@ -129,6 +131,16 @@ SCENARIOS: tuple[ScenarioSpec, ...] = (
         "lengths,offsets",
         None,
     ),
+    ScenarioSpec(
+        "clearances-camera",
+        "0.5 mm clearances, XZ + YZ, autotracker, camera model (robocal)",
+        "clearances",
+        ("xz", "yz"),
+        "automatic",
+        "camera",
+        "lengths",
+        None,
+    ),
 )
 
 
@@ -157,6 +169,7 @@ class DemoScenario:
                 "paper": None if paper is None else paper.get(r["name"]),
             }
             for r in rows
+            if not is_measurement_name(r["name"])  # camera poses: in "cameras"
         ]
 
     def to_dict(self) -> dict[str, Any]:
@@ -176,6 +189,7 @@ class DemoScenario:
             "validation": self.run.validation,
             "sync": {p.name: p.sync for p in self.run.planes},
             "fixed": [{"name": f.name, "reason": f.reason} for f in getattr(res, "fixed", ())],
+            **({"cameras": res.to_dict()["cameras"]} if res.cameras else {}),
         }
 
 
@@ -237,6 +251,7 @@ def _project(
                 "calibration": os.path.relpath(v.calib[spec.method], folder),
                 "joints": os.path.relpath(v.joints_csv, folder),
                 "sync": {"mode": "continuous"},
+                "measurement": "camera" if spec.method == "camera" else "plane",
             }
         )
     data = {

@@ -392,7 +392,7 @@ def _display(name: str, value: float, n_joints: int) -> str:
     """A parameter value in file units with its unit (``'0.51 mm'``, ``'0.12°'``)."""
     unit = parameter_unit(name, n_joints)
     text = f"{value * file_unit_factor(name, n_joints):.3g}"
-    return text + (" mm" if unit == "mm" else "°" if unit == "rad" else "")
+    return text + {"mm": " mm", "rad": "°", "px": " px", "s": " s"}.get(unit, "")
 
 
 def weakest_parameter(

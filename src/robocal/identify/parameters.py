@@ -100,10 +100,12 @@ _PLANE_RE = re.compile(r"^plane_([a-z0-9]+)_(rot|u|v|scale)$")
 SURFACE_FIELDS: tuple[str, ...] = ("a", "b", "d")
 _SURFACE_RE = re.compile(r"^surface_([a-z0-9]+)_(a|b|d)$")
 #: Fields of one camera, in the order of ``camera_{view}_{field}``.
-CAMERA_FIELDS: tuple[str, ...] = ("rx", "ry", "rz", "tx", "ty", "tz", "f")
-_CAMERA_RE = re.compile(r"^camera_([a-z0-9]+)_(rx|ry|rz|tx|ty|tz|f)$")
+#: a camera's nuisances: pose (rotation vector rad, translation mm), focal length (px), clock
+#: offset (s) and rolling-shutter row time (s per image row)
+CAMERA_FIELDS: tuple[str, ...] = ("rx", "ry", "rz", "tx", "ty", "tz", "f", "dt", "rowtime")
+_CAMERA_RE = re.compile(r"^camera_([a-z0-9]+)_(rx|ry|rz|tx|ty|tz|f|dt|rowtime)$")
 
-Unit = Literal["mm", "rad", "1", "px"]
+Unit = Literal["mm", "rad", "1", "px", "s"]
 
 
 def parse_registration_name(name: str) -> tuple[str, str] | None:
@@ -153,7 +155,8 @@ def parameter_unit(name: str, n_joints: int) -> Unit:
         return "mm" if surf[1] == "d" else "rad"
     cam = parse_camera_name(name)
     if cam is not None:
-        return {"f": "px", "tx": "mm", "ty": "mm", "tz": "mm"}.get(cam[1], "rad")  # type: ignore[return-value]
+        units = {"f": "px", "tx": "mm", "ty": "mm", "tz": "mm", "dt": "s", "rowtime": "s"}
+        return units.get(cam[1], "rad")  # type: ignore[return-value]
     return "mm" if parse_parameter_name(name, n_joints)[0] in LENGTH_KINDS else "rad"
 
 

@@ -13,6 +13,13 @@ derivatives by pose and focal length are OpenCV's (:func:`cv2.projectPoints`, wi
 lens distortion of CAMERA.yaml); by the robot parameters they are chained through the
 analytic kinematic Jacobian, ``∂uv/∂θ = ∂uv/∂t · R · ∂X/∂θ``.
 
+Timing: a view given with its joint log (:meth:`PixelView.from_log`) predicts each
+sample at its own time on the log clock, ``τ = t_frame + dt + row_time · v`` (``t_frame`` the
+exposure midpoint of image row 0 as synchronised, ``v`` the sample's image row): the joints
+are interpolated there at every evaluation, and ``dt`` (what the synchronisation left) and
+the rolling shutter's ``row_time`` can be estimated with the rest; their derivatives are
+``∂uv/∂X · J_q(q) · q̇`` (times ``v`` for the row time).
+
 The gauge: calibration points with known base-frame coordinates (reference marks, stick
 ends: plane coordinates plus the plane's offset) enter as residuals too; they fix each
 camera's pose — and so the scale — in the robot's frame. Without them the pose and the
@@ -20,13 +27,20 @@ robot's base are confounded and the determinability rule holds what the data can
 separate at nominal, as everywhere else: the same rule, the same stopping criteria
 (:mod:`robocal.identify.solver`) and the same honest covariance
 (:mod:`robocal.identify.uncertainty`, samples of a view being one sequence).
+
+The pixel sigma is usually a guess (0.05 px by default); a sub-pixel tracker often does
+better. After the first fit, residuals clearly smaller than their sigma (χ² per coordinate
+below 1 − 3√(2/n)) give it the value they show — variance components: each view's tracked
+samples, and the calibration points of all views pooled — and parameters held before the
+fit that this noise determines are then estimated too. A sigma is never raised this way: a
+residual larger than the sigma is misfit, and scales the covariance up.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Literal
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal, get_args
 
 import cv2
 import numpy as np
@@ -50,12 +64,20 @@ from robocal.identify.result import IdentificationResult
 from robocal.identify.solver import solve
 from robocal.identify.uncertainty import estimate_uncertainty
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
+from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import walk_chain, walk_jacobian
+from robocal.sync.joints import JointLog, interpolate_joints
 
 __all__ = ["CameraEstimate", "PixelView", "identify_from_pixels"]
 
 Array = NDArray[np.float64]
 Focal = Literal["known", "each"]
+Timing = Literal["fixed", "offset", "rolling"]
+
+#: samples this close to the joint log's ends (s) are left out of a timed view, so that the
+#: estimated clock offset and row time never move a sample outside the log
+LOG_MARGIN = 0.1
+_POSE = CAMERA_FIELDS[:6]
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,6 +103,14 @@ class PixelView:
         Their pixels — px.
     sigma, points_sigma : float
         Std of a tracked and of a calibration-point pixel coordinate — px.
+    log : JointLog or None
+        The joint log the samples were taken from (:meth:`from_log`); ``q`` is then
+        re-interpolated at each sample's time as the clock offset and row time change.
+    times : ndarray of shape (n,) or None
+        Each sample's frame time on the log clock (the exposure midpoint of row 0) — s.
+    row_time : float
+        Rolling shutter: time between the exposures of two image rows — s (0: global
+        shutter); known, or the start value when it is estimated.
     """
 
     name: str
@@ -92,6 +122,9 @@ class PixelView:
     points_uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
     sigma: float = 0.05
     points_sigma: float = 0.05
+    log: JointLog | None = None
+    times: Array | None = None
+    row_time: float = 0.0
 
     def __post_init__(self) -> None:
         q = np.asarray(self.q, dtype=np.float64)
@@ -111,6 +144,20 @@ class PixelView:
                 f"view {self.name}: expected matching calibration points, a 3×3 "
                 "camera matrix and positive sigmas"
             )
+        if (self.log is None) != (self.times is None):
+            raise InputError(f"view {self.name}: expected the joint log and the times together")
+        if self.times is not None:
+            times = np.asarray(self.times, dtype=np.float64)
+            if times.shape != (len(q),) or not np.all(np.isfinite(times)):
+                raise InputError(
+                    f"view {self.name}: expected {len(q)} finite sample times, got shape "
+                    f"{times.shape}"
+                )
+            object.__setattr__(self, "times", times)
+        if not (np.isfinite(self.row_time) and abs(self.row_time) < 1e-3):
+            raise InputError(
+                f"view {self.name}: expected a row time below 1 ms per row, got {self.row_time} s"
+            )
         for attr, value in (
             ("q", q),
             ("uv", uv),
@@ -120,6 +167,61 @@ class PixelView:
             ("distortion", np.asarray(self.distortion, float).reshape(5)),
         ):
             object.__setattr__(self, attr, value)
+
+    @classmethod
+    def from_log(
+        cls,
+        name: str,
+        log: JointLog,
+        times: Array,
+        uv: Array,
+        camera_matrix: Array,
+        *,
+        row_time: float = 0.0,
+        **kwargs: Any,
+    ) -> PixelView:
+        """A view whose joint angles come from a joint log at the samples' times.
+
+        Parameters
+        ----------
+        name : str
+        log : JointLog
+            Joint log (s, radians).
+        times : ndarray of shape (n,)
+            Frame time of each sample on the log clock (after synchronisation) — s.
+        uv : ndarray of shape (n, 2)
+            Tracked pixels — px; rows with NaN, and samples within :data:`LOG_MARGIN` of the
+            log's ends, are left out.
+        camera_matrix : ndarray of shape (3, 3)
+        row_time : float
+            s per image row (rolling shutter); 0 for a global shutter.
+        **kwargs
+            The other :class:`PixelView` fields (distortion, calibration points, sigmas).
+
+        Returns
+        -------
+        PixelView
+
+        Raises
+        ------
+        InputError
+            When no sample lies inside the log.
+        """
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        px = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        if len(t) != len(px):
+            raise InputError(
+                f"view {name}: expected one time per sample, got {len(t)} and {len(px)}"
+            )
+        lo, hi = log.span
+        keep = np.all(np.isfinite(px), axis=1) & (t >= lo + LOG_MARGIN) & (t <= hi - LOG_MARGIN)
+        if not keep.any():
+            raise InputError(
+                f"view {name}: no sample lies inside the joint log ({lo:.6g} … {hi:.6g} s)"
+            )
+        t, px = t[keep], px[keep]
+        q = interpolate_joints(log, t + row_time * px[:, 1])[0]
+        return cls(name, q, px, camera_matrix, log=log, times=t, row_time=row_time, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -135,21 +237,61 @@ class CameraEstimate:
         px.
     reprojection_rms_px : float
         RMS of the tracked samples' pixel residuals.
+    std : dict of str to float
+        Std of each estimated camera field (``rx`` … ``tz``, ``f``, ``dt``, ``rowtime``) — rad,
+        mm, px, s; fields held fixed are absent.
+    dt : float
+        Clock offset left by the synchronisation — s (0 when not estimated).
+    row_time : float
+        Rolling-shutter row time — s per row (estimated or as given).
+    uv : ndarray of shape (n, 2)
+        The tracked samples used — px.
+    residual_px : ndarray of shape (n, 2)
+        Their residuals, tracked minus predicted — px.
+    sample_sigma : float
+        The std of a tracked coordinate the fit used — px: as given, or (smaller) what the
+        residuals show.
     """
 
     rotation: Array
     translation: Array
     camera_matrix: Array
     reprojection_rms_px: float
+    std: dict[str, float] = field(default_factory=dict)
+    dt: float = 0.0
+    row_time: float = 0.0
+    uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    residual_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    sample_sigma: float = 0.05
+
+    @property
+    def position(self) -> Array:
+        """The camera centre in the base frame, shape (3,) — mm."""
+        return -np.asarray(self.rotation).T @ np.asarray(self.translation)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The RESULT.json ``cameras`` entry (INTERFACE.md)."""
+        return {
+            "rotation": np.asarray(self.rotation).tolist(),
+            "translation_mm": np.asarray(self.translation).tolist(),
+            "position_mm": self.position.tolist(),
+            "camera_matrix": np.asarray(self.camera_matrix).tolist(),
+            "reprojection_rms_px": self.reprojection_rms_px,
+            "dt_s": self.dt,
+            "row_time_s": self.row_time,
+            "std": dict(self.std),
+            "n_samples": len(self.uv),
+            "sample_sigma_px": self.sample_sigma,
+        }
 
 
 class _PixelModel:
     """Weighted pixel residuals and their Jacobian for a full value vector."""
 
     def __init__(
-        self, chain: SerialChain, views: Sequence[PixelView], names: Sequence[str], focal: Focal
+        self, chain: SerialChain, views: Sequence[PixelView], names: Sequence[str]
     ) -> None:
-        self.chain, self.views, self.names, self.focal = chain, list(views), tuple(names), focal
+        self.chain, self.views, self.names = chain, list(views), tuple(names)
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [n for n in names if not is_measurement_name(n)]
         self.keep = [np.all(np.isfinite(v.uv), axis=1) for v in self.views]
@@ -158,14 +300,34 @@ class _PixelModel:
         plain = {n: float(values[self.col[n]]) for n in self.robot_names}
         return self.chain.with_parameters(plain) if plain else self.chain
 
+    def _get(self, values: Array, k: int, field_name: str, default: float) -> float:
+        c = self.col.get(f"camera_{self.views[k].name}_{field_name}")
+        return default if c is None else float(values[c])
+
     def camera(self, values: Array, k: int) -> tuple[Array, Array, Array]:
+        """Rotation vector, translation (mm) and camera matrix (px) of view ``k``."""
         v = self.views[k]
-        get = [values[self.col[f"camera_{v.name}_{f}"]] for f in CAMERA_FIELDS[:6]]
+        get = [values[self.col[f"camera_{v.name}_{f}"]] for f in _POSE]
         km = v.camera_matrix.copy()
-        fname = f"camera_{v.name}_f"
-        if fname in self.col:
-            km[0, 0] = km[1, 1] = values[self.col[fname]]
+        km[0, 0] = km[1, 1] = self._get(values, k, "f", km[0, 0])
         return np.array(get[:3]), np.array(get[3:]), km
+
+    def timing(self, values: Array, k: int) -> tuple[float, float]:
+        """Clock offset (s) and row time (s per row) of view ``k``."""
+        return self._get(values, k, "dt", 0.0), self._get(
+            values, k, "rowtime", self.views[k].row_time
+        )
+
+    def joints(self, values: Array, k: int) -> tuple[Array, Array | None]:
+        """Joint angles (rad) of view ``k``'s samples and, for a timed view, their rates
+        (rad/s)."""
+        v, keep = self.views[k], self.keep[k]
+        if v.log is None or v.times is None:
+            return v.q[keep], None
+        dt, rt = self.timing(values, k)
+        lo, hi = v.log.span
+        tau = np.clip(v.times[keep] + dt + rt * v.uv[keep, 1], lo, hi)
+        return interpolate_joints(v.log, tau)
 
     def evaluate(self, values: Array) -> tuple[Array, Array]:
         """Residuals (n_equations,) and Jacobian (n_equations, n_names), both weighted."""
@@ -175,10 +337,18 @@ class _PixelModel:
         for k, v in enumerate(self.views):
             rvec, tvec, km = self.camera(values, k)
             rot = cv2.Rodrigues(rvec)[0]
-            q = v.q[self.keep[k]]
+            q, qdot = self.joints(values, k)
             walk = walk_chain(robot, q, record=True)
             tcp = walk.tcp.T
-            jx = walk_jacobian(robot, walk, self.robot_names)  # (n, 3, p)
+            time_cols = {
+                f: self.col[f"camera_{v.name}_{f}"]
+                for f in ("dt", "rowtime")
+                if f"camera_{v.name}_{f}" in self.col
+            }
+            jx = walk_jacobian(robot, walk, self.robot_names) if self.robot_names else None
+            xdot = None
+            if time_cols and qdot is not None:  # tool velocity, mm/s
+                xdot = np.einsum("nij,nj->ni", joint_jacobian(robot, q)[:, :3, :], qdot)
             parts = (
                 (tcp, v.uv[self.keep[k]], v.sigma, True),
                 (v.points_xyz, v.points_uv, v.points_sigma, False),
@@ -189,14 +359,23 @@ class _PixelModel:
                 uv, jcv = cv2.projectPoints(pts.reshape(-1, 1, 3), rvec, tvec, km, v.distortion)
                 uv = uv.reshape(-1, 2)
                 jac = np.zeros((2 * len(pts), n_names))
-                cols = [self.col[f"camera_{v.name}_{f}"] for f in CAMERA_FIELDS[:6]]
-                jac[:, cols] = jcv[:, :6]
+                jac[:, [self.col[f"camera_{v.name}_{f}"] for f in _POSE]] = jcv[:, :6]
                 if f"camera_{v.name}_f" in self.col:
                     jac[:, self.col[f"camera_{v.name}_f"]] = jcv[:, 6] + jcv[:, 7]
-                if robotic and self.robot_names:
+                if robotic and (jx is not None or xdot is not None):
                     duv_dx = (jcv[:, 3:6] @ rot).reshape(-1, 2, 3)
-                    jr = np.einsum("nij,njk->nik", duv_dx, jx).reshape(-1, len(self.robot_names))
-                    jac[:, [self.col[n] for n in self.robot_names]] = jr
+                    if jx is not None:
+                        jr = np.einsum("nij,njk->nik", duv_dx, jx).reshape(
+                            -1, len(self.robot_names)
+                        )
+                        jac[:, [self.col[n] for n in self.robot_names]] = jr
+                    if xdot is not None:
+                        duv_dt = np.einsum("nij,nj->ni", duv_dx, xdot).reshape(-1)
+                        rows = np.repeat(obs[:, 1], 2)
+                        if "dt" in time_cols:
+                            jac[:, time_cols["dt"]] = duv_dt
+                        if "rowtime" in time_cols:
+                            jac[:, time_cols["rowtime"]] = duv_dt * rows
                 res_parts.append((uv - obs).reshape(-1) / sigma)
                 jac_parts.append(jac / sigma)
         return np.concatenate(res_parts), np.vstack(jac_parts)
@@ -253,12 +432,89 @@ def _fit(
     )
 
 
+def _below(r: Array) -> float | None:
+    """χ² per coordinate of weighted residuals when clearly below 1 (by 3√(2/n)), else None."""
+    chi2 = float(np.mean(r**2)) if r.size else 1.0
+    return chi2 if r.size and 0.0 < chi2 < 1.0 - 3.0 * np.sqrt(2.0 / r.size) else None
+
+
+def _noise_components(
+    views: Sequence[PixelView],
+    residual: Array,
+    row: NDArray[np.intp],
+    sequence: NDArray[np.intp],
+) -> list[PixelView] | None:
+    """Views with the sigmas their weighted residuals show where clearly below the given
+    ones: each view's tracked samples on their own, the calibration points of all views
+    pooled (a few per view); None if no sigma changes."""
+    seq = sequence[row]
+    points = _below(residual[seq % 2 == 1])
+    out = []
+    for k, v in enumerate(views):
+        samples = _below(residual[seq == 2 * k])
+        out.append(
+            replace(
+                v,
+                sigma=v.sigma * np.sqrt(samples or 1.0),
+                points_sigma=v.points_sigma * np.sqrt(points or 1.0),
+            )
+        )
+    changed = any(
+        (o.sigma, o.points_sigma) != (v.sigma, v.points_sigma)
+        for o, v in zip(out, views, strict=True)
+    )
+    return out if changed else None
+
+
+def _readmitted(
+    jac: Array,
+    names: Sequence[str],
+    tiers: Sequence[int],
+    bounds: Array,
+    free: NDArray[np.intp],
+    fixed: Sequence[Any],
+    noise: float,
+    n_joints: int,
+) -> list[str]:
+    """Held parameters that the data determine at the noise ``noise`` (a factor on sigma)."""
+    if not fixed:
+        return []
+    held = [names.index(f.name) for f in fixed]
+    trial_idx = np.array(sorted({*free.tolist(), *held}))
+    trial = select_determined(
+        jac[:, trial_idx],
+        [names[k] for k in trial_idx],
+        [tiers[k] for k in trial_idx],
+        bounds[trial_idx],
+        n_joints,
+        noise=noise,
+        what="at the solution, at the tracker's noise",
+    )
+    kept = {names[trial_idx[k]] for k in trial.keep}
+    return [f.name for f in fixed if f.name in kept]
+
+
+def _per_view(
+    value: Any, views: Sequence[PixelView], what: str, allowed: tuple[str, ...]
+) -> dict[str, str]:
+    """A setting for every view: one value for all, or a mapping by view name."""
+    out = {v.name: value for v in views} if isinstance(value, str) else dict(value)
+    missing = [v.name for v in views if v.name not in out]
+    if missing:
+        raise InputError(f"{what}: expected a value for every view, none for {', '.join(missing)}")
+    bad = sorted({str(out[v.name]) for v in views} - set(allowed))
+    if bad:
+        raise InputError(f"{what}: expected one of {', '.join(allowed)}, got {', '.join(bad)}")
+    return {v.name: out[v.name] for v in views}
+
+
 def identify_from_pixels(
     chain: SerialChain,
     views: Sequence[PixelView],
     params: str | Sequence[str] = "lengths",
     *,
-    focal: Focal = "known",
+    focal: Focal | Mapping[str, Focal] = "known",
+    timing: Timing | Mapping[str, Timing] = "fixed",
     strict: bool = False,
     rule: DeterminabilityRule | None = None,
     max_nfev: int | None = None,
@@ -275,8 +531,12 @@ def identify_from_pixels(
     params : str or sequence of str
         Robot parameters and groups (:mod:`robocal.identify.parameters`); the base
         rotation is left out (the camera pose holds it). ``camera_{view}_*`` are added.
-    focal : {"known", "each"}
+    focal : {"known", "each"} or mapping of view name to it
         Keep each view's focal length, or estimate it per view (``fx = fy``).
+    timing : {"fixed", "offset", "rolling"} or mapping of view name to it
+        For views with a joint log (:meth:`PixelView.from_log`): keep the synchronised
+        times, also estimate each view's clock offset ``dt``, or the offset and the
+        rolling-shutter row time.
     strict : bool
         Refuse parameters the data do not determine instead of holding them at nominal.
     rule : DeterminabilityRule, optional
@@ -291,7 +551,8 @@ def identify_from_pixels(
     Raises
     ------
     InputError
-        Bad views, a view whose camera cannot be placed, duplicate view names.
+        Bad views, a view whose camera cannot be placed, duplicate view names, a timing
+        to estimate for a view without a joint log.
     IdentifiabilityError
         Nothing requested determined, or (``strict``) anything not determined.
     """
@@ -302,17 +563,38 @@ def identify_from_pixels(
     if len(set(labels)) != len(labels):
         raise InputError(f"expected distinct view names, got {labels}")
     requested = tuple(n for n in resolve_parameters(chain, params) if n not in BASE_ROTATION_NAMES)
-    cam_fields = CAMERA_FIELDS if focal == "each" else CAMERA_FIELDS[:6]
-    cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in cam_fields)
+    focal_of, timing_of = (
+        _per_view(focal, views, "focal", get_args(Focal)),
+        _per_view(timing, views, "timing", get_args(Timing)),
+    )
+    untimed = [v.name for v in views if v.log is None and timing_of[v.name] != "fixed"]
+    if untimed:
+        raise InputError(
+            f"a timing to estimate needs the view's joint log (PixelView.from_log), none for "
+            f"{', '.join(untimed)}"
+        )
+    fields_of = {
+        v.name: [
+            *_POSE,
+            *(("f",) if focal_of[v.name] == "each" else ()),
+            *{"fixed": (), "offset": ("dt",), "rolling": ("dt", "rowtime")}[timing_of[v.name]],
+        ]
+        for v in views
+    }
+    cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in fields_of[v.name])
     names = (*requested, *cam_names)
-    model = _PixelModel(chain, views, names, focal)
+    model = _PixelModel(chain, views, names)
     start = np.array([chain.get(n) if n in requested else 0.0 for n in names])
     for v in views:
         rvec, tvec = _start_pose(chain, v)
-        for f, value in zip(CAMERA_FIELDS[:6], (*rvec, *tvec), strict=True):
-            start[model.col[f"camera_{v.name}_{f}"]] = value
-        if focal == "each":
-            start[model.col[f"camera_{v.name}_f"]] = v.camera_matrix[0, 0]
+        initial = {
+            **dict(zip(_POSE, (*rvec, *tvec), strict=True)),
+            "f": v.camera_matrix[0, 0],
+            "dt": 0.0,
+            "rowtime": v.row_time,
+        }
+        for f in fields_of[v.name]:
+            start[model.col[f"camera_{v.name}_{f}"]] = initial[f]
     nominal = start.copy()
     row, sequence = model.rows()
     tiers = [parameter_tier(n) for n in names]
@@ -329,13 +611,42 @@ def identify_from_pixels(
     values = start.copy()
 
     jac_now, nfev, njev = j0, 0, 0
-    for _ in range(3):
+    views, rescaled = list(views), False
+    for _ in range(5):
         fit = _fit(model, values, free, jac_now, max_nfev)
         values = values.copy()
         values[free] = fit.x
         nfev, njev = nfev + fit.nfev, njev + fit.njev
         residual, jac_now = model.evaluate(values)
-        unc = estimate_uncertainty(jac_now[:, free], residual, row, sequence, has_sigma=True)
+        if not rescaled:
+            rescaled = True
+            tuned = _noise_components(views, residual, row, sequence)
+            if tuned is not None:
+                # the tracker is better than its sigma said: samples and calibration points get
+                # the noise their residuals show, and parameters held before the fit that this
+                # noise determines are estimated after all
+                views, model = tuned, _PixelModel(chain, tuned, names)
+                residual, jac_now = model.evaluate(values)
+                unc = estimate_uncertainty(
+                    jac_now[:, free], residual, row, sequence, has_sigma=True
+                )
+                back = _readmitted(
+                    jac_now, names, tiers, bounds, free, fixed, unc.noise_scale, chain.n_joints
+                )
+                fixed = [f for f in fixed if f.name not in back]
+                free = np.array(sorted({*free.tolist(), *(names.index(n) for n in back)}))
+                continue
+        # a robot parameter held at nominal leaves its error in the others: at its std bound,
+        # reported as std_held (not in the covariance)
+        held = [i for i in (names.index(f.name) for f in fixed) if np.isfinite(bounds[i])]
+        unc = estimate_uncertainty(
+            jac_now[:, free],
+            residual,
+            row,
+            sequence,
+            has_sigma=True,
+            held=(jac_now[:, held], np.diag(bounds[held] ** 2)) if held else None,
+        )
         again = select_determined(
             jac_now[:, free],
             [names[k] for k in free],
@@ -355,11 +666,20 @@ def identify_from_pixels(
     free_names = tuple(names[k] for k in free)
     check_changes(free_names, values[free], nominal[free], chain.n_joints, rule)
     cameras = {}
+    std_of = dict(zip(free_names, unc.std, strict=True))
     for k, v in enumerate(views):
         rvec, tvec, km = model.camera(values, k)
-        px = residual[sequence[row] == 2 * k] * v.sigma
+        px = (residual[sequence[row] == 2 * k] * v.sigma).reshape(-1, 2)
         rms = float(np.sqrt(np.mean(px**2)))
-        cameras[v.name] = CameraEstimate(cv2.Rodrigues(rvec)[0], tvec, km, rms)
+        dt, rt = model.timing(values, k)
+        std = {
+            f: float(std_of[f"camera_{v.name}_{f}"])
+            for f in CAMERA_FIELDS
+            if f"camera_{v.name}_{f}" in std_of
+        }
+        cameras[v.name] = CameraEstimate(
+            cv2.Rodrigues(rvec)[0], tvec, km, rms, std, dt, rt, v.uv[model.keep[k]], -px, v.sigma
+        )
     sig = np.concatenate(
         [
             np.r_[
@@ -391,7 +711,9 @@ def identify_from_pixels(
         nfev=nfev,
         njev=njev,
         std_sigma=unc.std_sigma,
+        std_held=unc.std_held,
         uncertainty=unc.to_dict(),
         termination=fit.termination,
         cameras=cameras,
+        residual_unit="px",
     )

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from robocal import __version__
 from robocal.identify.identifiability import FixedParameter
-from robocal.identify.parameters import file_unit_factor
+from robocal.identify.parameters import file_unit_factor, is_measurement_name
 from robocal.identify.registration import PlaneRegistration
 from robocal.io import robot_to_dict
 from robocal.model.chain import SerialChain
@@ -125,6 +125,8 @@ class IdentificationResult:
     cameras : dict of str to CameraEstimate
         Image-space identification: every view's estimated camera
         (:mod:`robocal.identify.projective`).
+    residual_unit : str
+        ``mm``, or ``px`` for an identification through the camera model.
     """
 
     names: tuple[str, ...]
@@ -156,6 +158,7 @@ class IdentificationResult:
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
     termination: str = "direct"
     cameras: Mapping[str, Any] = field(default_factory=dict)
+    residual_unit: str = "mm"
 
     def calibrated_robot(self, nominal: SerialChain, data: Sequence[str]) -> SerialChain:
         """The calibrated robot named ``NOMINAL-calibrated``, its source line saying where it
@@ -214,7 +217,7 @@ class IdentificationResult:
         if self.std_held is None:
             return None
         rows = [(r["name"], r["std_held"]) for r in self.file_units() if r["std_held"]]
-        rows = [(n, v) for n, v in rows if v > 1e-12]
+        rows = [(n, v) for n, v in rows if v > 1e-12 and not is_measurement_name(n)]
         if not rows:
             return None
         n = self.robot.n_joints
@@ -228,7 +231,8 @@ class IdentificationResult:
 
     @property
     def rms_residual(self) -> float:
-        """Root mean square of the residuals — mm."""
+        """Root mean square of the residuals — :attr:`residual_unit` (mm; px through the
+        camera model)."""
         return float(np.sqrt(np.mean(self.residuals**2)))
 
     @property
@@ -285,6 +289,7 @@ class IdentificationResult:
             "condition_number": _finite_or_none(self.condition_number),
             "scaled_condition_number": _finite_or_none(self.scaled_condition_number),
             "rms_residual": self.rms_residual,
+            "residual_unit": self.residual_unit,
             "n_equations": self.n_equations,
             "std_from": self.std_from,
             "reduced_chi2": self.reduced_chi2,
@@ -321,15 +326,7 @@ class IdentificationResult:
         if self.surfaces:
             out["surfaces"] = {k: sf.to_dict() for k, sf in self.surfaces.items()}
         if self.cameras:
-            out["cameras"] = {
-                k: {
-                    "rotation": np.asarray(c.rotation).tolist(),
-                    "translation_mm": np.asarray(c.translation).tolist(),
-                    "camera_matrix": np.asarray(c.camera_matrix).tolist(),
-                    "reprojection_rms_px": c.reprojection_rms_px,
-                }
-                for k, c in self.cameras.items()
-            }
+            out["cameras"] = {k: c.to_dict() for k, c in self.cameras.items()}
         return out
 
 

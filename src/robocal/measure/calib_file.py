@@ -54,6 +54,7 @@ class CalibSpec(_Strict):
     method: Literal["stick", "homography"]
     camera: str | dict[str, Any] | None = None
     pixel_sigma: float = Field(default=0.05, gt=0)
+    at: float | None = None
     stick: StickSpec | None = None
     axes: AxesSpec | None = None
     points: list[PointSpec] | None = None

@@ -14,6 +14,10 @@ u right, v down, (0, 0) the centre of the top-left pixel)::
                               # this file, or the CAMERA.yaml mapping inline); pixels are
                               # undistorted first
     pixel_sigma: 0.05         # optional: std of a tracked coordinate, px (default 0.05)
+    at: 0.0                   # optional: where the plane is along its normal, mm (y of an xz
+                              # plane, x of a yz plane); with it the points below have known
+                              # base-frame coordinates and the video can be identified
+                              # through the camera model (measurement: camera)
 
     # method: stick — the paper's (Tracker's) calibration: one scale from a stick of known length,
     # axes from an origin and a point on the first axis
@@ -119,6 +123,8 @@ class PlaneCalibration:
         The stick (``a``, ``b`` px, ``length`` mm) and axes definitions of the stick method.
     camera_path : Path or None
         The CAMERA.yaml the lens model came from (None when given inline or not at all).
+    at : float or None
+        The plane's offset along its normal — mm (y of ``xz``, x of ``yz``), when known.
     source : str
         Where the calibration came from, for messages.
     """
@@ -134,6 +140,7 @@ class PlaneCalibration:
     stick: dict[str, Any] | None = None
     axes: dict[str, Any] | None = None
     camera_path: Path | None = None
+    at: float | None = None
     source: str = "<calibration>"
 
     def __post_init__(self) -> None:
@@ -183,6 +190,7 @@ class PlaneCalibration:
         pixel_sigma: float = 0.05,
         check_px: ArrayLike | None = None,
         check_mm: ArrayLike | None = None,
+        at: float | None = None,
         source: str = "<calibration>",
     ) -> PlaneCalibration:
         """The stick method (Tracker's): one scale from a stick, axes from origin and a point.
@@ -208,6 +216,8 @@ class PlaneCalibration:
             Default pixel standard deviation — px.
         check_px, check_mm : array_like of shape (m, 2), optional
             Check points (px, mm) whose residuals :meth:`describe` reports.
+        at : float, optional
+            The plane's offset along its normal — mm.
         """
         spec = {
             "plane": plane,
@@ -223,6 +233,8 @@ class PlaneCalibration:
         }
         if check_px is not None and check_mm is not None:
             spec["points"] = _point_list(check_px, check_mm)
+        if at is not None:
+            spec["at"] = float(at)
         return cls._from_spec(spec, source=source, camera=camera)
 
     @classmethod
@@ -235,6 +247,7 @@ class PlaneCalibration:
         names: Sequence[str] | None = None,
         camera: LensModel | None = None,
         pixel_sigma: float = 0.05,
+        at: float | None = None,
         source: str = "<calibration>",
     ) -> PlaneCalibration:
         """The homography method from ≥ 4 reference points.
@@ -251,12 +264,15 @@ class PlaneCalibration:
             Undistort pixels first.
         pixel_sigma : float
             Default pixel standard deviation — px.
+        at : float, optional
+            The plane's offset along its normal — mm.
         """
         spec = {
             "plane": plane,
             "method": "homography",
             "pixel_sigma": pixel_sigma,
             "points": _point_list(px, mm, names),
+            **({} if at is None else {"at": float(at)}),
         }
         return cls._from_spec(spec, source=source, camera=camera)
 
@@ -321,6 +337,7 @@ class PlaneCalibration:
             "points_mm": mm,
             "point_names": names,
             "camera_path": camera_path,
+            "at": spec.at,
             "source": source,
         }
         if spec.method == "stick":
@@ -516,6 +533,39 @@ class PlaneCalibration:
             }
         return info
 
+    def base_points(self) -> tuple[tuple[str, ...], NDArray[np.float64], NDArray[np.float64]]:
+        """The calibration points with base-frame coordinates: the reference (or check)
+        points and, for the stick method, the stick's ends.
+
+        Returns
+        -------
+        names : tuple of str
+        px : ndarray of shape (m, 2)
+            Original image positions — px.
+        xyz : ndarray of shape (m, 3)
+            Base-frame positions — mm (the stick's ends where the axes put them).
+
+        Raises
+        ------
+        InputError
+            Without ``at`` (the plane's offset is what places the points in 3-D).
+        """
+        if self.at is None:
+            raise InputError(
+                "expected the plane's offset 'at' (mm: y of an xz plane, x of a yz plane) to "
+                "place the calibration points in the robot's frame",
+                source=self.source,
+            )
+        names, px, mm = self.point_names, self.points_px, self.points_mm
+        if self.stick is not None:
+            ends = np.array([self.stick["a"], self.stick["b"]], dtype=float)
+            names = (*names, "stick_a", "stick_b")
+            px, mm = np.vstack([px, ends]), np.vstack([mm, self.to_plane(ends)])
+        first = 0 if self.plane == "xz" else 1
+        xyz = np.empty((len(mm), 3))
+        xyz[:, first], xyz[:, 1 - first], xyz[:, 2] = mm[:, 0], self.at, mm[:, 1]
+        return tuple(names), readonly(px, float), readonly(xyz, float)
+
     # ---------------------------------------------------------------- files
     def to_dict(self, base_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
         """The CALIB.yaml mapping; a camera path is written relative to ``base_dir``."""
@@ -531,6 +581,8 @@ class PlaneCalibration:
             else:
                 data["camera"] = self.camera.to_dict()
         data["pixel_sigma"] = float(self.pixel_sigma)
+        if self.at is not None:
+            data["at"] = float(self.at)
         if self.stick is not None:
             data["stick"] = {
                 k: list(v) if isinstance(v, tuple) else v for k, v in self.stick.items()

@@ -15,11 +15,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import RobocalError
-from robocal.identify.parameters import file_unit_factor
+from robocal.identify.parameters import file_unit_factor, is_measurement_name
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, Observations
 from robocal.pipeline import CalibrationRun, PlaneRun
+from robocal.report.camera import camera_section
 from robocal.report.document import Figure, Report, Section, TableBlock, Text
 from robocal.report.plots import (
     plot_error_histogram,
@@ -81,7 +82,9 @@ def parameter_table(
         ]
         if noise:
             row.append(_f(r["std_sigma"]))
-        if truth is not None:
+        if truth is not None and is_measurement_name(r["name"]):
+            row += ["—", "—", "—"]  # a camera or plane nuisance: no true robot value
+        elif truth is not None:
             t = truth.get(r["name"]) * file_unit_factor(r["name"], n)
             err = r["value"] - t
             row += [_f(t), f"{err:+.4f}", f"{abs(err) / r['std']:.2f}" if r["std"] > 0 else "—"]
@@ -253,7 +256,7 @@ def calibration_sections(
     conds = [
         ["condition number (unscaled, the paper's figure)", _f(res.condition_number, 3)],
         ["condition number (scaled, decides identifiability)", _f(res.scaled_condition_number, 3)],
-        ["residual RMS (mm)", _f(res.rms_residual)],
+        [f"residual RMS ({res.residual_unit})", _f(res.rms_residual)],
         ["equations", str(res.n_equations)],
         ["uncertainty", res.std_note()],
     ]
@@ -299,6 +302,9 @@ def calibration_sections(
         )
     sections.append(head)
     sections += [_plane_section(run, p, name_prefix) for p in run.planes]
+    camera = camera_section(run, name_prefix)
+    if camera is not None:
+        sections.append(camera)
     if run.validation is not None and run.validation_observations is not None:
         val = Section("validation on other data")
         val.add(metrics_table(run.validation, "hold-out data: nominal vs calibrated model"))

@@ -19,6 +19,7 @@ __all__ = [
     "plot_frame_overlay",
     "plot_parameter_errors",
     "plot_paths",
+    "plot_reprojection",
     "plot_residuals",
 ]
 
@@ -271,4 +272,57 @@ def plot_parameter_errors(
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
+    return _png(fig)
+
+
+def plot_reprojection(
+    uv: ArrayLike, residual: ArrayLike, image_size: tuple[int, int] | None, title: str
+) -> bytes:
+    """Reprojection residuals over the image and their distribution.
+
+    Parameters
+    ----------
+    uv : array_like of shape (n, 2)
+        Tracked pixels — px.
+    residual : array_like of shape (n, 2)
+        Tracked minus predicted — px.
+    image_size : (int, int) or None
+        Width and height — px (the frame drawn); the samples' extent when None.
+    title : str
+
+    Returns
+    -------
+    bytes
+        PNG: residual vectors (magnified) at the samples, and a histogram of |residual|.
+    """
+    uv, r = np.asarray(uv, dtype=float), np.asarray(residual, dtype=float)
+    mag = np.hypot(r[:, 0], r[:, 1])
+    fig = MplFigure(figsize=(9.6, 3.6))
+    ax, hx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.4, 1]})
+    w, h = image_size if image_size is not None else (uv[:, 0].max(), uv[:, 1].max())
+    typical = float(np.percentile(mag, 90)) if len(mag) else 1.0
+    gain = 0.04 * max(w, h) / max(typical, 1e-9)
+    ax.quiver(
+        uv[:, 0],
+        uv[:, 1],
+        gain * r[:, 0],
+        -gain * r[:, 1],
+        mag,
+        angles="xy",
+        scale_units="xy",
+        scale=1.0,
+        width=0.002,
+        cmap="viridis",
+    )
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.set_title(f"{title}: residuals ×{gain:.0f}", fontsize=10)
+    hx.hist(mag, bins=30, color="#1f77b4")
+    hx.set_xlabel("|residual| (px)")
+    hx.set_ylabel("samples")
+    rms = float(np.sqrt(np.mean(np.sum(r**2, axis=1)))) if len(r) else float("nan")
+    hx.set_title(f"RMS |residual| {rms:.3f} px", fontsize=10)
     return _png(fig)

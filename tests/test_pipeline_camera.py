@@ -1,0 +1,210 @@
+"""``robocal calibrate`` through the camera model: a project whose calibration files give the
+plane's offset ``at``, on pixel tracks made by the renderer's camera (robocal.camera.pinhole)
+from a timed joint log with an unknown clock offset — no video decoding, so it runs in
+seconds. The fit projects with OpenCV: two implementations of one projection."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import av
+import numpy as np
+import pytest
+import yaml
+
+import robocal
+from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
+from robocal.errors import InputError
+from robocal.io import write_csv
+from robocal.measure.plane import PlaneCalibration
+from robocal.model.kinematics import tcp_position
+from robocal.pipeline import run_project
+from robocal.plan.defaults import default_spec, plan_from_spec
+from robocal.plan.paths import named_plane
+from robocal.project import load_project
+from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.sync.joints import JointLog, interpolate_joints
+from robocal.video.tracks import Track, write_track_csv
+from tests.conftest import run_cli
+
+NOISE_PX = 0.05
+OFFSET = 0.7  # s: the joint log's time at the video's first frame
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return robocal.builtin_robot("irb120")
+
+
+def _inputs(folder: Path, nominal, true, plane_name: str, tilt, rng, *, lens: bool = True):
+    """Joint log, pixel track and calibration file of one filmed plane; returns the camera."""
+    plane = named_plane(plane_name)
+    traj = plan_from_spec(nominal, default_spec(nominal, plane_name), 60, max_speed=np.radians(25))
+    t_log = np.linspace(0.0, traj.t[-1], 10 * len(traj.t))
+    q_log = np.column_stack([np.interp(t_log, traj.t, traj.q[:, j]) for j in range(6)])
+    write_csv(
+        folder / f"{plane_name}-joints.csv",
+        ["t", *(f"q{i + 1}" for i in range(6))],
+        [t_log, *np.degrees(q_log).T],
+    )
+    path = tcp_position(true, q_log)
+    rot, t = look_at_plane(plane, path.mean(axis=0), 1450.0, tilt=np.radians(tilt))
+    cam = PosedCamera(1920, 1080, camera_matrix(1920, 1080, 1450.0), np.zeros(5), rot, t)
+    video_t = np.arange(0.0, t_log[-1] - OFFSET - 0.3, 1 / 29.97)
+    q = interpolate_joints(JointLog(t_log, q_log), video_t + OFFSET)[0]
+    uv = project(cam, tcp_position(true, q)) + rng.normal(0, NOISE_PX, (len(video_t), 2))
+    n = len(video_t)
+    track = Track(np.arange(n), video_t, uv, np.ones(n), ("ok",) * n)
+    write_track_csv(folder / f"{plane_name}-track.csv", track)
+    uv_plane = np.column_stack([path @ plane.u, path @ plane.v])
+    lo, hi = uv_plane.min(axis=0) - 30, uv_plane.max(axis=0) + 30
+    grid = [(a, b) for a in (0, 0.5, 1) for b in (0, 0.5, 1) if (a, b) != (0.5, 0.5)]
+    ref_mm = np.array([lo + (hi - lo) * np.array(g) for g in grid])
+    ref_px = project(cam, plane.to_base(ref_mm)) + rng.normal(0, NOISE_PX, (8, 2))
+    cal = PlaneCalibration.from_points(
+        plane_name, ref_px, ref_mm, camera=cam.lens if lens else None, at=0.0
+    )
+    cal.to_yaml(folder / f"{plane_name}.calib.yaml")
+    return cam
+
+
+def _project(folder: Path, planes, **entry) -> Path:
+    data = {
+        "robot": "irb120",
+        "parameters": "lengths",
+        "planes": [
+            {
+                "name": p,
+                "plane": p,
+                "track_csv": f"{p}-track.csv",
+                "calibration": f"{p}.calib.yaml",
+                "joints": f"{p}-joints.csv",
+                "sync": {"mode": "continuous"},
+                **entry,
+            }
+            for p in planes
+        ],
+    }
+    path = folder / "project.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def filmed(tmp_path_factory, nominal):
+    """XZ and YZ inputs of a robot with the paper's clearances and random length errors."""
+    folder = tmp_path_factory.mktemp("camera-project")
+    rng = np.random.default_rng(12)
+    deltas = {
+        n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3) for n in nominal.length_names
+    }
+    true = nominal.shifted(deltas)
+    for name, tilt in (("xz", (1.0, -0.6)), ("yz", (-0.7, 1.1))):
+        _inputs(folder, nominal, true, name, tilt, rng)
+    return folder, true
+
+
+def test_a_project_with_at_is_identified_through_the_camera(filmed, nominal) -> None:
+    folder, true = filmed
+    project = _project(folder, ("xz", "yz"))  # measurement: auto
+    assert {p.measurement for p in load_project(project).planes} == {"camera"}
+    run = run_project(project, folder / "out")
+    res = run.result
+    assert set(res.cameras) == {"xz", "yz"}
+    assert res.residual_unit == "px"
+    for name in nominal.length_names:
+        k = res.names.index(name)
+        err = res.value[k] - true.get(name)
+        assert abs(err) < 0.03, (name, err)
+        assert abs(err) < 3 * res.std[k], (name, err, res.std[k])
+    for cam in res.cameras.values():
+        assert cam.reprojection_rms_px < 2 * NOISE_PX
+        assert abs(cam.dt) < 3 * cam.std["dt"] + 1e-3  # sync left (almost) nothing
+    saved = json.loads((folder / "out" / "result.json").read_text())
+    assert saved["residual_unit"] == "px"
+    assert set(saved["cameras"]["xz"]) >= {"position_mm", "std", "dt_s", "reprojection_rms_px"}
+
+
+def test_the_same_project_as_planes_is_what_the_camera_model_improves(filmed, nominal) -> None:
+    folder, true = filmed
+    plane = run_project(_project(folder, ("xz", "yz"), measurement="plane"), folder / "plane")
+    camera = run_project(_project(folder, ("xz", "yz"), measurement="camera"), folder / "cam")
+    assert not plane.result.cameras
+    assert plane.result.residual_unit == "mm"
+
+    def worst(res):
+        return max(abs(res.value[res.names.index(n)] - true.get(n)) for n in nominal.length_names)
+
+    assert worst(camera.result) < worst(plane.result)
+
+
+def _blank_video(path: Path, width: int = 1920, height: int = 1080) -> Path:
+    """Two grey frames: what the project needs of the video here is its image size."""
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("ffv1", rate=30)
+        stream.width, stream.height, stream.pix_fmt = width, height, "gray"
+        for _ in range(2):
+            frame = av.VideoFrame.from_ndarray(np.full((height, width), 128, np.uint8), "gray")
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
+
+
+def test_the_focal_length_is_estimated_without_a_lens_model(tmp_path, nominal) -> None:
+    rng = np.random.default_rng(13)
+    true = nominal.shifted({n: rng.uniform(-0.5, 0.5) for n in nominal.length_names})
+    cam = _inputs(tmp_path, nominal, true, "xz", (1.5, -1.0), rng, lens=False)
+    # without a lens model and without the video (for its size) the camera cannot start
+    with pytest.raises(InputError, match="lens model"):
+        load_project(_project(tmp_path, ("xz",), measurement="camera"))
+    assert load_project(_project(tmp_path, ("xz",))).planes[0].measurement == "plane"
+    _blank_video(tmp_path / "xz.mkv")
+    project = _project(tmp_path, ("xz",), video="xz.mkv", camera={"focal": "estimate"})
+    run = run_project(project, tmp_path / "out")
+    est = run.result.cameras["xz"]
+    assert est.camera_matrix[0, 0] == pytest.approx(cam.focal, abs=3 * est.std["f"] + 1.0)
+    assert "f" in est.std
+    res = run.result
+    held = np.zeros(len(res.names)) if res.std_held is None else res.std_held
+    for name in nominal.length_names:
+        if name in res.names:
+            k = res.names.index(name)
+            err = res.value[k] - true.get(name)
+            assert abs(err) < 3 * np.hypot(res.std[k], held[k]), name
+
+
+def test_camera_measurement_refusals(filmed, tmp_path) -> None:
+    folder, _ = filmed
+    mixed = _project(folder, ("xz", "yz"))
+    data = yaml.safe_load(mixed.read_text())
+    data["planes"][1]["measurement"] = "plane"
+    bad = tmp_path / "mixed.yaml"
+    bad.write_text(yaml.safe_dump(data).replace("-track.csv", "-track.csv"))
+    for entry in data["planes"]:
+        for key in ("track_csv", "calibration", "joints"):
+            entry[key] = str(folder / entry[key])
+    bad.write_text(yaml.safe_dump(data))
+    res = run_cli("calibrate", str(bad), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "one measurement for all videos" in res.stderr
+    assert not (tmp_path / "out").exists()
+    data["planes"][1]["measurement"] = "camera"
+    data["loss"] = "huber"
+    bad.write_text(yaml.safe_dump(data))
+    res = run_cli("calibrate", str(bad), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "loss: expected linear" in res.stderr
+    cal = yaml.safe_load((folder / "xz.calib.yaml").read_text())
+    del cal["at"]
+    (tmp_path / "xz.calib.yaml").write_text(yaml.safe_dump(cal))
+    data["loss"] = "linear"
+    data["planes"][0]["calibration"] = str(tmp_path / "xz.calib.yaml")
+    data["planes"][0]["measurement"] = "camera"  # asked for, so no fallback to the plane
+    bad.write_text(yaml.safe_dump(data))
+    res = run_cli("calibrate", str(bad), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    assert "'at'" in res.stderr
+    assert res.stderr.count("\n") == 1
