@@ -8,6 +8,8 @@ the camera is aimed 1° off it: what the plane method turns into length errors.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -191,28 +193,23 @@ def test_a_timing_to_estimate_needs_the_joint_log(nominal):
         identify_from_pixels(nominal, [view], "lengths", timing="offset")
 
 
-def test_a_pessimistic_pixel_sigma_gives_way_to_what_the_residuals_show(nominal):
+def test_pessimistic_calibration_points_give_way_to_what_their_residuals_show(nominal):
     true = nominal.shifted({"d1": 0.3, "a2": -0.2, "a3": 0.1, "d4": 0.4, "d6": -0.3})
 
-    def fit(sigma):
+    def fit(points_sigma):
         rng = np.random.default_rng(8)  # the same pixels for both sigmas
         views = [
-            _view(
-                n,
-                true,
-                irb120_plane_joints(n, 300),
-                named_plane(n),
-                t,
-                rng,
-                noise=0.01,
-                sigma=sigma,
-            )[0]
+            replace(
+                _view(n, true, irb120_plane_joints(n, 300), named_plane(n), t, rng, noise=0.01)[0],
+                points_sigma=points_sigma,
+            )
             for n, t in (("xz", (1.0, 0.7)), ("yz", (-0.8, 1.2)))
         ]
         return identify_from_pixels(nominal, views, "lengths")
 
-    guessed, known = fit(0.05), fit(0.01)  # the default guess, and the true noise
+    guessed, known = fit(0.05), fit(0.01)  # the default guess, and the points' true noise
     for cam in guessed.cameras.values():
-        assert cam.sample_sigma == pytest.approx(0.01, rel=0.15)
-    np.testing.assert_allclose(guessed.std, known.std, rtol=0.25)
+        assert cam.points_sigma == pytest.approx(0.01, rel=0.35)
+        assert cam.sample_sigma == NOISE_PX  # the tracked samples keep theirs
+    np.testing.assert_allclose(guessed.std, known.std, rtol=0.3)
     assert np.all(np.abs(guessed.value - known.value) < 0.5 * known.std)

@@ -28,12 +28,15 @@ separate at nominal, as everywhere else: the same rule, the same stopping criter
 (:mod:`robocal.identify.solver`) and the same honest covariance
 (:mod:`robocal.identify.uncertainty`, samples of a view being one sequence).
 
-The pixel sigma is usually a guess (0.05 px by default); a sub-pixel tracker often does
-better. After the first fit, residuals clearly smaller than their sigma (χ² per coordinate
-below 1 − 3√(2/n)) give it the value they show — variance components: each view's tracked
-samples, and the calibration points of all views pooled — and parameters held before the
-fit that this noise determines are then estimated too. A sigma is never raised this way: a
-residual larger than the sigma is misfit, and scales the covariance up.
+The calibration points' pixel sigma is a guess (the calibration's ``pixel_sigma``, 0.05 px
+by default), and clicks snapped on crosses over resting frames often do better. After the
+first fit, when the points' residuals (all views pooled, each equation's degrees of freedom
+``1 − leverage``) are clearly smaller than their sigma (χ² below 1 − 3√(2/dof)), they get the
+sigma they show — a variance component — and parameters held before the fit that this
+noise determines are then estimated too. The tracked samples keep theirs: a tracker's errors
+are correlated along the path (pixel locking, blur), which their scatter does not show. A
+sigma is never raised this way: residuals larger than the sigma are misfit, and scale the
+covariance up.
 """
 
 from __future__ import annotations
@@ -248,9 +251,9 @@ class CameraEstimate:
         The tracked samples used — px.
     residual_px : ndarray of shape (n, 2)
         Their residuals, tracked minus predicted — px.
-    sample_sigma : float
-        The std of a tracked coordinate the fit used — px: as given, or (smaller) what the
-        residuals show.
+    sample_sigma, points_sigma : float
+        The std of a tracked and of a calibration-point coordinate the fit used — px (the
+        points': as given, or the smaller value their residuals show).
     """
 
     rotation: Array
@@ -263,6 +266,7 @@ class CameraEstimate:
     uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
     residual_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
     sample_sigma: float = 0.05
+    points_sigma: float = 0.05
 
     @property
     def position(self) -> Array:
@@ -282,6 +286,7 @@ class CameraEstimate:
             "std": dict(self.std),
             "n_samples": len(self.uv),
             "sample_sigma_px": self.sample_sigma,
+            "points_sigma_px": self.points_sigma,
         }
 
 
@@ -432,38 +437,38 @@ def _fit(
     )
 
 
-def _below(r: Array) -> float | None:
-    """χ² per coordinate of weighted residuals when clearly below 1 (by 3√(2/n)), else None."""
-    chi2 = float(np.mean(r**2)) if r.size else 1.0
-    return chi2 if r.size and 0.0 < chi2 < 1.0 - 3.0 * np.sqrt(2.0 / r.size) else None
+def _below(r: Array, dof: Array) -> float | None:
+    """χ² per degree of freedom of weighted residuals ``r`` whose equations keep ``dof``
+    (1 − leverage each) when clearly below 1 (by 3√(2/Σdof)), else None."""
+    n = float(np.sum(dof))
+    if r.size == 0 or n < 2.0:
+        return None
+    chi2 = float(np.sum(r**2) / n)
+    return chi2 if 0.0 < chi2 < 1.0 - 3.0 * np.sqrt(2.0 / n) else None
 
 
-def _noise_components(
+def _points_sigma(
     views: Sequence[PixelView],
     residual: Array,
+    jacobian: Array,
     row: NDArray[np.intp],
     sequence: NDArray[np.intp],
 ) -> list[PixelView] | None:
-    """Views with the sigmas their weighted residuals show where clearly below the given
-    ones: each view's tracked samples on their own, the calibration points of all views
-    pooled (a few per view); None if no sigma changes."""
-    seq = sequence[row]
-    points = _below(residual[seq % 2 == 1])
-    out = []
-    for k, v in enumerate(views):
-        samples = _below(residual[seq == 2 * k])
-        out.append(
-            replace(
-                v,
-                sigma=v.sigma * np.sqrt(samples or 1.0),
-                points_sigma=v.points_sigma * np.sqrt(points or 1.0),
-            )
-        )
-    changed = any(
-        (o.sigma, o.points_sigma) != (v.sigma, v.points_sigma)
-        for o, v in zip(out, views, strict=True)
-    )
-    return out if changed else None
+    """Views whose calibration points have the sigma their residuals show (all views pooled),
+    when clearly below the given one; None otherwise.
+
+    Each equation keeps ``1 − h`` degrees of freedom, ``h`` its leverage (the diagonal of the
+    hat matrix of ``jacobian``, the weighted Jacobian of the free parameters): the points lose
+    most of theirs to the camera poses they fix, so their raw scatter would understate their
+    noise.
+    """
+    q = np.linalg.qr(jacobian, mode="reduced")[0]
+    dof = 1.0 - np.sum(q**2, axis=1)
+    pts = sequence[row] % 2 == 1
+    chi2 = _below(residual[pts], dof[pts])
+    if chi2 is None:
+        return None
+    return [replace(v, points_sigma=v.points_sigma * np.sqrt(chi2)) for v in views]
 
 
 def _readmitted(
@@ -620,11 +625,11 @@ def identify_from_pixels(
         residual, jac_now = model.evaluate(values)
         if not rescaled:
             rescaled = True
-            tuned = _noise_components(views, residual, row, sequence)
+            tuned = _points_sigma(views, residual, jac_now[:, free], row, sequence)
             if tuned is not None:
-                # the tracker is better than its sigma said: samples and calibration points get
-                # the noise their residuals show, and parameters held before the fit that this
-                # noise determines are estimated after all
+                # the calibration points are better than their sigma said: they get the noise
+                # their residuals show, and parameters held before the fit that this noise
+                # determines are estimated after all
                 views, model = tuned, _PixelModel(chain, tuned, names)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
@@ -678,7 +683,17 @@ def identify_from_pixels(
             if f"camera_{v.name}_{f}" in std_of
         }
         cameras[v.name] = CameraEstimate(
-            cv2.Rodrigues(rvec)[0], tvec, km, rms, std, dt, rt, v.uv[model.keep[k]], -px, v.sigma
+            cv2.Rodrigues(rvec)[0],
+            tvec,
+            km,
+            rms,
+            std,
+            dt,
+            rt,
+            v.uv[model.keep[k]],
+            -px,
+            v.sigma,
+            v.points_sigma,
         )
     sig = np.concatenate(
         [
