@@ -8,7 +8,9 @@ from pathlib import Path
 
 import yaml
 
+from robocal import pipeline
 from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
+from robocal.pipeline import run_project
 from robocal.simulate.render import read_scene, read_truth
 from tests.conftest import run_cli
 
@@ -50,7 +52,11 @@ def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
     return path
 
 
-def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) -> None:
+def _no_identification(*args, **kwargs):
+    raise AssertionError("the identification ran again")
+
+
+def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path, monkeypatch) -> None:
     demo_out, data = quick_demo
     project = _project(demo_out, tmp_path)
     out = tmp_path / "out"
@@ -65,7 +71,8 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
         assert abs(ours[p["name"]] - p["true"]) < 0.05
     assert (out / "report.html").read_text().startswith("<!doctype html>")
     assert (out / "robot-calibrated.yaml").is_file()
-    first = json.loads((out / "results.json").read_text())["stages"]
+    first_run = json.loads((out / "results.json").read_text())
+    first = first_run["stages"]
     assert {s["status"] for s in first if s["stage"].endswith("/track")} == {"ran"}
     # without a terminal (a pipe, make, CI) the progress is plain lines, not silence
     plain = run_cli("calibrate", str(project), "--out", str(tmp_path / "piped"))
@@ -76,6 +83,12 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
     assert res.returncode == 0, res.stderr
     second = json.loads((out / "results.json").read_text())["stages"]
     assert {s["status"] for s in second} == {"cached"}
+    # the cached identification is read back, not recomputed, and is the same result
+    monkeypatch.setattr(pipeline, "identify_observations", _no_identification)
+    again = run_project(project, out)
+    assert {s.key: s.status for s in again.stages}["identify"] == "cached"
+    assert json.loads(json.dumps(again.result.to_dict())) == first_run["result"]
+    assert again.validation == first_run["validation"]
     # editing the sync settings re-runs sync and identification, not tracking or measuring
     text = project.read_text().replace("mode: continuous", "mode: auto", 1)
     project.write_text(text)

@@ -55,6 +55,9 @@ __all__ = [
 
 #: progress(stage label, done, total) — total 0 when unknown
 Progress = Callable[[str, int, int], None]
+#: The identify stage's full-precision numbers (:meth:`IdentificationResult.exact_dict`),
+#: beside RESULT.json, so a cached stage is read back instead of recomputed.
+EXACT_RESULT = ".robocal-identify.json"
 
 
 @dataclass(frozen=True)
@@ -309,6 +312,7 @@ def run_project(
     d = lp.data
     result_json = out / "result.json"
     robot_yaml = out / "robot-calibrated.yaml"
+    exact_json = out / EXACT_RESULT
     fp_identify = cache.fingerprint(
         [],
         {
@@ -332,14 +336,13 @@ def run_project(
         )
         holder["result"] = result
         write_json(result_json, result.to_dict())
+        write_json(exact_json, result.exact_dict())
         write_robot_yaml(result.calibrated_robot(chain, [str(lp.path)]), robot_yaml)
 
-    cache.run("identify", fp_identify, [result_json, robot_yaml], do_identify)
+    cache.run("identify", fp_identify, [result_json, robot_yaml, exact_json], do_identify)
     result = holder.get("result")
-    if result is None:  # cached: recompute (cheap) so the report has the full result object
-        result = identify_observations(
-            chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule
-        )
+    if result is None:  # cached: read back, bit for bit what the run that wrote it computed
+        result = IdentificationResult.from_dict(read_json(result_json), read_json(exact_json))
 
     val_parts = [read_observations_csv(p, chain.n_joints) for p in lp.validation_observations]
     val_parts += [

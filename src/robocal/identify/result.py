@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import date
@@ -11,10 +12,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal import __version__
+from robocal.errors import InputError
 from robocal.identify.identifiability import FixedParameter
 from robocal.identify.parameters import file_unit_factor
-from robocal.identify.registration import PlaneRegistration
-from robocal.io import robot_to_dict
+from robocal.identify.registration import PlaneRegistration, registrations_from_dict
+from robocal.io import robot_from_dict, robot_to_dict
 from robocal.model.chain import SerialChain
 
 __all__ = ["ContactSurface", "IdentificationResult"]
@@ -50,6 +52,16 @@ class ContactSurface:
             "axis": self.axis,
             "n_rows": int(self.n_rows),
         }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ContactSurface:
+        """The inverse of :meth:`to_dict`."""
+        return cls(
+            normal=np.asarray(data["normal"], dtype=np.float64),
+            d=float(data["d"]),
+            axis=str(data["axis"]),
+            n_rows=int(data["n_rows"]),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,6 +168,7 @@ class IdentificationResult:
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
     termination: str = "direct"
     cameras: Mapping[str, Any] = field(default_factory=dict)
+    _file_rms: float | None = field(default=None, init=False, repr=False)
 
     def calibrated_robot(self, nominal: SerialChain, data: Sequence[str]) -> SerialChain:
         """The calibrated robot named ``NOMINAL-calibrated``, its source line saying where it
@@ -228,7 +241,10 @@ class IdentificationResult:
 
     @property
     def rms_residual(self) -> float:
-        """Root mean square of the residuals — mm."""
+        """Root mean square of the residuals — mm (RESULT.json's figure for a result read back
+        without its residuals)."""
+        if self._file_rms is not None and self.residuals.size == 0:
+            return self._file_rms
         return float(np.sqrt(np.mean(self.residuals**2)))
 
     @property
@@ -331,6 +347,211 @@ class IdentificationResult:
                 for k, c in self.cameras.items()
             }
         return out
+
+    def exact_dict(self) -> dict[str, Any]:
+        """What RESULT.json rounds or leaves out, at full precision (JSON-ready, API units).
+
+        Returns
+        -------
+        dict
+            ``residuals`` (n_equations,) mm; ``nominal``, ``value``, ``std`` (n_params,) and
+            ``std_sigma``, ``std_held`` (n_params,) or null — mm, radians; ``covariance``
+            (n_params, n_params); ``fixed_nominal`` (name → API units); ``registration_rot``
+            (plane label → rad); ``base_correction`` (3,) rad; ``robot``: the calibrated
+            chain's ``theta``, ``d``, ``a``, ``alpha``, ``beta``, ``qmin``, ``qmax``
+            (n_joints,) rad or mm, ``tool`` (3,) mm and ``base`` (4, 4). JSON floats read back
+            bit for bit, so :meth:`from_dict` with this rebuilds the identical result.
+
+        See Also
+        --------
+        from_dict
+        """
+        vec = lambda a: None if a is None else np.asarray(a, dtype=np.float64).tolist()  # noqa: E731
+        rb = self.robot
+        return {
+            "residuals": vec(self.residuals),
+            "nominal": vec(self.nominal),
+            "value": vec(self.value),
+            "std": vec(self.std),
+            "std_sigma": vec(self.std_sigma),
+            "std_held": vec(self.std_held),
+            "covariance": vec(self.covariance),
+            "fixed_nominal": {k: float(v) for k, v in self.fixed_nominal.items()},
+            "registration_rot": {k: float(r.rot) for k, r in self.registration.items()},
+            "base_correction": vec(self.base_correction),
+            "robot": {
+                k: vec(getattr(rb, k))
+                for k in ("theta", "d", "a", "alpha", "beta", "qmin", "qmax", "tool", "base")
+            },
+        }
+
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], exact: Mapping[str, Any] | None = None
+    ) -> IdentificationResult:
+        """Read a RESULT.json (:meth:`to_dict`) back.
+
+        Parameters
+        ----------
+        data : mapping
+            RESULT.json as parsed JSON; ``cross_validation`` is not part of the result and is
+            ignored.
+        exact : mapping, optional
+            :meth:`exact_dict` of the same result: the numbers RESULT.json rounds (the robot
+            to 12 digits, the correlation to 6 decimals, angles in degrees) or leaves out (the
+            residuals) at full precision. Without it, the result is rebuilt from the file's
+            numbers: ``residuals`` is empty (``rms_residual`` is the file's) and
+            ``covariance`` comes from the rounded correlation.
+
+        Returns
+        -------
+        IdentificationResult
+            Its :meth:`to_dict` equals ``data`` (less ``cross_validation``); with ``exact``,
+            every array equals the original's bit for bit.
+
+        Raises
+        ------
+        InputError
+            When a required key is missing or a value has the wrong shape or type.
+
+        See Also
+        --------
+        to_dict, exact_dict
+
+        Examples
+        --------
+        >>> from robocal.identify import identify_lengths
+        >>> from robocal.model import builtin_robot
+        >>> from robocal.simulate import simulate_observations
+        >>> irb = builtin_robot("irb120")
+        >>> res = identify_lengths(irb, simulate_observations(irb, 40, seed=1, sigma=0.05))
+        >>> back = IdentificationResult.from_dict(res.to_dict(), res.exact_dict())
+        >>> back.to_dict() == res.to_dict(), bool(np.array_equal(back.residuals, res.residuals))
+        (True, True)
+        """
+        try:
+            return cls._from_dict(data, exact)
+        except InputError:
+            raise
+        except KeyError as exc:
+            raise InputError(f"RESULT.json: missing key {exc}") from None
+        except (TypeError, ValueError, AttributeError, IndexError) as exc:
+            raise InputError(f"RESULT.json: {exc}") from None
+
+    @classmethod
+    def _from_dict(
+        cls, data: Mapping[str, Any], exact: Mapping[str, Any] | None
+    ) -> IdentificationResult:
+        robot = robot_from_dict(data["robot"], source="RESULT.json robot")
+        n = robot.n_joints
+        rows = data["parameters"]
+        names = tuple(str(r["name"]) for r in rows)
+        f = np.array([file_unit_factor(name, n) for name in names])
+
+        def column(key: str) -> NDArray[np.float64] | None:
+            got = [r[key] for r in rows]
+            if any(v is None for v in got):
+                return None
+            return np.array(got, dtype=np.float64) / f
+
+        std = column("std")
+        if std is None:
+            raise InputError("RESULT.json: a parameter without std")
+        fixed = tuple(
+            FixedParameter(
+                str(e["name"]),
+                str(e["reason"]),
+                {str(k): float(v) for k, v in e["confounded_with"].items()},
+            )
+            for e in data["fixed"]
+        )
+        fixed_nominal = {
+            str(e["name"]): float(e["nominal"]) / file_unit_factor(str(e["name"]), n)
+            for e in data["fixed"]
+        }
+        registration = registrations_from_dict(data.get("registration", {}), "RESULT.json")
+        cameras = {}
+        if data.get("cameras"):
+            # CameraEstimate is defined with the solver that produces it, which imports
+            # this module: the class is looked up when a camera result is read back.
+            camera_estimate = importlib.import_module("robocal.identify.projective").CameraEstimate
+            cameras = {
+                str(k): camera_estimate(
+                    rotation=np.asarray(c["rotation"], dtype=np.float64),
+                    translation=np.asarray(c["translation_mm"], dtype=np.float64),
+                    camera_matrix=np.asarray(c["camera_matrix"], dtype=np.float64),
+                    reprojection_rms_px=float(c["reprojection_rms_px"]),
+                )
+                for k, c in data["cameras"].items()
+            }
+        distance = data.get("distance")
+        parts: dict[str, Any] = {
+            "nominal": column("nominal"),
+            "value": column("value"),
+            "std": std,
+            "std_sigma": column("std_sigma"),
+            "std_held": column("std_held"),
+            "covariance": np.asarray(data["correlation"], dtype=np.float64).reshape(
+                len(names), len(names)
+            )
+            * np.outer(std, std),
+            "residuals": np.zeros(0),
+            "fixed_nominal": fixed_nominal,
+            "base_correction": np.zeros(3),
+            "robot": robot,
+        }
+        if exact is not None:
+            arr = lambda a: None if a is None else np.asarray(a, dtype=np.float64)  # noqa: E731
+            for key in ("nominal", "value", "std", "std_sigma", "std_held", "covariance"):
+                parts[key] = arr(exact[key])
+            parts["residuals"] = arr(exact["residuals"])
+            parts["base_correction"] = arr(exact["base_correction"])
+            parts["fixed_nominal"] = {str(k): float(v) for k, v in exact["fixed_nominal"].items()}
+            rot = exact["registration_rot"]
+            registration = {
+                k: PlaneRegistration(float(rot[k]), r.u, r.v, r.scale)
+                for k, r in registration.items()
+            }
+            rb = exact["robot"]
+            robot = SerialChain(
+                **{k: arr(rb[k]) for k in rb},
+                convention=robot.convention,
+                name=robot.name,
+                source=robot.source,
+            )
+            parts["robot"] = robot
+        out = cls(
+            names=names,
+            condition_number=_float_or_inf(data["condition_number"]),
+            scaled_condition_number=_float_or_inf(data["scaled_condition_number"]),
+            n_equations=int(data["n_equations"]),
+            std_from=data["std_from"],
+            reduced_chi2=None if data["reduced_chi2"] is None else float(data["reduced_chi2"]),
+            fixed=fixed,
+            excitation=None if data.get("excitation") is None else dict(data["excitation"]),
+            registration=registration,
+            pivot=None if distance is None else np.asarray(distance["pivot"], dtype=np.float64),
+            distance_offset=None if distance is None else float(distance["offset"]),
+            surfaces={
+                str(k): ContactSurface.from_dict(v) for k, v in data.get("surfaces", {}).items()
+            },
+            loss=str(data["loss"]),
+            method=str(data["method"]),
+            nfev=data["nfev"],
+            njev=data["njev"],
+            uncertainty=dict(data["uncertainty"]),
+            termination=str(data["termination"]),
+            cameras=cameras,
+            **parts,
+        )
+        if exact is None:
+            object.__setattr__(out, "_file_rms", float(data["rms_residual"]))
+        return out
+
+
+def _float_or_inf(value: float | None) -> float:
+    """The inverse of :func:`_finite_or_none`."""
+    return np.inf if value is None else float(value)
 
 
 def _finite_or_none(value: float) -> float | None:
