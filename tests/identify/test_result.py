@@ -167,5 +167,5 @@ def test_a_malformed_result_json_is_an_input_error(irb120):
         IdentificationResult.from_dict(data)
     data = _through_json(_eq7(irb120, np.random.default_rng(1)).to_dict())
     data["correlation"] = [[1.0]]
-    with pytest.raises(InputError, match="RESULT.json"):
+    with pytest.raises(InputError, match=r"RESULT\.json: cannot reshape"):
         IdentificationResult.from_dict(data)
