@@ -24,7 +24,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from robocal.identify import identify
-from robocal.identify.nonlinear import _data, _Model, _nominal_values, split_observations
+from robocal.identify.residual_model import ResidualModel, measurement_data, split_observations
+from robocal.identify.start_values import nominal_values
 from robocal.model import builtin_robot, tcp_position
 from robocal.simulate import simulate_observations
 from timing import best_time
@@ -47,8 +48,8 @@ def truth(rng: np.random.Generator):
 def finite_difference_fit(nominal, obs, names):
     """The baseline: same residuals and free parameters, 2-point Jacobian, no scaling."""
     pos, dist = split_observations(obs)
-    model = _Model(nominal, _data(pos, dist, 6), names, {})
-    x0 = _nominal_values(nominal, names, {})
+    model = ResidualModel(nominal, measurement_data(pos, dist, 6), names, {})
+    x0 = nominal_values(nominal, names, {})
     res = least_squares(lambda x: model.evaluate(x, jac=False)[0], x0, method="trf")
     return model.robot(res.x), res
 

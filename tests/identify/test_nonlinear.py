@@ -8,8 +8,8 @@ import pytest
 from robocal.crossval import cross_validate
 from robocal.errors import ConvergenceError, DataWarning, IdentifiabilityError, InputError
 from robocal.identify import PlaneRegistration, identify, predict_uncertainty
-from robocal.identify.nonlinear import _data, _Model, split_observations
 from robocal.identify.registration import apply_registration
+from robocal.identify.residual_model import ResidualModel, measurement_data, split_observations
 from robocal.model import builtin_robot, tcp_position
 from robocal.observations import DistanceObservations, Observations
 from robocal.simulate import simulate_observations
@@ -101,7 +101,7 @@ def test_model_jacobian_matches_central_differences(irb120):
         "distance_offset",
     )
     regs = {"xz": PlaneRegistration(rot=0.2, u=3.0, v=-1.0, scale=1.01)}
-    model = _Model(chain, _data(pos, dist, 6), names, regs)
+    model = ResidualModel(chain, measurement_data(pos, dist, 6), names, regs)
     special = {
         "plane_xz_rot": 0.2,
         "plane_xz_u": 3.0,

@@ -10,9 +10,14 @@ import pytest
 from robocal.crossval import cross_validate
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify import identify
-from robocal.identify.nonlinear import _data, _Model, split_measurements, split_observations
 from robocal.identify.nuisance import fit_surfaces
 from robocal.identify.parameters import parameter_unit, resolve_parameters
+from robocal.identify.residual_model import (
+    ResidualModel,
+    measurement_data,
+    split_measurements,
+    split_observations,
+)
 from robocal.io import read_surface_csv, write_csv
 from robocal.model import builtin_robot, joint_jacobian, tcp_position
 from robocal.observations import (
@@ -92,7 +97,9 @@ def test_model_jacobian_matches_central_differences(irb120):
     _, _, surf = split_measurements(obs)
     surface_names = [f"surface_{s}_{f}" for s in "abc" for f in "abd"]
     names = (*chain.all_parameter_names, *surface_names)
-    model = _Model(chain, _data(None, None, 6, surf), names, {}, {"a": 2, "b": 0, "c": 1})
+    model = ResidualModel(
+        chain, measurement_data(None, None, 6, surf), names, {}, {"a": 2, "b": 0, "c": 1}
+    )
     special = dict(
         zip(surface_names, [0.1, -0.2, 100.0, 0.3, 0.05, -50.0, -0.1, 0.4, 10.0], strict=True)
     )

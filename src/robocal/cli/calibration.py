@@ -15,9 +15,10 @@ from robocal.crossval import cross_validate
 from robocal.errors import InputError
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
-from robocal.identify.nonlinear import LOSSES, identify, planar_groups, split_measurements
+from robocal.identify.nonlinear import LOSSES, identify
 from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import MappingUncertainty, registrations_from_dict
+from robocal.identify.residual_model import planar_groups, split_measurements
 from robocal.identify.result import IdentificationResult
 from robocal.io import (
     load_robot,

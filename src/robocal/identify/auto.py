@@ -11,9 +11,10 @@ from typing import Any
 
 from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.linear import identify_lengths
-from robocal.identify.nonlinear import identify, planar_groups, split_measurements
+from robocal.identify.nonlinear import identify
 from robocal.identify.parameters import is_linear_selection, resolve_parameters
 from robocal.identify.registration import MappingUncertainty
+from robocal.identify.residual_model import planar_groups, split_measurements
 from robocal.identify.result import IdentificationResult
 from robocal.model.chain import SerialChain
 from robocal.observations import DistanceObservations, Observations, PlaneContactObservations

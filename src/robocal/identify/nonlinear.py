@@ -3,20 +3,13 @@
 Any subset of the parameters of :mod:`robocal.identify.parameters` — joint offsets, lengths,
 twists, Hayati angles, base frame, tool, plane registrations, pivot and offset of distance
 measurements, contact planes — is fitted with :func:`scipy.optimize.least_squares` (``trf``
-or ``lm``) to four kinds of measurement, in any mix:
-
-* 3-D positions (``Observations`` rows measuring x, y and z): residual ``p(q) − m``;
-* planar positions (rows of one plane label measuring two coordinates): residual
-  ``s R(rot) (p_i, p_j) + (u, v) − (m_i, m_j)`` (:mod:`robocal.identify.registration`);
-* distances to a pivot (``DistanceObservations``): residual ``‖p(q) − c‖ + o − d``;
-* contacts with flat surfaces (``PlaneContactObservations``): residual ``n · p(q) − d`` per
-  surface label, with the plane's unit normal ``n(a, b)`` and offset ``d`` always estimated
-  (their nominal and start value: the plane fitted to the nominal robot's tool points).
-Every residual is divided by its row's sigma when given. The Jacobian is analytic
-(:func:`robocal.model.kinematics.walk_jacobian`, chained through registration, distance and
-contact plane)
-and vectorised over poses. The solver works in column-scaled variables (``x_scale`` = the
-inverse column norms of the weighted Jacobian at the start), so mm and radians mix.
+or ``lm``) to positions (3-D or planar), distances to a pivot and contacts with flat
+surfaces, in any mix: the residuals and their analytic Jacobian are
+:class:`~robocal.identify.residual_model.ResidualModel`'s; the start values
+:mod:`robocal.identify.start_values`'. Contact planes are always estimated (their nominal and
+start value: the plane fitted to the nominal robot's tool points). The solver works in
+column-scaled variables (``x_scale`` = the inverse column norms of the weighted Jacobian at
+the start), so mm and radians mix.
 
 Before the fit, and again at the solution, :func:`~robocal.identify.identifiability.
 select_identifiable` finds the identifiable (base) parameter set; the rest are fixed at
@@ -31,7 +24,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -55,8 +48,6 @@ from robocal.identify.parameters import (
     SURFACE_FIELDS,
     parameter_tier,
     parameter_unit,
-    parse_registration_name,
-    parse_surface_name,
     resolve_parameters,
 )
 from robocal.identify.plausibility import (
@@ -65,9 +56,18 @@ from robocal.identify.plausibility import (
     describe_outliers,
     outlier_rows,
 )
-from robocal.identify.registration import MappingUncertainty, PlaneRegistration, fit_similarity
+from robocal.identify.registration import MappingUncertainty, PlaneRegistration
+from robocal.identify.residual_model import (
+    MeasurementData,
+    Measurements,
+    ResidualModel,
+    measurement_data,
+    planar_groups,
+    split_measurements,
+)
 from robocal.identify.result import ContactSurface, IdentificationResult
 from robocal.identify.solver import solve
+from robocal.identify.start_values import contact_plane_start, nominal_values, start_values
 from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
     Uncertainty,
@@ -75,379 +75,18 @@ from robocal.identify.uncertainty import (
     mapping_sensitivity,
     robust_std,
 )
-from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
+from robocal.model.chain import SerialChain
 from robocal.model.kinematics import rpy_rotation_axes, walk_chain, walk_jacobian
-from robocal.model.rotations import rpy_matrix
-from robocal.observations import (
-    AXES,
-    DistanceObservations,
-    Observations,
-    PlaneContactObservations,
-    stack_distance_observations,
-    stack_observations,
-    stack_surface_observations,
-)
+from robocal.observations import AXES, Observations, PlaneContactObservations
 from robocal.plan.excitation import excitation_measures
 
-__all__ = [
-    "LOSSES",
-    "identify",
-    "planar_groups",
-    "predict_uncertainty",
-    "split_measurements",
-    "split_observations",
-]
+__all__ = ["LOSSES", "identify", "predict_uncertainty"]
 
 Array = NDArray[np.float64]
 Loss = Literal["linear", "huber", "soft_l1"]
 LOSSES: tuple[str, ...] = ("linear", "huber", "soft_l1")
 #: Default robust-loss scale in units of the weighted residual (multiples of sigma).
 DEFAULT_F_SCALE_SIGMAS = 2.0
-Measurements = Observations | DistanceObservations | PlaneContactObservations
-#: Smallest accepted ratio of the second to the first singular value of a surface's centred
-#: contact points (below it the points lie on a line and span no plane).
-_MIN_SURFACE_SPREAD = 1e-6
-
-
-def split_measurements(
-    observations: Measurements | Sequence[Measurements],
-) -> tuple[Observations | None, DistanceObservations | None, PlaneContactObservations | None]:
-    """Stack position sets, distance sets and plane-contact sets separately.
-
-    Returns
-    -------
-    positions : Observations or None
-    distances : DistanceObservations or None
-    contacts : PlaneContactObservations or None
-    """
-    parts = (
-        [observations]
-        if isinstance(observations, Measurements)  # type: ignore[misc, arg-type]
-        else list(observations)  # type: ignore[arg-type]
-    )
-    if not parts:
-        raise InputError("expected at least one observation set, got none")
-    pos = [p for p in parts if isinstance(p, Observations)]
-    dist = [p for p in parts if isinstance(p, DistanceObservations)]
-    surf = [p for p in parts if isinstance(p, PlaneContactObservations)]
-    if len(pos) + len(dist) + len(surf) != len(parts):
-        bad = next(p for p in parts if not isinstance(p, Measurements))  # type: ignore[misc, arg-type]
-        raise InputError(
-            "expected Observations, DistanceObservations or PlaneContactObservations, got "
-            f"{type(bad).__name__}"
-        )
-    return (
-        stack_observations(pos) if pos else None,
-        stack_distance_observations(dist) if dist else None,
-        stack_surface_observations(surf) if surf else None,
-    )
-
-
-def split_observations(
-    observations: Measurements | Sequence[Measurements],
-) -> tuple[Observations | None, DistanceObservations | None]:
-    """Stack position sets and distance sets separately.
-
-    Plane-contact sets are refused here (callers that handle them use
-    :func:`split_measurements`), so that no caller drops them silently.
-
-    Returns
-    -------
-    positions : Observations or None
-    distances : DistanceObservations or None
-
-    Raises
-    ------
-    InputError
-        If any set is a :class:`~robocal.observations.PlaneContactObservations`.
-    """
-    pos, dist, surf = split_measurements(observations)
-    if surf is not None:
-        raise InputError(
-            "plane-contact observations (a 'surface' file) are fitted only by the nonlinear "
-            "robocal.identify.identify: expected positions or distances here",
-            source=surf.source,
-        )
-    return pos, dist
-
-
-def planar_groups(obs: Observations | None) -> dict[str, tuple[int, int]]:
-    """Plane labels whose rows measure exactly two coordinates, with those coordinates."""
-    if obs is None:
-        return {}
-    out = {}
-    for label in obs.planes:
-        axes = obs.plane_axes(label)
-        if len(axes) == 2:
-            out[label] = (axes[0], axes[1])
-    return out
-
-
-@dataclass
-class _Data:
-    q: Array  # (n_pos + n_dist + n_surf, n_joints)
-    n_pos: int
-    target: Array  # (n_pos, 3), NaN unmeasured
-    mask: NDArray[np.bool_]  # (n_pos, 3)
-    w_pos: Array  # (n_pos,)
-    planes: dict[str, tuple[NDArray[np.intp], tuple[int, int]]]
-    distance: Array  # (n_dist,)
-    w_dist: Array  # (n_dist,)
-    surfaces: dict[str, NDArray[np.intp]] = field(default_factory=dict)  # rows in the block
-    w_surf: Array = field(default_factory=lambda: np.zeros(0))  # (n_surf,)
-
-    @property
-    def n_surf(self) -> int:
-        """Number of plane-contact rows."""
-        return int(self.w_surf.size)
-
-    @property
-    def n_equations(self) -> int:
-        """Number of measured scalars."""
-        return int(self.mask.sum()) + self.distance.size + self.n_surf
-
-    @property
-    def row_weights(self) -> Array:
-        """Weight of every equation, shape (n_equations,)."""
-        wp = np.broadcast_to(self.w_pos[:, None], self.mask.shape)[self.mask]
-        return np.concatenate([wp, self.w_dist, self.w_surf])
-
-
-class _Model:
-    """Residuals and Jacobian of the stacked measurements for a full value vector."""
-
-    def __init__(
-        self,
-        chain: SerialChain,
-        data: _Data,
-        names: tuple[str, ...],
-        registration: Mapping[str, PlaneRegistration],
-        surface_axes: Mapping[str, int] | None = None,
-    ) -> None:
-        self.chain = chain
-        self.data = data
-        self.names = names
-        self.registration = dict(registration)
-        # reference axis k (0 = x … 2 = z) of each surface's tilt angles; default z
-        self.surface_axes = {label: 2 for label in data.surfaces} | dict(surface_axes or {})
-        self.col = {n: k for k, n in enumerate(names)}
-        self.robot_names = [
-            n for n in names if parameter_tier(n) in (1, 2, 3, 4) and n not in BASE_ROTATION_NAMES
-        ]
-        self.all_robot = [n for n in names if parameter_tier(n) in (1, 2, 3, 4)]
-
-    # -------------------------------------------------------------- unpacking
-    def base_correction(self, values: Array) -> Array:
-        """The base correction angles (rx, ry, rz) — radians."""
-        return np.array(
-            [values[self.col[n]] if n in self.col else 0.0 for n in BASE_ROTATION_NAMES]
-        )
-
-    def robot(self, values: Array) -> SerialChain:
-        """The chain at ``values`` (base rotation corrections composed on the nominal)."""
-        plain = {n: float(values[self.col[n]]) for n in self.robot_names}
-        chain = self.chain.with_parameters(plain) if plain else self.chain
-        corr = self.base_correction(values)
-        if np.any(corr):
-            base = np.array(chain.base)
-            base[:3, :3] = rpy_matrix(*corr) @ self.chain.base[:3, :3]
-            chain = chain.with_base(base)
-        return chain
-
-    def registrations(self, values: Array) -> dict[str, PlaneRegistration]:
-        """Every plane's registration at ``values`` (given or identity where not free)."""
-        out = {}
-        for label in self.data.planes:
-            given = self.registration.get(label, PlaneRegistration())
-            fields = {}
-            for f in ("rot", "u", "v", "scale"):
-                name = f"plane_{label}_{f}"
-                fields[f] = float(values[self.col[name]]) if name in self.col else given.get(f)
-            out[label] = PlaneRegistration(**fields)
-        return out
-
-    def pivot(self, values: Array) -> tuple[Array, float]:
-        """Pivot (mm) and distance offset (mm) at ``values``."""
-        c = np.array([values[self.col[n]] for n in DISTANCE_NAMES[:3]])
-        return c, float(values[self.col["distance_offset"]])
-
-    def surface_planes(self, values: Array) -> dict[str, tuple[Array, float, Array, Array]]:
-        """Every contact surface at ``values``: unit normal, offset d (mm), ∂n/∂a, ∂n/∂b."""
-        out = {}
-        for label in self.data.surfaces:
-            a, b, d = (float(values[self.col[f"surface_{label}_{f}"]]) for f in SURFACE_FIELDS)
-            normal, dn_da, dn_db = _surface_normal(a, b, self.surface_axes[label])
-            out[label] = (normal, d, dn_da, dn_db)
-        return out
-
-    # -------------------------------------------------------------- evaluation
-    def evaluate(self, values: Array, *, jac: bool) -> tuple[Array, Array | None]:
-        """Weighted residuals (predicted − measured) / sigma and, optionally, the Jacobian.
-
-        Returns
-        -------
-        residual : ndarray of shape (n_equations,)
-        jacobian : ndarray of shape (n_equations, n_names) or None
-        """
-        d = self.data
-        chain = self.robot(values)
-        walk = walk_chain(chain, d.q, record=jac)
-        tcp = walk.tcp.T  # (n_rows, 3)
-        n_names = len(self.names)
-        jc = None
-        if jac:
-            corr = self.base_correction(values)
-            axes = rpy_rotation_axes(corr[1], corr[2])
-            jc = walk_jacobian(chain, walk, self.all_robot, rotation_axes=axes)
-        robot_cols = [self.col[n] for n in self.all_robot]
-
-        res_parts, jac_parts = [], []
-        if d.n_pos:
-            p = tcp[: d.n_pos]
-            pred = p.copy()
-            jp = np.zeros((d.n_pos, 3, n_names)) if jac else None
-            if jp is not None and jc is not None:
-                jp[:, :, robot_cols] = jc[: d.n_pos]
-            for label, reg in self.registrations(values).items():
-                rows, (i, j) = d.planes[label]
-                c, s, k = np.cos(reg.rot), np.sin(reg.rot), reg.scale
-                pi, pj = p[rows, i], p[rows, j]
-                ri, rj = c * pi - s * pj, s * pi + c * pj
-                pred[rows, i] = k * ri + reg.u
-                pred[rows, j] = k * rj + reg.v
-                if jp is None:
-                    continue
-                ji, jj = jp[rows, i, :].copy(), jp[rows, j, :].copy()
-                jp[rows, i, :] = k * (c * ji - s * jj)
-                jp[rows, j, :] = k * (s * ji + c * jj)
-                cols = {
-                    "rot": (-k * rj, k * ri),
-                    "u": (1.0, 0.0),
-                    "v": (0.0, 1.0),
-                    "scale": (ri, rj),
-                }
-                for f, (di, dj) in cols.items():
-                    name = f"plane_{label}_{f}"
-                    if name in self.col:
-                        jp[rows, i, self.col[name]] = di
-                        jp[rows, j, self.col[name]] = dj
-            res_parts.append(((pred - d.target) * d.w_pos[:, None])[d.mask])
-            if jp is not None:
-                jac_parts.append((jp * d.w_pos[:, None, None])[d.mask])
-        if d.distance.size:
-            centre, offset = self.pivot(values)
-            diff = tcp[d.n_pos :] - centre
-            r = np.linalg.norm(diff, axis=1)
-            res_parts.append((r + offset - d.distance) * d.w_dist)
-            if jac and jc is not None:
-                unit = diff / np.where(r > 0, r, 1.0)[:, None]
-                jd = np.zeros((d.distance.size, n_names))
-                jd[:, robot_cols] = np.einsum("ni,nik->nk", unit, jc[d.n_pos :])
-                for k, name in enumerate(DISTANCE_NAMES[:3]):
-                    jd[:, self.col[name]] = -unit[:, k]
-                jd[:, self.col["distance_offset"]] = 1.0
-                jac_parts.append(jd * d.w_dist[:, None])
-        if d.n_surf:
-            p = tcp[d.n_pos + d.distance.size :]
-            jcs = None if jc is None else jc[d.n_pos + d.distance.size :]
-            rs = np.zeros(d.n_surf)
-            js = np.zeros((d.n_surf, n_names)) if jac else None
-            for label, (normal, offset, dn_da, dn_db) in self.surface_planes(values).items():
-                rows = d.surfaces[label]
-                rs[rows] = p[rows] @ normal - offset
-                if js is None or jcs is None:
-                    continue
-                js[np.ix_(rows, robot_cols)] = np.einsum("i,nik->nk", normal, jcs[rows])
-                js[rows, self.col[f"surface_{label}_a"]] = p[rows] @ dn_da
-                js[rows, self.col[f"surface_{label}_b"]] = p[rows] @ dn_db
-                js[rows, self.col[f"surface_{label}_d"]] = -1.0
-            res_parts.append(rs * d.w_surf)
-            if js is not None:
-                jac_parts.append(js * d.w_surf[:, None])
-        residual = np.concatenate(res_parts)
-        return residual, (np.concatenate(jac_parts) if jac else None)
-
-
-def _surface_normal(a: float, b: float, axis: int) -> tuple[Array, Array, Array]:
-    """Unit normal of tilt angles ``(a, b)`` about reference axis ``axis``, and ∂n/∂a, ∂n/∂b.
-
-    In the cyclic order ``(i, j, k)`` with ``k = axis``: ``n_i = cos a sin b``,
-    ``n_j = −sin a``, ``n_k = cos a cos b``.
-
-    Returns
-    -------
-    normal, dn_da, dn_db : ndarray of shape (3,)
-    """
-    i, j, k = (axis + 1) % 3, (axis + 2) % 3, axis
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    normal, dn_da, dn_db = np.zeros(3), np.zeros(3), np.zeros(3)
-    normal[[i, j, k]] = ca * sb, -sa, ca * cb
-    dn_da[[i, j, k]] = -sa * sb, -ca, -sa * cb
-    dn_db[[i, j, k]] = ca * cb, 0.0, -ca * sb
-    return normal, dn_da, dn_db
-
-
-def _fit_surfaces(
-    tcp: Array, data: _Data, contacts: PlaneContactObservations | None
-) -> tuple[dict[str, int], dict[str, tuple[float, float, float]]]:
-    """The plane through each surface's tool points (SVD of the centred points).
-
-    Parameters
-    ----------
-    tcp : ndarray of shape (n_surf, 3)
-        Tool points of the plane-contact rows at the nominal robot — mm.
-
-    Returns
-    -------
-    axes : dict of str to int
-        Reference axis of each surface: the base axis closest to its normal.
-    angles : dict of str to (a, b, d)
-        Tilt angles (rad) and offset (mm) of the fitted plane.
-
-    Raises
-    ------
-    InputError
-        A surface with fewer than three contact rows, or whose points lie on a line.
-    """
-    axes, angles = {}, {}
-    source = contacts.source if contacts is not None else None
-    for label, rows in data.surfaces.items():
-        pts = tcp[rows]
-        centre = pts.mean(axis=0)
-        s, vt = (np.zeros(3), np.eye(3))
-        if rows.size >= 3:
-            _, s, vt = np.linalg.svd(pts - centre, full_matrices=False)
-        if rows.size < 3 or not s[1] > _MIN_SURFACE_SPREAD * max(float(s[0]), 1.0):
-            raise InputError(
-                f"surface '{label}': expected at least 3 contact points spanning a plane, got "
-                f"{rows.size} point{'s' if rows.size != 1 else ''}"
-                + (" on a line" if rows.size >= 3 else ""),
-                source=source,
-                column="surface",
-            )
-        normal = vt[2]
-        k = int(np.argmax(np.abs(normal)))
-        normal = normal if normal[k] > 0 else -normal
-        i, j = (k + 1) % 3, (k + 2) % 3
-        a = float(np.arcsin(np.clip(-normal[j], -1.0, 1.0)))
-        b = float(np.arctan2(normal[i], normal[k]))
-        axes[label] = k
-        angles[label] = (a, b, float(normal @ centre))
-    return axes, angles
-
-
-def _initial_pivot(p: Array, distance: Array) -> tuple[Array, float]:
-    """Linear start value: ``‖p‖² − d² = 2 p·c − 2 d o + (o² − ‖c‖²)``."""
-    a = np.column_stack([2 * p, -2 * distance, np.ones_like(distance)])
-    b = np.sum(p**2, axis=1) - distance**2
-    sol = np.linalg.lstsq(a, b, rcond=None)[0]
-    return sol[:3], float(sol[3])
-
-
-def _weights(obs: Measurements | None) -> Array:
-    if obs is None:
-        return np.zeros(0)
-    return np.ones(obs.n_rows) if obs.sigma is None else 1.0 / obs.sigma
 
 
 def _check_inputs(
@@ -481,96 +120,6 @@ def _check_inputs(
         raise InputError(f"f_scale must be positive, got {f_scale}")
 
 
-def _data(
-    pos: Observations | None,
-    dist: DistanceObservations | None,
-    n_joints: int,
-    surf: PlaneContactObservations | None = None,
-) -> _Data:
-    planes = planar_groups(pos)
-    q = [x.q for x in (pos, dist, surf) if x is not None]
-    plane_rows = {}
-    if pos is not None:
-        for label, axes in planes.items():
-            plane_rows[label] = (np.flatnonzero(pos.plane == label), axes)
-    return _Data(
-        q=np.concatenate(q) if q else np.zeros((0, n_joints)),
-        n_pos=0 if pos is None else pos.n_rows,
-        target=np.zeros((0, 3)) if pos is None else np.asarray(pos.position),
-        mask=np.zeros((0, 3), dtype=bool) if pos is None else pos.measured,
-        w_pos=_weights(pos),
-        planes=plane_rows,
-        distance=np.zeros(0) if dist is None else np.asarray(dist.distance),
-        w_dist=_weights(dist),
-        surfaces={}
-        if surf is None
-        else {label: np.flatnonzero(surf.surface == label) for label in surf.surfaces},
-        w_surf=_weights(surf),
-    )
-
-
-def _nominal_values(
-    chain: SerialChain,
-    names: tuple[str, ...],
-    registration: Mapping[str, PlaneRegistration],
-    surfaces: Mapping[str, tuple[float, float, float]] | None = None,
-) -> Array:
-    out = np.zeros(len(names))
-    for k, name in enumerate(names):
-        reg = parse_registration_name(name)
-        surf = parse_surface_name(name)
-        if surf is not None:
-            out[k] = (surfaces or {})[surf[0]][SURFACE_FIELDS.index(surf[1])]
-        elif reg is not None:
-            out[k] = registration.get(reg[0], PlaneRegistration()).get(reg[1])
-        elif name in DISTANCE_NAMES or name in BASE_ROTATION_NAMES:
-            out[k] = 0.0
-        else:
-            out[k] = chain.get(name)
-    return out
-
-
-def _start_values(model: _Model, nominal: Array, pos: Observations | None) -> Array:
-    """Nominal, with a linear start for free registrations and the pivot."""
-    start = nominal.copy()
-    tcp = None
-    data = model.data
-    if data.q.shape[0]:
-        tcp = walk_chain(model.chain, data.q, record=False).tcp.T
-    if tcp is None:
-        return start
-    if pos is not None:
-        for label, (rows, axes) in data.planes.items():
-            free = [f for f in ("rot", "u", "v", "scale") if f"plane_{label}_{f}" in model.col]
-            if not free:
-                continue
-            given = model.registration.get(label, PlaneRegistration())
-            fit = fit_similarity(tcp[rows], data.target[rows], axes, with_scale="scale" in free)
-            # a rotation/scale held fixed keeps its given value; the offsets follow the fit
-            for f in free:
-                start[model.col[f"plane_{label}_{f}"]] = fit.get(f)
-            if "rot" not in free and "scale" not in free:
-                moved = tcp[rows].copy()
-                i, j = axes
-                c, s, k = np.cos(given.rot), np.sin(given.rot), given.scale
-                moved_i = k * (c * moved[:, i] - s * moved[:, j])
-                moved_j = k * (s * moved[:, i] + c * moved[:, j])
-                if "u" in free:
-                    start[model.col[f"plane_{label}_u"]] = np.nanmean(
-                        data.target[rows, i] - moved_i
-                    )
-                if "v" in free:
-                    start[model.col[f"plane_{label}_v"]] = np.nanmean(
-                        data.target[rows, j] - moved_j
-                    )
-    if data.distance.size:
-        centre, offset = _initial_pivot(tcp[data.n_pos :], data.distance)
-        for k, name in enumerate(DISTANCE_NAMES[:3]):
-            start[model.col[name]] = centre[k]
-        start[model.col["distance_offset"]] = offset
-    return start
-
-
 @dataclass
 class _Fit:
     values: Array
@@ -580,7 +129,7 @@ class _Fit:
 
 
 def _solve(
-    model: _Model,
+    model: ResidualModel,
     values: Array,
     free: NDArray[np.intp],
     *,
@@ -724,7 +273,7 @@ def identify(
     )
     auto = tuple(n for n in nuisance if n not in requested)
     names = (*requested, *auto)
-    data = _data(pos, dist, chain.n_joints, surf)
+    data = measurement_data(pos, dist, chain.n_joints, surf)
     if data.n_equations < len(names):
         raise IdentifiabilityError(
             f"{data.n_equations} measured quantities for {len(names)} parameters "
@@ -734,10 +283,10 @@ def identify(
     surface_axes, surface_start = ({}, {})
     if surf is not None:
         tcp_nominal = walk_chain(chain, surf.q, record=False).tcp.T
-        surface_axes, surface_start = _fit_surfaces(tcp_nominal, data, surf)
-    model = _Model(chain, data, names, registration, surface_axes)
-    nominal = _nominal_values(chain, names, registration, surface_start)
-    start = _start_values(model, nominal, pos)
+        surface_axes, surface_start = contact_plane_start(tcp_nominal, data, surf)
+    model = ResidualModel(chain, data, names, registration, surface_axes)
+    nominal = nominal_values(chain, names, registration, surface_start)
+    start = start_values(model, nominal, pos)
     has_sigma = next(x for x in (pos, dist, surf) if x is not None).sigma is not None
 
     n_eq = data.n_equations
@@ -931,7 +480,7 @@ def identify(
 
 
 def _uncertainty(
-    model: _Model,
+    model: ResidualModel,
     values: Array,
     free: NDArray[np.intp],
     jac: Array,
@@ -966,7 +515,7 @@ def _uncertainty(
 
 
 def _equation_rows(
-    data: _Data, pos: Observations | None, surf: PlaneContactObservations | None
+    data: MeasurementData, pos: Observations | None, surf: PlaneContactObservations | None
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """Data row of every equation, and the sequence (video, file, surface) of every row."""
     n_dist = data.distance.size
