@@ -90,10 +90,10 @@ def test_demo_bad_seed_writes_nothing(tmp_path: Path) -> None:
 def test_calibrate_bogus_parameters_fail_before_tracking(quick_demo, tmp_path: Path) -> None:
     import yaml
 
-    from tests.test_pipeline import _project
+    from tests.test_pipeline import demo_project
 
     demo_out, _ = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     data = yaml.safe_load(project.read_text())
     data["parameters"] = "bogus"
     project.write_text(yaml.safe_dump(data))

@@ -17,7 +17,7 @@ from tests.conftest import run_cli
 SETTINGS = demo_settings(quick=True)
 
 
-def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
+def demo_project(demo_out: Path, folder: Path, **plane_changes) -> Path:
     """The demo's clearances-homography scenario as a project on the videos themselves."""
     inputs = demo_out / "inputs"
     planes = []
@@ -58,7 +58,7 @@ def _no_identification(*args, **kwargs):
 
 def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path, monkeypatch) -> None:
     demo_out, data = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     out = tmp_path / "out"
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr
@@ -113,12 +113,12 @@ def _fails_fast(project: Path, out: Path, *fragments: str) -> None:
 
 
 def test_missing_video_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
-    project = _project(quick_demo[0], tmp_path, xz={"video": str(tmp_path / "nope.mp4")})
+    project = demo_project(quick_demo[0], tmp_path, xz={"video": str(tmp_path / "nope.mp4")})
     _fails_fast(project, tmp_path / "out", "video", "nope.mp4", "not found")
 
 
 def test_wrong_plane_name_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
-    project = _project(quick_demo[0], tmp_path, xz={"plane": "xy"})
+    project = demo_project(quick_demo[0], tmp_path, xz={"plane": "xy"})
     _fails_fast(project, tmp_path / "out", "planes[1].plane")
 
 
@@ -129,14 +129,14 @@ def test_joint_log_with_wrong_joint_count_fails(quick_demo, tmp_path: Path) -> N
     header_at = next(i for i, ln in enumerate(lines) if ln.startswith("t,"))
     cut = [",".join(ln.split(",")[:6]) if i >= header_at else ln for i, ln in enumerate(lines)]
     bad.write_text("\n".join(cut) + "\n")
-    project = _project(quick_demo[0], tmp_path, xz={"joints": str(bad)})
+    project = demo_project(quick_demo[0], tmp_path, xz={"joints": str(bad)})
     _fails_fast(project, tmp_path / "out", "five-joints.csv", "q6")
 
 
 def test_calibration_for_the_other_plane_is_refused(quick_demo, tmp_path: Path) -> None:
     inputs = quick_demo[0] / "inputs"
     other = str(inputs / "clearances-yz-homography.yaml")
-    project = _project(quick_demo[0], tmp_path, xz={"calibration": other})
+    project = demo_project(quick_demo[0], tmp_path, xz={"calibration": other})
     _fails_fast(project, tmp_path / "out", "plane yz", "plane xz")
 
 
@@ -190,7 +190,7 @@ def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -
     from robocal.stage_cache import MANIFEST
 
     demo_out, _ = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     out = tmp_path / "out"
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr

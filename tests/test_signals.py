@@ -19,7 +19,7 @@ from pathlib import Path
 import psutil
 import pytest
 
-from tests.test_pipeline import _project
+from tests.test_pipeline import demo_project
 
 
 def _files(folder: Path) -> set[Path]:
@@ -117,7 +117,7 @@ def test_render_removes_its_staging_file(sig: signal.Signals, tmp_path: Path) ->
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
 def test_calibrate_stops_cleanly(quick_demo, sig: signal.Signals, tmp_path: Path) -> None:
     demo_out, _ = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     out = tmp_path / "out"
     status, stderr, _ = _interrupt(
         ["calibrate", str(project), "--out", str(out), "--quiet"],

@@ -31,7 +31,7 @@ from robocal.sync import (
 )
 from robocal.sync.dwells import average_dwells, log_dwells
 from robocal.sync.profiles import SpeedProfile, masked_correlation
-from robocal.sync.refine import _jacobian, _Problem, _residual
+from robocal.sync.refine import fit_time_map
 from tests.conftest import run_cli
 
 OFFSET, RATE, NOISE, FRAME = 1.234, 1.001, 0.05, 1 / 30
@@ -164,28 +164,50 @@ def test_large_offset_far_from_zero(nominal, truth, raster):
     assert abs(res.offset - (shift + 4.321)) < 1e-3
 
 
-def test_analytic_jacobian_matches_central_differences(nominal, raster, continuous_track):
+@pytest.mark.parametrize("estimate_rate", [True, False])
+def test_time_fit_uses_the_exact_jacobian(nominal, raster, continuous_track, estimate_rate):
+    """The fit's analytic Jacobian, seen through what it decides — where the solver stops
+    and the std — against central differences of the same residual, rebuilt here from the
+    public pieces: ``(m − p(q(rate · t + offset)) − shift) / sigma``."""
     s = continuous_track
     sel = slice(50, 250)
     log = JointLog(raster.t, raster.q)
-    prob = _Problem(
+    t, coords, sigma = s.t[sel], s.coords[sel], np.full(200, 0.05)
+    fit = fit_time_map(
         nominal,
         log,
+        t,
+        coords,
         (0, 2),
-        s.t[sel],
-        s.coords[sel],
-        np.full(200, 1 / 0.05),
-        float(s.t[sel].mean()),
-        None,
+        sigma,
+        offset=OFFSET + 0.003,
+        rate=RATE,
+        estimate_rate=estimate_rate,
     )
-    x = np.array([prob.t_ref * RATE + OFFSET + 0.003, RATE, 0.1, 0.4])
-    jac = _jacobian(x, prob)
-    num = np.empty_like(jac)
+    assert fit.frames.size == 200
+
+    def residual(x):  # x = [offset, rate, shift_x, shift_z]
+        q, _ = interpolate_joints(log, np.clip(x[1] * t + x[0], *log.span))
+        return ((coords - tcp_position(nominal, q)[:, [0, 2]] - x[2:]) / sigma[:, None]).ravel()
+
+    x = np.array([fit.offset, fit.rate, *fit.translation])
+    num = np.empty((400, 4))
     for k, h in enumerate((1e-6, 1e-8, 1e-4, 1e-4)):
         e = np.zeros(4)
         e[k] = h
-        num[:, k] = (_residual(x + e, prob) - _residual(x - e, prob)) / (2 * h)
-    np.testing.assert_allclose(jac, num, rtol=1e-4, atol=1e-3 * np.abs(num).max())
+        num[:, k] = (residual(x + e) - residual(x - e)) / (2 * h)
+    if not estimate_rate:
+        num = num[:, [0, 2, 3]]
+    r = residual(x)
+    # the solver stopped where the true gradient vanishes
+    grad = num.T @ r / (np.linalg.norm(num, axis=0) * np.linalg.norm(r))
+    assert np.all(np.abs(grad) < 1e-6), grad
+    # and the std is that of the true Jacobian (SVD, scaled by the residual variance)
+    _, sv, vt = np.linalg.svd(num, full_matrices=False)
+    cov = (vt.T / sv**2) @ vt * (r @ r / (num.shape[0] - num.shape[1]))
+    assert fit.offset_std == pytest.approx(np.sqrt(cov[0, 0]), rel=1e-3)
+    assert fit.rate_std == (pytest.approx(np.sqrt(cov[1, 1]), rel=1e-3) if estimate_rate else 0)
+    assert fit.rms == pytest.approx(np.sqrt(np.mean((r * 0.05) ** 2)), rel=1e-9)
 
 
 def test_robust_loss_resists_tracking_outliers(nominal, raster, continuous_track):

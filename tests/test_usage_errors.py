@@ -3,10 +3,20 @@
 
 from __future__ import annotations
 
+import sys
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from robocal.cli import calibration as calibration_commands
+from robocal.cli.app import main
+from robocal.identify.auto import identify_auto
+from robocal.io import write_observations_csv
+from robocal.model import builtin_robot
+from robocal.simulate import simulate_observations
+from robocal.stage_cache import StageCacheWarning
 from tests.conftest import run_cli
 
 
@@ -43,17 +53,36 @@ def test_project_yaml_syntax_error_is_one_line(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-def test_warning_is_one_plain_line() -> None:
-    import io
-    import warnings
+def test_warnings_print_as_one_plain_line_each(tmp_path: Path, monkeypatch, capsys) -> None:
+    """``robocal identify`` on positions with gross errors warns (DataWarning); a warning
+    spanning lines prints on one. The command line installs the display and removes it."""
+    nominal = builtin_robot("irb120")
+    rng = np.random.default_rng(8)
+    obs = simulate_observations(
+        nominal, nominal.random_joints(200, rng), "3d", 0.05, rng, outlier_fraction=0.03
+    )
+    csv = write_observations_csv(tmp_path / "obs.csv", obs)
 
-    from robocal.cli.app import _show_warning
-    from robocal.stage_cache import StageCacheWarning
+    def identify_warning_twice(*args, **kwargs):
+        warnings.warn("first line\n  second line", StageCacheWarning, stacklevel=2)
+        return identify_auto(*args, **kwargs)
 
-    buf = io.StringIO()
-    _show_warning(StageCacheWarning("a\nb"), StageCacheWarning, "<string>", 6, file=buf)
-    assert buf.getvalue() == "warning: a b\n"
-    assert warnings.showwarning is not _show_warning  # only the command line installs it
+    monkeypatch.setattr(calibration_commands, "identify_auto", identify_warning_twice)
+    out = tmp_path / "result.json"
+    argv = ["robocal", "identify", str(csv), "--robot", "irb120", "--params", "lengths"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--out", str(out)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        shown = warnings.showwarning
+        main()
+        assert warnings.showwarning is shown  # restored: only the command line shows them so
+    err = capsys.readouterr().err.splitlines()
+    assert "warning: first line second line" in err
+    outliers = [ln for ln in err if "robust std" in ln]
+    assert len(outliers) == 1, err
+    assert outliers[0].startswith("warning: "), err
+    assert "Warning" not in outliers[0], err  # no category, no source line
+    assert out.is_file()
 
 
 @pytest.mark.parametrize(

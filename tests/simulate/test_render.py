@@ -707,20 +707,15 @@ def test_cli_needs_times(tmp_path: Path) -> None:
 
 def test_a_failing_side_file_leaves_nothing_behind(tmp_path) -> None:
     """The scene file cannot be written (its path is a folder): no video, no truth file."""
-    import numpy as np
-
-    from robocal.errors import InputError as _InputError
-    from robocal.simulate.render import RenderConfig, point_motion, render_video
-
     t = np.linspace(0.0, 0.3, 4)
     xyz = np.column_stack([500 + 10 * t, np.zeros_like(t), 450 + 5 * t])
     blocked = tmp_path / "scene.yaml"
     blocked.mkdir()
-    cfg = RenderConfig(width=160, height=120, distance=400.0, preset="ultrafast", seed=2)
-    with pytest.raises((OSError, _InputError)):
-        render_video(
+    cfg = rd.RenderConfig(width=160, height=120, distance=400.0, preset="ultrafast", seed=2)
+    with pytest.raises((OSError, InputError)):
+        rd.render_video(
             tmp_path / "v.mp4",
-            point_motion(t, xyz),
+            rd.point_motion(t, xyz),
             config=cfg,
             truth_path=tmp_path / "truth.csv",
             scene_path=blocked,

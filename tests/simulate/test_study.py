@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import pickle
 import sys
 
 import numpy as np
@@ -12,7 +11,7 @@ import pytest
 from robocal.errors import InputError, RobocalError
 from robocal.model.robots import irb120
 from robocal.simulate.poses import irb120_plane_joints, irb120_validation_joints
-from robocal.simulate.study import StudyResult, _make_spec, run_study
+from robocal.simulate.study import StudyResult, run_study
 
 
 @pytest.fixture(scope="module")
@@ -41,11 +40,16 @@ def assert_same(a: StudyResult, b: StudyResult) -> None:
     assert a.to_dict() == b.to_dict()
 
 
-def test_spec_is_picklable(nominal, plans) -> None:
-    spec = _make_spec(nominal, plans, 0.5, None, "uniform", 0.05, "lengths", None, 3)
-    back = pickle.loads(pickle.dumps(spec))
-    np.testing.assert_array_equal(back.nominal.parameter_vector(), nominal.parameter_vector())
-    np.testing.assert_array_equal(back.plans[1][1], plans["yz"])
+def test_worker_processes_receive_the_whole_study(nominal, plans) -> None:
+    """The study reaches worker processes pickled: the robot and every plan arrive intact,
+    so the trials there are the ones run in this process."""
+    tilted = nominal.shifted({"a2": 0.7, "alpha3": 1e-3})  # not a built-in robot's numbers
+    kw = {"tolerance": 0.5, "n_trials": 4, "seed": 5}
+    here = run_study(tilted, plans, **kw)
+    assert_same(here, run_study(tilted, plans, processes=2, **kw))
+    # and the plans matter to the result: the yz plan arrived, not a copy of the first
+    other = {"xz": plans["xz"], "yz": plans["yz"][::-1][:20]}
+    assert not np.array_equal(run_study(tilted, other, **kw).std, here.std)
 
 
 def test_same_seed_same_result_on_every_backend(nominal, plans) -> None:
