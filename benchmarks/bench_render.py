@@ -65,7 +65,7 @@ def main() -> None:
         renderer, truth, _ = rd.prepare_scene(motion, plane, 0.0, config)
         setup = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for _ in rd._quantize_frames(renderer, truth, config, None):
+        for _ in rd.rendered_frames(renderer, truth, config, None):
             pass
         render_rate = len(truth) / (time.perf_counter() - t0)
         with tempfile.TemporaryDirectory() as tmp:

@@ -233,7 +233,7 @@ def test_lossless_video_holds_the_rendered_frames(clips: dict[str, rd.RenderResu
     res = clips["vfr"]
     renderer, truth, _ = rd.prepare_scene(line_motion(), "xz", 0.0, res_config(res))
     expected = np.array(
-        [f.copy() for f in rd._quantize_frames(renderer, truth, res_config(res), None)]
+        [f.copy() for f in rd.rendered_frames(renderer, truth, res_config(res), None)]
     )
     frames, _ = decode(res.video)
     np.testing.assert_array_equal(frames, expected)

@@ -47,8 +47,8 @@ from robocal.simulate.render.video import (
     frame_times,
     prepare_scene,
     render_video,
+    rendered_frames,
 )
-from robocal.simulate.render.video import _quantize_frames as _quantize_frames
 
 __all__ = [
     "TIME_BASE",
@@ -66,6 +66,7 @@ __all__ = [
     "read_scene",
     "read_truth",
     "render_video",
+    "rendered_frames",
     "texture_at",
     "texture_raster",
     "write_frames_video",

@@ -22,7 +22,7 @@ from robocal.simulate.render.files import SceneInfo, Truth, write_scene, write_t
 from robocal.simulate.render.motion import Motion
 from robocal.simulate.render.scene import SceneRenderer
 
-__all__ = ["RenderResult", "frame_times", "prepare_scene", "render_video"]
+__all__ = ["RenderResult", "frame_times", "prepare_scene", "render_video", "rendered_frames"]
 
 Array = NDArray[np.float64]
 
@@ -223,13 +223,28 @@ def _inside(
         )
 
 
-def _quantize_frames(
+def rendered_frames(
     renderer: SceneRenderer,
     truth: Truth,
     config: RenderConfig,
-    progress: Callable[[int, int], None] | None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Iterator[NDArray[np.uint8]]:
-    """The frames as uint8: static layer, links, marker, noise (cv2's seeded generator)."""
+    """The frames a rendered video holds, before encoding: static layer, links, marker and
+    noise (cv2's generator, seeded per frame from ``config.seed``).
+
+    Parameters
+    ----------
+    renderer : SceneRenderer
+    truth : Truth
+        From :func:`prepare_scene` with the same ``config``: one frame per row.
+    config : RenderConfig
+    progress : callable(done, total), optional
+
+    Yields
+    ------
+    ndarray of uint8, shape (height, width)
+        Grey levels. The array is reused: copy a frame to keep it.
+    """
     h, w = config.height, config.width
     static = renderer.static
     canvas = static.copy()
@@ -309,7 +324,7 @@ def render_video(
         if p is not None and not (Path(p).parent if str(Path(p).parent) else Path(".")).is_dir():
             raise InputError(f"output folder does not exist: {Path(p).parent}", source=str(p))
     renderer, truth, scene = prepare_scene(motion, plane, at, config)
-    frames = _quantize_frames(renderer, truth, config, progress)
+    frames = rendered_frames(renderer, truth, config, progress)
     # the video goes to a temporary name first and is renamed last, so a failure anywhere
     # (encoding, truth or scene file) leaves no new file behind
     staging = path.with_name(f".{path.stem}.staging{path.suffix}")
