@@ -14,9 +14,10 @@ import pytest
 from robocal.errors import InputError
 from robocal.io import read_table
 from robocal.tracker import osp_xml
+from robocal.tracker.coords import TrackerCoords
 from robocal.tracker.export import export_tracker_track, tracker_plane_mapping
 from robocal.tracker.osp_xml import parse_osp_xml
-from robocal.tracker.project import TrackerCoords, read_tracker_project
+from robocal.tracker.project import read_tracker_project
 from tests.conftest import run_cli
 
 T = "org.opensourcephysics.cabrillo.tracker."

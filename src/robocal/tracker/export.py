@@ -7,8 +7,8 @@ This module reproduces the world coordinates Tracker exports (:func:`export_trac
 - :mod:`~robocal.tracker.osp_xml`: safe reading of ``.trk`` / ``.trz`` files and the OSP
   XMLControl parser (:func:`read_tracker_xml`, :func:`parse_osp_xml`, :class:`OspObject`);
 - :mod:`~robocal.tracker.project`: the typed project (:func:`read_tracker_project`,
-  :class:`TrackerProject`, :class:`TrackerCoords` and the tracks), with Tracker's image →
-  world formulas.
+  :class:`TrackerProject`), its coordinate system with Tracker's image → world formulas
+  (:mod:`~robocal.tracker.coords`) and its tracks (:mod:`~robocal.tracker.objects`).
 
 Pixels: Tracker's image coordinates are Java2D image space, where pixel (i, j) covers
 [i, i + 1) × [j, j + 1), so a pixel centre sits at (i + 0.5, j + 0.5). robocal's convention

@@ -1,22 +1,10 @@
-"""The typed Tracker project: coordinate system, tracks, video and clip, and their builders.
+"""The typed Tracker project: video, clip, coordinate system and tracks, read from a file.
 
 :func:`read_tracker_project` reads a ``.trk`` / ``.trz`` file (through
 :mod:`~robocal.tracker.osp_xml`) and builds a :class:`TrackerProject`: the coordinate system
-(:class:`TrackerCoords`), the point-mass tracks (:class:`PointMassTrack`), the calibration
-tools (:class:`TapeMeasure`, :class:`CalibrationPoints`, :class:`OffsetOrigin`), the video
+(:class:`~robocal.tracker.coords.TrackerCoords`, with Tracker's image → world formulas), the
+point-mass tracks and calibration tools (:mod:`robocal.tracker.objects`), the video
 (:class:`TrackerVideo`) and its clip (:class:`ClipInfo`).
-
-Tracker's coordinate system (``ImageCoordSystem``) maps image position (u, v) of frame n to
-world position (x, y) with the last coordinate key frame ≤ n (a step function), θ its angle,
-``xscale``, ``yscale`` its scales (px per world unit), ``du = u − xorigin``, ``dv = v − yorigin``::
-
-    x =  cos θ · du / xscale − sin θ · dv / yscale
-    y = −sin θ · du / xscale − cos θ · dv / yscale
-
-(the inverse of Tracker's world → image affine map ``u = xscale (cos θ x − sin θ y) + xorigin``,
-``v = −yscale (sin θ x + cos θ y) + yorigin``). When ``referenceframe`` names a point-mass track,
-the origin of frame n is that track's image position instead (held from its last marked frame
-≤ n, or its first one before it), angle and scale still from ``coords``.
 
 Positions are in Tracker's pixels as stored in the file (see
 :mod:`~robocal.tracker.export` for robocal's pixel convention).
@@ -33,13 +21,22 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robocal.arrays import readonly
 from robocal.errors import InputError
+from robocal.tracker.coords import TrackerCoords, coords_from_osp
+from robocal.tracker.objects import (
+    CalibrationPoints,
+    OffsetOrigin,
+    PointMassTrack,
+    TapeMeasure,
+    calibration_from_osp,
+    offset_origin_from_osp,
+    point_mass_from_osp,
+    tape_from_osp,
+)
 from robocal.tracker.osp_xml import (
     OspObject,
     _finite,
     _get,
-    _number_row,
     _short,
     parse_osp_xml,
     read_tracker_xml,
@@ -47,12 +44,7 @@ from robocal.tracker.osp_xml import (
 
 __all__ = [
     "GEOMETRIC_FILTERS",
-    "CalibrationPoints",
     "ClipInfo",
-    "OffsetOrigin",
-    "PointMassTrack",
-    "TapeMeasure",
-    "TrackerCoords",
     "TrackerProject",
     "TrackerVideo",
     "read_tracker_project",
@@ -62,325 +54,6 @@ __all__ = [
 GEOMETRIC_FILTERS = ("PerspectiveFilter", "RadialDistortionFilter", "RotateFilter", "ResizeFilter")
 
 _TRACKER = "org.opensourcephysics.cabrillo.tracker."
-
-
-# =========================================================================== typed project
-@dataclass(frozen=True, eq=False)
-class TrackerCoords:
-    """Tracker's image coordinate system: key frames and their step-function lookup.
-
-    Attributes
-    ----------
-    frames : ndarray of shape (n_keys,), int
-        Key frame numbers, ascending, the first 0. Values hold until the next key frame.
-    origin : ndarray of shape (n_keys, 2)
-        Image position of the world origin (``xorigin``, ``yorigin``) — Tracker px.
-    angle : ndarray of shape (n_keys,)
-        Angle of the world x axis measured counter-clockwise from the image u axis — rad
-        (the file stores degrees).
-    scale : ndarray of shape (n_keys, 2)
-        ``xscale``, ``yscale`` — px per world unit.
-    fixed_origin, fixed_angle, fixed_scale : bool
-        Tracker's flags; a fixed quantity takes the value of the last stored key frame for all
-        frames (what Tracker's loader does).
-    """
-
-    frames: NDArray[np.int64]
-    origin: NDArray[np.float64]
-    angle: NDArray[np.float64]
-    scale: NDArray[np.float64]
-    fixed_origin: bool = True
-    fixed_angle: bool = True
-    fixed_scale: bool = True
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frames", readonly(self.frames, np.int64))
-        object.__setattr__(self, "origin", readonly(self.origin, float).reshape(-1, 2))
-        object.__setattr__(self, "angle", readonly(self.angle, float).reshape(-1))
-        object.__setattr__(self, "scale", readonly(self.scale, float).reshape(-1, 2))
-        k = len(self.frames)
-        if k == 0 or {len(self.origin), len(self.angle), len(self.scale)} != {k}:
-            raise InputError(f"expected one origin, angle and scale per key frame ({k})")
-        if self.frames[0] != 0 or np.any(np.diff(self.frames) <= 0):
-            raise InputError("expected ascending key frames starting at frame 0")
-        if not (np.all(np.isfinite(self.origin)) and np.all(np.isfinite(self.angle))):
-            raise InputError("expected finite coordinate-system origins and angles")
-        if not np.all(np.isfinite(self.scale) & (self.scale > 0)):
-            raise InputError("expected finite, positive coordinate-system scales (px per unit)")
-
-    @classmethod
-    def from_key_values(
-        cls,
-        frames: ArrayLike,
-        origin: ArrayLike,
-        angle_deg: ArrayLike,
-        scale: ArrayLike,
-        *,
-        fixed_origin: bool = False,
-        fixed_angle: bool = False,
-        fixed_scale: bool = False,
-    ) -> TrackerCoords:
-        """Build the coordinate system as Tracker's loader does from stored key frames.
-
-        Parameters
-        ----------
-        frames : array_like of shape (n,), int
-            Frame numbers of the stored entries (frame 0 among them).
-        origin : array_like of shape (n, 2)
-            ``xorigin``, ``yorigin`` — px.
-        angle_deg : array_like of shape (n,)
-            ``angle`` — degrees, as in the file.
-        scale : array_like of shape (n, 2)
-            ``xscale``, ``yscale`` — px per unit.
-        fixed_origin, fixed_angle, fixed_scale : bool
-            A fixed quantity takes its last entry's value at every frame.
-        """
-        f = np.asarray(frames, dtype=np.int64).reshape(-1)
-        order = np.argsort(f, kind="stable")
-        f = f[order]
-        o = np.asarray(origin, dtype=float).reshape(-1, 2)[order]
-        a = np.radians(np.asarray(angle_deg, dtype=float).reshape(-1))[order]
-        s = np.asarray(scale, dtype=float).reshape(-1, 2)[order]
-        if len(f) == 0 or f[0] != 0:
-            raise InputError("expected a coordinate-system entry for frame 0 (Tracker writes it)")
-        if np.any(np.diff(f) == 0):
-            raise InputError("expected one coordinate-system entry per frame")
-        if fixed_origin:
-            o = np.broadcast_to(o[-1], o.shape)
-        if fixed_angle:
-            a = np.broadcast_to(a[-1], a.shape)
-        if fixed_scale:
-            s = np.broadcast_to(s[-1], s.shape)
-        if fixed_origin and fixed_angle and fixed_scale:
-            f, o, a, s = f[:1], o[:1], a[:1], s[:1]
-        return cls(f, o, a, s, fixed_origin, fixed_angle, fixed_scale)
-
-    @property
-    def n_keys(self) -> int:
-        """Number of key frames."""
-        return len(self.frames)
-
-    def key_index(self, frame: ArrayLike) -> NDArray[np.intp]:
-        """Index of the key frame in force at each frame (the last key frame ≤ frame).
-
-        Parameters
-        ----------
-        frame : int or array_like of shape (n,)
-            Video frame numbers (≥ 0).
-
-        Returns
-        -------
-        ndarray of shape (n,) (or scalar shape for a scalar frame), int
-        """
-        f = np.asarray(frame)
-        if f.size and (not np.issubdtype(f.dtype, np.integer) or np.any(f < 0)):
-            raise InputError(f"expected frame numbers ≥ 0 (integers), got {frame!r}"[:200])
-        return np.searchsorted(self.frames, f, side="right") - 1
-
-    def values_at(self, frame: int) -> tuple[NDArray[np.float64], float, NDArray[np.float64]]:
-        """``(origin (2,) px, angle rad, scale (2,) px/unit)`` in force at one frame."""
-        i = int(self.key_index(np.int64(frame)))
-        return self.origin[i].copy(), float(self.angle[i]), self.scale[i].copy()
-
-    def _parts(self, frame: ArrayLike, n: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        idx = self.key_index(frame)
-        if idx.shape not in ((), (n,)):
-            raise InputError(f"expected one frame number or {n}, got shape {idx.shape}")
-        idx = np.broadcast_to(idx, (n,))
-        return self.origin[idx], np.cos(self.angle[idx]), np.sin(self.angle[idx]), self.scale[idx]
-
-    def image_to_world(
-        self, frame: ArrayLike, uv: ArrayLike, *, origin: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
-        """World coordinates of image points, as Tracker computes them.
-
-        Parameters
-        ----------
-        frame : int or array_like of shape (n,)
-            Video frame number of each point (one number applies to all).
-        uv : array_like of shape (n, 2)
-            Image positions — Tracker px.
-        origin : array_like of shape (n, 2) or (2,), optional
-            Per-point image origin replacing the key frames' (a reference frame) — px.
-
-        Returns
-        -------
-        ndarray of shape (n, 2)
-            x, y in the project's length unit.
-        """
-        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        o, c, s, sc = self._parts(frame, len(uv))
-        if origin is not None:
-            o = np.broadcast_to(np.asarray(origin, dtype=float).reshape(-1, 2), uv.shape)
-        du = (uv[:, 0] - o[:, 0]) / sc[:, 0]
-        dv = (uv[:, 1] - o[:, 1]) / sc[:, 1]
-        return np.column_stack([c * du - s * dv, -s * du - c * dv])
-
-    def world_to_image(
-        self, frame: ArrayLike, xy: ArrayLike, *, origin: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
-        """Image positions of world points (the inverse of :meth:`image_to_world`).
-
-        Parameters
-        ----------
-        frame : int or array_like of shape (n,)
-            Video frame numbers.
-        xy : array_like of shape (n, 2)
-            World coordinates — length unit.
-        origin : array_like of shape (n, 2) or (2,), optional
-            Per-point image origin replacing the key frames' — px.
-
-        Returns
-        -------
-        ndarray of shape (n, 2)
-            u, v — Tracker px.
-        """
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        o, c, s, sc = self._parts(frame, len(xy))
-        if origin is not None:
-            o = np.broadcast_to(np.asarray(origin, dtype=float).reshape(-1, 2), xy.shape)
-        x, y = xy[:, 0], xy[:, 1]
-        return np.column_stack(
-            [sc[:, 0] * (c * x - s * y) + o[:, 0], -sc[:, 1] * (s * x + c * y) + o[:, 1]]
-        )
-
-
-@dataclass(frozen=True, eq=False)
-class PointMassTrack:
-    """A point-mass track: the positions marked in the video.
-
-    Attributes
-    ----------
-    name : str
-    mass : float
-        As stored (Tracker's mass unit).
-    frame : ndarray of shape (n,), int
-        Video frame numbers holding a position, ascending.
-    uv : ndarray of shape (n, 2)
-        Image positions — Tracker px.
-    """
-
-    name: str
-    mass: float
-    frame: NDArray[np.int64]
-    uv: NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "uv", readonly(self.uv, float).reshape(-1, 2))
-
-    @property
-    def n_positions(self) -> int:
-        """Number of marked frames."""
-        return len(self.frame)
-
-
-@dataclass(frozen=True, eq=False)
-class TapeMeasure:
-    """A tape measure, or a calibration stick when ``stick`` is true.
-
-    Attributes
-    ----------
-    name : str
-    stick : bool
-        Tracker's ``stickmode``: the world length is fixed and sets the scale.
-    fixed_position, fixed_length, readonly : bool
-        Tracker's ``fixedtape``, ``fixedlength``, ``readonly``.
-    frame : ndarray of shape (k,), int
-        Frames of the stored end positions (key frames).
-    ends : ndarray of shape (k, 2, 2)
-        End 1 and end 2 (u, v) per key frame — Tracker px.
-    length_frame : ndarray of shape (m,), int
-        Frames of the stored world lengths.
-    world_length : ndarray of shape (m,)
-        Stored world lengths — length unit. Read the scale from ``coords``, not from this:
-        they can disagree in real files.
-    """
-
-    name: str
-    stick: bool
-    fixed_position: bool
-    fixed_length: bool
-    readonly: bool
-    frame: NDArray[np.int64]
-    ends: NDArray[np.float64]
-    length_frame: NDArray[np.int64]
-    world_length: NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "ends", readonly(self.ends, float).reshape(-1, 2, 2))
-        object.__setattr__(self, "length_frame", readonly(self.length_frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world_length", readonly(self.world_length, float).reshape(-1))
-
-    def pixel_length(self) -> NDArray[np.float64]:
-        """Image length of the tape at each key frame — px, shape (k,)."""
-        return np.linalg.norm(self.ends[:, 1] - self.ends[:, 0], axis=1)
-
-    def length_from_coords(self, coords: TrackerCoords) -> NDArray[np.float64]:
-        """World length of the tape per key frame, through ``coords`` — length unit, (k,)."""
-        w1 = coords.image_to_world(self.frame, self.ends[:, 0])
-        w2 = coords.image_to_world(self.frame, self.ends[:, 1])
-        return np.linalg.norm(w2 - w1, axis=1)
-
-
-@dataclass(frozen=True, eq=False)
-class CalibrationPoints:
-    """A calibration-points track: two points with given world coordinates.
-
-    Tracker stores no image positions for them; those follow from ``coords``.
-
-    Attributes
-    ----------
-    name : str
-    axes : str
-        ``XY``, ``X`` or ``Y``: which coordinates the points set.
-    frame : ndarray of shape (k,), int
-        Key frames.
-    world : ndarray of shape (k, 2, 2)
-        Point 1 (x0, y0) and point 2 (x1, y1) per key frame — length unit.
-    legacy : bool
-        True when read from the older ``worldX0 … worldY1`` properties.
-    """
-
-    name: str
-    axes: str
-    frame: NDArray[np.int64]
-    world: NDArray[np.float64]
-    legacy: bool = False
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2, 2))
-
-
-@dataclass(frozen=True, eq=False)
-class OffsetOrigin:
-    """An offset-origin track: a point with given world coordinates.
-
-    Attributes
-    ----------
-    name : str
-    frame : ndarray of shape (k,), int
-        Key frames.
-    world : ndarray of shape (k, 2)
-        x, y per key frame — length unit.
-    legacy : bool
-        True when read from the older ``worldX``, ``worldY`` properties.
-    """
-
-    name: str
-    frame: NDArray[np.int64]
-    world: NDArray[np.float64]
-    legacy: bool = False
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frame", readonly(self.frame, np.int64).reshape(-1))
-        object.__setattr__(self, "world", readonly(self.world, float).reshape(-1, 2))
-
-    def image_position(self, coords: TrackerCoords) -> NDArray[np.float64]:
-        """Image position of the point at each key frame — Tracker px, shape (k, 2)."""
-        return coords.world_to_image(self.frame, self.world)
 
 
 @dataclass(frozen=True)
@@ -579,152 +252,6 @@ class TrackerProject:
         )
 
 
-# --------------------------------------------------------------------------- builders
-def _coords(obj: OspObject | None, src: str) -> TrackerCoords:
-    if obj is None:
-        raise InputError("expected a 'coords' object (the coordinate system)", source=src)
-    data = _get(obj, "framedata", "array", src, required=True)
-    frames, origin, angle, scale = [], [], [], []
-    for n in sorted(data.items):
-        fd = data.items[n]
-        if not isinstance(fd, OspObject):
-            raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        vals = [
-            _get(fd, k, "number", src, required=True)
-            for k in ("xorigin", "yorigin", "angle", "xscale", "yscale")
-        ]
-        for k, v in zip(("xorigin", "yorigin", "angle", "xscale", "yscale"), vals, strict=True):
-            _finite(v, f"{obj.path}/framedata[{n}]/{k}", src)
-        if vals[3] <= 0 or vals[4] <= 0:
-            raise InputError(
-                f"{obj.path}/framedata[{n}]: expected positive xscale, yscale (px per unit), "
-                f"got {vals[3]}, {vals[4]}",
-                source=src,
-            )
-        frames.append(n)
-        origin.append(vals[0:2])
-        angle.append(vals[2])
-        scale.append(vals[3:5])
-    if not frames or frames[0] != 0:
-        raise InputError(
-            "expected a coordinate-system entry for frame 0 in coords/framedata "
-            f"(found frames {frames[:5]})",
-            source=src,
-        )
-    flags = {
-        k: bool(_get(obj, k, "boolean", src)) for k in ("fixedorigin", "fixedangle", "fixedscale")
-    }
-    return TrackerCoords.from_key_values(
-        frames,
-        origin,
-        angle,
-        scale,
-        fixed_origin=flags["fixedorigin"],
-        fixed_angle=flags["fixedangle"],
-        fixed_scale=flags["fixedscale"],
-    )
-
-
-def _point_mass(obj: OspObject, name: str, src: str) -> PointMassTrack:
-    data = _get(obj, "framedata", "array", src)
-    frames, uv = [], []
-    for n in sorted(data.items) if data is not None else []:
-        fd = data.items[n]
-        if not isinstance(fd, OspObject):
-            raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        x = _get(fd, "x", "number", src, required=True)
-        y = _get(fd, "y", "number", src, required=True)
-        _finite(x, f"{fd.path}/x", src)
-        _finite(y, f"{fd.path}/y", src)
-        frames.append(n)
-        uv.append((x, y))
-    mass = _get(obj, "mass", "number", src)
-    return PointMassTrack(
-        name,
-        1.0 if mass is None else mass,
-        np.array(frames, dtype=np.int64),
-        np.array(uv, dtype=float).reshape(-1, 2),
-    )
-
-
-def _tape(obj: OspObject, name: str, src: str) -> TapeMeasure:
-    data = _get(obj, "framedata", "array", src)
-    frames, ends = [], []
-    for n in sorted(data.items) if data is not None else []:
-        fd = data.items[n]
-        if not isinstance(fd, OspObject):
-            raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        vals = [
-            _finite(_get(fd, k, "number", src, required=True), f"{fd.path}/{k}", src)
-            for k in ("x1", "y1", "x2", "y2")
-        ]
-        frames.append(n)
-        ends.append([vals[0:2], vals[2:4]])
-    lengths = _get(obj, "worldlengths", "array", src)
-    lf, wl = [], []
-    for n in sorted(lengths.items) if lengths is not None else []:
-        v = lengths.items[n]
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise InputError(f"{obj.path}/worldlengths[{n}]: expected a number", source=src)
-        lf.append(n)
-        wl.append(_finite(float(v), f"{obj.path}/worldlengths[{n}]", src))
-    flag = {
-        k: bool(_get(obj, k, "boolean", src))
-        for k in ("stickmode", "fixedtape", "fixedlength", "readonly")
-    }
-    return TapeMeasure(
-        name,
-        flag["stickmode"],
-        flag["fixedtape"],
-        flag["fixedlength"],
-        flag["readonly"],
-        np.array(frames, dtype=np.int64),
-        np.array(ends, dtype=float).reshape(-1, 2, 2),
-        np.array(lf, dtype=np.int64),
-        np.array(wl, dtype=float),
-    )
-
-
-def _world_rows(obj: OspObject, n_values: int, legacy_keys: Sequence[str], src: str):
-    """Key frames and world coordinates of a Calibration or OffsetOrigin track."""
-    arr = _get(obj, "world_coordinates", "array", src)
-    if arr is not None:
-        frames = sorted(arr.items)
-        rows = [
-            _number_row(arr.items[n], n_values, f"{obj.path}/world_coordinates[{n}]", src)
-            for n in frames
-        ]
-        return frames, rows, False
-    if all(k in obj.props for k in legacy_keys):
-        row = [
-            _finite(_get(obj, k, "number", src, required=True), f"{obj.path}/{k}", src)
-            for k in legacy_keys
-        ]
-        return [0], [row], True
-    return [], [], False
-
-
-def _calibration(obj: OspObject, name: str, src: str) -> CalibrationPoints:
-    frames, rows, legacy = _world_rows(obj, 4, ("worldX0", "worldY0", "worldX1", "worldY1"), src)
-    axes = _get(obj, "axes", "text", src) or "XY"
-    if axes not in ("XY", "X", "Y"):
-        raise InputError(f"{obj.path}/axes: expected XY, X or Y, got {axes!r}", source=src)
-    return CalibrationPoints(
-        name,
-        axes,
-        np.array(frames, dtype=np.int64),
-        np.array(rows, dtype=float).reshape(-1, 2, 2),
-        legacy,
-    )
-
-
-def _offset_origin(obj: OspObject, name: str, src: str) -> OffsetOrigin:
-    frames, rows, legacy = _world_rows(obj, 2, ("worldX", "worldY"), src)
-    return OffsetOrigin(
-        name, np.array(frames, dtype=np.int64), np.array(rows, dtype=float).reshape(-1, 2), legacy
-    )
-
-
 def _video(
     clip: OspObject | None, path: Path, members: Sequence[str], src: str, notes: list[str]
 ) -> TrackerVideo | None:
@@ -843,7 +370,7 @@ def _project(
         raise InputError("expected clipcontrol/delta_t (the frame duration, ms)", source=src)
     if not (math.isfinite(delta_t) and delta_t > 0):
         raise InputError(f"expected clipcontrol/delta_t > 0 ms, got {delta_t}", source=src)
-    coords = _coords(_get(root, "coords", "object", src), src)
+    coords = coords_from_osp(_get(root, "coords", "object", src), src)
     pms, tapes, cals, offsets, others = [], [], [], [], []
     for i, trk in enumerate(_get(root, "tracks", "collection", src) or []):
         if not isinstance(trk, OspObject):
@@ -854,13 +381,13 @@ def _project(
             notes.append(f"track {i + 1} ({trk.short_class}) has no name; calling it {name!r}")
         kind = _TRACK_KINDS.get(trk.cls)
         if kind == "pointmass":
-            pms.append(_point_mass(trk, name, src))
+            pms.append(point_mass_from_osp(trk, name, src))
         elif kind == "tape":
-            tapes.append(_tape(trk, name, src))
+            tapes.append(tape_from_osp(trk, name, src))
         elif kind == "calibration":
-            cals.append(_calibration(trk, name, src))
+            cals.append(calibration_from_osp(trk, name, src))
         elif kind == "offset":
-            offsets.append(_offset_origin(trk, name, src))
+            offsets.append(offset_origin_from_osp(trk, name, src))
         else:
             others.append((trk.short_class, name))
     ref = _get(root, "referenceframe", "text", src)
