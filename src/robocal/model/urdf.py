@@ -25,7 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 from robocal.errors import RobotModelError
 from robocal.model.chain import check_joint_angles
 from robocal.model.rotations import matrix_rpy, rpy_matrix
-from robocal.model.xacro import expand_xacro, read_xml_file
+from robocal.model.safe_xml import read_xml_file
+from robocal.model.xacro import expand_xacro
 
 __all__ = [
     "UrdfChain",

@@ -4,12 +4,7 @@ Supported: ``xacro:property`` (``value``, ``default``, ``scope="parent|global"``
 properties), ``xacro:macro`` with parameters (``p``, ``p:=default``, ``p:=^``, ``p:=^|default``,
 block parameters ``*b`` and ``**b``) and its calls ``<xacro:NAME .../>``,
 ``xacro:insert_block``, ``xacro:if`` / ``xacro:unless``, ``xacro:arg`` with ``$(arg NAME)``,
-``${...}`` expressions and ``xacro:include``.
-
-Expressions are evaluated by a tiny evaluator over the parsed syntax tree with a whitelist of
-nodes (numbers, strings, property names, ``pi``, arithmetic, comparisons, ``a if c else b``
-and a few math functions) — raw text is never handed to :func:`eval`.
-
+``${...}`` expressions (:mod:`robocal.model.xacro_expressions`) and ``xacro:include``.
 Includes (``$(find PKG)/path``, ``package://PKG/path`` or a relative path) are resolved only
 inside the folder of the file being read: ``FOLDER/path``, then ``path`` with its leading
 folders dropped one by one (so a package laid out flat next to the file works). Nothing is
@@ -20,39 +15,33 @@ Elements that carry no kinematics (``visual``, ``collision``, ``inertial``, ``ga
 ``transmission``, ``material``) are dropped unexpanded, so the material macros of an unresolved
 ``common_materials.xacro`` do not matter.
 
-XML with a DTD (and so any entity declaration) is refused: URDF needs neither.
+XML with a DTD (and so any entity declaration) is refused (:mod:`robocal.model.safe_xml`):
+URDF needs neither.
 """
 
 from __future__ import annotations
 
-import ast
-import math
-import operator
 import re
 import shlex
 import xml.etree.ElementTree as ET
 from collections import ChainMap
-from collections.abc import Callable, Mapping, MutableMapping
+from collections.abc import Mapping, MutableMapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import defusedxml.ElementTree as SafeET
-from defusedxml import DefusedXmlException
-
 from robocal.errors import InputError
+from robocal.model.safe_xml import read_xml_file
+from robocal.model.xacro_expressions import (
+    ARGS_KEY,
+    MISSING_INCLUDES_KEY,
+    BlockProperty,
+    literal_value,
+    substitute,
+    value_text,
+)
 
-__all__ = [
-    "KINEMATICS_IRRELEVANT",
-    "MAX_FILE_BYTES",
-    "XacroResult",
-    "evaluate_expression",
-    "expand_xacro",
-    "expand_xacro_file",
-    "parse_xml",
-    "read_xml_file",
-    "substitute",
-]
+__all__ = ["KINEMATICS_IRRELEVANT", "XacroResult", "expand_xacro", "expand_xacro_file"]
 
 XACRO_NAMESPACES: frozenset[str] = frozenset(
     {"http://ros.org/wiki/xacro", "http://www.ros.org/wiki/xacro", "http://wiki.ros.org/xacro"}
@@ -60,440 +49,14 @@ XACRO_NAMESPACES: frozenset[str] = frozenset(
 KINEMATICS_IRRELEVANT: frozenset[str] = frozenset(
     {"visual", "collision", "inertial", "gazebo", "transmission", "material", "ros2_control"}
 )
-MAX_FILE_BYTES = 20_000_000
 _MAX_ELEMENTS = 200_000
 _MAX_MACRO_DEPTH = 60
 _MAX_INCLUDE_DEPTH = 20
-_MAX_EXPRESSION_CHARS = 2_000
-_MAX_STRING_CHARS = 100_000
-_MAX_POWER = 64
-_MAX_INT_BITS = 256
-"""Largest integer an expression may produce (bits): ``2**256`` is far beyond any robot."""
-_MAX_STEPS = 100_000
-"""Syntax-tree nodes evaluated over one expansion (a file's expressions and macro calls)."""
-_MAX_LITERAL_DIGITS = 80
 
 Scope = MutableMapping[Any, Any]
 
 
-# --------------------------------------------------------------------------- safe XML
-def parse_xml(text: str, source: str) -> ET.Element:
-    """Parse XML text safely (defusedxml): no DTD, no entities, no external references.
-
-    Parameters
-    ----------
-    text : str
-        The document.
-    source : str
-        File name used in error messages.
-
-    Returns
-    -------
-    xml.etree.ElementTree.Element
-        The root element (comments dropped).
-
-    Raises
-    ------
-    InputError
-        Malformed XML, or a DTD / entity declaration / external reference.
-    """
-    try:
-        return SafeET.fromstring(text, forbid_dtd=True, forbid_entities=True, forbid_external=True)
-    except DefusedXmlException as exc:
-        raise InputError(
-            f"refused XML with a DTD, entity declaration or external reference "
-            f"({type(exc).__name__}): a URDF needs none of them",
-            source=source,
-        ) from None
-    except ET.ParseError as exc:
-        line = exc.position[0] if getattr(exc, "position", None) else None
-        raise InputError(f"not well-formed XML: {exc}", source=source, line=line) from None
-
-
-def read_xml_file(path: str | Path) -> ET.Element:
-    """Read and safely parse an XML file (at most :data:`MAX_FILE_BYTES`).
-
-    Raises
-    ------
-    InputError
-        Missing, unreadable, too large, not UTF-8 or not safe, well-formed XML.
-    """
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-        if not p.is_file():
-            raise InputError("expected a file, got a folder", source=str(path))
-        if size > MAX_FILE_BYTES:
-            raise InputError(
-                f"file too large for a robot description: {size} bytes (at most {MAX_FILE_BYTES})",
-                source=str(path),
-            )
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", source=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", source=str(path)) from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError("expected a UTF-8 XML file", source=str(path)) from None
-    return parse_xml(text, str(path))
-
-
-# --------------------------------------------------------------------------- expressions
-_BINARY: dict[type, Callable[[Any, Any], Any]] = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.FloorDiv: operator.floordiv,
-    ast.Mod: operator.mod,
-    ast.Pow: operator.pow,
-}
-_COMPARE: dict[type, Callable[[Any, Any], bool]] = {
-    ast.Eq: operator.eq,
-    ast.NotEq: operator.ne,
-    ast.Lt: operator.lt,
-    ast.LtE: operator.le,
-    ast.Gt: operator.gt,
-    ast.GtE: operator.ge,
-}
-_FUNCTIONS: dict[str, Callable[..., Any]] = {
-    "radians": math.radians,
-    "degrees": math.degrees,
-    "sin": math.sin,
-    "cos": math.cos,
-    "tan": math.tan,
-    "asin": math.asin,
-    "acos": math.acos,
-    "atan": math.atan,
-    "atan2": math.atan2,
-    "sqrt": math.sqrt,
-    "exp": math.exp,
-    "log": math.log,
-    "fabs": math.fabs,
-    "floor": math.floor,
-    "ceil": math.ceil,
-    "abs": abs,
-    "min": min,
-    "max": max,
-    "round": round,
-    "int": int,
-    "float": float,
-    "bool": bool,
-    "str": str,
-}
-_CONSTANTS: dict[str, float] = {"pi": math.pi, "e": math.e}
-
-
-def _short(text: str) -> str:
-    """An expression as quoted in messages: at most 80 characters."""
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, str)
-
-
-class _Evaluator:
-    """Walks a parsed expression, allowing only whitelisted nodes."""
-
-    def __init__(self, names: Mapping[Any, Any], text: str, steps: list[int] | None) -> None:
-        self.names = names
-        self.text = text
-        self.steps = steps if steps is not None else [0]
-
-    def fail(self, what: str) -> InputError:
-        return InputError(f"in expression '${{{_short(self.text)}}}': {what}")
-
-    def __call__(self, node: ast.AST) -> Any:
-        self.steps[0] += 1
-        if self.steps[0] > _MAX_STEPS:
-            raise self.fail(
-                f"more than {_MAX_STEPS} evaluation steps in this file (expected a robot "
-                "description, not a computation)"
-            )
-        value = self.node(node)
-        if isinstance(value, int) and value.bit_length() > _MAX_INT_BITS:
-            raise self.fail(f"integer larger than 2**{_MAX_INT_BITS}")
-        return value
-
-    def node(self, node: ast.AST) -> Any:
-        if isinstance(node, ast.Expression):
-            return self(node.body)
-        if isinstance(node, ast.Constant):
-            if isinstance(node.value, bool | int | float | str):
-                return node.value
-            raise self.fail(f"constant {node.value!r} is not allowed")
-        if isinstance(node, ast.Name):
-            return self.name(node.id)
-        if isinstance(node, ast.Attribute):
-            if isinstance(node.value, ast.Name) and node.value.id == "math":
-                if node.attr in _CONSTANTS:
-                    return _CONSTANTS[node.attr]
-                if node.attr in _FUNCTIONS:
-                    return _FUNCTIONS[node.attr]
-            raise self.fail("attribute access is not allowed (only math.NAME)")
-        if isinstance(node, ast.UnaryOp):
-            value = self(node.operand)
-            if isinstance(node.op, ast.Not):
-                return not value
-            if not _is_number(value):
-                raise self.fail(f"unary minus/plus needs a number, got {value!r}")
-            if isinstance(node.op, ast.USub):
-                return -value
-            if isinstance(node.op, ast.UAdd):
-                return +value
-            raise self.fail(f"operator {type(node.op).__name__} is not allowed")
-        if isinstance(node, ast.BinOp):
-            return self.binary(node)
-        if isinstance(node, ast.BoolOp):
-            result: Any = None
-            for item in node.values:
-                result = self(item)
-                if isinstance(node.op, ast.And) and not result:
-                    return result
-                if isinstance(node.op, ast.Or) and result:
-                    return result
-            return result
-        if isinstance(node, ast.Compare):
-            left = self(node.left)
-            for op, right_node in zip(node.ops, node.comparators, strict=True):
-                right = self(right_node)
-                fn = _COMPARE.get(type(op))
-                if fn is None:
-                    raise self.fail(f"comparison {type(op).__name__} is not allowed")
-                try:
-                    ok = fn(left, right)
-                except TypeError as exc:
-                    raise self.fail(str(exc)) from None
-                if not ok:
-                    return False
-                left = right
-            return True
-        if isinstance(node, ast.IfExp):
-            return self(node.body) if self(node.test) else self(node.orelse)
-        if isinstance(node, ast.Call):
-            return self.call(node)
-        raise self.fail(f"{type(node).__name__} is not allowed")
-
-    def name(self, name: str) -> Any:
-        if name in self.names:
-            value = self.names[name]
-            if isinstance(value, _Block):
-                raise self.fail(f"'{name}' is a block property (use xacro:insert_block)")
-            return value
-        if name in _CONSTANTS:
-            return _CONSTANTS[name]
-        if name in _FUNCTIONS:
-            return _FUNCTIONS[name]
-        hint = self.names.get(_MISSING_INCLUDES_KEY)
-        extra = f" (it may come from the unresolved include {hint})" if hint else ""
-        raise self.fail(f"unknown property '{name}'{extra}")
-
-    def binary(self, node: ast.BinOp) -> Any:
-        fn = _BINARY.get(type(node.op))
-        if fn is None:
-            raise self.fail(f"operator {type(node.op).__name__} is not allowed")
-        left, right = self(node.left), self(node.right)
-        strings = isinstance(left, str) or isinstance(right, str)
-        if strings and not (
-            isinstance(node.op, ast.Add) and isinstance(left, str) == isinstance(right, str)
-        ):
-            raise self.fail(f"cannot apply {type(node.op).__name__} to {left!r} and {right!r}")
-        if isinstance(node.op, ast.Pow) and (not _is_number(right) or abs(right) > _MAX_POWER):
-            raise self.fail(f"exponent must be a number of at most {_MAX_POWER}, got {right!r}")
-        if (
-            isinstance(node.op, ast.Pow)
-            and isinstance(left, int)
-            and isinstance(right, int)
-            and abs(left) > 1
-            and (abs(left).bit_length() - 1) * abs(right) > _MAX_INT_BITS
-        ):
-            raise self.fail(f"integer power beyond 2**{_MAX_INT_BITS} (exponent {right})")
-        try:
-            value = fn(left, right)
-        except ZeroDivisionError:
-            raise self.fail("division by zero") from None
-        except (TypeError, OverflowError, ValueError) as exc:
-            raise self.fail(str(exc)) from None
-        if isinstance(value, str) and len(value) > _MAX_STRING_CHARS:
-            raise self.fail("string result too long")
-        if isinstance(value, complex):
-            raise self.fail("complex result")
-        return value
-
-    def call(self, node: ast.Call) -> Any:
-        if node.keywords:
-            raise self.fail("keyword arguments are not allowed")
-        fn = self(node.func)
-        if fn not in _FUNCTIONS.values():
-            raise self.fail(f"{fn!r} is not a callable function")
-        args = [self(a) for a in node.args]
-        if fn is str and args and len(str(args[0])) > _MAX_STRING_CHARS:
-            raise self.fail("string result too long")
-        try:
-            return fn(*args)
-        except (TypeError, ValueError, OverflowError) as exc:
-            raise self.fail(f"{getattr(fn, '__name__', fn)}: {exc}") from None
-
-
-def evaluate_expression(text: str, names: Mapping[Any, Any], steps: list[int] | None = None) -> Any:
-    """Evaluate one ``${...}`` expression body with a whitelist of syntax nodes.
-
-    Parameters
-    ----------
-    text : str
-        The expression, e.g. ``"radians(90)"`` or ``"prefix + 'link_1'"``.
-    names : mapping
-        Property values by name.
-    steps : list of one int, optional
-        Evaluation steps used so far in this file (updated); at most :data:`_MAX_STEPS`.
-
-    Returns
-    -------
-    int, float, bool or str
-
-    Raises
-    ------
-    InputError
-        Syntax error, a disallowed construct, an unknown name, a failing operation, an
-        integer beyond ``2**256`` or too many evaluation steps.
-    """
-    if len(text) > _MAX_EXPRESSION_CHARS:
-        raise InputError(f"expression longer than {_MAX_EXPRESSION_CHARS} characters")
-    try:
-        tree = ast.parse(text.strip(), mode="eval")
-    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
-        raise InputError(f"in expression '${{{_short(text)}}}': invalid syntax ({exc})") from None
-    try:
-        value = _Evaluator(names, text, steps)(tree)
-    except RecursionError:
-        raise InputError(f"in expression '${{{_short(text)}}}': nested too deeply") from None
-    if callable(value):
-        raise InputError(f"in expression '${{{_short(text)}}}': a function is not a value")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise InputError(f"in expression '${{{_short(text)}}}': result is not finite ({value})")
-    return value
-
-
-_MISSING_INCLUDES_KEY = ("__missing_includes__",)
-_ARGS_KEY = ("__args__",)
-
-
-def _literal(value: Any) -> Any:
-    """xacro's literal conversion of a property or parameter value."""
-    if not isinstance(value, str):
-        return value
-    text = value.strip()
-    if re.fullmatch(r"[+-]?\d+", text):
-        return int(text) if len(text) <= _MAX_LITERAL_DIGITS else value
-    if re.fullmatch(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", text):
-        return float(text)
-    if text in ("true", "True"):
-        return True
-    if text in ("false", "False"):
-        return False
-    return value
-
-
-def _to_text(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
-
-
-def substitute(text: str, names: Mapping[Any, Any], steps: list[int] | None = None) -> Any:
-    """Replace ``${expr}`` and ``$(arg NAME)`` in an attribute value.
-
-    Parameters
-    ----------
-    text : str
-        Attribute text; ``$${`` stands for a literal ``${``.
-    names : mapping
-        Property values (and the xacro args under an internal key).
-    steps : list of one int, optional
-        The file's evaluation-step counter (see :func:`evaluate_expression`).
-
-    Returns
-    -------
-    object
-        The value itself when the whole text is one ``${...}``, otherwise a string.
-    """
-    if "$" not in text:
-        return text
-    parts: list[Any] = []
-    i = 0
-    n = len(text)
-    while i < n:
-        j = text.find("$", i)
-        if j < 0:
-            parts.append(text[i:])
-            break
-        parts.append(text[i:j])
-        if text.startswith("$${", j) or text.startswith("$$(", j):
-            parts.append(text[j + 1 : j + 3])
-            i = j + 3
-            continue
-        if text.startswith("${", j):
-            end = _matching(text, j + 1, "{", "}")
-            parts.append(evaluate_expression(text[j + 2 : end], names, steps))
-            i = end + 1
-            continue
-        if text.startswith("$(", j):
-            end = _matching(text, j + 1, "(", ")")
-            parts.append(_dollar_command(text[j + 2 : end], text, names))
-            i = end + 1
-            continue
-        parts.append("$")
-        i = j + 1
-    parts = [p for p in parts if not (isinstance(p, str) and p == "")]
-    if len(parts) == 1 and not isinstance(parts[0], str):
-        return parts[0]
-    return "".join(_to_text(p) for p in parts)
-
-
-def _matching(text: str, start: int, open_ch: str, close_ch: str) -> int:
-    depth = 0
-    quote = ""
-    for k in range(start, len(text)):
-        ch = text[k]
-        if quote:
-            if ch == quote:
-                quote = ""
-            continue
-        if ch in "'\"":
-            quote = ch
-        elif ch == open_ch:
-            depth += 1
-        elif ch == close_ch:
-            depth -= 1
-            if depth == 0:
-                return k
-    raise InputError(f"unbalanced '{open_ch}' in '{text}'")
-
-
-def _dollar_command(body: str, text: str, names: Mapping[Any, Any]) -> str:
-    words = body.split()
-    if len(words) == 2 and words[0] == "arg":
-        args = names.get(_ARGS_KEY, {})
-        if words[1] not in args:
-            raise InputError(f"$(arg {words[1]}) in '{text}': no xacro:arg named '{words[1]}'")
-        return str(args[words[1]])
-    if len(words) == 2 and words[0] == "find":
-        return f"$(find {words[1]})"  # kept literally; resolved by xacro:include only
-    raise InputError(
-        f"unsupported substitution '$({body})' in '{text}': only $(arg NAME) and "
-        f"$(find PKG) in xacro:include are supported"
-    )
-
-
 # --------------------------------------------------------------------------- expander
-@dataclass(frozen=True)
-class _Block:
-    elements: tuple[ET.Element, ...]
-
-
 @dataclass(frozen=True)
 class _Param:
     name: str
@@ -567,9 +130,9 @@ class _Expander:
                 raise self.error(f"expansion produced more than {_MAX_ELEMENTS} elements")
             new = ET.SubElement(out, elem.tag)
             for key, value in elem.attrib.items():
-                new.set(key, _to_text(self.subst(value, scope, f"<{name} {key}=...>")))
+                new.set(key, value_text(self.subst(value, scope, f"<{name} {key}=...>")))
             if elem.text and elem.text.strip():
-                new.text = _to_text(self.subst(elem.text, scope, f"<{name}> text"))
+                new.text = value_text(self.subst(elem.text, scope, f"<{name}> text"))
             self.children(elem, new, scope, macros)
             return
         handler = getattr(self, f"x_{name}", None)
@@ -603,13 +166,13 @@ class _Expander:
         name = self.attr(elem, "name", "xacro:property")
         target = self._scope_target(elem, scope)
         if "value" in elem.attrib:
-            value = _literal(self.subst(elem.get("value", ""), scope, f"property '{name}'"))
+            value = literal_value(self.subst(elem.get("value", ""), scope, f"property '{name}'"))
         elif "default" in elem.attrib:
             if name in scope:
                 return
-            value = _literal(self.subst(elem.get("default", ""), scope, f"property '{name}'"))
+            value = literal_value(self.subst(elem.get("default", ""), scope, f"property '{name}'"))
         else:
-            value = _Block(tuple(c for c in elem if isinstance(c.tag, str)))
+            value = BlockProperty(tuple(c for c in elem if isinstance(c.tag, str)))
         target[name] = value
 
     @staticmethod
@@ -625,7 +188,7 @@ class _Expander:
 
     def x_arg(self, elem: ET.Element, out: ET.Element, scope: Scope, macros: Scope) -> None:
         name = self.attr(elem, "name", "xacro:arg")
-        args = scope.get(_ARGS_KEY)
+        args = scope.get(ARGS_KEY)
         if args is None:
             raise self.error("internal: xacro args table missing")
         if name not in args:
@@ -689,15 +252,15 @@ class _Expander:
                     if p.block == "*"
                     else tuple(c for c in first if isinstance(c.tag, str))
                 )
-                local[p.name] = _Block(items)
+                local[p.name] = BlockProperty(items)
             elif p.name in elem.attrib:
                 where = f"call of macro '{macro.name}', parameter '{p.name}'"
-                local[p.name] = _literal(self.subst(elem.get(p.name, ""), scope, where))
+                local[p.name] = literal_value(self.subst(elem.get(p.name, ""), scope, where))
             elif p.inherit and p.name in scope:
                 local[p.name] = scope[p.name]
             elif p.default is not None:
                 where = f"default of parameter '{p.name}' of macro '{macro.name}'"
-                local[p.name] = _literal(self.subst(p.default, scope, where))
+                local[p.name] = literal_value(self.subst(p.default, scope, where))
             else:
                 raise self.error(f"call of macro '{macro.name}': missing parameter '{p.name}'")
         inner = scope.new_child(local) if isinstance(scope, ChainMap) else ChainMap(local, scope)
@@ -710,14 +273,14 @@ class _Expander:
     ) -> None:
         name = self.attr(elem, "name", "xacro:insert_block")
         block = scope.get(name)
-        if not isinstance(block, _Block):
+        if not isinstance(block, BlockProperty):
             raise self.error(f"xacro:insert_block: no block named '{name}'")
         for child in block.elements:
             self.element(child, out, scope, macros)
 
     def _condition(self, elem: ET.Element, scope: Scope, what: str) -> bool:
         value = self.subst(self.attr(elem, "value", what), scope, what)
-        value = _literal(value)
+        value = literal_value(value)
         if isinstance(value, bool | int | float):
             return bool(value)
         raise self.error(f"{what}: expected true/false or a number, got {value!r}")
@@ -739,7 +302,7 @@ class _Expander:
         if path is None:
             folder = self.root_folder if self.root_folder is not None else "(no folder)"
             self.missing_includes.append(filename)
-            scope.maps[-1][_MISSING_INCLUDES_KEY] = ", ".join(self.missing_includes)  # type: ignore[attr-defined]
+            scope.maps[-1][MISSING_INCLUDES_KEY] = ", ".join(self.missing_includes)  # type: ignore[attr-defined]
             self.notes.append(
                 f"include '{filename}' not found in {folder}: ignored (fine when it only "
                 "brings materials or meshes)"
@@ -799,7 +362,7 @@ def expand_xacro(
     Parameters
     ----------
     root : xml.etree.ElementTree.Element
-        The parsed ``robot`` element (see :func:`parse_xml`).
+        The parsed ``robot`` element (see :func:`~robocal.model.safe_xml.parse_xml`).
     folder : path-like, optional
         Folder of the file; includes resolve only inside it. ``None``: every include is
         unresolved.
@@ -823,10 +386,10 @@ def expand_xacro(
     expander = _Expander(Path(folder) if folder is not None else None, source, skip)
     _, name = _local(root.tag)
     out = ET.Element(name or "robot")
-    scope: ChainMap[Any, Any] = ChainMap({_ARGS_KEY: dict(args or {})})
+    scope: ChainMap[Any, Any] = ChainMap({ARGS_KEY: dict(args or {})})
     macros: ChainMap[Any, Any] = ChainMap({})
     for key, value in root.attrib.items():
-        out.set(key, _to_text(expander.subst(value, scope, f"<{name} {key}=...>")))
+        out.set(key, value_text(expander.subst(value, scope, f"<{name} {key}=...>")))
     try:
         expander.children(root, out, scope, macros)
     except RecursionError:
@@ -842,7 +405,7 @@ def expand_xacro_file(path: str | Path, *, args: Mapping[str, str] | None = None
     Parameters
     ----------
     path : path-like
-        The ``.xacro`` or ``.urdf`` file (at most :data:`MAX_FILE_BYTES`).
+        The ``.xacro`` or ``.urdf`` file (at most :data:`~robocal.model.safe_xml.MAX_FILE_BYTES`).
     args : mapping of str to str, optional
         Values of ``xacro:arg`` arguments.
 
