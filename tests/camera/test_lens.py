@@ -15,12 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from robocal.camera.lens import (
-    LensModel,
-    calibrate_camera,
-    calibrate_from_points,
-    detect_board,
-)
+from robocal.camera.lens import LensModel
+from robocal.camera.lens_calibration import calibrate_camera, calibrate_from_points, detect_board
 from robocal.errors import InputError
 from tests.conftest import run_cli
 

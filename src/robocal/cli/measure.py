@@ -13,7 +13,8 @@ from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robocal.camera.lens import MIN_VIEWS, LensModel, calibrate_camera
+from robocal.camera.lens import LensModel
+from robocal.camera.lens_calibration import MIN_VIEWS, calibrate_camera
 from robocal.cli.app import app, err, out
 from robocal.cli.checks import check_outputs
 from robocal.cli.parse import grid_size
