@@ -7,22 +7,18 @@ import pytest
 
 from robocal.errors import InputError, RobotModelError
 from robocal.io import (
-    load_robot,
     read_distance_csv,
     read_joints_csv,
     read_measurements_csv,
     read_observations_csv,
-    read_robot_yaml,
-    robot_to_yaml,
-    write_csv,
     write_distance_csv,
-    write_json,
     write_observations_csv,
-    write_robot_yaml,
 )
 from robocal.model import builtin_robot, forward_kinematics
 from robocal.model.robots import builtin_robot_names
 from robocal.observations import DistanceObservations, Observations
+from robocal.robot_file import load_robot, read_robot_yaml, robot_to_yaml, write_robot_yaml
+from robocal.tables import write_csv, write_json
 
 INTERFACE_EXAMPLE = """\
 name: abb-irb120

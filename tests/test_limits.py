@@ -115,7 +115,7 @@ def test_bomb_is_refused_within_bounds(name: str, tmp_path: Path) -> None:
 
 def test_yaml_duplicate_key_and_boolean_are_refused(tmp_path: Path) -> None:
     from robocal.errors import InputError
-    from robocal.io import load_robot
+    from robocal.robot_file import load_robot
 
     base = "name: r\njoints:\n  - {theta: 0, d: 290, a: 0, alpha: -90}\n"
     (tmp_path / "dup.yaml").write_text(base + "name: s\n")

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
         predict_uncertainty,
         resolve_parameters,
     )
-    from robocal.io import load_robot, read_observations_csv, read_robot_yaml, write_robot_yaml
+    from robocal.io import read_observations_csv
     from robocal.model import (
         SerialChain,
         builtin_robot,
@@ -36,6 +36,7 @@ if TYPE_CHECKING:
         tcp_position,
     )
     from robocal.observations import DistanceObservations, Observations, stack_observations
+    from robocal.robot_file import load_robot, read_robot_yaml, write_robot_yaml
     from robocal.validate import compare_models, metrics
 
 # The public names are imported on first use (PEP 562), so that ``import robocal.entry`` is
@@ -51,10 +52,8 @@ _LAZY = {
         ),
         "robocal.identify",
     ),
-    **dict.fromkeys(
-        ("load_robot", "read_observations_csv", "read_robot_yaml", "write_robot_yaml"),
-        "robocal.io",
-    ),
+    "read_observations_csv": "robocal.io",
+    **dict.fromkeys(("load_robot", "read_robot_yaml", "write_robot_yaml"), "robocal.robot_file"),
     **dict.fromkeys(
         (
             "SerialChain",

@@ -1,31 +1,29 @@
-"""Readers and writers for the file formats of INTERFACE.md.
+"""Readers and writers of the measurement files of INTERFACE.md: joint logs, observations
+(positions), distances and plane contacts.
 
-This is the only place where degrees become radians (and back). Every writer is atomic:
-it writes a temporary file in the target folder and renames it, so a failure never leaves a
-partial output file.
+This is where the files' degrees become radians (and back; the robot file's conversion is in
+:mod:`robocal.robot_file`). Every writer is atomic (:mod:`robocal.tables`).
+
+The CSV/JSON helpers (:mod:`robocal.tables`), the robot file (:mod:`robocal.robot_file`) and
+the YAML loader (:mod:`robocal.files`) are also importable from here, for the modules that
+import them so (``pipeline``, ``project``, ``demo``); new code imports them from their modules.
 """
 
 from __future__ import annotations
 
-import csv
-import json
-import math
 import os
-from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from robocal.errors import InputError, RobotModelError
-from robocal.files import Number, atomic_write_text, load_yaml, read_text
-from robocal.model.chain import SerialChain
-from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
-from robocal.model.rotations import rpy_matrix
+from robocal.errors import InputError
+
+# the ``name as name`` imports: kept importable from here (see the module docstring)
+from robocal.files import load_yaml as load_yaml
+from robocal.files import read_text as read_text
 from robocal.observations import (
     AXES,
     DEFAULT_SURFACE_LABEL,
@@ -35,216 +33,22 @@ from robocal.observations import (
     PlaneContactObservations,
     default_plane_label,
 )
+from robocal.robot_file import load_robot as load_robot
+from robocal.robot_file import write_robot_yaml as write_robot_yaml
+from robocal.tables import Table, read_table, write_csv
+from robocal.tables import read_json as read_json
+from robocal.tables import write_json as write_json
 
 __all__ = [
     "JointTable",
-    "Table",
-    "format_number",
-    "load_robot",
     "read_distance_csv",
     "read_joints_csv",
-    "read_json",
     "read_measurements_csv",
     "read_observations_csv",
-    "read_robot_yaml",
     "read_surface_csv",
-    "read_table",
-    "robot_from_dict",
-    "robot_to_dict",
-    "robot_to_yaml",
-    "write_csv",
     "write_distance_csv",
-    "write_json",
     "write_observations_csv",
-    "write_robot_yaml",
 ]
-
-
-def format_number(value: float) -> str:
-    """A CSV cell: NaN → empty; otherwise rounded to 1e-9 (mm, deg, s) and printed compactly."""
-    if math.isnan(value):
-        return ""
-    text = f"{round(float(value), 9):.15g}"
-    return "0" if text == "-0" else text
-
-
-def _text_cell(value: str) -> str:
-    if any(ch in value for ch in ',"\n\r'):
-        raise InputError(f"a text cell may not hold a comma, quote or newline: {value!r}")
-    return value
-
-
-def write_csv(
-    path: str | os.PathLike[str],
-    header: Sequence[str],
-    columns: Sequence[Iterable[Any]],
-    comments: Sequence[str] = (),
-) -> Path:
-    """Write columns of numbers (or text) as a CSV file (NaN becomes an empty cell), atomically.
-
-    Parameters
-    ----------
-    path : path-like
-    header : sequence of str
-        Column names.
-    columns : sequence of array_like of shape (n_rows,)
-        One per header entry: numbers, or text (a column of ``str`` is written as is).
-    comments : sequence of str
-        Lines written first, each prefixed with ``# ``.
-    """
-    cols: list[Any] = []
-    for c in columns:
-        values = list(c) if not isinstance(c, np.ndarray) else c
-        if len(values) and all(isinstance(v, str) for v in values):
-            cols.append([_text_cell(v) for v in values])
-        else:
-            cols.append([format_number(v) for v in np.asarray(values, dtype=float)])
-    if len(cols) != len(header):
-        raise ValueError(f"{len(header)} header names but {len(cols)} columns")
-    lines = [f"# {c}" for c in comments]
-    lines.append(",".join(header))
-    if cols:
-        lines.extend(",".join(row) for row in zip(*cols, strict=True))
-    return atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def write_json(path: str | os.PathLike[str], data: Any) -> Path:
-    """Write ``data`` as indented JSON, atomically. NaN is refused (it is not JSON)."""
-    return atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
-
-
-def read_json(path: str | os.PathLike[str]) -> Any:
-    """Read a JSON file, with a clear error when it is missing or malformed."""
-    text = read_text(path)
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not valid JSON: {exc.msg}", source=str(path), line=exc.lineno) from None
-    except RecursionError:
-        raise InputError("JSON document nested too deeply", source=str(path)) from None
-
-
-# --------------------------------------------------------------------------- CSV tables
-@dataclass(frozen=True)
-class Table:
-    """A CSV file as text cells.
-
-    Attributes
-    ----------
-    source : str
-        File name.
-    header : tuple of str
-        Column names (whitespace stripped).
-    rows : list of list of str
-        Data cells (whitespace stripped), one list per data row.
-    lines : list of int
-        The 1-based file line of each data row.
-    """
-
-    source: str
-    header: tuple[str, ...]
-    rows: list[list[str]]
-    lines: list[int]
-
-    def require(self, names: Iterable[str]) -> None:
-        """Raise if any of ``names`` is not a column."""
-        missing = [n for n in names if n not in self.header]
-        if missing:
-            raise InputError(
-                f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
-                f"(header has: {', '.join(self.header) or 'nothing'})",
-                source=self.source,
-                column=missing[0],
-            )
-
-    def strings(self, name: str) -> list[str]:
-        """One column as text cells (missing trailing cells are empty strings)."""
-        col = self.header.index(name)
-        return [cells[col] if col < len(cells) else "" for cells in self.rows]
-
-    def numbers(self, name: str, *, allow_empty: bool = False, what: str = "") -> NDArray:
-        """One column as floats; empty cells are NaN when ``allow_empty``.
-
-        Raises
-        ------
-        InputError
-            Naming the row, line and column of the first bad cell.
-        """
-        col = self.header.index(name)
-        out = np.empty(len(self.rows))
-        unit = f" ({what})" if what else ""
-        for r, (cells, line) in enumerate(zip(self.rows, self.lines, strict=True)):
-            cell = cells[col] if col < len(cells) else ""
-            if cell == "":
-                if not allow_empty:
-                    raise InputError(
-                        f"expected a number{unit}, got an empty cell",
-                        source=self.source,
-                        row=r + 1,
-                        line=line,
-                        column=name,
-                    )
-                out[r] = np.nan
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                value = math.nan
-                ok = False
-            else:
-                ok = math.isfinite(value)
-            if not ok:
-                raise InputError(
-                    f"expected a finite number{unit}, got '{cell}'",
-                    source=self.source,
-                    row=r + 1,
-                    line=line,
-                    column=name,
-                )
-            out[r] = value
-        return out
-
-
-def read_table(path: str | os.PathLike[str]) -> Table:
-    """Read a CSV file per INTERFACE.md: one header row, ``#`` comment lines, blank lines skipped.
-
-    Raises
-    ------
-    InputError
-        Missing file, no header, or no data rows.
-    """
-    text = read_text(path)
-    source = str(path)
-    header: tuple[str, ...] | None = None
-    rows: list[list[str]] = []
-    lines: list[int] = []
-    for line_no, raw in enumerate(text.splitlines(), start=1):
-        stripped = raw.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        cells = [c.strip() for c in next(csv.reader([raw]))]
-        if header is None:
-            header = tuple(cells)
-            dup = sorted({c for c in header if header.count(c) > 1})
-            if dup:
-                raise InputError(
-                    f"duplicate column name {dup[0]!r}", source=source, line=line_no, column=dup[0]
-                )
-            continue
-        if len(cells) > len(header):
-            raise InputError(
-                f"expected at most {len(header)} cells (the header's count), got {len(cells)}",
-                source=source,
-                row=len(rows) + 1,
-                line=line_no,
-            )
-        rows.append(cells)
-        lines.append(line_no)
-    if header is None:
-        raise InputError("empty file: expected a header row and data rows", source=source)
-    if not rows:
-        raise InputError("no data rows after the header", source=source)
-    return Table(source, header, rows, lines)
 
 
 def _joint_columns(table: Table, n_joints: int) -> list[str]:
@@ -541,174 +345,3 @@ def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> P
     if obs.plane is not None and np.any(obs.plane != default):
         header, columns = [*header, "plane"], [*columns, [str(v) for v in obs.plane]]
     return write_csv(path, header, columns)
-
-
-# --------------------------------------------------------------------------- robot files
-class _JointRow(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
-    theta: Number
-    d: Number
-    a: Number
-    alpha: Number
-    beta: Number = 0.0
-    min: Number = -180.0
-    max: Number = 180.0
-
-
-class _BaseSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-
-
-class _RobotFile(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    name: str = "robot"
-    convention: Literal["dh", "mdh"] = "dh"
-    base: _BaseSpec | None = None
-    joints: list[_JointRow] = Field(min_length=1)
-    tool: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    source: str = ""
-
-
-def _field_path(loc: tuple[Any, ...]) -> str:
-    parts: list[str] = []
-    for i, item in enumerate(loc):
-        if isinstance(item, int):
-            if loc[i - 1 : i] == ("joints",):
-                parts[-1] = f"joints[{item + 1}]"
-            else:
-                parts[-1] = f"{parts[-1]}[{item}]"
-        else:
-            parts.append(str(item))
-    return ".".join(parts)
-
-
-def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
-    """Build a robot from the robot-file schema (mm, degrees).
-
-    Optional fields beyond INTERFACE.md: ``beta`` per joint (Hayati angle, degrees, default
-    0; see :mod:`robocal.model.chain`) and ``base: {xyz: [mm], rpy: [deg]}`` — the base frame
-    in the world frame, fixed-axis roll–pitch–yaw ``R = Rz(yaw) · Ry(pitch) · Rx(roll)``
-    (default identity).
-
-    Raises
-    ------
-    RobotModelError
-        Naming the first invalid field, e.g. ``joints[3].alpha`` (joints counted from 1).
-    """
-    if not isinstance(data, dict):
-        raise RobotModelError(
-            f"expected a mapping with 'joints' (robot file schema), got {type(data).__name__}",
-            source=source,
-        )
-    try:
-        spec = _RobotFile.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = _field_path(tuple(err["loc"]))
-        got = err.get("input")
-        got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
-        raise RobotModelError(
-            f"field '{field}': {err['msg']}{got_txt}", source=source, column=None
-        ) from None
-    rows = np.array([[j.theta, j.d, j.a, j.alpha, j.min, j.max, j.beta] for j in spec.joints])
-    base = np.eye(4)
-    if spec.base is not None:
-        base[:3, :3] = rpy_matrix(*np.radians(spec.base.rpy))
-        base[:3, 3] = spec.base.xyz
-    try:
-        return SerialChain(
-            theta=np.radians(rows[:, 0]),
-            d=rows[:, 1],
-            a=rows[:, 2],
-            alpha=np.radians(rows[:, 3]),
-            qmin=np.radians(rows[:, 4]),
-            qmax=np.radians(rows[:, 5]),
-            tool=np.asarray(spec.tool),
-            convention=spec.convention,
-            name=spec.name,
-            source=spec.source,
-            beta=np.radians(rows[:, 6]),
-            base=base,
-        )
-    except RobotModelError as exc:
-        raise RobotModelError(exc.message, source=source) from None
-
-
-def robot_to_dict(chain: SerialChain) -> dict[str, Any]:
-    """The robot-file schema (mm, degrees) of a chain.
-
-    ``beta`` appears only in rows where it is non-zero, ``base`` only when it is not the
-    identity, so plain DH robots keep exactly the INTERFACE.md layout.
-    """
-    joints = []
-    for i in range(chain.n_joints):
-        row = {
-            "theta": _clean(np.degrees(chain.theta[i])),
-            "d": _clean(chain.d[i]),
-            "a": _clean(chain.a[i]),
-            "alpha": _clean(np.degrees(chain.alpha[i])),
-        }
-        if chain.beta[i] != 0.0:
-            row["beta"] = _clean(np.degrees(chain.beta[i]))
-        row["min"] = _clean(np.degrees(chain.qmin[i]))
-        row["max"] = _clean(np.degrees(chain.qmax[i]))
-        joints.append(row)
-    out: dict[str, Any] = {"name": chain.name, "convention": chain.convention}
-    if not np.array_equal(chain.base, np.eye(4)):
-        out["base"] = {
-            "xyz": [_clean(v) for v in chain.base[:3, 3]],
-            "rpy": [_clean(np.degrees(v)) for v in chain.base_rpy],
-        }
-    out["joints"] = joints
-    out["tool"] = [_clean(v) for v in chain.tool]
-    if chain.source:
-        out["source"] = chain.source
-    return out
-
-
-def _clean(value: float) -> float:
-    """Round-trip-safe float: 12 significant digits removes degree-conversion noise."""
-    v = float(f"{float(value):.12g}")
-    return 0.0 if v == 0 else v
-
-
-def robot_to_yaml(chain: SerialChain) -> str:
-    """The robot file text (flow-style joint rows, as in INTERFACE.md)."""
-    data = robot_to_dict(chain)
-    head = {k: v for k, v in data.items() if k not in ("joints", "tool", "base")}
-    text = yaml.safe_dump(head, sort_keys=False, allow_unicode=True, width=1000)
-    if "base" in data:
-        flow = yaml.safe_dump(data["base"], default_flow_style=True, sort_keys=False, width=1000)
-        text += "base: " + flow.strip() + "  # xyz mm; rpy deg, R = Rz(yaw) Ry(pitch) Rx(roll)\n"
-    text += "joints:\n"
-    for j in data["joints"]:
-        row = yaml.safe_dump(j, default_flow_style=True, sort_keys=False, width=1000)
-        text += "  - " + row.strip() + "\n"
-    text += "tool: " + yaml.safe_dump(data["tool"], default_flow_style=True).strip() + "\n"
-    return text
-
-
-def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
-    """Write a robot file atomically."""
-    return atomic_write_text(path, robot_to_yaml(chain))
-
-
-def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
-    """Read a robot file (INTERFACE.md schema)."""
-    data = load_yaml(read_text(path), str(path), error=RobotModelError)
-    return robot_from_dict(data, source=str(path))
-
-
-def load_robot(spec: str | os.PathLike[str]) -> SerialChain:
-    """A built-in robot by name, or a robot file by path."""
-    if isinstance(spec, str) and spec in BUILTIN_ROBOTS:
-        return builtin_robot(spec)
-    path = Path(spec)
-    if not path.exists():
-        raise RobotModelError(
-            f"not a built-in robot ({', '.join(BUILTIN_ROBOTS)}) nor an existing file",
-            source=str(spec),
-        )
-    return read_robot_yaml(path)

@@ -18,7 +18,7 @@ from robocal.identify.residual_model import (
     split_measurements,
     split_observations,
 )
-from robocal.io import read_surface_csv, write_csv
+from robocal.io import read_surface_csv
 from robocal.model import builtin_robot, joint_jacobian, tcp_position
 from robocal.observations import (
     DEFAULT_SURFACE_LABEL,
@@ -26,6 +26,7 @@ from robocal.observations import (
     PlaneContactObservations,
     stack_surface_observations,
 )
+from robocal.tables import write_csv
 from robocal.validate import compare_surface_models, surface_metrics
 from tests.conftest import run_cli
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from robocal.errors import InputError
-from robocal.io import read_table
+from robocal.tables import read_table
 from robocal.tracker import osp_xml
 from robocal.tracker.coords import TrackerCoords
 from robocal.tracker.export import export_tracker_track, tracker_plane_mapping

@@ -20,19 +20,12 @@ from robocal.identify.parameters import resolve_parameters
 from robocal.identify.registration import MappingUncertainty, registrations_from_dict
 from robocal.identify.residual_model import planar_groups, split_measurements
 from robocal.identify.result import IdentificationResult
-from robocal.io import (
-    load_robot,
-    read_json,
-    read_measurements_csv,
-    read_surface_csv,
-    read_table,
-    robot_from_dict,
-    write_json,
-    write_robot_yaml,
-)
+from robocal.io import read_measurements_csv, read_surface_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, DistanceObservations, Observations
+from robocal.robot_file import load_robot, robot_from_dict, write_robot_yaml
+from robocal.tables import read_json, read_table, write_json
 from robocal.validate import (
     compare_distance_models,
     compare_models,

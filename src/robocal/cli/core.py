@@ -30,24 +30,17 @@ from robocal.demo import run_demo
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.identify.design import undetermined_parameters
-from robocal.io import (
-    format_number,
-    load_robot,
-    read_joints_csv,
-    read_table,
-    write_csv,
-    write_json,
-    write_observations_csv,
-    write_robot_yaml,
-)
+from robocal.io import read_joints_csv, write_observations_csv
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.excitation import excitation
 from robocal.plan.rapid import rapid_module
+from robocal.robot_file import load_robot, write_robot_yaml
 from robocal.simulate.observe import simulate_observations
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.simulate.study import run_study
+from robocal.tables import format_number, read_table, write_csv, write_json
 
 
 @app.command()

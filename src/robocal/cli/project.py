@@ -14,11 +14,11 @@ from robocal.cli.calibration import parameter_table
 from robocal.cli.checks import check_output_folder, check_outputs
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
-from robocal.io import write_json
 from robocal.pipeline import run_project
 from robocal.project import PROJECT_TEMPLATE, load_project
 from robocal.report.calibration import calibration_report
 from robocal.report.document import write_report
+from robocal.tables import write_json
 
 
 @app.command()

@@ -15,7 +15,8 @@ from robocal.cli.app import RobotOpt, app, out
 from robocal.cli.checks import check_outputs, check_seed
 from robocal.cli.parse import grid_size, intervals, numbers
 from robocal.errors import InputError
-from robocal.io import load_robot, read_joints_csv
+from robocal.io import read_joints_csv
+from robocal.robot_file import load_robot
 from robocal.simulate.render import RenderConfig, joint_motion, render_video
 
 

@@ -10,7 +10,8 @@ from rich.table import Table
 
 from robocal.cli.app import RobotOpt, app, out
 from robocal.cli.checks import check_outputs, check_positive
-from robocal.io import load_robot, read_joints_csv, write_observations_csv
+from robocal.io import read_joints_csv, write_observations_csv
+from robocal.robot_file import load_robot
 from robocal.sync import read_plane_track, synchronise
 
 

@@ -16,8 +16,8 @@ from robocal.errors import InputError
 from robocal.identify.identifiability import FixedParameter
 from robocal.identify.parameters import file_unit_factor
 from robocal.identify.registration import PlaneRegistration, registrations_from_dict
-from robocal.io import robot_from_dict, robot_to_dict
 from robocal.model.chain import SerialChain
+from robocal.robot_file import robot_from_dict, robot_to_dict
 
 __all__ = ["ContactSurface", "IdentificationResult"]
 

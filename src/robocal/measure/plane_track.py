@@ -41,9 +41,9 @@ from numpy.typing import NDArray
 
 from robocal.arrays import readonly
 from robocal.errors import InputError
-from robocal.io import read_table, write_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.observations import PLANE_AXES
+from robocal.tables import read_table, write_csv
 from robocal.video.tracks import STATUSES, Track, TrackStatus
 
 __all__ = ["PlaneTrack", "measure_track", "read_plane_csv", "write_plane_csv"]

@@ -1,7 +1,7 @@
 """Serial chains of revolute joints in standard or modified Denavit–Hartenberg form.
 
 A :class:`SerialChain` is immutable. Lengths are in millimetres, angles in radians (the file
-formats use degrees; conversion happens in :mod:`robocal.io` only).
+formats use degrees; conversion happens in :mod:`robocal.io` and :mod:`robocal.robot_file` only).
 
 Conventions (per joint *i*, joint variable ``q_i``):
 

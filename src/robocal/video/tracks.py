@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from robocal.arrays import readonly
 from robocal.errors import InputError
-from robocal.io import read_table, write_csv
+from robocal.tables import read_table, write_csv
 
 __all__ = ["STATUSES", "Track", "TrackStatus", "read_track_csv", "write_track_csv"]
 

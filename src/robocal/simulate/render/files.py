@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 from robocal.camera.pinhole import PosedCamera
 from robocal.errors import InputError
 from robocal.files import atomic_write_text, load_yaml
-from robocal.io import read_table, write_csv
 from robocal.plan.paths import Plane
+from robocal.tables import read_table, write_csv
 
 __all__ = [
     "TRUTH_COLUMNS",
