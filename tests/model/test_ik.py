@@ -8,7 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from robocal.errors import InputError
 from robocal.model import builtin_robot, builtin_robot_names, forward_kinematics
-from robocal.model.ik import IKResult, follow_path, irb120_ik, joint_jacobian, solve_ik
+from robocal.model.ik import IKResult, irb120_ik, joint_jacobian, solve_ik
+from robocal.model.ik_paths import follow_path
 from robocal.model.robots import irb120
 
 TOL_MM, TOL_RAD = 1e-6, 1e-9

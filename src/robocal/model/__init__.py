@@ -1,7 +1,8 @@
 """Robot models: serial chains, built-in robots, batched kinematics."""
 
 from robocal.model.chain import SerialChain, check_joint_angles, parse_parameter_name
-from robocal.model.ik import IKResult, follow_path, irb120_ik, joint_jacobian, solve_ik
+from robocal.model.ik import IKResult, irb120_ik, joint_jacobian, solve_ik
+from robocal.model.ik_paths import follow_path
 from robocal.model.kinematics import (
     all_length_names,
     forward_kinematics,

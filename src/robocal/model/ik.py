@@ -1,10 +1,10 @@
 """Inverse kinematics: the geometric Jacobian, a batched numerical solver and the closed form
-of the ABB IRB 120 (spherical wrist), plus branch-continuous path following.
+of the ABB IRB 120 (spherical wrist); branch-continuous path following is
+:mod:`robocal.model.ik_paths`.
 
 Everything is vectorised over targets. The numerical solver loops over iterations only (the
 per-target linear algebra is one stacked SVD); the closed form loops over its 8 branches
-only. :func:`follow_path` is sequential by nature (each point depends on the previous joint
-vector) but its candidates are computed for the whole path at once.
+only.
 
 Units: mm and radians throughout; transforms are homogeneous 4 × 4 matrices whose rotation
 is the orientation of the last joint frame and whose translation is the tool point
@@ -22,7 +22,6 @@ folded), where ``acos`` amplifies rounding to about ``sqrt(eps)`` in the elbow a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,10 +33,12 @@ from robocal.model.kinematics import walk_chain
 
 __all__ = [
     "IKResult",
-    "follow_path",
+    "check_frames",
+    "irb120_branches",
     "irb120_ik",
     "joint_jacobian",
     "solve_ik",
+    "wrap_pi",
 ]
 
 Array = NDArray[np.float64]
@@ -76,7 +77,14 @@ def _jacobian_from_walk(axis: Array, point: Array, tcp: Array) -> Array:
 
 
 # ---------------------------------------------------------------------------- validation
-def _check_frames(targets: ArrayLike, what: str = "targets") -> Array:
+def check_frames(targets: ArrayLike, what: str = "targets") -> Array:
+    """Validated target transforms, shape (n, 4, 4) (one (4, 4) becomes n = 1).
+
+    Raises
+    ------
+    InputError
+        Wrong shape, non-finite values, or an upper-left block that is not a rotation.
+    """
     arr = np.asarray(targets, dtype=np.float64)
     if arr.shape == (4, 4):
         arr = arr[np.newaxis]
@@ -113,14 +121,14 @@ def _check_positions(targets: ArrayLike) -> Array:
     return arr
 
 
-def _wrap_pi(x: Array) -> Array:
-    """Equivalent angle in (−π, π]."""
+def wrap_pi(x: Array) -> Array:
+    """Equivalent angle in (−π, π] — radians, any shape."""
     return np.pi - np.mod(np.pi - x, _TWO_PI)
 
 
 def _wrap_into_limits(q: Array, qmin: Array, qmax: Array) -> Array:
     """Wrap to (−π, π], then shift by ±2π when that brings an angle inside its limits."""
-    w = _wrap_pi(q)
+    w = wrap_pi(q)
     up, down = w + _TWO_PI, w - _TWO_PI
     w = np.where((w < qmin) & (up <= qmax), up, w)
     return np.where((w > qmax) & (down >= qmin), down, w)
@@ -219,7 +227,7 @@ def solve_ik(
         p_target = _check_positions(targets)
         r_target = None
     else:
-        frames = _check_frames(targets)
+        frames = check_frames(targets)
         p_target = frames[:, :3, 3]
         r_target = frames[:, :3, :3]
     n = p_target.shape[0]
@@ -337,7 +345,7 @@ def _irb120_geometry(chain: SerialChain) -> _Irb120Geometry:
         problems.append(f"it has {chain.n_joints} joints")
     else:
         tol_len, tol_ang = 1e-9, 1e-9
-        dev = np.abs(_wrap_pi(chain.alpha - _IRB120_ALPHA))
+        dev = np.abs(wrap_pi(chain.alpha - _IRB120_ALPHA))
         if dev.max() > tol_ang:
             got = ", ".join(f"{v:g}" for v in np.degrees(chain.alpha))
             problems.append(f"alpha = ({got}) deg")
@@ -379,13 +387,24 @@ def _rx_const(alpha: float) -> Array:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _irb120_branches(
+def irb120_branches(
     chain: SerialChain, frames: Array
 ) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
-    """All 8 branches.
+    """All 8 closed-form branches of the IRB 120 for each target (:func:`irb120_ik` picks one).
 
-    Returns q (n, 8, 6) (NaN where unreachable), reachable (n, 8), valid (reachable and
-    inside the limits, (n, 8)) and singular (n, 8) (wrist singularity).
+    Parameters
+    ----------
+    chain : SerialChain
+        An IRB 120 (spherical wrist) geometry.
+    frames : ndarray of shape (n, 4, 4)
+        Target transforms (:func:`check_frames`) — mm.
+
+    Returns
+    -------
+    q : ndarray of shape (n, 8, 6)
+        Joint angles — radians (NaN where unreachable).
+    reachable, valid, singular : ndarray of bool, shape (n, 8)
+        Reachable; reachable and inside the joint limits; at the wrist singularity.
     """
     g = _irb120_geometry(chain)
     n = frames.shape[0]
@@ -489,169 +508,12 @@ def irb120_ik(chain: SerialChain, targets: ArrayLike) -> tuple[Array, NDArray[np
         Wrong target shape or a chain without the expected structure (the message lists
         what differs).
     """
-    frames = _check_frames(targets)
+    frames = check_frames(targets)
     if not np.allclose(chain.base, np.eye(4), atol=1e-12):
         # targets are in the world frame: express them in the first joint's frame
         base_inv = np.eye(4)
         base_inv[:3, :3] = chain.base[:3, :3].T
         base_inv[:3, 3] = -chain.base[:3, :3].T @ chain.base[:3, 3]
         frames = base_inv @ frames
-    q, _, valid, _ = _irb120_branches(chain, frames)
+    q, _, valid, _ = irb120_branches(chain, frames)
     return q, valid
-
-
-# ---------------------------------------------------------------------------- paths
-def _nearest_equivalent(
-    cand: Array, prev: Array, qmin: Array, qmax: Array
-) -> tuple[Array, NDArray[np.bool_]]:
-    """Per joint, the 2π-equivalent of ``cand`` nearest ``prev`` that is inside the limits.
-
-    cand (m, nj), prev (nj,) -> (m, nj) angles and (m,) bool "all joints inside".
-    """
-    near = prev + _wrap_pi(cand - prev)
-    best = near.copy()
-    inside = (near >= qmin) & (near <= qmax)
-    for shift in (_TWO_PI, -_TWO_PI):
-        alt = near + shift
-        alt_in = (alt >= qmin) & (alt <= qmax) & ~inside
-        best = np.where(alt_in, alt, best)
-        inside |= alt_in
-    return best, np.all(inside, axis=1)
-
-
-def _limit_violations(chain: SerialChain, q: Array) -> str:
-    out = []
-    for j in range(chain.n_joints):
-        if q[j] < chain.qmin[j] or q[j] > chain.qmax[j]:
-            out.append(
-                f"joint {j + 1} at {np.degrees(q[j]):.1f} deg outside "
-                f"[{np.degrees(chain.qmin[j]):g}, {np.degrees(chain.qmax[j]):g}] deg"
-            )
-    return "; ".join(out)
-
-
-def follow_path(
-    chain: SerialChain,
-    targets: ArrayLike,
-    q_start: ArrayLike,
-    *,
-    method: Literal["closed_form", "numerical"] = "closed_form",
-    max_step: float = np.radians(30.0),
-) -> Array:
-    """Joint angles along a path of tool frames, staying on one solution branch.
-
-    At each point the solution nearest (max-abs joint difference) to the previous joint
-    vector is chosen: with ``closed_form`` the nearest valid branch of :func:`irb120_ik`
-    (every joint shifted by the multiple of 2π nearest the previous value that stays in the
-    limits; at a wrist singularity q4 is kept and q6 absorbs the rotation), with
-    ``numerical`` :func:`solve_ik` warm-started from the previous solution.
-
-    Parameters
-    ----------
-    chain : SerialChain
-    targets : array_like of shape (n_points, 4, 4)
-        Tool frames along the path — translation in mm, base frame.
-    q_start : array_like of shape (n_joints,)
-        Joint angles before the first point — radians; must be inside the limits.
-    method : {"closed_form", "numerical"}
-        Closed form (IRB 120 structure only) or numerical IK (any chain).
-    max_step : float
-        Largest allowed change of any joint between consecutive points — radians. The move
-        from ``q_start`` to the first point is not limited (it selects the branch nearest
-        ``q_start``).
-
-    Returns
-    -------
-    ndarray of shape (n_points, n_joints)
-        Radians.
-
-    Raises
-    ------
-    InputError
-        At the first point (0-based index in the message, "point 17") that is unreachable,
-        whose continuing solution violates a joint limit (the joint is named), or whose
-        nearest solution is more than ``max_step`` away (a branch change); also on bad
-        input.
-    """
-    frames = _check_frames(targets)
-    q_prev = np.asarray(q_start, dtype=np.float64)
-    if q_prev.shape != (chain.n_joints,):
-        raise InputError(f"expected q_start of shape ({chain.n_joints},), got shape {q_prev.shape}")
-    q_prev = check_joint_angles(q_prev, chain.n_joints)[0].copy()
-    if not chain.within_limits(q_prev)[0]:
-        raise InputError(f"q_start is outside the joint limits: {_limit_violations(chain, q_prev)}")
-    if method not in ("closed_form", "numerical"):
-        raise InputError(f"method must be 'closed_form' or 'numerical', got {method!r}")
-    if not (np.isfinite(max_step) and max_step > 0):
-        raise InputError(f"max_step must be a positive angle in radians, got {max_step!r}")
-
-    n_points = frames.shape[0]
-    out = np.empty((n_points, chain.n_joints))
-    limit_deg = np.degrees(max_step)
-    if method == "closed_form":
-        q_all, reach_all, _, sing_all = _irb120_branches(chain, frames)
-        for i in range(n_points):
-            allowed = max_step if i > 0 else np.inf  # the approach to point 0 is free
-            reach = reach_all[i]
-            if not reach.any():
-                raise InputError(f"point {i}: unreachable (the wrist centre is out of reach)")
-            cand = q_all[i, reach]
-            sing = sing_all[i, reach]
-            if sing.any():  # keep q4, move the rest of the wrist rotation to q6
-                cand = cand.copy()
-                dq4 = cand[sing, 3] - q_prev[3]
-                sign = np.where(np.cos(cand[sing, 4] + chain.theta[4]) > 0.0, 1.0, -1.0)
-                cand[sing, 3] = q_prev[3]
-                cand[sing, 5] = cand[sing, 5] + sign * dq4
-            raw = q_prev + _wrap_pi(cand - q_prev)
-            best, inside = _nearest_equivalent(cand, q_prev, chain.qmin, chain.qmax)
-            step = np.abs(best - q_prev).max(axis=1)
-            raw_step = np.abs(raw - q_prev).max(axis=1)
-            nearest_raw = int(np.argmin(raw_step))
-            if not inside.any() or (raw_step[nearest_raw] <= allowed and not inside[nearest_raw]):
-                raise InputError(
-                    f"point {i}: joint limit — {_limit_violations(chain, raw[nearest_raw])}"
-                )
-            step = np.where(inside, step, np.inf)
-            k = int(np.argmin(step))
-            if step[k] > allowed:
-                j = int(np.argmax(np.abs(best[k] - q_prev)))
-                raise InputError(
-                    f"point {i}: the nearest solution is {np.degrees(step[k]):.1f} deg away on "
-                    f"joint {j + 1} (max step {limit_deg:g} deg): the path leaves the branch, "
-                    "or its points are too far apart (use more points)"
-                )
-            q_prev = best[k]
-            out[i] = q_prev
-        return out
-
-    for i in range(n_points):
-        res = solve_ik(chain, frames[i : i + 1], q_prev)
-        q_new = res.q[0]
-        if not res.success[0]:
-            at_limit = [
-                j + 1
-                for j in range(chain.n_joints)
-                if np.isclose(q_new[j], chain.qmin[j], atol=1e-9, rtol=0)
-                or np.isclose(q_new[j], chain.qmax[j], atol=1e-9, rtol=0)
-            ]
-            why = (
-                f"joint limit — joint {', '.join(map(str, at_limit))} stopped at its limit"
-                if at_limit
-                else "unreachable from the previous solution"
-            )
-            raise InputError(
-                f"point {i}: {why} (residual {res.position_error[0]:.3g} mm, "
-                f"{res.rotation_error[0]:.3g} rad)"
-            )
-        d = np.abs(q_new - q_prev)
-        if i > 0 and d.max() > max_step:
-            j = int(np.argmax(d))
-            raise InputError(
-                f"point {i}: the solution is {np.degrees(d[j]):.1f} deg away on joint {j + 1} "
-                f"(max step {limit_deg:g} deg): the path leaves the branch, or its "
-                "points are too far apart (use more points)"
-            )
-        q_prev = q_new
-        out[i] = q_prev
-    return out

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
 from robocal.model.chain import SerialChain, check_joint_angles
-from robocal.model.ik import follow_path
+from robocal.model.ik_paths import follow_path
 from robocal.model.kinematics import forward_kinematics
 from robocal.plan.paths import Plane, sample_polyline, shape_outline
 
