@@ -22,7 +22,14 @@ from robocal.arrays import readonly
 from robocal.errors import InputError
 from robocal.tables import read_table, write_csv
 
-__all__ = ["STATUSES", "Track", "TrackStatus", "read_track_csv", "write_track_csv"]
+__all__ = [
+    "RELIABLE_STATUSES",
+    "STATUSES",
+    "Track",
+    "TrackStatus",
+    "read_track_csv",
+    "write_track_csv",
+]
 
 #: The status of a tracked frame: ``ok`` (found), ``manual`` (a clicked point), ``uncertain``
 #: (found, but doubtful: a low score, a partial occlusion; used by ``sync`` only on request) or
@@ -30,6 +37,8 @@ __all__ = ["STATUSES", "Track", "TrackStatus", "read_track_csv", "write_track_cs
 TrackStatus = Literal["ok", "manual", "uncertain", "lost"]
 #: Every :data:`TrackStatus`, in this order (TRACK.csv, PLANE.csv, messages, counts).
 STATUSES: tuple[TrackStatus, ...] = get_args(TrackStatus)
+#: The statuses whose positions are used without asking (:attr:`Track.reliable`).
+RELIABLE_STATUSES: tuple[TrackStatus, ...] = ("ok", "manual")
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,7 +112,7 @@ class Track:
     @property
     def reliable(self) -> NDArray[np.bool_]:
         """Frames whose status is ``ok`` or ``manual``, shape (n_frames,)."""
-        return np.array([s in ("ok", "manual") for s in self.status], dtype=bool)
+        return np.array([s in RELIABLE_STATUSES for s in self.status], dtype=bool)
 
 
 def write_track_csv(path: str | os.PathLike[str], track: Track) -> Path:
