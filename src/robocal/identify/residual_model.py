@@ -206,6 +206,7 @@ class ResidualModel:
     Examples
     --------
     >>> from robocal.model import builtin_robot
+    >>> from robocal.identify.start_values import nominal_values
     >>> from robocal.simulate import simulate_observations
     >>> irb = builtin_robot("irb120")
     >>> rng = np.random.default_rng(0)

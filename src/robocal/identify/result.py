@@ -400,8 +400,9 @@ class IdentificationResult:
             :meth:`exact_dict` of the same result: the numbers RESULT.json rounds (the robot
             to 12 digits, the correlation to 6 decimals, angles in degrees) or leaves out (the
             residuals) at full precision. Without it, the result is rebuilt from the file's
-            numbers: ``residuals`` is empty (``rms_residual`` is the file's) and
-            ``covariance`` comes from the rounded correlation.
+            numbers: ``residuals`` is empty (``rms_residual`` is the file's),
+            ``covariance`` comes from the rounded correlation and ``base_correction`` is zero
+            (the file holds the calibrated robot's base, not the correction).
 
         Returns
         -------
@@ -424,7 +425,9 @@ class IdentificationResult:
         >>> from robocal.model import builtin_robot
         >>> from robocal.simulate import simulate_observations
         >>> irb = builtin_robot("irb120")
-        >>> res = identify_lengths(irb, simulate_observations(irb, 40, seed=1, sigma=0.05))
+        >>> rng = np.random.default_rng(1)
+        >>> obs = simulate_observations(irb, irb.random_joints(40, rng), "3d", 0.05, rng)
+        >>> res = identify_lengths(irb, obs)
         >>> back = IdentificationResult.from_dict(res.to_dict(), res.exact_dict())
         >>> back.to_dict() == res.to_dict(), bool(np.array_equal(back.residuals, res.residuals))
         (True, True)
