@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import av
 import cv2
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ import yaml
 from robocal.camera.lens import LensModel
 from robocal.camera.lens_calibration import calibrate_camera, calibrate_from_points, detect_board
 from robocal.errors import InputError
+from robocal.video.decode import iter_frames
 from tests.conftest import run_cli
 
 W, H = 640, 480
@@ -356,8 +358,6 @@ def test_cli_camera_calibrate_too_few_views(tmp_path: Path, views: list[np.ndarr
 
 
 def test_cli_camera_calibrate_from_video(tmp_path: Path, views: list[np.ndarray]) -> None:
-    video = pytest.importorskip("robocal.video.decode")
-    av = pytest.importorskip("av")
     path = tmp_path / "board.mkv"
     with av.open(str(path), "w") as container:
         stream = container.add_stream("ffv1", rate=30)
@@ -368,7 +368,7 @@ def test_cli_camera_calibrate_from_video(tmp_path: Path, views: list[np.ndarray]
                     container.mux(packet)
         for packet in stream.encode():
             container.mux(packet)
-    assert sum(1 for _ in video.iter_frames(path)) == 2 * len(views)
+    assert sum(1 for _ in iter_frames(path)) == 2 * len(views)
     out = tmp_path / "CAMERA.yaml"
     res = run_cli(
         "camera-calibrate",

@@ -226,7 +226,7 @@ def test_irb120_round_trip_recovers_the_table():
     assert back.name == chain.name
 
 
-def test_chain_with_base_round_trip_or_clear_error():
+def test_chain_with_base_round_trip():
     """A URDF whose joint 1 axis is not the base z axis through the origin."""
     body = _links("b", "l1", "l2", "tip") + "".join(
         [
@@ -236,10 +236,6 @@ def test_chain_with_base_round_trip_or_clear_error():
         ]
     )
     u = parse_urdf(_urdf(body))
-    if not hasattr(SerialChain, "with_base"):
-        with pytest.raises(RobotModelError, match="base transform"):
-            urdf_to_dh(u)
-        return
     conv = urdf_to_dh(u)
     q = np.random.default_rng(3).uniform(-1, 1, (200, 2))
     ref = urdf_forward(u, q)
