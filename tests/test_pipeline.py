@@ -8,14 +8,16 @@ from pathlib import Path
 
 import yaml
 
+from robocal import pipeline
 from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
+from robocal.pipeline import run_project
 from robocal.simulate.render import read_scene, read_truth
 from tests.conftest import run_cli
 
 SETTINGS = demo_settings(quick=True)
 
 
-def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
+def demo_project(demo_out: Path, folder: Path, **plane_changes) -> Path:
     """The demo's clearances-homography scenario as a project on the videos themselves."""
     inputs = demo_out / "inputs"
     planes = []
@@ -50,9 +52,13 @@ def _project(demo_out: Path, folder: Path, **plane_changes) -> Path:
     return path
 
 
-def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) -> None:
+def _no_identification(*args, **kwargs):
+    raise AssertionError("the identification ran again")
+
+
+def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path, monkeypatch) -> None:
     demo_out, data = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     out = tmp_path / "out"
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr
@@ -65,7 +71,8 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
         assert abs(ours[p["name"]] - p["true"]) < 0.05
     assert (out / "report.html").read_text().startswith("<!doctype html>")
     assert (out / "robot-calibrated.yaml").is_file()
-    first = json.loads((out / "results.json").read_text())["stages"]
+    first_run = json.loads((out / "results.json").read_text())
+    first = first_run["stages"]
     assert {s["status"] for s in first if s["stage"].endswith("/track")} == {"ran"}
     # without a terminal (a pipe, make, CI) the progress is plain lines, not silence
     plain = run_cli("calibrate", str(project), "--out", str(tmp_path / "piped"))
@@ -76,6 +83,12 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
     assert res.returncode == 0, res.stderr
     second = json.loads((out / "results.json").read_text())["stages"]
     assert {s["status"] for s in second} == {"cached"}
+    # the cached identification is read back, not recomputed, and is the same result
+    monkeypatch.setattr(pipeline, "identify_observations", _no_identification)
+    again = run_project(project, out)
+    assert {s.key: s.status for s in again.stages}["identify"] == "cached"
+    assert json.loads(json.dumps(again.result.to_dict())) == first_run["result"]
+    assert again.validation == first_run["validation"]
     # editing the sync settings re-runs sync and identification, not tracking or measuring
     text = project.read_text().replace("mode: continuous", "mode: auto", 1)
     project.write_text(text)
@@ -100,12 +113,12 @@ def _fails_fast(project: Path, out: Path, *fragments: str) -> None:
 
 
 def test_missing_video_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
-    project = _project(quick_demo[0], tmp_path, xz={"video": str(tmp_path / "nope.mp4")})
+    project = demo_project(quick_demo[0], tmp_path, xz={"video": str(tmp_path / "nope.mp4")})
     _fails_fast(project, tmp_path / "out", "video", "nope.mp4", "not found")
 
 
 def test_wrong_plane_name_fails_before_any_work(quick_demo, tmp_path: Path) -> None:
-    project = _project(quick_demo[0], tmp_path, xz={"plane": "xy"})
+    project = demo_project(quick_demo[0], tmp_path, xz={"plane": "xy"})
     _fails_fast(project, tmp_path / "out", "planes[1].plane")
 
 
@@ -116,14 +129,14 @@ def test_joint_log_with_wrong_joint_count_fails(quick_demo, tmp_path: Path) -> N
     header_at = next(i for i, ln in enumerate(lines) if ln.startswith("t,"))
     cut = [",".join(ln.split(",")[:6]) if i >= header_at else ln for i, ln in enumerate(lines)]
     bad.write_text("\n".join(cut) + "\n")
-    project = _project(quick_demo[0], tmp_path, xz={"joints": str(bad)})
+    project = demo_project(quick_demo[0], tmp_path, xz={"joints": str(bad)})
     _fails_fast(project, tmp_path / "out", "five-joints.csv", "q6")
 
 
 def test_calibration_for_the_other_plane_is_refused(quick_demo, tmp_path: Path) -> None:
     inputs = quick_demo[0] / "inputs"
     other = str(inputs / "clearances-yz-homography.yaml")
-    project = _project(quick_demo[0], tmp_path, xz={"calibration": other})
+    project = demo_project(quick_demo[0], tmp_path, xz={"calibration": other})
     _fails_fast(project, tmp_path / "out", "plane yz", "plane xz")
 
 
@@ -177,7 +190,7 @@ def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -
     from robocal.stage_cache import MANIFEST
 
     demo_out, _ = quick_demo
-    project = _project(demo_out, tmp_path)
+    project = demo_project(demo_out, tmp_path)
     out = tmp_path / "out"
     res = run_cli("calibrate", str(project), "--out", str(out), "--quiet")
     assert res.returncode == 0, res.stderr

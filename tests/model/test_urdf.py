@@ -12,13 +12,15 @@ import numpy as np
 import pytest
 
 from robocal.errors import InputError, RobotModelError
-from robocal.io import load_robot, read_robot_yaml
 from robocal.model import SerialChain, builtin_robot, forward_kinematics, xacro
 from robocal.model.rotations import matrix_rpy, rpy_matrix
+from robocal.model.safe_xml import parse_xml
 from robocal.model.urdf import parse_urdf, read_urdf, urdf_forward
 from robocal.model.urdf_dh import urdf_to_dh, urdf_to_serial_chain
 from robocal.model.urdf_export import serial_chain_to_urdf, write_urdf
-from robocal.model.xacro import evaluate_expression, expand_xacro, expand_xacro_file, parse_xml
+from robocal.model.xacro import expand_xacro, expand_xacro_file
+from robocal.model.xacro_expressions import evaluate_expression
+from robocal.robot_file import load_robot, read_robot_yaml
 from tests.conftest import run_cli
 
 XACRO_NS = 'xmlns:xacro="http://ros.org/wiki/xacro"'
@@ -224,7 +226,7 @@ def test_irb120_round_trip_recovers_the_table():
     assert back.name == chain.name
 
 
-def test_chain_with_base_round_trip_or_clear_error():
+def test_chain_with_base_round_trip():
     """A URDF whose joint 1 axis is not the base z axis through the origin."""
     body = _links("b", "l1", "l2", "tip") + "".join(
         [
@@ -234,10 +236,6 @@ def test_chain_with_base_round_trip_or_clear_error():
         ]
     )
     u = parse_urdf(_urdf(body))
-    if not hasattr(SerialChain, "with_base"):
-        with pytest.raises(RobotModelError, match="base transform"):
-            urdf_to_dh(u)
-        return
     conv = urdf_to_dh(u)
     q = np.random.default_rng(3).uniform(-1, 1, (200, 2))
     ref = urdf_forward(u, q)

@@ -30,10 +30,10 @@ from robocal.camera.pinhole import (
 )
 from robocal.cli import main as cli_main
 from robocal.errors import InputError
-from robocal.io import write_csv
 from robocal.model import builtin_robot
 from robocal.plan import named_plane, plan_planar
 from robocal.simulate import render as rd
+from robocal.tables import write_csv
 from robocal.video.decode import iter_frames, probe_video
 from tests.conftest import run_cli
 
@@ -233,7 +233,7 @@ def test_lossless_video_holds_the_rendered_frames(clips: dict[str, rd.RenderResu
     res = clips["vfr"]
     renderer, truth, _ = rd.prepare_scene(line_motion(), "xz", 0.0, res_config(res))
     expected = np.array(
-        [f.copy() for f in rd._quantize_frames(renderer, truth, res_config(res), None)]
+        [f.copy() for f in rd.rendered_frames(renderer, truth, res_config(res), None)]
     )
     frames, _ = decode(res.video)
     np.testing.assert_array_equal(frames, expected)
@@ -707,20 +707,15 @@ def test_cli_needs_times(tmp_path: Path) -> None:
 
 def test_a_failing_side_file_leaves_nothing_behind(tmp_path) -> None:
     """The scene file cannot be written (its path is a folder): no video, no truth file."""
-    import numpy as np
-
-    from robocal.errors import InputError as _InputError
-    from robocal.simulate.render import RenderConfig, point_motion, render_video
-
     t = np.linspace(0.0, 0.3, 4)
     xyz = np.column_stack([500 + 10 * t, np.zeros_like(t), 450 + 5 * t])
     blocked = tmp_path / "scene.yaml"
     blocked.mkdir()
-    cfg = RenderConfig(width=160, height=120, distance=400.0, preset="ultrafast", seed=2)
-    with pytest.raises((OSError, _InputError)):
-        render_video(
+    cfg = rd.RenderConfig(width=160, height=120, distance=400.0, preset="ultrafast", seed=2)
+    with pytest.raises((OSError, InputError)):
+        rd.render_video(
             tmp_path / "v.mp4",
-            point_motion(t, xyz),
+            rd.point_motion(t, xyz),
             config=cfg,
             truth_path=tmp_path / "truth.csv",
             scene_path=blocked,

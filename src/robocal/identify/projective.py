@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import IdentifiabilityError, InputError
+from robocal.identify.camera_estimate import CameraEstimate
 from robocal.identify.identifiability import (
     DeterminabilityRule,
     normal_covariance,
@@ -225,69 +226,6 @@ class PixelView:
         t, px = t[keep], px[keep]
         q = interpolate_joints(log, t + row_time * px[:, 1])[0]
         return cls(name, q, px, camera_matrix, log=log, times=t, row_time=row_time, **kwargs)
-
-
-@dataclass(frozen=True)
-class CameraEstimate:
-    """A camera as identified: pose (base → camera) and intrinsics.
-
-    Attributes
-    ----------
-    rotation : ndarray of shape (3, 3)
-    translation : ndarray of shape (3,)
-        mm.
-    camera_matrix : ndarray of shape (3, 3)
-        px.
-    reprojection_rms_px : float
-        RMS of the tracked samples' pixel residuals.
-    std : dict of str to float
-        Std of each estimated camera field (``rx`` … ``tz``, ``f``, ``dt``, ``rowtime``) — rad,
-        mm, px, s; fields held fixed are absent.
-    dt : float
-        Clock offset left by the synchronisation — s (0 when not estimated).
-    row_time : float
-        Rolling-shutter row time — s per row (estimated or as given).
-    uv : ndarray of shape (n, 2)
-        The tracked samples used — px.
-    residual_px : ndarray of shape (n, 2)
-        Their residuals, tracked minus predicted — px.
-    sample_sigma, points_sigma : float
-        The std of a tracked and of a calibration-point coordinate the fit used — px (the
-        points': as given, or the smaller value their residuals show).
-    """
-
-    rotation: Array
-    translation: Array
-    camera_matrix: Array
-    reprojection_rms_px: float
-    std: dict[str, float] = field(default_factory=dict)
-    dt: float = 0.0
-    row_time: float = 0.0
-    uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
-    residual_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
-    sample_sigma: float = 0.05
-    points_sigma: float = 0.05
-
-    @property
-    def position(self) -> Array:
-        """The camera centre in the base frame, shape (3,) — mm."""
-        return -np.asarray(self.rotation).T @ np.asarray(self.translation)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The RESULT.json ``cameras`` entry (INTERFACE.md)."""
-        return {
-            "rotation": np.asarray(self.rotation).tolist(),
-            "translation_mm": np.asarray(self.translation).tolist(),
-            "position_mm": self.position.tolist(),
-            "camera_matrix": np.asarray(self.camera_matrix).tolist(),
-            "reprojection_rms_px": self.reprojection_rms_px,
-            "dt_s": self.dt,
-            "row_time_s": self.row_time,
-            "std": dict(self.std),
-            "n_samples": len(self.uv),
-            "sample_sigma_px": self.sample_sigma,
-            "points_sigma_px": self.points_sigma,
-        }
 
 
 class _PixelModel:

@@ -1,0 +1,116 @@
+"""A camera as identified through the camera model: pose, intrinsics, timing, residuals.
+
+:func:`robocal.identify.projective.identify_from_pixels` makes one per view;
+:class:`~robocal.identify.result.IdentificationResult` holds them (``cameras``) and writes
+and reads them in RESULT.json.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["CameraEstimate"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CameraEstimate:
+    """A camera as identified: pose (base → camera) and intrinsics.
+
+    Attributes
+    ----------
+    rotation : ndarray of shape (3, 3)
+    translation : ndarray of shape (3,)
+        mm.
+    camera_matrix : ndarray of shape (3, 3)
+        px.
+    reprojection_rms_px : float
+        RMS of the tracked samples' pixel residuals.
+    std : dict of str to float
+        Std of each estimated camera field (``rx`` … ``tz``, ``f``, ``dt``, ``rowtime``) — rad,
+        mm, px, s; fields held fixed are absent.
+    dt : float
+        Clock offset left by the synchronisation — s (0 when not estimated).
+    row_time : float
+        Rolling-shutter row time — s per row (estimated or as given).
+    uv : ndarray of shape (n, 2)
+        The tracked samples used — px.
+    residual_px : ndarray of shape (n, 2)
+        Their residuals, tracked minus predicted — px.
+    sample_sigma, points_sigma : float
+        The std of a tracked and of a calibration-point coordinate the fit used — px (the
+        points': as given, or the smaller value their residuals show).
+    """
+
+    rotation: Array
+    translation: Array
+    camera_matrix: Array
+    reprojection_rms_px: float
+    std: dict[str, float] = field(default_factory=dict)
+    dt: float = 0.0
+    row_time: float = 0.0
+    uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    residual_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    sample_sigma: float = 0.05
+    points_sigma: float = 0.05
+
+    @property
+    def position(self) -> Array:
+        """The camera centre in the base frame, shape (3,) — mm."""
+        return -np.asarray(self.rotation).T @ np.asarray(self.translation)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The RESULT.json ``cameras`` entry (INTERFACE.md)."""
+        return {
+            "rotation": np.asarray(self.rotation).tolist(),
+            "translation_mm": np.asarray(self.translation).tolist(),
+            "position_mm": self.position.tolist(),
+            "camera_matrix": np.asarray(self.camera_matrix).tolist(),
+            "reprojection_rms_px": self.reprojection_rms_px,
+            "dt_s": self.dt,
+            "row_time_s": self.row_time,
+            "std": dict(self.std),
+            "n_samples": len(self.uv),
+            "sample_sigma_px": self.sample_sigma,
+            "points_sigma_px": self.points_sigma,
+        }
+
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], exact: Mapping[str, Any] | None = None
+    ) -> CameraEstimate:
+        """Read a RESULT.json ``cameras`` entry (:meth:`to_dict`) back; ``exact`` (from
+        :meth:`exact_dict`) adds the samples and their residuals at full precision."""
+        arr = lambda a: np.asarray(a, dtype=np.float64)  # noqa: E731
+        extra = exact or {}
+        return cls(
+            rotation=arr(extra.get("rotation", data["rotation"])),
+            translation=arr(extra.get("translation", data["translation_mm"])),
+            camera_matrix=arr(extra.get("camera_matrix", data["camera_matrix"])),
+            reprojection_rms_px=float(data["reprojection_rms_px"]),
+            std={str(k): float(v) for k, v in data.get("std", {}).items()},
+            dt=float(data.get("dt_s", 0.0)),
+            row_time=float(data.get("row_time_s", 0.0)),
+            uv=arr(extra.get("uv", np.zeros((0, 2)))).reshape(-1, 2),
+            residual_px=arr(extra.get("residual_px", np.zeros((0, 2)))).reshape(-1, 2),
+            sample_sigma=float(data.get("sample_sigma_px", 0.05)),
+            points_sigma=float(data.get("points_sigma_px", 0.05)),
+        )
+
+    def exact_dict(self) -> dict[str, Any]:
+        """What :meth:`to_dict` leaves out: the samples (px) and their residuals (px), and
+        the pose and intrinsics unrounded (JSON-ready)."""
+        vec = lambda a: np.asarray(a, dtype=np.float64).tolist()  # noqa: E731
+        return {
+            "rotation": vec(self.rotation),
+            "translation": vec(self.translation),
+            "camera_matrix": vec(self.camera_matrix),
+            "uv": vec(self.uv),
+            "residual_px": vec(self.residual_px),
+        }
