@@ -8,6 +8,12 @@ motion blur, CRF 16) whose motion is periodic over the clip, then measures in th
 * tracking error against the clip's ground truth (RMS and max, px);
 * OpenCV's CSRT tracker side by side, when this OpenCV build has it (the headless wheel
   without contrib does not);
+* decode once: snapping the start point, tracking and recentring on the marker's centre of
+  symmetry in one pass (:func:`robocal.video.onepass.track_centred`, what ``robocal track
+  --snap``, ``pick`` and the pipeline run) against the three passes it replaced
+  (:func:`~robocal.video.snap.snap_targets`, :func:`~robocal.video.autotrack.track_video`,
+  :func:`~robocal.video.snap.recentre_track`): wall time ratio (target ≈ 0.5: one full decode
+  instead of two) and the two tracks compared (they must be identical);
 * peak resident memory of decode + track over a 1-minute and a 4-minute stream (the clip
   looped, each in its own subprocess), against a decode-only subprocess as the baseline —
   it must not grow with length.
@@ -32,8 +38,10 @@ import numpy as np
 import psutil
 
 from robocal.simulate.render import RenderConfig, Truth, point_motion, read_truth, render_video
-from robocal.video.autotrack import TrackTarget, track_frames
+from robocal.video.autotrack import TrackTarget, track_frames, track_video
 from robocal.video.decode import Frame, iter_frames, probe_video
+from robocal.video.onepass import track_centred
+from robocal.video.snap import recentre_track, snap_targets
 
 
 def render_clip(folder: Path, seconds: float) -> tuple[Path, Truth]:
@@ -84,6 +92,34 @@ def best_rate(fn: Callable[[], object], n: int, repeat: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return n / best
+
+
+def decode_once(video: Path, truth: Truth, repeat: int) -> None:
+    """One pass (snap, track, recentre) against the three passes it replaced."""
+    u, v = truth.uv[0] + np.array([1.2, -0.9])  # a click 1.5 px beside the marker
+    target = TrackTarget(start=(float(u), float(v)), radius=10.0)
+    sr = 6.0  # robocal track's default snap radius for --radius 10
+
+    def three() -> object:
+        snapped = snap_targets(video, [target], sr)
+        track = track_video(video, snapped)["marker"]
+        return recentre_track(video, track, sr)[0]
+
+    def one() -> object:
+        return track_centred(video, [target], snap_radius=sr)[0]["marker"]
+
+    n = len(truth.frame)
+    r3, r1 = best_rate(three, n, repeat), best_rate(one, n, repeat)
+    a, b = three(), one()
+    same = (
+        np.array_equal(a.uv, b.uv, equal_nan=True)  # type: ignore[attr-defined]
+        and a.status == b.status  # type: ignore[attr-defined]
+        and np.array_equal(a.score, b.score, equal_nan=True)  # type: ignore[attr-defined]
+    )
+    print(
+        f"snap + track + recentre: three passes {n / r3:.2f} s, one pass {n / r1:.2f} s, "
+        f"ratio {r3 / r1:.3f} (target ~0.5); tracks identical: {same}"
+    )
 
 
 def csrt(video: Path, truth: Truth) -> None:
@@ -191,6 +227,7 @@ def main() -> None:
                 f"{base / rate:.3f} of the decode time per frame (target <= 0.1)"
             )
         del frames
+        decode_once(video, truth, args.repeat)
         csrt(video, truth)
 
         fps = info.average_fps or 30.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,10 @@ import pytest
 
 from robocal.errors import TrackingError
 from robocal.simulate.render import RenderConfig, point_motion, read_truth, render_video
-from robocal.video.snap import snap_to_center
+from robocal.video import onepass
+from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.decode import iter_frames
+from robocal.video.snap import recentre_track, snap_to_center
 from tests.conftest import run_cli
 
 
@@ -113,3 +117,49 @@ def test_track_snap_removes_the_click_offset(moving_marker) -> None:
     assert np.linalg.norm(e_plain.mean(axis=0)) > 1.5  # the click's offset stays in the track
     assert np.linalg.norm(e_snap.mean(axis=0)) < 0.05
     assert np.sqrt(np.mean(np.sum(e_snap**2, axis=1))) < 0.08
+
+
+def test_one_pass_equals_the_three_passes_and_decodes_once(moving_marker, monkeypatch) -> None:
+    """track_centred: start snapped on the rest frames' mean, tracked, recentred — the same
+    track as snapping, tracking and recentring in three decodes, from one decode."""
+    res, _ = moving_marker
+    truth = read_truth(res.truth_path)
+    ring_px = res.scene.ring_radius * res.scene.camera.focal / res.scene.distance
+    sr = 0.7 * ring_px
+    click = truth.uv[0] + np.array([1.6, -1.2])
+    target = TrackTarget(start=(float(click[0]), float(click[1])), radius=8.0)
+    rest = 3
+    images = [f.gray.astype(np.float32) for f in iter_frames(res.video, 0, rest)]
+    centre, _ = snap_to_center(np.mean(images, axis=0), click, sr)
+    snapped = dataclasses.replace(target, start=(float(centre[0]), float(centre[1])))
+    three = track_video(res.video, [snapped])["marker"]
+    three, shift3, n3 = recentre_track(res.video, three, sr, every=2)
+
+    calls = []
+
+    def counting(*args, **kwargs):
+        calls.append(args)
+        return iter_frames(*args, **kwargs)
+
+    monkeypatch.setattr(onepass, "iter_frames", counting)
+    tracks, info = onepass.track_centred(
+        res.video, [target], snap_radius=sr, rest_frames=rest, every=2
+    )
+    assert len(calls) == 1
+    one = tracks["marker"]
+    np.testing.assert_array_equal(one.frame, three.frame)
+    np.testing.assert_array_equal(one.uv, three.uv)
+    np.testing.assert_array_equal(one.score, three.score)
+    assert one.status == three.status
+    np.testing.assert_array_equal(info["marker"].snap_shift, centre - click)
+    np.testing.assert_array_equal(info["marker"].recentre_shift, shift3)
+    assert info["marker"].recentre_frames == n3 >= 10
+    with pytest.raises(onepass.RecentreError, match="gave a centre of symmetry"):
+        onepass.track_centred(res.video, [target], snap_radius=sr, min_frames=len(truth.uv))
+    # centroid targets are snapped but not recentred; without snapping, the plain tracker
+    blob = dataclasses.replace(snapped, name="blob", mode="centroid", radius=6.0)
+    tracks, info = onepass.track_centred(res.video, [blob], snap_radius=sr, snap_start=False)
+    assert info["blob"].snap_shift is None
+    assert info["blob"].recentre_shift is None
+    plain = track_video(res.video, [blob])["blob"]
+    np.testing.assert_array_equal(tracks["blob"].uv, plain.uv)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Annotated
@@ -16,9 +17,9 @@ from robocal.cli.app import app, out
 from robocal.cli.checks import check_outputs, check_positive
 from robocal.cli.parse import named_pair, number_pair
 from robocal.errors import InputError
-from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.autotrack import TrackTarget
 from robocal.video.decode import probe_video
-from robocal.video.snap import recentre_track, snap_targets
+from robocal.video.onepass import track_centred
 from robocal.video.tracks import Track, write_track_csv
 
 
@@ -105,25 +106,26 @@ def track(
     check_outputs([("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()])
     info = probe_video(video)
     sr = 0.6 * radius if snap_radius is None else snap_radius
-    if snap:
-        targets = snap_targets(video, targets, sr)
     end = info.n_frames if stop is None else stop
     total = None if end is None else max(end - frame, 0)
+    # one decoding pass: start points snapped, tracked, and (template mode) recentred
+    run = functools.partial(
+        track_centred,
+        video,
+        targets,
+        snap_radius=sr,
+        snap_start=snap,
+        recentre=snap and mode == "template",
+        start=frame,
+        stop=stop,
+    )
     if quiet:
-        tracks = track_video(video, targets, start=frame, stop=stop)
+        tracks, _ = run()
     else:
         columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
         with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
             task = bar.add_task("tracking", total=total)
-            tracks = track_video(
-                video,
-                targets,
-                start=frame,
-                stop=stop,
-                progress=lambda index: bar.update(task, completed=index - frame + 1),
-            )
-    if snap and mode == "template":
-        tracks = {name: recentre_track(video, trk, sr)[0] for name, trk in tracks.items()}
+            tracks, _ = run(progress=lambda index: bar.update(task, completed=index - frame + 1))
     for name, trk in tracks.items():
         write_track_csv(paths[name], trk)
     out.print(_summary(tracks, paths))

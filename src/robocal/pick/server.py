@@ -4,8 +4,8 @@
 loads existing output files, serves the page through :mod:`robocal.pick.handler` (whose docstring
 lists the API and the security checks), snaps clicks to the centre of the point-symmetric marker
 under them (:func:`robocal.video.snap.snap_to_center`, on the server-side decoded grey frame) and
-runs the autotracker in a background thread (recentred on the marker's centre of symmetry,
-:func:`robocal.video.snap.recentre_track`, when snapping is on).
+runs the autotracker in a background thread (recentred on the marker's centre of symmetry in the
+same decoding pass, :func:`robocal.video.onepass.track_centred`, when snapping is on).
 """
 
 from __future__ import annotations
@@ -23,9 +23,10 @@ from robocal.pick.frames import FrameCache
 from robocal.pick.handler import Handler, LoopbackHTTPServer
 from robocal.pick.picks import SnapRequest, TrackRun, TrackStart
 from robocal.pick.state import PickSession
-from robocal.video.autotrack import TrackTarget, track_video
+from robocal.video.autotrack import TrackTarget
 from robocal.video.decode import FrameReader
-from robocal.video.snap import recentre_track, snap_to_center
+from robocal.video.onepass import RecentreError, track_centred
+from robocal.video.symmetry import snap_to_center
 
 __all__ = ["NO_MARKER_MESSAGE", "PickServer", "default_output_paths"]
 
@@ -270,7 +271,9 @@ class PickServer:
         ----------
         run : TrackRun, optional
             With ``snap_radius`` (px), a template track's constant offset from the marker's
-            centre of symmetry is removed (:func:`robocal.video.snap.recentre_track`).
+            centre of symmetry is removed, measured in the same decoding pass on every
+            ``n / 200``-th ``ok`` frame (``n`` the frames to track;
+            :func:`robocal.video.onepass.track_centred`).
         """
         run = run or TrackRun()
         start = self.session.start
@@ -308,23 +311,31 @@ class PickServer:
                 radius=start.radius,
                 mode=start.mode,
             )
-            tracks = track_video(self.video, [target], start=start.frame, progress=progress)
-            track = tracks["marker"]
-            recentred = ""
-            if snap_radius is not None and start.mode == "template":
+            recentre = snap_radius is not None and start.mode == "template"
+            if recentre:
                 with job.lock:
-                    job.message = "removing the track's offset from the marker centre…"
-                n_ok = sum(s == "ok" for s in track.status)
-                try:
-                    track, shift, n_used = recentre_track(
-                        self.video, track, snap_radius, every=max(1, n_ok // 200)
-                    )
-                except TrackingError as exc:
-                    raise TrackingError(
-                        f"tracked, but could not centre the track on the marker "
-                        f"({exc}); turn snapping off to keep the raw "
-                        f"track"
-                    ) from None
+                    job.message = "tracking, centring on the marker…"
+            try:
+                tracks, centring = track_centred(
+                    self.video,
+                    [target],
+                    snap_radius=snap_radius or 2.0,
+                    snap_start=False,
+                    recentre=recentre,
+                    every=max(1, (self.session.n_frames - start.frame) // 200),
+                    start=start.frame,
+                    progress=progress,
+                )
+            except RecentreError as exc:
+                raise TrackingError(
+                    f"tracked, but could not centre the track on the marker ({exc}); turn "
+                    f"snapping off to keep the raw track"
+                ) from None
+            track = tracks["marker"]
+            shift = centring["marker"].recentre_shift
+            recentred = ""
+            if shift is not None:
+                n_used = centring["marker"].recentre_frames
                 recentred = (
                     f"; recentred by ({shift[0]:+.3f}, {shift[1]:+.3f}) px over {n_used} frames"
                 )
