@@ -129,7 +129,7 @@ def test_merge_keeps_manual_points(tmp_path: Path) -> None:
     np.testing.assert_array_equal(track.uv[2], [42.0, 60.0])
     assert np.isnan(track.uv[3]).all()
     snap = s.snapshot()
-    assert snap["track"][3] == [4, None, None, None, "lost"]
+    assert snap["track"][3] == [4, None, None, None, "lost", None, None]
 
 
 def test_merge_refuses_frames_beyond_the_video(tmp_path: Path) -> None:
@@ -271,3 +271,108 @@ def test_a_camera_file_is_passed_through(tmp_path: Path) -> None:
     np.testing.assert_allclose(calib.camera.K, K)
     assert calib.stick is not None
     assert calib.stick["length"] == 150.0
+
+
+def _state(s: PickSession) -> dict:
+    snap = s.snapshot()
+    return {k: snap[k] for k in ("picks", "start", "track")}
+
+
+def test_undo_and_redo_walk_every_kind_of_change(tmp_path: Path) -> None:
+    """Clicks, the start, marker points, an autotracker merge, clearing: each change is undone
+    and redone exactly, in order; a new change after undo drops the redo."""
+    s = session(tmp_path)
+    assert s.history() == {"undo": None, "redo": None}
+    assert s.undo() is None
+    states = [_state(s)]
+    s.set_picks(STICK)
+    states.append(_state(s))
+    s.set_start(TrackStart(frame=1, uv=(30.0, 50.0)))
+    states.append(_state(s))
+    s.set_marker(MarkerEdit(frame=3, uv=(42.0, 60.0)))
+    states.append(_state(s))
+    s.set_marker(MarkerEdit(frame=3, uv=(42.5, 60.5)))  # dragged
+    states.append(_state(s))
+    auto = Track(
+        frame=[1, 2, 3, 4],
+        t=TIMES[1:5],
+        score=[0.99, 0.8, 0.97, np.nan],
+        uv=[[30, 50], [32, 51], [41, 59], [np.nan, np.nan]],
+        status=["ok", "uncertain", "ok", "lost"],
+    )
+    s.merge_track(auto)
+    states.append(_state(s))
+    s.set_marker(MarkerEdit(frame=2, uv=None))
+    states.append(_state(s))
+    s.clear_track()
+    states.append(_state(s))
+    assert s.history()["undo"] == "cleared track"
+    for i in range(len(states) - 1, 0, -1):
+        assert s.undo() is not None
+        assert _state(s) == states[i - 1], i
+    assert s.undo() is None
+    assert s.history() == {"undo": None, "redo": "calibration clicks"}
+    for i in range(1, len(states)):
+        assert s.redo() is not None
+        assert _state(s) == states[i], i
+    assert s.redo() is None
+    s.undo()
+    s.undo()
+    s.set_marker(MarkerEdit(frame=5, uv=(50.0, 62.0)))
+    assert s.history()["redo"] is None
+    assert s.redo() is None
+    s.undo()
+    assert _state(s) == states[-3]
+
+
+def test_undo_restores_a_reload_and_revisions_grow(tmp_path: Path) -> None:
+    s = session(tmp_path)
+    s.set_picks(STICK)
+    s.set_marker(MarkerEdit(frame=0, uv=(1.0, 2.0)))
+    s.save()
+    s.set_marker(MarkerEdit(frame=1, uv=(3.0, 4.0)))
+    s.set_picks(HOMOGRAPHY)
+    edited = _state(s)
+    s.load()  # back to the files
+    assert _state(s)["picks"]["method"] == "stick"
+    assert len(_state(s)["track"]) == 1
+    rev = s.revision
+    assert s.undo() == "reload from files"
+    assert s.revision > rev
+    assert _state(s) == edited
+
+
+def test_an_unchanged_edit_is_not_a_step(tmp_path: Path) -> None:
+    s = session(tmp_path)
+    s.set_picks(STICK)
+    s.set_picks(STICK)
+    s.set_start(TrackStart(frame=1, uv=(30.0, 50.0)))
+    s.set_start(TrackStart(frame=1, uv=(30.0, 50.0)))
+    assert s.undo() == "autotracker start"
+    assert s.undo() == "calibration clicks"
+    assert s.undo() is None
+
+
+def test_track_rows_get_plane_coordinates_once_calibrated(tmp_path: Path) -> None:
+    s = session(tmp_path)
+    s.set_marker(MarkerEdit(frame=2, uv=(80.0, 60.0)))
+    snap = s.snapshot()
+    assert snap["calibration"] is None
+    assert snap["track"][0][5:] == [None, None]
+    s.set_picks(STICK)
+    snap = s.snapshot()
+    calib = s.calibration()
+    assert calib is not None
+    expected = calib.to_plane([[80.0, 60.0]])[0]
+    np.testing.assert_allclose(snap["track"][0][5:], expected, atol=1e-4)
+    assert snap["calibration"]["axes"] == ["x", "z"]
+    assert snap["calibration"]["lens"] is False
+    # the page maps its cursor with H: the same numbers
+    h = np.array(snap["calibration"]["H"])
+    p = h @ [80.0, 60.0, 1.0]
+    np.testing.assert_allclose(p[:2] / p[2], expected, rtol=1e-12)
+    # the origin click maps to the typed origin coordinates
+    o = h @ [*STICK.origin, 1.0]
+    np.testing.assert_allclose(o[:2] / o[2], STICK.origin_plane, atol=1e-9)
+    s.set_picks(STICK.model_copy(update={"stick_length": None}))  # incomplete again
+    assert s.snapshot()["calibration"] is None

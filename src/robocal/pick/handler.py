@@ -20,6 +20,7 @@ API (under ``/TOKEN/``)::
     POST api/snap    SnapRequest: centre a click on the symmetric marker under it
     POST api/save    write both files                POST api/load       re-read both files
     POST api/clear-track                             POST api/close      the page was closed
+    POST api/undo    undo the last change            POST api/redo       redo the last undone
 """
 
 from __future__ import annotations
@@ -191,6 +192,8 @@ class Handler(BaseHTTPRequestHandler):
             "api/save": lambda _: self.pick.session.save(),
             "api/load": lambda _: {"messages": self.pick.session.load()},
             "api/clear-track": self._post_clear,
+            "api/undo": self._post_undo,
+            "api/redo": self._post_redo,
             "api/close": self._post_close,
         }
         handler = routes.get(rest)
@@ -289,6 +292,14 @@ class Handler(BaseHTTPRequestHandler):
     def _post_clear(self, _: Any) -> dict[str, Any]:
         self.pick.session.clear_track()
         return {"revision": self.pick.session.revision}
+
+    def _post_undo(self, _: Any) -> dict[str, Any]:
+        label = self.pick.session.undo()
+        return {"done": label, "revision": self.pick.session.revision}
+
+    def _post_redo(self, _: Any) -> dict[str, Any]:
+        label = self.pick.session.redo()
+        return {"done": label, "revision": self.pick.session.revision}
 
     def _post_close(self, _: Any) -> dict[str, Any]:
         return {}

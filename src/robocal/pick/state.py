@@ -3,7 +3,11 @@
 The page edits a :class:`PickSession` through the server's JSON API; the session validates every
 edit (pydantic models, pixel coordinates inside the image, frame indices inside the video), keeps
 the marker track as per-frame arrays, merges autotracker results without overwriting clicked
-(``manual``) points, and reads/writes the two output files atomically:
+(``manual``) points, keeps every change undoable (:meth:`PickSession.undo`,
+:meth:`PickSession.redo`: each change records only what it overwrote — the calibration clicks,
+the start, or the changed frames' rows — up to :data:`MAX_UNDO` changes), maps the track to
+plane coordinates once the calibration is complete, and reads/writes the two output files
+atomically:
 
 - the plane calibration (CALIB.yaml, the format of :mod:`robocal.measure.plane`);
 - the marker track (TRACK.csv, :func:`robocal.video.tracks.write_track_csv`; clicked points
@@ -17,13 +21,16 @@ from __future__ import annotations
 import math
 import os
 import threading
+from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from robocal.errors import InputError
+from robocal.errors import InputError, RobocalError
+from robocal.measure.plane import PlaneCalibration
 from robocal.pick.calibration_file import (
     IncompletePicks,
     calibration_from_picks,
@@ -33,7 +40,27 @@ from robocal.pick.calibration_file import (
 from robocal.pick.picks import CalibrationPicks, MarkerEdit, TrackStart
 from robocal.video.tracks import Track, read_track_csv, write_track_csv
 
-__all__ = ["PickSession"]
+__all__ = ["MAX_UNDO", "PickSession"]
+
+MAX_UNDO = 500  # changes kept for undo (each holds only what it overwrote)
+_KEEP = object()  # a _Change field that the change does not touch
+
+
+@dataclass
+class _Change:
+    """What one change overwrote: restoring it undoes the change.
+
+    ``picks`` / ``start`` are :data:`_KEEP` when untouched; ``frames`` (shape (k,)) index the
+    rows whose old ``uv`` (k, 2) px, ``score`` (k,) and ``status`` (k,) are kept.
+    """
+
+    label: str
+    picks: Any
+    start: Any
+    frames: NDArray[np.int64]
+    uv: NDArray[np.float64]
+    score: NDArray[np.float64]
+    status: NDArray[np.object_]
 
 
 class PickSession:
@@ -75,6 +102,9 @@ class PickSession:
         self._score = np.full(n, np.nan)
         self._status = np.full(n, "", dtype=object)  # "" = no entry for that frame
         self.revision = 0
+        self._undo: deque[_Change] = deque(maxlen=MAX_UNDO)
+        self._redo: list[_Change] = []
+        self._calib_cache: tuple[CalibrationPicks, PlaneCalibration | None] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -117,6 +147,9 @@ class PickSession:
                 column="camera",
             )
         with self._lock:
+            if picks == self.picks:
+                return
+            self._record("calibration clicks", picks=True)
             self.picks = picks
             self.revision += 1
 
@@ -126,6 +159,8 @@ class PickSession:
         if edit.uv is not None:
             self.check_pixel(edit.uv, "uv")
         with self._lock:
+            what = "deleted" if edit.uv is None else "marker"
+            self._record(f"{what} point on frame {edit.frame}", frames=np.array([edit.frame]))
             if edit.uv is None:
                 self._uv[edit.frame] = np.nan
                 self._score[edit.frame] = np.nan
@@ -141,6 +176,9 @@ class PickSession:
         self.check_frame(start.frame)
         self.check_pixel(start.uv, "uv")
         with self._lock:
+            if start == self.start:
+                return
+            self._record("autotracker start", start=True)
             self.start = start
             self.revision += 1
 
@@ -161,6 +199,7 @@ class PickSession:
         with self._lock:
             keep = self._status[frame] != "manual"
             f = frame[keep]
+            self._record(f"autotracker result ({len(f)} frames)", frames=f)
             self._uv[f] = track.uv[keep]
             self._score[f] = track.score[keep]
             self._status[f] = np.asarray(track.status, dtype=object)[keep]
@@ -170,10 +209,105 @@ class PickSession:
     def clear_track(self) -> None:
         """Forget every marker position."""
         with self._lock:
+            self._record("cleared track", frames=np.flatnonzero(self._status != ""))
             self._uv[:] = np.nan
             self._score[:] = np.nan
             self._status[:] = ""
             self.revision += 1
+
+    # ------------------------------------------------------------------ undo / redo
+    def _capture(
+        self, label: str, *, picks: bool, start: bool, frames: NDArray[np.int64] | None
+    ) -> _Change:
+        f = np.zeros(0, dtype=np.int64) if frames is None else np.asarray(frames, dtype=np.int64)
+        return _Change(
+            label=label,
+            picks=self.picks if picks else _KEEP,
+            start=self.start if start else _KEEP,
+            frames=f,
+            uv=self._uv[f].copy(),
+            score=self._score[f].copy(),
+            status=self._status[f].copy(),
+        )
+
+    def _record(
+        self,
+        label: str,
+        *,
+        picks: bool = False,
+        start: bool = False,
+        frames: NDArray[np.int64] | None = None,
+    ) -> None:
+        """Before a change (lock held): keep what it overwrites; a new change ends redo."""
+        self._undo.append(self._capture(label, picks=picks, start=start, frames=frames))
+        self._redo.clear()
+
+    def _restore(self, change: _Change) -> _Change:
+        """Put ``change`` back (lock held); returns what that overwrote (its inverse)."""
+        inverse = self._capture(
+            change.label,
+            picks=change.picks is not _KEEP,
+            start=change.start is not _KEEP,
+            frames=change.frames,
+        )
+        if change.picks is not _KEEP:
+            self.picks = change.picks
+        if change.start is not _KEEP:
+            self.start = change.start
+        f = change.frames
+        self._uv[f] = change.uv
+        self._score[f] = change.score
+        self._status[f] = change.status
+        self.revision += 1
+        return inverse
+
+    def undo(self) -> str | None:
+        """Undo the last change (clicks, start, marker points, an autotracker run, a reload).
+
+        Returns
+        -------
+        str or None
+            What was undone, or ``None`` when there is nothing to undo.
+        """
+        with self._lock:
+            if not self._undo:
+                return None
+            change = self._undo.pop()
+            self._redo.append(self._restore(change))
+            return change.label
+
+    def redo(self) -> str | None:
+        """Redo the last undone change; ``None`` when there is nothing to redo."""
+        with self._lock:
+            if not self._redo:
+                return None
+            change = self._redo.pop()
+            self._undo.append(self._restore(change))
+            return change.label
+
+    def history(self) -> dict[str, str | None]:
+        """``undo`` / ``redo``: what the next undo / redo would change (``None``: nothing)."""
+        with self._lock:
+            return {
+                "undo": self._undo[-1].label if self._undo else None,
+                "redo": self._redo[-1].label if self._redo else None,
+            }
+
+    # ------------------------------------------------------------------ plane coordinates
+    def calibration(self) -> PlaneCalibration | None:
+        """The calibration of the current clicks, or ``None`` while incomplete or degenerate."""
+        with self._lock:
+            picks = self.picks
+            cached = self._calib_cache
+        if cached is not None and cached[0] is picks:
+            return cached[1]
+        try:
+            calib: PlaneCalibration | None = calibration_from_picks(picks, self.calib_path)
+        except RobocalError:  # incomplete (IncompletePicks) or degenerate clicks
+            calib = None
+        with self._lock:
+            self._calib_cache = (picks, calib)
+        return calib
 
     # ------------------------------------------------------------------ views
     def track(self) -> Track | None:
@@ -193,14 +327,29 @@ class PickSession:
             )
 
     def snapshot(self) -> dict[str, Any]:
-        """The whole state as JSON-ready data for the page (NaN → ``None``)."""
+        """The whole state as JSON-ready data for the page (NaN → ``None``).
+
+        ``track`` rows are ``[frame, u, v, score, status, c1, c2]``: pixels (px) and, once the
+        calibration is complete, plane coordinates (mm; else ``None``). ``calibration`` is
+        ``None`` or ``{"axes", "H", "lens"}``: the plane's axis names and the homography from
+        undistorted pixels to mm (exact for the cursor when ``lens`` is false). ``history``
+        names the next undo and redo.
+        """
+        calib = self.calibration()
         with self._lock:
             frame = np.flatnonzero(self._status != "")
             uv = self._uv[frame]
+            plane = np.full((len(frame), 2), np.nan)
+            found = np.all(np.isfinite(uv), axis=1)
+            if calib is not None and found.any():
+                try:
+                    plane[found] = calib.to_plane(uv[found])
+                except RobocalError:  # a point beyond the plane's horizon
+                    plane[:] = np.nan
             rows = [
-                [int(f), _num(u), _num(v), _num(s), str(st)]
-                for f, (u, v), s, st in zip(
-                    frame, uv, self._score[frame], self._status[frame], strict=True
+                [int(f), _num(u), _num(v), _num(s), str(st), _num(c1), _num(c2)]
+                for f, (u, v), s, st, (c1, c2) in zip(
+                    frame, uv, self._score[frame], self._status[frame], plane, strict=True
                 )
             ]
             return {
@@ -208,6 +357,14 @@ class PickSession:
                 "picks": self.picks.model_dump(mode="json"),
                 "start": None if self.start is None else self.start.model_dump(mode="json"),
                 "track": rows,
+                "calibration": None
+                if calib is None
+                else {
+                    "axes": list(calib.axis_names),
+                    "H": [[float(x) for x in row] for row in calib.H],
+                    "lens": calib.camera is not None,
+                },
+                "history": self.history(),
             }
 
     def info(self) -> dict[str, Any]:
@@ -298,6 +455,8 @@ class PickSession:
                 )
             messages.append(f"loaded {track.n_frames} track rows from {self.track_path.name}")
         with self._lock:
+            everything = np.arange(self.n_frames) if track is not None else None
+            self._record("reload from files", picks=picks is not None, frames=everything)
             if picks is not None:
                 self.picks = picks
             if track is not None:
