@@ -363,6 +363,16 @@ def test_autotracker_runs_from_the_api_and_keeps_manual_points(server: PickServe
     )
     np.testing.assert_allclose(offset[0], [0.4, -0.3], atol=1e-9)
     np.testing.assert_allclose(offset, [[0.4, -0.3]] * len(tracked), atol=0.05)
+    # the run is one undoable change: undo leaves the clicked point, redo brings the track back
+    state = api(server, "api/state")[1]
+    assert state["history"]["undo"] == f"autotracker result ({N_FRAMES - 3} frames)"
+    status, done = api(server, "api/undo", {})
+    assert status == 200
+    assert done["done"] == state["history"]["undo"]
+    assert [r[0] for r in api(server, "api/state")[1]["track"]] == [5]
+    assert api(server, "api/redo", {})[1]["done"] == state["history"]["undo"]
+    assert api(server, "api/state")[1]["track"] == state["track"]
+    assert api(server, "api/redo", {})[1]["done"] is None  # nothing left to redo
 
 
 def test_cli_refuses_a_broken_calibration_file(video: Path) -> None:
