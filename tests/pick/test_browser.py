@@ -20,6 +20,7 @@ import pytest
 
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.plane_track import read_plane_csv
+from robocal.pick.picks import CalibrationPicks
 from robocal.pick.server import PickServer
 from robocal.simulate.render import RenderConfig, RenderResult, point_motion, render_video
 from robocal.video.tracks import read_track_csv
@@ -311,3 +312,266 @@ def test_browser_requests_without_token_or_outside_are_refused(
         )
         page.close()
     assert [p.name for p in video.parent.iterdir()] == ["clip.mp4"]
+
+
+def stick_picks(scene: object) -> CalibrationPicks:
+    """The stick calibration of the rendered scene (ends, origin on cross 0, x through cross 1)."""
+    return CalibrationPicks(
+        plane="xz",
+        method="stick",
+        stick_a=tuple(scene.stick_pixel[0]),  # type: ignore[attr-defined]
+        stick_b=tuple(scene.stick_pixel[1]),  # type: ignore[attr-defined]
+        stick_length=scene.stick_length,  # type: ignore[attr-defined]
+        origin=tuple(scene.reference_pixel[0]),  # type: ignore[attr-defined]
+        origin_plane=tuple(scene.reference_plane[0]),  # type: ignore[attr-defined]
+        axis_point=tuple(scene.reference_pixel[1]),  # type: ignore[attr-defined]
+        second_axis="up",
+    )
+
+
+def drag_image(page: object, a: np.ndarray, b: np.ndarray) -> None:
+    """Press at image point ``a`` (px), move in steps to ``b`` (px), release."""
+    where = "([u, v]) => window.robocalPick.imageToClient(u, v)"
+    x0, y0 = page.evaluate(where, [float(a[0]), float(a[1])])  # type: ignore[attr-defined]
+    x1, y1 = page.evaluate(where, [float(b[0]), float(b[1])])  # type: ignore[attr-defined]
+    page.mouse.move(x0, y0)  # type: ignore[attr-defined]
+    page.mouse.down()  # type: ignore[attr-defined]
+    page.mouse.move(x1, y1, steps=8)  # type: ignore[attr-defined]
+    page.mouse.up()  # type: ignore[attr-defined]
+
+
+def marker_row(page: object, frame: int) -> dict | None:
+    rows = dict((f, r) for f, r in page.evaluate("window.robocalPick.state().track"))  # type: ignore[attr-defined]
+    return rows.get(frame)
+
+
+def test_undo_redo_drag_table_plot_conflict_and_leaving(
+    browser: object, rendered: RenderResult, video: Path
+) -> None:
+    """At 1366×900: marker clicks land in the table with x, z (mm) from the calibration; Ctrl+Z /
+    Ctrl+Shift+Z / Ctrl+Y walk the history; dragging moves a marker point and a stick end; the
+    cursor reads mm; a click snap cannot centre on a tracked frame asks before replacing the
+    autotracker's point; the toolbar keeps its layout while tracking; closing the tab while the
+    autotracker runs asks first."""
+    scene, truth = rendered.scene, rendered.truth
+    with PickServer(video, close_grace=0.3).start() as server:
+        server.session.set_picks(stick_picks(scene))
+        page = browser.new_page(viewport={"width": 1366, "height": 900})  # type: ignore[attr-defined]
+        problems: list[str] = []
+        page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+        page.goto(server.url)
+        page.evaluate("window.robocalPick.ready")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 0")
+        calib = server.session.calibration()
+        assert calib is not None
+
+        # marker by hand on frames 0, 1, 2 (snapping off: exactly where clicked)
+        page.keyboard.press("s")
+        page.keyboard.press("4")
+        for i in range(3):
+            page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=i)
+            click_image(page, truth.uv[i])
+        page.wait_for_function("() => window.robocalPick.idle()")
+        assert page.locator("#track-table tbody tr").count() == 3
+        cells = page.locator("#track-table tbody tr").nth(1).locator("td").all_text_contents()
+        assert cells[0] == "1"
+        x, z = (float(c) for c in cells[3:5])
+        np.testing.assert_allclose([x, z], truth.plane_uv[1], atol=0.05)  # clicked to ~0.02 px
+        assert "x(t), z(t)" in page.text_content("#plot-title")
+        assert page.evaluate("window.robocalPick.history().undo") == "marker point on frame 2"
+
+        # undo, redo (both chords), and undo again
+        page.keyboard.press("Control+z")
+        page.wait_for_function("() => window.robocalPick.state().track.length === 2")
+        assert "undone: marker point on frame 2" in wait_message(page, "undone")
+        page.keyboard.press("Control+Shift+z")
+        page.wait_for_function("() => window.robocalPick.state().track.length === 3")
+        page.keyboard.press("Control+z")
+        page.wait_for_function("() => window.robocalPick.state().track.length === 2")
+        page.keyboard.press("Control+y")
+        page.wait_for_function("() => window.robocalPick.state().track.length === 3")
+        assert page.locator("#track-table tbody tr").count() == 3
+
+        # drag frame 1's point 3 px right (pressing on the point moves it; no pan)
+        page.keyboard.press("ArrowLeft")
+        page.keyboard.press("ArrowLeft")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 1")
+        view = page.evaluate("window.robocalPick.view()")
+        drag_image(page, truth.uv[1], truth.uv[1] + [3.0, 0.0])
+        page.wait_for_function("() => window.robocalPick.idle()")
+        assert page.evaluate("window.robocalPick.view()") == view  # not panned
+        moved = marker_row(page, 1)
+        assert moved is not None
+        tol = 1.0 / view["scale"]  # one CSS pixel
+        np.testing.assert_allclose([moved["u"], moved["v"]], truth.uv[1] + [3.0, 0.0], atol=tol)
+        assert moved["status"] == "manual"
+        # drag stick end A by (2, 2) px, then undo it
+        a0 = np.array(scene.stick_pixel[0])
+        drag_image(page, a0, a0 + np.array([2.0, 2.0]))
+        page.wait_for_function("() => window.robocalPick.idle()")
+        a1 = np.array(page.evaluate("window.robocalPick.state().picks.stick_a"))
+        np.testing.assert_allclose(a1, a0 + np.array([2.0, 2.0]), atol=tol)
+        page.click("#undo")
+        page.wait_for_function(
+            "a => window.robocalPick.state().picks.stick_a[0] === a", arg=float(a0[0])
+        )
+        np.testing.assert_allclose(page.evaluate("window.robocalPick.state().picks.stick_a"), a0)
+
+        # the cursor reads plane mm once calibrated
+        ref = np.array(scene.reference_pixel[2])
+        cx, cy = page.evaluate(
+            "([u, v]) => window.robocalPick.imageToClient(u, v)", [float(ref[0]), float(ref[1])]
+        )
+        page.mouse.move(cx, cy)
+        cursor = page.text_content("#st-cursor")
+        m = re.search(r"x (-?\d+\.\d+), z (-?\d+\.\d+) mm", cursor)
+        assert m, cursor
+        mm_per_px = scene.stick_length / np.linalg.norm(np.subtract(*scene.stick_pixel))
+        np.testing.assert_allclose(
+            [float(m[1]), float(m[2])], scene.reference_plane[2], atol=2 * tol * mm_per_px
+        )
+
+        # the toolbar keeps its layout when the autotracker's progress shows
+        boxes = (
+            "() => ['#toolbar', '#run-track', '#reload', '#save', '#undo'].map(s => {"
+            " const r = document.querySelector(s).getBoundingClientRect();"
+            " return [r.x, r.y, r.width, r.height]; })"
+        )
+        before = page.evaluate(boxes)
+        page.evaluate(
+            "() => { document.querySelector('#track-job').classList.remove('idle');"
+            " document.querySelector('#track-progress-text').textContent = '99999 / 99999'; }"
+        )
+        assert page.evaluate(boxes) == before
+        page.evaluate(
+            "() => { document.querySelector('#track-job').classList.add('idle');"
+            " document.querySelector('#track-progress-text').textContent = ''; }"
+        )
+
+        # the autotracker from frame 5 (snapping on: recentred), then a click on the flat
+        # background of a tracked frame: snap cannot centre it, so the page asks
+        page.check("#snap")
+        page.keyboard.press("5")
+        page.fill("#slider", "5")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 5")
+        click_image(page, truth.uv[5])
+        page.wait_for_function("() => window.robocalPick.idle()")
+        page.click("#run-track")
+        wait_message(page, "tracked 35 frames")
+        page.keyboard.press("4")
+        page.select_option("#advance", "next")
+        page.fill("#slider", "10")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 10")
+        tracked = marker_row(page, 10)
+        assert tracked is not None
+        assert tracked["status"] == "ok"
+        flat = truth.uv[10] + [0.0, 40.0]
+        click_image(page, flat)
+        page.wait_for_function("() => window.robocalPick.conflict() !== null")
+        assert page.is_visible("#conflict")
+        assert "could not centre your click" in page.text_content("#conflict-text")
+        page.screenshot(path=str(ARTIFACTS / "pick-conflict.png"))
+        page.keyboard.press("Escape")  # keep the autotracker's
+        page.wait_for_function("() => window.robocalPick.conflict() === null")
+        assert marker_row(page, 10) == tracked
+        page.wait_for_function("() => window.robocalPick.frame() === 11")  # stepped on
+        page.keyboard.press("ArrowLeft")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 10")
+        click_image(page, flat)
+        page.wait_for_function("() => window.robocalPick.conflict() !== null")
+        page.click("#conflict-use")
+        page.wait_for_function("() => window.robocalPick.idle()")
+        mine = marker_row(page, 10)
+        assert mine is not None
+        assert mine["status"] == "manual"
+        np.testing.assert_allclose([mine["u"], mine["v"]], flat, atol=0.2)
+        page.fill("#slider", "20")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 20")
+        page.mouse.move(10, 10)
+        page.wait_for_function("() => window.robocalPick.idle()")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "pick-1366x900.png"))
+
+        # play runs through the frames and stops at the end
+        page.keyboard.press("Space")
+        assert page.evaluate("window.robocalPick.playing()")
+        page.wait_for_function("() => !window.robocalPick.playing()", timeout=20000)
+        assert page.evaluate("window.robocalPick.frame()") == N_FRAMES - 1
+
+        # saved, nothing to lose — but while the autotracker runs, leaving asks first (headless
+        # Chromium shows no beforeunload dialog: the event the browser sends is checked)
+        leave = (
+            "() => { const e = new Event('beforeunload', {cancelable: true});"
+            " window.dispatchEvent(e); return e.defaultPrevented; }"
+        )
+        page.click("#save")
+        wait_message(page, "saved")
+        assert page.evaluate(leave) is False
+        running = '{"running": true, "done": 3, "total": 35, "error": null, "message": ""}'
+        page.route(
+            "**/api/progress",
+            lambda route: route.fulfill(body=running, content_type="application/json"),
+        )
+        page.click("#run-track")
+        page.wait_for_function("() => window.robocalPick.tracking()")
+        assert page.evaluate(leave) is True
+        page.unroute("**/api/progress")
+        page.wait_for_function("() => !window.robocalPick.tracking()")
+        assert problems == []
+        page.close()
+
+
+def test_phone_window_has_no_horizontal_overflow_and_a_usable_video(
+    browser: object, rendered: RenderResult, video: Path
+) -> None:
+    """At 390×844 (a phone): nothing is wider than the window, the video fills the width at a
+    usable height, and a tap picks the marker."""
+    scene, truth = rendered.scene, rendered.truth
+    with PickServer(video, close_grace=0.3).start() as server:
+        server.session.set_picks(stick_picks(scene))
+        page = browser.new_page(viewport={"width": 390, "height": 844}, has_touch=True)  # type: ignore[attr-defined]
+        page.goto(server.url)
+        page.evaluate("window.robocalPick.ready")
+        page.wait_for_function("() => window.robocalPick.shownFrame() === 0")
+        page.keyboard.press("s")
+        page.keyboard.press("4")
+        for i in range(4):
+            page.wait_for_function("i => window.robocalPick.shownFrame() === i", arg=i)
+            x, y = page.evaluate(
+                "([u, v]) => window.robocalPick.imageToClient(u, v)",
+                [float(truth.uv[i][0]), float(truth.uv[i][1])],
+            )
+            page.touchscreen.tap(x, y)
+        page.wait_for_function("() => window.robocalPick.state().track.length === 4")
+        page.wait_for_function("() => window.robocalPick.idle()")
+        width = page.evaluate(
+            "() => [document.documentElement.scrollWidth, document.body.scrollWidth,"
+            " window.innerWidth]"
+        )
+        assert max(width[:2]) <= width[2] == 390, width
+        # no element sticks out of the window (inside a scrolling box is fine)
+        outside = page.evaluate(
+            """() => [...document.querySelectorAll('body *')].filter(el => {
+                 const r = el.getBoundingClientRect();
+                 if (!r.width || el.closest('#track-table-wrap, #points-table')) return false;
+                 return r.left < -0.5 || r.right > window.innerWidth + 0.5;
+               }).map(el => el.id || el.tagName)"""
+        )
+        assert outside == []
+        canvas = page.evaluate(
+            "() => { const r = document.querySelector('#view').getBoundingClientRect();"
+            " return [r.width, r.height]; }"
+        )
+        assert canvas[0] >= 370
+        assert canvas[1] >= 240
+        fitted = page.evaluate("window.robocalPick.view().scale") * np.array([640, 360])
+        assert fitted[0] >= 0.9 * canvas[0]  # the frame spans the width
+        assert fitted[1] >= 0.7 * canvas[1]  # and most of the height
+        # the slider and the play button are on screen without scrolling
+        bottom = page.evaluate(
+            "() => document.querySelector('#slider').getBoundingClientRect().bottom"
+        )
+        assert bottom <= 844
+        page.screenshot(path=str(ARTIFACTS / "pick-390x844.png"))
+        page.screenshot(path=str(ARTIFACTS / "pick-390x844-full.png"), full_page=True)
+        page.close()

@@ -455,8 +455,9 @@ class PickSession:
                 )
             messages.append(f"loaded {track.n_frames} track rows from {self.track_path.name}")
         with self._lock:
-            everything = np.arange(self.n_frames) if track is not None else None
-            self._record("reload from files", picks=picks is not None, frames=everything)
+            if self.revision and (picks is not None or track is not None):  # not at start
+                everything = np.arange(self.n_frames) if track is not None else None
+                self._record("reload from files", picks=picks is not None, frames=everything)
             if picks is not None:
                 self.picks = picks
             if track is not None:
