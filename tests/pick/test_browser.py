@@ -440,7 +440,8 @@ def test_undo_redo_drag_table_plot_conflict_and_leaving(
         before = page.evaluate(boxes)
         page.evaluate(
             "() => { document.querySelector('#track-job').classList.remove('idle');"
-            " document.querySelector('#track-progress-text').textContent = '99999 / 99999'; }"
+            " document.querySelector('#track-progress-text').textContent = '99999 / 99999';"
+            " document.querySelector('#track-progress').value = 0.5; }"
         )
         assert page.evaluate(boxes) == before
         page.evaluate(

@@ -1021,6 +1021,7 @@
     S.info = await call("api/info");
     document.title = `robocal pick — ${S.info.video}`;
     $("#video-name").textContent = `${S.info.video} · ${S.info.width}×${S.info.height} · ${S.info.n_frames} frames`;
+    $(".brand").title = $("#video-name").textContent;
     $("#slider").max = S.info.n_frames - 1;
     document.documentElement.style.setProperty("--video-aspect", String(S.info.height / S.info.width));
     $("#snap-radius").value = S.info.snap_radius;
