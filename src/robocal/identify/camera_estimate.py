@@ -59,6 +59,12 @@ class CameraEstimate:
     residual_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
     sample_sigma: float = 0.05
     points_sigma: float = 0.05
+    n_read: int | None = field(default=None, repr=False)
+
+    @property
+    def n_samples(self) -> int:
+        """Tracked samples used (as RESULT.json says when read back without them)."""
+        return len(self.uv) if self.n_read is None or len(self.uv) else self.n_read
 
     @property
     def position(self) -> Array:
@@ -76,7 +82,7 @@ class CameraEstimate:
             "dt_s": self.dt,
             "row_time_s": self.row_time,
             "std": dict(self.std),
-            "n_samples": len(self.uv),
+            "n_samples": self.n_samples,
             "sample_sigma_px": self.sample_sigma,
             "points_sigma_px": self.points_sigma,
         }
@@ -101,6 +107,7 @@ class CameraEstimate:
             residual_px=arr(extra.get("residual_px", np.zeros((0, 2)))).reshape(-1, 2),
             sample_sigma=float(data.get("sample_sigma_px", 0.05)),
             points_sigma=float(data.get("points_sigma_px", 0.05)),
+            n_read=int(data.get("n_samples", 0)),
         )
 
     def exact_dict(self) -> dict[str, Any]:

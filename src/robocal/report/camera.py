@@ -74,7 +74,7 @@ def camera_section(run: CalibrationRun, name_prefix: str = "") -> Section | None
                     1e6 * c.row_time, None if "rowtime" not in std else 1e6 * std["rowtime"], ".2f"
                 ),
                 f"{c.reprojection_rms_px:.3f}",
-                str(len(c.uv)),
+                str(c.n_samples),
             ]
         )
     sec.add(
