@@ -19,7 +19,7 @@ from tests.conftest import run_cli
 _RUNNER = """
 import resource, signal, sys
 from robocal.errors import RobocalError
-from robocal.io import load_robot
+from robocal.robot_file import load_robot
 from robocal.tracker.osp_xml import parse_osp_xml
 from robocal.model.urdf import read_urdf
 from robocal.project import load_project

@@ -16,7 +16,6 @@ import yaml
 import robocal
 from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
 from robocal.errors import InputError
-from robocal.io import write_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.kinematics import tcp_position
 from robocal.pipeline import run_project
@@ -25,6 +24,7 @@ from robocal.plan.paths import named_plane
 from robocal.project import load_project
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.sync.joints import JointLog, interpolate_joints
+from robocal.tables import write_csv
 from robocal.video.tracks import Track, write_track_csv
 from tests.conftest import run_cli
 

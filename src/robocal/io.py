@@ -4,9 +4,8 @@
 This is where the files' degrees become radians (and back; the robot file's conversion is in
 :mod:`robocal.robot_file`). Every writer is atomic (:mod:`robocal.tables`).
 
-The CSV/JSON helpers (:mod:`robocal.tables`), the robot file (:mod:`robocal.robot_file`) and
-the YAML loader (:mod:`robocal.files`) are also importable from here, for the modules that
-import them so (``pipeline``, ``project``, ``demo``); new code imports them from their modules.
+The CSV/JSON helpers are in :mod:`robocal.tables`, the robot file in
+:mod:`robocal.robot_file`, the YAML loader in :mod:`robocal.files`.
 """
 
 from __future__ import annotations
@@ -20,10 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robocal.errors import InputError
-
-# the ``name as name`` imports: kept importable from here (see the module docstring)
-from robocal.files import load_yaml as load_yaml
-from robocal.files import read_text as read_text
 from robocal.observations import (
     AXES,
     DEFAULT_SURFACE_LABEL,
@@ -33,11 +28,7 @@ from robocal.observations import (
     PlaneContactObservations,
     default_plane_label,
 )
-from robocal.robot_file import load_robot as load_robot
-from robocal.robot_file import write_robot_yaml as write_robot_yaml
 from robocal.tables import Table, read_table, write_csv
-from robocal.tables import read_json as read_json
-from robocal.tables import write_json as write_json
 
 __all__ = [
     "JointTable",

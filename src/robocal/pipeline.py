@@ -20,29 +20,24 @@ from typing import Any
 import numpy as np
 
 from robocal.errors import InputError
+from robocal.files import load_yaml, read_text
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.projective import Focal, PixelView, Timing, identify_from_pixels
 from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
 from robocal.identify.views import camera_view
-from robocal.io import (
-    load_yaml,
-    read_json,
-    read_observations_csv,
-    read_text,
-    write_json,
-    write_observations_csv,
-    write_robot_yaml,
-)
+from robocal.io import read_observations_csv, write_observations_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.observations import Observations, stack_observations
 from robocal.project import LoadedPlane, LoadedProject, load_project
+from robocal.robot_file import write_robot_yaml
 from robocal.stage_cache import StageCache, StageRecord
 from robocal.sync.align import SyncResult, synchronise
 from robocal.sync.joints import joint_log
 from robocal.sync.samples import read_plane_track
+from robocal.tables import read_json, write_json
 from robocal.validate import compare_models
 from robocal.video.autotrack import TrackTarget, track_video
 from robocal.video.snap import track_symmetric_marker

@@ -20,9 +20,10 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationErro
 from robocal.errors import InputError
 from robocal.files import Count, Number, load_yaml, read_text
 from robocal.identify.parameters import resolve_parameters
-from robocal.io import JointTable, load_robot, read_joints_csv
+from robocal.io import JointTable, read_joints_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
+from robocal.robot_file import load_robot
 from robocal.video.decode import probe_video
 
 __all__ = [

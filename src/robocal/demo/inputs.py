@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from robocal.io import write_csv, write_observations_csv
+from robocal.io import write_observations_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
@@ -36,6 +36,7 @@ from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.trajectory import JointTrajectory
 from robocal.simulate.observe import simulate_observations
 from robocal.simulate.render import RenderConfig, joint_motion, render_video
+from robocal.tables import write_csv
 from robocal.video.decode import iter_frames
 from robocal.video.snap import snap_to_center, track_symmetric_marker
 from robocal.video.tracks import Track, write_track_csv

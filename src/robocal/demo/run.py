@@ -46,12 +46,12 @@ from robocal.demo.report import demo_report
 from robocal.files import atomic_write_text
 from robocal.identify.parameters import file_unit_factor, is_measurement_name
 from robocal.interrupts import process_pool
-from robocal.io import write_json
 from robocal.model.chain import SerialChain
 from robocal.model.robots import irb120
 from robocal.pipeline import CalibrationRun, run_project
 from robocal.plan.excitation import excitation
 from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.tables import write_json
 
 __all__ = ["SCENARIOS", "DemoResult", "DemoScenario", "ScenarioSpec", "run_demo"]
 
