@@ -8,8 +8,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robocal.demo.paper import PAPER_LINK_NAMES, PAPER_VALIDATION
-from robocal.report.calibration import calibration_sections, metrics_table
-from robocal.report.document import Figure, Report, Section, TableBlock, Text, write_report
+from robocal.report.calibration import calibration_sections, metric_definitions, metrics_table
+from robocal.report.document import (
+    Definitions,
+    Figure,
+    Group,
+    Report,
+    Section,
+    TableBlock,
+    Text,
+    write_report,
+)
 from robocal.report.plots import plot_parameter_errors
 
 if TYPE_CHECKING:  # robocal.demo.run imports this module
@@ -25,7 +34,7 @@ def _f(v: float | None, d: int = 4) -> str:
 
 
 def scenario_table(sc: DemoScenario) -> TableBlock:
-    """One scenario's parameters: nominal, true, ours (± std, error) and the paper's.
+    """One scenario's parameters: nominal, true, ours (difference, std, error) and the paper's.
 
     Parameters
     ----------
@@ -36,8 +45,9 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
     -------
     TableBlock
         One row per identified parameter (mm, or degrees for angles): nominal, true,
-        robocal's estimate, its std and error, the paper's value and its error (``—`` when
-        the scenario has no paper table).
+        robocal's estimate, its difference from nominal, its std (the honest one,
+        :meth:`~robocal.identify.result.IdentificationResult.std_note`) and error, the paper's
+        value and its error (``—`` when the scenario has no paper table).
     """
     rows = []
     names = sc.nominal.length_names
@@ -50,6 +60,7 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
                 _f(p["nominal"]),
                 _f(p["true"]),
                 _f(p["value"]),
+                f"{p['value'] - p['nominal']:+.4f}",
                 _f(p["std"]),
                 f"{p['value'] - p['true']:+.4f}",
                 _f(paper),
@@ -57,7 +68,17 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
             ]
         )
     return TableBlock(
-        ["parameter", "nominal", "true", "robocal", "std", "robocal error", "paper", "paper error"],
+        [
+            "parameter",
+            "nominal",
+            "true",
+            "robocal",
+            "difference",
+            "std",
+            "robocal error",
+            "paper",
+            "paper error",
+        ],
         rows,
         caption=sc.spec.title,
     )
@@ -99,13 +120,38 @@ def _summary(result: DemoResult) -> TableBlock:
             "condition number",
             "max |length error| (mm)",
             "paper's",
-            "validation RMS (mm)",
+            "validation RMS per coordinate (mm)",
             "relative error %",
             "paper's %",
         ],
         rows,
         caption="all scenarios (errors against the true robot)",
     )
+
+
+#: The scenario tables' columns explained.
+_COLUMNS = Definitions(
+    (
+        ("true", "the robot the videos were rendered with (known because the data are simulated)."),
+        ("difference", "robocal − nominal: the correction calibration made, mm or degrees."),
+        (
+            "std",
+            "robocal's standard deviation of its estimate, the honest one: it includes the "
+            "misfit the fit leaves and the plane calibrations' error when there are any.",
+        ),
+        ("robocal error, paper error", "estimate − true, mm or degrees."),
+    ),
+    caption="columns",
+)
+
+#: Labels of the demo's timings (DemoResult.timings keys).
+_TIMINGS = {
+    "render_and_track": "render and track the videos, wall time",
+    "render_cpu": "rendering, CPU time summed over the workers",
+    "track_cpu": "tracking, CPU time summed over the workers",
+    "calibrate": "calibrate every scenario, wall time",
+    "report": "report, wall time",
+}
 
 
 def _budget(result: DemoResult) -> TableBlock:
@@ -182,8 +228,9 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         if warning:
             intro.add(Text(f"{sc.spec.name}: {warning}.", kind="warning"))
     intro.add(_summary(result))
-    timing = [[k.replace("_", " "), f"{v:.2f}"] for k, v in result.timings.items()]
-    intro.add(TableBlock(["stage", "wall time (s)"], timing, caption="time"))
+    intro.add(metric_definitions())
+    timing = [[_TIMINGS.get(k, k.replace("_", " ")), f"{v:.2f}"] for k, v in result.timings.items()]
+    intro.add(TableBlock(["stage", "time (s)"], timing, caption="time"))
     tables = rep.section("paper vs robocal, scenario by scenario")
     for sc in result.scenarios:
         tables.add(scenario_table(sc))
@@ -200,6 +247,7 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         fixed = [f"{f.name} ({f.reason})" for f in getattr(sc.run.result, "fixed", ())]
         if fixed:
             tables.add(Text("Fixed at nominal: " + "; ".join(fixed), kind="note"))
+    tables.add(_COLUMNS)
     by = {sc.spec.name: sc for sc in result.scenarios}
     if "clearances-automatic" in by and "clearances-homography" in by:
         a, b = by["clearances-automatic"], by["clearances-homography"]
@@ -225,7 +273,7 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
                 "clearance-errors.png",
             )
         )
-        fig.add(_budget(result), _sync_table(result))
+        fig.add(Group([_budget(result), _sync_table(result)]))
         rep.sections.append(fig)
     if "clearances-homography" in by:
         sc = by["clearances-homography"]
@@ -242,6 +290,12 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
         )
         rep.sections.extend(calibration_sections(sc.run, sc.true_robot, name_prefix="main-"))
     val = rep.section("validation tables")
-    for sc in result.scenarios:
-        val.add(metrics_table(sc.run.validation, sc.spec.title))
+    val.add(
+        Text(
+            "Every scenario's calibrated model against the nominal one on the validation "
+            "trajectory (scenarios as in the first table)."
+        ),
+        Group([metrics_table(sc.run.validation, sc.spec.name) for sc in result.scenarios]),
+    )
+    val.add(metric_definitions())
     return write_report(rep, result.out_dir)

@@ -1,9 +1,20 @@
 """The sections of a calibration report, built from a :class:`~robocal.pipeline.CalibrationRun`.
 
-Parameter table (nominal, identified, std — and the truth when it is known, as in the demo),
-identifiability figures, per-plane synchronisation and path/residual plots, a video frame with
-the track and the calibration points, validation tables and histograms, and the error budget
-of the method with what this run corrected.
+One function per section, each returning a :class:`~robocal.report.document.Section` (or None
+when the run has nothing for it), composed by :func:`calibration_sections`:
+
+- :func:`parameters_section` — nominal, identified, difference, std (the honest one, and the
+  noise-only one beside it when they differ; the truth when it is known, as in the demo), what
+  the columns mean, conditioning, parameters held or fixed at nominal;
+- :func:`plane_section`, per filmed plane — time alignment and plane calibration side by side,
+  the reference or check points' residuals (what ``robocal measure`` reports), the speed
+  profiles at the found offset, path and residual plots, the first video frame with the track,
+  the calibration points and the plane's axes;
+- :func:`validation_section` — nominal vs calibrated metrics on hold-out data, the metrics
+  defined, the error histogram.
+
+A new section is one more function of the run appended in :func:`calibration_sections`; its
+blocks come from :mod:`robocal.report.document`, its figures from :mod:`robocal.report.plots`.
 """
 
 from __future__ import annotations
@@ -20,18 +31,39 @@ from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.observations import AXES, Observations
 from robocal.pipeline import CalibrationRun, PlaneRun
-from robocal.report.document import Figure, Report, Section, TableBlock, Text
+from robocal.report.document import Definitions, Figure, Group, Report, Section, TableBlock, Text
 from robocal.report.plots import (
     plot_error_histogram,
     plot_frame_overlay,
     plot_paths,
     plot_residuals,
+    plot_sync,
 )
+from robocal.sync.joints import joint_log
+from robocal.sync.profiles import log_speed_profile, masked_correlation, video_speed_profile
+from robocal.sync.samples import read_plane_track
 from robocal.validate import prediction_errors
 from robocal.video.decode import iter_frames
 from robocal.video.tracks import read_track_csv
 
-__all__ = ["calibration_report", "calibration_sections", "metrics_table", "parameter_table"]
+__all__ = [
+    "METRIC_DEFINITIONS",
+    "calibration_report",
+    "calibration_sections",
+    "check_point_table",
+    "frame_figure",
+    "metric_definitions",
+    "metrics_table",
+    "parameter_definitions",
+    "parameter_table",
+    "parameters_section",
+    "plane_axes_arrows",
+    "plane_calibration_table",
+    "plane_section",
+    "sync_figure",
+    "sync_table",
+    "validation_section",
+]
 
 
 def _f(v: float | None, digits: int = 4) -> str:
@@ -89,6 +121,42 @@ def parameter_table(
     return TableBlock(header, rows, caption=caption or "identified parameters (mm, degrees)")
 
 
+#: What each validation metric means (VALIDATION.json, :func:`robocal.validate.metrics`).
+METRIC_DEFINITIONS: tuple[tuple[str, str], ...] = (
+    (
+        "RMS per coordinate",
+        "root mean square of model − measured over every measured coordinate (x, y, z "
+        "counted separately), mm — the figure a least-squares fit minimises.",
+    ),
+    (
+        "mean / max |e_x| (per axis)",
+        "mean and largest absolute error on one measured axis, mm.",
+    ),
+    (
+        "mean / max 3-D error",
+        "mean and largest length of the 3-D error vector ‖model − measured‖, mm, over the poses "
+        "that measure all three coordinates; about √3 times the RMS per coordinate when the "
+        "error is the same on each axis.",
+    ),
+    (
+        "relative error",
+        "mean over the poses of ‖model − measured‖ / ‖measured‖ × 100, % — the paper's eq. (8); "
+        "‖measured‖ is the distance from the robot base, so it depends on where the robot works.",
+    ),
+)
+
+
+def metric_definitions() -> Definitions:
+    """The validation metrics defined (:data:`METRIC_DEFINITIONS`), as a report block."""
+    return Definitions(METRIC_DEFINITIONS, caption="what the validation metrics mean")
+
+
+def _axis_label(axis: str, what: str) -> str:
+    if axis in ("distance", "surface"):
+        return f"{what} |{axis} error| (mm)"
+    return f"{what} |e{axis}| (mm)"
+
+
 def metrics_table(validation: dict[str, Any], caption: str) -> TableBlock:
     """VALIDATION.json as a table: one row per metric, nominal and calibrated columns.
 
@@ -103,17 +171,20 @@ def metrics_table(validation: dict[str, Any], caption: str) -> TableBlock:
     Returns
     -------
     TableBlock
-        Rows RMS, mean and max |error| per measured axis, mean and max 3-D error (mm) and
-        relative error (%); a ``calibrated`` column only when that model was scored.
+        Rows RMS per coordinate, mean and max |error| per measured axis, mean and max 3-D
+        error (mm) and relative error (%) — ``—`` where a metric does not apply; a
+        ``calibrated`` column only when that model was scored.
     """
     models = [k for k in ("nominal", "calibrated") if validation.get(k) is not None]
     first = validation["nominal"]
-    rows = [["RMS (mm)", *(_f(validation[m]["rms"]) for m in models)]]
+    rows = [["RMS per coordinate (mm)", *(_f(validation[m]["rms"]) for m in models)]]
     for axis in first["mean_abs"]:
         rows.append(
-            [f"mean |e{axis}| (mm)", *(_f(validation[m]["mean_abs"][axis]) for m in models)]
+            [_axis_label(axis, "mean"), *(_f(validation[m]["mean_abs"][axis]) for m in models)]
         )
-        rows.append([f"max |e{axis}| (mm)", *(_f(validation[m]["max_abs"][axis]) for m in models)])
+        rows.append(
+            [_axis_label(axis, "max"), *(_f(validation[m]["max_abs"][axis]) for m in models)]
+        )
     rows.append(["mean 3-D error (mm)", *(_f(validation[m]["mean_3d"]) for m in models)])
     rows.append(["max 3-D error (mm)", *(_f(validation[m]["max_3d"]) for m in models)])
     rows.append(
@@ -139,6 +210,60 @@ def _calibration_points(cal: PlaneCalibration) -> dict[str, NDArray[np.float64]]
     return pts
 
 
+def _nice_length(mm: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``mm`` (mm > 0)."""
+    k = math.floor(math.log10(mm))
+    return max(m * 10.0**k for m in (1.0, 2.0, 5.0) if m * 10.0**k <= mm)
+
+
+def plane_axes_arrows(
+    cal: PlaneCalibration, width: int, height: int
+) -> tuple[list[tuple[str, NDArray[np.float64], NDArray[np.float64]]], str]:
+    """Arrows along the plane's two axes, drawn where both fit in the image.
+
+    The arrows start at the stick method's origin, else at the first reference point (or
+    the image centre) from which both fit, and are a round length of about 15 % of the image.
+
+    Parameters
+    ----------
+    cal : PlaneCalibration
+    width, height : int
+        Image size — px.
+
+    Returns
+    -------
+    arrows : list of (label, start px, end px)
+        ``+x`` (or ``+y``) and ``+z``, each of shape (2,) px; empty when no start fits.
+    text : str
+        Where they start and how long they are, for the caption (empty without arrows).
+    """
+    starts = []
+    if cal.axes is not None:
+        starts.append(np.asarray(cal.axes["origin"], dtype=float))
+    starts += [np.asarray(p, dtype=float) for p in cal.points_px]
+    starts.append(np.array([(width - 1) / 2, (height - 1) / 2]))
+    scale = float(cal.describe()["scale_mm_per_px"])
+    length = _nice_length(0.15 * min(width, height) * scale)
+    inside = lambda p: bool(  # noqa: E731
+        np.all(np.isfinite(p)) and 0 <= p[0] <= width - 1 and 0 <= p[1] <= height - 1
+    )
+    first, second = cal.axis_names
+    for start in starts:
+        try:
+            mm = cal.to_plane(start)[0]
+            tips = cal.to_image(mm + np.array([[length, 0.0], [0.0, length]]))
+        except RobocalError:
+            continue
+        if inside(start) and inside(tips[0]) and inside(tips[1]):
+            arrows = [(f"+{first}", start, tips[0]), (f"+{second}", start, tips[1])]
+            text = (
+                f"The orange arrows are the plane's +{first} and +{second} axes, {length:g} mm "
+                f"long, from {first} = {mm[0]:.1f} mm, {second} = {mm[1]:.1f} mm."
+            )
+            return arrows, text
+    return [], ""
+
+
 def _first_frame(plane: PlaneRun) -> NDArray[np.uint8] | None:
     if plane.video is None:
         return None
@@ -157,99 +282,222 @@ def _plane_errors(
     return en, ec, cols
 
 
-def _plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str) -> Section:
-    chain = run.project.robot
-    obs = plane.observations
-    en, ec, cols = _plane_errors(chain, run.result.robot, obs)
-    axes = tuple(AXES[i] for i in cols)
-    meas = obs.position[:, cols]
-    sec = Section(f"plane {plane.name} ({plane.plane})")
+def sync_table(plane: PlaneRun) -> TableBlock:
+    """A plane's time alignment (sync.json): offset, clock rate, residual, frames used."""
     s = plane.sync
-    sec.add(
-        TableBlock(
-            ["synchronisation", "value"],
-            [
-                ["time offset (s)", f"{s['offset_s']:.5f} ± {s['offset_std_s']:.5f}"],
-                ["clock rate", f"{s['rate']:.6f}"],
-                ["residual RMS after alignment (mm)", f"{s['residual_rms_mm']:.4f}"],
-                ["frames used / in track", f"{s['n_used']} / {s['n_frames']}"],
-                ["frames outside the joint log (dropped)", str(s["n_outside"])],
-                ["mode", str(s["mode"])],
-            ],
-            caption="video ↔ joint log",
-            numeric=False,
-        )
-    )
-    desc = plane.calibration.describe()
     rows = [
-        [k, str(v if not isinstance(v, float) else f"{v:.6g}")]
-        for k, v in desc.items()
-        if not isinstance(v, (list, dict))
+        ["time offset t_log − t_video (s)", f"{s['offset_s']:+.5f} ± {s['offset_std_s']:.5f}"],
+        ["clock rate (log s per video s)", f"{s['rate']:.6f}"],
+        ["residual RMS after alignment (mm)", _f(s["residual_rms_mm"])],
+        ["frames used / in the track", f"{s['n_used']} / {s['n_frames']}"],
+        ["frames outside the joint log (dropped)", str(s["n_outside"])],
+        ["mode", str(s["mode"])],
     ]
-    sec.add(TableBlock(["plane calibration", "value"], rows, caption="pixels → mm", numeric=False))
-    t = obs.t if obs.t is not None else np.arange(obs.n_rows, dtype=float)
-    sec.add(
-        Figure(
-            plot_paths(meas, meas + en, meas + ec, axes, f"{plane.name}: tool path"),
-            "Measured path with the nominal and calibrated models' predictions at the "
-            "same joint angles; right: the in-plane error along the path.",
-            f"{name_prefix}{plane.name}-path.png",
+    if s.get("n_dwells"):
+        rows.append(["dwells (stop-and-go observations)", str(s["n_dwells"])])
+    return TableBlock(["time alignment", "value"], rows, caption="video ↔ joint log", numeric=False)
+
+
+_METHODS = {"stick": "stick + axes (Tracker's method)", "homography": "homography"}
+
+
+def plane_calibration_table(cal: PlaneCalibration) -> TableBlock:
+    """The plane calibration in words and units (what ``robocal measure`` prints)."""
+    d = cal.describe()
+    first, second = d["axes"]
+    turn = d["second_axis_turn"]
+    rows = [
+        ["method", _METHODS.get(d["method"], d["method"])],
+        ["plane (measured coordinates)", f"{d['plane']} ({first}, {second})"],
+        ["scale (mm/px)", f"{d['scale_mm_per_px']:.6g}"],
+        [f"+{first} direction (° ccw from +u)", f"{d['angle_deg']:.4f}"],
+        [f"+{second} direction", f"90° {turn} from +{first}"],
+        ["lens model", "none" if d["camera"] is None else str(d["camera"])],
+        ["pixel σ (px)", f"{d['pixel_sigma']:g}"],
+    ]
+    ref = d["reference"]
+    if ref is not None:
+        what = "reference points (fitted)" if ref["role"] == "fit" else "check points"
+        rows += [
+            [what, str(ref["n_points"])],
+            ["their plane error RMS / max (mm)", f"{ref['rms_mm']:.4f} / {ref['max_mm']:.4f}"],
+            ["their reprojection RMS / max (px)", f"{ref['rms_px']:.4f} / {ref['max_px']:.4f}"],
+        ]
+    return TableBlock(["plane calibration", "value"], rows, caption="pixels → mm", numeric=False)
+
+
+def check_point_table(cal: PlaneCalibration) -> TableBlock | None:
+    """Per reference (homography) or check (stick) point: pixel, known and mapped mm, errors.
+
+    Returns
+    -------
+    TableBlock or None
+        Name, image position (px), known plane coordinates (mm), mapped − known per plane
+        coordinate and its length (mm), reprojection error (px); None without points.
+    """
+    if not len(cal.points_px):
+        return None
+    first, second = cal.axis_names
+    res, res_px = cal.residuals, cal.residuals_px
+    rows = [
+        [
+            name,
+            f"{px[0]:.2f}, {px[1]:.2f}",
+            f"{mm[0]:.2f}, {mm[1]:.2f}",
+            f"{r[0]:+.4f}",
+            f"{r[1]:+.4f}",
+            f"{math.hypot(*r):.4f}",
+            f"{math.hypot(*rp):.4f}",
+        ]
+        for name, px, mm, r, rp in zip(
+            cal.point_names, cal.points_px, cal.points_mm, res, res_px, strict=True
         )
+    ]
+    caption = (
+        "reference points: the homography is fitted to them, so these are fit residuals"
+        if cal.method == "homography"
+        else "check points: not used by the stick calibration, an independent check"
     )
-    sec.add(
-        Figure(
-            plot_residuals(t, en, ec, axes, f"{plane.name}: residuals per axis"),
-            "Model minus measurement on each measured axis, before and after.",
-            f"{name_prefix}{plane.name}-residuals.png",
-        )
+    header = [
+        "point",
+        "image u, v (px)",
+        f"known {first}, {second} (mm)",
+        f"error {first} (mm)",
+        f"error {second} (mm)",
+        "|error| (mm)",
+        "reprojection (px)",
+    ]
+    return TableBlock(header, rows, caption=caption)
+
+
+def sync_figure(run: CalibrationRun, plane: PlaneRun, name: str) -> Figure | None:
+    """The joint log's and the video's speed at the found offset, and their correlation.
+
+    Recomputed from the plane's PLANE.csv and joint log the way
+    :func:`~robocal.sync.align.synchronise` does its coarse step (grid of half a frame,
+    0.1 s smoothing, offsets overlapping at least half the shorter profile). None when the
+    inputs cannot be read again.
+    """
+    lp = next((p for p in run.project.planes if p.entry.name == plane.name), None)
+    if lp is None:
+        return None
+    chain = run.project.robot
+    try:
+        samples = read_plane_track(plane.plane_csv)
+        include = bool(lp.entry.track.include_uncertain) if lp.entry.track else False
+        use = samples.usable(include)
+        t, coords = samples.t[use], samples.coords[use]
+        if t.size < 4:
+            return None
+        frame_dt = float(np.median(np.diff(t)))
+        step, smooth = frame_dt / 2, 0.1
+        video = video_speed_profile(t, coords, step, smooth, max_gap=4 * frame_dt)
+        log = joint_log(lp.joints, chain.n_joints, str(lp.joints_path))
+        logp = log_speed_profile(chain, log, samples.axis_index, step, smooth)
+        offsets, r, overlap = masked_correlation(video, logp)
+    except RobocalError:
+        return None
+    # as the alignment does: only offsets overlapping half the shorter profile count
+    r = np.where(overlap >= 0.5 * min(video.valid.sum(), logp.valid.sum()), r, np.nan)
+    s = plane.sync
+    rate, offset = float(s["rate"]), float(s["offset_s"])
+    png = plot_sync(
+        logp.times,
+        np.where(logp.valid, logp.speed, np.nan),
+        rate * video.times + offset,
+        np.where(video.valid, video.speed / rate, np.nan),
+        offsets,
+        r,
+        offset,
+        f"{plane.name}: tool speed at the found offset",
     )
+    return Figure(
+        png,
+        "Left: the tool speed the nominal robot predicts from the joint log, and the tracked "
+        "marker's speed with the video's times moved onto the log clock by the found offset "
+        "(and rate); they coincide when the alignment is right. Right: the correlation of the "
+        "two speed profiles against the offset — the alignment refines its peak.",
+        name,
+    )
+
+
+def frame_figure(plane: PlaneRun, name: str) -> Figure | None:
+    """The video's first frame with the track, the calibration points and the plane's axes."""
     frame = _first_frame(plane)
-    if frame is not None:
-        track = read_track_csv(plane.track_csv)
-        png = plot_frame_overlay(
-            frame,
-            {"marker": (track.uv, track.status)},
-            _calibration_points(plane.calibration),
-            f"{plane.name}: first frame, track and calibration points",
-        )
-        sec.add(
-            Figure(
-                png,
-                "The video's first frame with the whole track (green ok, yellow "
-                "uncertain) and the calibration points.",
-                f"{name_prefix}{plane.name}-frame.png",
-            )
-        )
-    return sec
+    if frame is None:
+        return None
+    track = read_track_csv(plane.track_csv)
+    h, w = frame.shape[:2]
+    arrows, where = plane_axes_arrows(plane.calibration, w, h)
+    png = plot_frame_overlay(
+        frame,
+        {"marker": (track.uv, track.status)},
+        _calibration_points(plane.calibration),
+        f"{plane.name}: first frame, track and calibration points",
+        arrows=arrows,
+    )
+    return Figure(
+        png,
+        "The video's first frame with the whole track (green ok, yellow uncertain) and the "
+        "calibration points (cyan). " + where,
+        name,
+    )
 
 
-def calibration_sections(
-    run: CalibrationRun, truth: SerialChain | None = None, name_prefix: str = ""
-) -> list[Section]:
-    """The report sections of one calibration run (see the module docstring).
+def plane_section(run: CalibrationRun, plane: PlaneRun, name_prefix: str = "") -> Section:
+    """One filmed plane: time alignment, plane calibration and its points, figures.
 
     Parameters
     ----------
     run : CalibrationRun
-        The run to report (its identification result, planes and validation).
-    truth : SerialChain, optional
-        The true robot, when known (the demo): added to the parameter table.
+    plane : PlaneRun
+        One of ``run.planes``.
     name_prefix : str
-        Prefix of the figure file names, so several runs can share one figure folder.
+        Prefix of the figure file names.
 
     Returns
     -------
-    list of Section
-        Identified parameters and conditioning, one section per plane, and the validation
-        section when the run has validation data.
+    Section
     """
+    obs = plane.observations
+    en, ec, cols = _plane_errors(run.project.robot, run.result.robot, obs)
+    axes = tuple(AXES[i] for i in cols)
+    meas = obs.position[:, cols]
+    sec = Section(f"plane {plane.name} ({plane.plane})")
+    sec.add(Group([sync_table(plane), plane_calibration_table(plane.calibration)]))
+    points = check_point_table(plane.calibration)
+    if points is not None:
+        sec.add(points)
+    t = obs.t if obs.t is not None else np.arange(obs.n_rows, dtype=float)
+    prefix = f"{name_prefix}{plane.name}"
+    figures = [
+        sync_figure(run, plane, f"{prefix}-sync.png"),
+        Figure(
+            plot_paths(meas, meas + en, meas + ec, axes, f"{plane.name}: tool path"),
+            "Measured path with the nominal and calibrated models' predictions at the "
+            "same joint angles; right: the in-plane error along the path.",
+            f"{prefix}-path.png",
+        ),
+        Figure(
+            plot_residuals(t, en, ec, axes, f"{plane.name}: residuals per axis"),
+            "Model minus measurement on each measured axis, before and after.",
+            f"{prefix}-residuals.png",
+        ),
+        frame_figure(plane, f"{prefix}-frame.png"),
+    ]
+    sec.add(*(f for f in figures if f is not None))
+    return sec
+
+
+def parameters_section(run: CalibrationRun, truth: SerialChain | None = None) -> Section:
+    """Identified parameters, what their columns mean, conditioning, held and fixed ones."""
     res = run.result
-    sections = []
     head = Section("identified parameters")
     warning = ((run.validation or {}).get("verdict") or {}).get("warning")
     if warning:
         head.add(Text(warning[0].upper() + warning[1:] + ".", kind="warning"))
     head.add(parameter_table(run, truth))
+    head.add(parameter_definitions(run, truth is not None))
     conds = [
         ["condition number (unscaled, the paper's figure)", _f(res.condition_number, 3)],
         ["condition number (scaled, decides identifiability)", _f(res.scaled_condition_number, 3)],
@@ -288,8 +536,8 @@ def calibration_sections(
                 numeric=False,
             )
         )
-    corr = np.abs(res.correlation - np.eye(len(res.names)))
     if len(res.names) > 1:
+        corr = np.abs(res.correlation - np.eye(len(res.names)))
         i, j = np.unravel_index(np.argmax(corr), corr.shape)
         head.add(
             Text(
@@ -297,22 +545,87 @@ def calibration_sections(
                 f"{res.names[j]}, {res.correlation[i, j]:+.3f}."
             )
         )
-    sections.append(head)
-    sections += [_plane_section(run, p, name_prefix) for p in run.planes]
-    if run.validation is not None and run.validation_observations is not None:
-        val = Section("validation on other data")
-        val.add(metrics_table(run.validation, "hold-out data: nominal vs calibrated model"))
-        vo = run.validation_observations
-        en = prediction_errors(run.project.robot, vo)
-        ec = prediction_errors(res.robot, vo)
-        mag = lambda e: np.sqrt(np.nansum(e**2, axis=1))  # noqa: E731
-        val.add(
-            Figure(
-                plot_error_histogram(mag(en), mag(ec), "validation: position error"),
-                "Distribution of the position error over the validation poses.",
-                f"{name_prefix}validation-histogram.png",
+    return head
+
+
+def parameter_definitions(run: CalibrationRun, with_truth: bool = False) -> Definitions:
+    """What the parameter table's columns mean (:func:`parameter_table`)."""
+    res = run.result
+    items = [
+        ("difference", "identified − nominal: the correction calibration made, mm or degrees."),
+        (
+            "std",
+            "standard deviation of the estimate — the one to trust: "
+            + res.std_note()
+            + " (robocal.identify.uncertainty).",
+        ),
+    ]
+    if res.std_sigma is not None and res.std_from == "misfit":
+        items.append(
+            (
+                "std (noise only)",
+                "what the pixel noise alone would give; smaller, because it ignores the "
+                "systematic misfit the fit leaves.",
             )
         )
+    if with_truth:
+        items.append(
+            (
+                "error, |error|/std",
+                "identified − true, and its size in standard deviations (below 3 when the "
+                "std is honest).",
+            )
+        )
+    return Definitions(items)
+
+
+def validation_section(run: CalibrationRun, name_prefix: str = "") -> Section | None:
+    """Hold-out data: the metrics of both models, their definitions, the error histogram;
+    None when the project has no validation data."""
+    if run.validation is None or run.validation_observations is None:
+        return None
+    val = Section("validation on other data")
+    val.add(metrics_table(run.validation, "hold-out data: nominal vs calibrated model"))
+    val.add(metric_definitions())
+    vo = run.validation_observations
+    en = prediction_errors(run.project.robot, vo)
+    ec = prediction_errors(run.result.robot, vo)
+    mag = lambda e: np.sqrt(np.nansum(e**2, axis=1))  # noqa: E731
+    val.add(
+        Figure(
+            plot_error_histogram(mag(en), mag(ec), "validation: position error"),
+            "Distribution of the position error (length of model − measured over the measured "
+            "coordinates) over the validation poses.",
+            f"{name_prefix}validation-histogram.png",
+        )
+    )
+    return val
+
+
+def calibration_sections(
+    run: CalibrationRun, truth: SerialChain | None = None, name_prefix: str = ""
+) -> list[Section]:
+    """The report sections of one calibration run (see the module docstring).
+
+    Parameters
+    ----------
+    run : CalibrationRun
+        The run to report (its identification result, planes and validation).
+    truth : SerialChain, optional
+        The true robot, when known (the demo): added to the parameter table.
+    name_prefix : str
+        Prefix of the figure file names, so several runs can share one figure folder.
+
+    Returns
+    -------
+    list of Section
+        Identified parameters and conditioning, one section per plane, and the validation
+        section when the run has validation data.
+    """
+    sections = [parameters_section(run, truth)]
+    sections += [plane_section(run, p, name_prefix) for p in run.planes]
+    val = validation_section(run, name_prefix)
+    if val is not None:
         sections.append(val)
     return sections
 

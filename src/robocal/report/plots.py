@@ -8,18 +8,23 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure as MplFigure
-from numpy.typing import ArrayLike
+from matplotlib.transforms import Bbox
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "place_labels",
     "plot_error_histogram",
     "plot_frame_overlay",
     "plot_parameter_errors",
     "plot_paths",
     "plot_residuals",
+    "plot_sync",
 ]
 
 _COLORS = {"measured": "#1f77b4", "nominal": "#d62728", "calibrated": "#2ca02c"}
@@ -168,13 +173,134 @@ def plot_error_histogram(before: ArrayLike, after: ArrayLike, title: str) -> byt
     return _png(fig)
 
 
+#: label offsets tried in turn (points from the anchor): the four diagonals, then the sides
+_LABEL_OFFSETS = ((7, -7), (7, 7), (-7, -7), (-7, 7), (9, 0), (-9, 0), (0, -10), (0, 10))
+
+
+def place_labels(
+    ax: Axes,
+    xy: ArrayLike,
+    labels: Sequence[str],
+    *,
+    color: str = "#00e5ff",
+    fontsize: float = 8,
+    keep_clear: ArrayLike | None = None,
+    avoid: Sequence[Bbox] = (),
+) -> list[Bbox]:
+    """Annotate points so that no two labels overlap (greedy, in the order given).
+
+    Each label tries the offsets of ``_LABEL_OFFSETS`` in turn (diagonals first) and takes the
+    first whose box overlaps no label placed before, no point (``xy`` and ``keep_clear``) and
+    stays inside the axes; when none does, the offset overlapping least. Labels are drawn on
+    a dark box, legible on any image.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Axes holding the points; its limits must be set (the layout is in display space).
+    xy : array_like of shape (n, 2)
+        Anchors — data coordinates.
+    labels : sequence of str, length n
+    color : str
+        Text colour.
+    fontsize : float
+        Points.
+    keep_clear : array_like of shape (m, 2), optional
+        More data points no label may cover (arrow tips, markers).
+    avoid : sequence of Bbox
+        Boxes placed before (display coordinates) the labels must not cover.
+
+    Returns
+    -------
+    list of Bbox
+        Each label's box — display coordinates (pixels of the figure canvas).
+    """
+    pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+    fig = ax.get_figure()
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    renderer = canvas.get_renderer()
+    clear = pts if keep_clear is None else np.vstack([pts, np.reshape(keep_clear, (-1, 2))])
+    pad = 7.0 * fig.dpi / 72  # half a point's "+" marker (12 pt), display px
+    disp = ax.transData.transform(clear)
+    obstacles = [Bbox.from_extents(u - pad, v - pad, u + pad, v + pad) for u, v in disp]
+    frame = ax.get_window_extent(renderer)
+    placed: list[Bbox] = []
+    others = list(avoid)
+
+    def overlap(b: Bbox) -> float:
+        area = 0.0
+        for o in placed + others + obstacles:
+            w = min(b.x1, o.x1) - max(b.x0, o.x0)
+            h = min(b.y1, o.y1) - max(b.y0, o.y0)
+            area += max(w, 0.0) * max(h, 0.0)
+        outside = b.width * b.height - max(min(b.x1, frame.x1) - max(b.x0, frame.x0), 0.0) * max(
+            min(b.y1, frame.y1) - max(b.y0, frame.y0), 0.0
+        )
+        return area + outside
+
+    for (u, v), text in zip(pts, labels, strict=True):
+        best: tuple[float, Any, Bbox] | None = None
+        for dx, dy in _LABEL_OFFSETS:
+            ann = ax.annotate(
+                text,
+                (u, v),
+                xytext=(dx, dy),
+                textcoords="offset points",
+                fontsize=fontsize,
+                color=color,
+                ha="left" if dx > 0 else ("right" if dx < 0 else "center"),
+                va="bottom" if dy > 0 else ("top" if dy < 0 else "center"),
+                bbox={"boxstyle": "round,pad=0.15", "fc": "#10151d", "ec": "none", "alpha": 0.7},
+            )
+            box = ann.get_window_extent(renderer)
+            cost = overlap(box)
+            if best is None or cost < best[0]:
+                if best is not None:
+                    best[1].remove()
+                best = (cost, ann, box)
+            else:
+                ann.remove()
+            if cost == 0.0:
+                break
+        assert best is not None
+        placed.append(best[2])
+    return placed
+
+
+def _merge_points(points: Mapping[str, ArrayLike], tol: float) -> tuple[NDArray, list[str]]:
+    """Points closer than ``tol`` (px) share one marker and one label (``a = b``)."""
+    xy: list[NDArray] = []
+    names: list[list[str]] = []
+    for label, p in points.items():
+        q = np.asarray(p, dtype=float).reshape(2)
+        for i, other in enumerate(xy):
+            if np.hypot(*(q - other)) < tol:
+                names[i].append(label)
+                break
+        else:
+            xy.append(q)
+            names.append([label])
+    return np.reshape(xy, (-1, 2)), [" = ".join(n) for n in names]
+
+
+def _arrows_xy(
+    arrows: Sequence[tuple[str, ArrayLike, ArrayLike]],
+) -> list[tuple[str, NDArray[np.float64], NDArray[np.float64]]]:
+    """``(label, start, end)`` with start and end as float arrays of shape (2,)."""
+    return [
+        (label, np.asarray(a, dtype=float).reshape(2), np.asarray(b, dtype=float).reshape(2))
+        for label, a, b in arrows
+    ]
+
+
 def plot_frame_overlay(
     gray: ArrayLike,
     tracks: Mapping[str, tuple[ArrayLike, Sequence[str]]],
     points: Mapping[str, ArrayLike],
     title: str,
+    arrows: Sequence[tuple[str, ArrayLike, ArrayLike]] = (),
 ) -> bytes:
-    """A video frame with tracks (coloured by status) and calibration points drawn over it.
+    """A video frame with tracks (coloured by status), calibration points and plane axes.
 
     Parameters
     ----------
@@ -183,18 +309,24 @@ def plot_frame_overlay(
     tracks : mapping of name → (uv, status)
         ``uv`` of shape (n_frames, 2) px (NaN when lost) and one status per frame.
     points : mapping of label → array_like of shape (2,)
-        Calibration points (stick ends, origin, reference markers) — px.
+        Calibration points (stick ends, origin, reference markers) — px. Points within 3 px
+        of each other share a label.
     title : str
         Figure title.
+    arrows : sequence of (label, start, end)
+        Arrows drawn from ``start`` to ``end`` (px), labelled at ``end`` — the measured
+        plane's axes.
 
     Returns
     -------
     bytes
-        The figure encoded as PNG (the frame at its pixel aspect, axes in px).
+        The figure encoded as PNG (the frame at its pixel aspect, axes in px); no two labels
+        overlap (:func:`place_labels`).
     """
     img = np.asarray(gray)
     h, w = img.shape[:2]
     fig = MplFigure(figsize=(9.6, 9.6 * h / w + 0.4))
+    FigureCanvasAgg(fig)
     ax = fig.subplots()
     ax.imshow(img, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
     for name, (uv, status) in tracks.items():
@@ -212,12 +344,18 @@ def plot_frame_overlay(
                     color=color,
                     label=f"{name}: {s} ({int(sel.sum())})",
                 )
-    for label, p in points.items():
-        u, v = np.asarray(p, dtype=float)
-        ax.plot(u, v, "+", ms=12, mew=1.5, color="#00e5ff")
+    xy, labels = _merge_points(points, tol=3.0)
+    if len(xy):
+        ax.plot(xy[:, 0], xy[:, 1], "+", ms=12, mew=1.5, color="#00e5ff", ls="none")
+    tips = []
+    for label, a, b in _arrows_xy(arrows):
         ax.annotate(
-            label, (u, v), xytext=(6, -6), textcoords="offset points", fontsize=8, color="#00e5ff"
+            "",
+            xy=tuple(b),
+            xytext=tuple(a),
+            arrowprops={"arrowstyle": "-|>", "color": "#ff9f1c", "lw": 2.0, "mutation_scale": 14},
         )
+        tips.append((label, b))
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
     ax.set_title(title, fontsize=10)
@@ -225,6 +363,17 @@ def plot_frame_overlay(
     ax.set_ylabel("v (px)")
     if tracks:
         ax.legend(fontsize=7, loc="lower right")
+    tip_xy = np.reshape([t for _, t in tips], (-1, 2))
+    # labels stay off the arrows' shafts and every marker; the axes' labels go first
+    shafts = np.reshape(
+        [a + f * (b - a) for _, a, b in _arrows_xy(arrows) for f in np.linspace(0, 1, 6)], (-1, 2)
+    )
+    clear = np.vstack([shafts, xy]) if len(xy) else shafts
+    boxes = place_labels(
+        ax, tip_xy, [t for t, _ in tips], color="#ff9f1c", fontsize=9, keep_clear=clear
+    )
+    if len(xy):
+        place_labels(ax, xy, labels, keep_clear=shafts, avoid=boxes)
     return _png(fig)
 
 
@@ -271,4 +420,59 @@ def plot_parameter_errors(
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
+    return _png(fig)
+
+
+def plot_sync(
+    log_t: ArrayLike,
+    log_speed: ArrayLike,
+    video_t: ArrayLike,
+    video_speed: ArrayLike,
+    offsets: ArrayLike,
+    correlation: ArrayLike,
+    offset: float,
+    title: str,
+) -> bytes:
+    """The time alignment: the two speed profiles on the log clock, and their correlation.
+
+    Parameters
+    ----------
+    log_t, log_speed : array_like of shape (n_log,)
+        Joint-log times (s, log clock) and the nominal robot's tool speed in the measured axes
+        (mm/s); NaN where the profile is not valid.
+    video_t, video_speed : array_like of shape (n_video,)
+        Video times mapped onto the log clock at the found offset and rate (s), and the
+        tracked marker's speed (mm/s); NaN where not valid.
+    offsets, correlation : array_like of shape (n_lags,)
+        Candidate offsets (s) and the speed profiles' correlation at each.
+    offset : float
+        The offset found — s.
+    title : str
+        Title of the speed panel.
+
+    Returns
+    -------
+    bytes
+        The figure encoded as PNG (left: speeds against log time; right: correlation against
+        offset with the found offset marked).
+    """
+    fig = MplFigure(figsize=(9.6, 3.4))
+    ax0, ax1 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.2, 1]})
+    ax0.plot(log_t, log_speed, lw=1.0, color=_COLORS["nominal"], label="joint log (nominal model)")
+    ax0.plot(
+        video_t, video_speed, lw=1.0, ls="--", color=_COLORS["measured"], label="video (tracked)"
+    )
+    ax0.set_xlabel("log time (s)")
+    ax0.set_ylabel("tool speed (mm/s)")
+    ax0.set_title(title, fontsize=10)
+    ax0.legend(fontsize=8, loc="upper right")
+    ax0.grid(alpha=0.3)
+    ax1.plot(offsets, correlation, lw=0.9, color="#38465a")
+    ax1.axvline(offset, color=_COLORS["calibrated"], lw=1.2, label=f"found {offset:+.4f} s")
+    ax1.set_xlabel("offset t_log − t_video (s)")
+    ax1.set_ylabel("speed correlation")
+    ax1.set_title("correlation against offset", fontsize=10)
+    ax1.legend(fontsize=8, loc="lower right")
+    ax1.grid(alpha=0.3)
+    fig.tight_layout()
     return _png(fig)
