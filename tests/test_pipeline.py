@@ -64,6 +64,11 @@ def test_calibrate_reproduces_the_demo_and_caches(quick_demo, tmp_path: Path) ->
         assert abs(ours[p["name"]] - p["value"]) < 0.01, p["name"]
         assert abs(ours[p["name"]] - p["true"]) < 0.05
     assert (out / "report.html").read_text().startswith("<!doctype html>")
+    md = (out / "report.md").read_text()
+    assert "| parameter | nominal | identified | difference | std |" in md
+    assert md.count("| point | image u, v (px) |") == 2  # each plane's reference points
+    assert "None" not in md
+    assert (out / "figures" / "xz-sync.png").is_file()
     assert (out / "robot-calibrated.yaml").is_file()
     first = json.loads((out / "results.json").read_text())["stages"]
     assert {s["status"] for s in first if s["stage"].endswith("/track")} == {"ran"}

@@ -157,3 +157,21 @@ def test_each_scenario_is_a_project_that_was_run(quick_demo, name: str) -> None:
     run = out / "runs" / name
     for f in ("result.json", "robot-calibrated.yaml", "validation.json"):
         assert (run / f).is_file()
+
+
+def test_report_reads_as_words_and_defines_its_metrics(quick_demo) -> None:
+    """Issue 13: no raw keys or Python None in the tables, every metric defined, the
+    difference column, the check-point residuals and the sync figure of each plane."""
+    out, _ = quick_demo
+    md = (out / "report.md").read_text()
+    tables = "\n".join(line for line in md.splitlines() if line.startswith("|"))
+    for raw in ("None", "scale_mm_per_px", "angle_deg", "second_axis_turn", "pixel_sigma", "_"):
+        assert raw not in tables, raw
+    assert "| parameter | nominal | true | robocal | difference | std |" in md
+    for term in ("RMS per coordinate", "mean / max 3-D error", "relative error"):
+        assert f"- **{term}**" in md, term
+    assert md.count("**reference points: the homography is fitted to them") == 2
+    for plane in ("xz", "yz"):
+        assert f"(figures/main-{plane}-sync.png)" in md
+        assert (out / "figures" / f"main-{plane}-sync.png").is_file()
+    assert "orange arrows are the plane's +x and +z axes" in md

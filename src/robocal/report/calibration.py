@@ -286,7 +286,7 @@ def sync_table(plane: PlaneRun) -> TableBlock:
     """A plane's time alignment (sync.json): offset, clock rate, residual, frames used."""
     s = plane.sync
     rows = [
-        ["time offset t_log − t_video (s)", f"{s['offset_s']:+.5f} ± {s['offset_std_s']:.5f}"],
+        ["time offset, log − video clock (s)", f"{s['offset_s']:+.5f} ± {s['offset_std_s']:.5f}"],
         ["clock rate (log s per video s)", f"{s['rate']:.6f}"],
         ["residual RMS after alignment (mm)", _f(s["residual_rms_mm"])],
         ["frames used / in the track", f"{s['n_used']} / {s['n_frames']}"],

@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure as MplFigure
+from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 from numpy.typing import ArrayLike, NDArray
 
@@ -173,8 +174,10 @@ def plot_error_histogram(before: ArrayLike, after: ArrayLike, title: str) -> byt
     return _png(fig)
 
 
-#: label offsets tried in turn (points from the anchor): the four diagonals, then the sides
-_LABEL_OFFSETS = ((7, -7), (7, 7), (-7, -7), (-7, 7), (9, 0), (-9, 0), (0, -10), (0, 10))
+#: label offsets tried in turn (points from the anchor): the four diagonals, the sides, then
+#: the same 2.5 and 4 times as far (a leader line then joins label and point)
+_NEAR = ((7, -7), (7, 7), (-7, -7), (-7, 7), (9, 0), (-9, 0), (0, -10), (0, 10))
+_LABEL_OFFSETS = _NEAR + tuple((f * dx, f * dy) for f in (2.5, 4.0) for dx, dy in _NEAR)
 
 
 def place_labels(
@@ -189,9 +192,10 @@ def place_labels(
 ) -> list[Bbox]:
     """Annotate points so that no two labels overlap (greedy, in the order given).
 
-    Each label tries the offsets of ``_LABEL_OFFSETS`` in turn (diagonals first) and takes the
-    first whose box overlaps no label placed before, no point (``xy`` and ``keep_clear``) and
-    stays inside the axes; when none does, the offset overlapping least. Labels are drawn on
+    Each label tries the offsets of ``_LABEL_OFFSETS`` in turn (diagonals first, then twice as
+    far with a leader line) and takes the first whose box overlaps no label placed before, no
+    point (``xy`` and ``keep_clear``) and stays inside the axes; when none does, the offset
+    overlapping least. Labels are drawn on
     a dark box, legible on any image.
 
     Parameters
@@ -251,8 +255,12 @@ def place_labels(
                 ha="left" if dx > 0 else ("right" if dx < 0 else "center"),
                 va="bottom" if dy > 0 else ("top" if dy < 0 else "center"),
                 bbox={"boxstyle": "round,pad=0.15", "fc": "#10151d", "ec": "none", "alpha": 0.7},
+                arrowprops=None
+                if abs(dx) + abs(dy) < 20
+                else {"arrowstyle": "-", "color": color, "lw": 0.6, "shrinkA": 0, "shrinkB": 4},
             )
-            box = ann.get_window_extent(renderer)
+            ann.update_positions(renderer)
+            box = Text.get_window_extent(ann, renderer)  # the text alone, not the leader
             cost = overlap(box)
             if best is None or cost < best[0]:
                 if best is not None:
@@ -469,7 +477,7 @@ def plot_sync(
     ax0.grid(alpha=0.3)
     ax1.plot(offsets, correlation, lw=0.9, color="#38465a")
     ax1.axvline(offset, color=_COLORS["calibrated"], lw=1.2, label=f"found {offset:+.4f} s")
-    ax1.set_xlabel("offset t_log − t_video (s)")
+    ax1.set_xlabel("offset, log − video clock (s)")
     ax1.set_ylabel("speed correlation")
     ax1.set_title("correlation against offset", fontsize=10)
     ax1.legend(fontsize=8, loc="lower right")
