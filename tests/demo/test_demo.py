@@ -167,7 +167,7 @@ def test_report_reads_as_words_and_defines_its_metrics(quick_demo) -> None:
     tables = "\n".join(line for line in md.splitlines() if line.startswith("|"))
     for raw in ("None", "scale_mm_per_px", "angle_deg", "second_axis_turn", "pixel_sigma", "_"):
         assert raw not in tables, raw
-    assert "| parameter | nominal | true | robocal | difference | std |" in md
+    assert "| parameter | nominal | true | robocal | difference | std | std (noise only) |" in md
     for term in ("RMS per coordinate", "mean / max 3-D error", "relative error"):
         assert f"- **{term}**" in md, term
     assert md.count("**reference points: the homography is fitted to them") == 2

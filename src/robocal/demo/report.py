@@ -46,11 +46,14 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
     TableBlock
         One row per identified parameter (mm, or degrees for angles): nominal, true,
         robocal's estimate, its difference from nominal, its std (the honest one,
-        :meth:`~robocal.identify.result.IdentificationResult.std_note`) and error, the paper's
-        value and its error (``—`` when the scenario has no paper table).
+        :meth:`~robocal.identify.result.IdentificationResult.std_note`; the noise-only std
+        beside it when the fit leaves a misfit) and error, the paper's value and its error
+        (``—`` when the scenario has no paper table).
     """
     rows = []
     names = sc.nominal.length_names
+    res = sc.run.result
+    noise = res.std_sigma is not None and res.std_from == "misfit"  # then the two differ
     for p in sc.parameters():
         link = PAPER_LINK_NAMES[names.index(p["name"])] if p["name"] in names else ""
         paper = p["paper"]
@@ -62,6 +65,7 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
                 _f(p["value"]),
                 f"{p['value'] - p['nominal']:+.4f}",
                 _f(p["std"]),
+                *([_f(p["std_sigma"])] if noise else []),
                 f"{p['value'] - p['true']:+.4f}",
                 _f(paper),
                 "—" if paper is None else f"{paper - p['true']:+.4f}",
@@ -75,6 +79,7 @@ def scenario_table(sc: DemoScenario) -> TableBlock:
             "robocal",
             "difference",
             "std",
+            *(["std (noise only)"] if noise else []),
             "robocal error",
             "paper",
             "paper error",
@@ -138,6 +143,11 @@ _COLUMNS = Definitions(
             "std",
             "robocal's standard deviation of its estimate, the honest one: it includes the "
             "misfit the fit leaves and the plane calibrations' error when there are any.",
+        ),
+        (
+            "std (noise only)",
+            "what the pixel noise alone would give (shown when the fit leaves a misfit): "
+            "smaller, because it ignores the misfit.",
         ),
         ("robocal error, paper error", "estimate − true, mm or degrees."),
     ),

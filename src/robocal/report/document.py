@@ -161,7 +161,7 @@ figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
 figure img{max-width:100%;height:auto;border:1px solid #e3e7ee;border-radius:4px;cursor:zoom-in}
 figcaption{font-size:.88em;color:#4a5568;margin-top:.3em;max-width:46em}
 figure a.close{display:none}
-figure:target{position:fixed;inset:0;z-index:10;margin:0;background:rgba(20,28,40,.94);
+figure:target{position:fixed;inset:0;z-index:10;margin:0;background:#141c28;overscroll-behavior:contain;
 overflow:auto;display:block;max-width:none;padding:2.6em .5em .5em}
 figure:target img{max-width:none;cursor:auto;background:#fff}
 figure:target figcaption{color:#e3e7ee}figure:target figcaption a{color:#9cc3ff}
