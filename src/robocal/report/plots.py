@@ -7,6 +7,7 @@ built from any stage's output and the figures can be tested without a display.
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -192,11 +193,10 @@ def place_labels(
 ) -> list[Bbox]:
     """Annotate points so that no two labels overlap (greedy, in the order given).
 
-    Each label tries the offsets of ``_LABEL_OFFSETS`` in turn (diagonals first, then twice as
-    far with a leader line) and takes the first whose box overlaps no label placed before, no
-    point (``xy`` and ``keep_clear``) and stays inside the axes; when none does, the offset
-    overlapping least. Labels are drawn on
-    a dark box, legible on any image.
+    Each label tries the offsets of ``_LABEL_OFFSETS`` in turn (diagonals first, then 2.5 and
+    4 times as far with a leader line) and takes the first whose box overlaps no label placed
+    before, no point (``xy`` and ``keep_clear``) and stays inside the axes; when none does, the
+    offset overlapping least. Labels are drawn on a dark box, legible on any image.
 
     Parameters
     ----------
@@ -226,24 +226,25 @@ def place_labels(
     clear = pts if keep_clear is None else np.vstack([pts, np.reshape(keep_clear, (-1, 2))])
     pad = 7.0 * fig.dpi / 72  # half a point's "+" marker (12 pt), display px
     disp = ax.transData.transform(clear)
-    obstacles = [Bbox.from_extents(u - pad, v - pad, u + pad, v + pad) for u, v in disp]
+    # boxes to keep clear of, rows (x0, y0, x1, y1) in display px: markers, then labels
+    taken = np.column_stack([disp - pad, disp + pad])
+    if avoid:
+        taken = np.vstack([taken, [[b.x0, b.y0, b.x1, b.y1] for b in avoid]])
     frame = ax.get_window_extent(renderer)
-    placed: list[Bbox] = []
-    others = list(avoid)
 
-    def overlap(b: Bbox) -> float:
-        area = 0.0
-        for o in placed + others + obstacles:
-            w = min(b.x1, o.x1) - max(b.x0, o.x0)
-            h = min(b.y1, o.y1) - max(b.y0, o.y0)
-            area += max(w, 0.0) * max(h, 0.0)
-        outside = b.width * b.height - max(min(b.x1, frame.x1) - max(b.x0, frame.x0), 0.0) * max(
+    def cost(b: Bbox) -> float:
+        """Area of ``b`` over the boxes taken plus its area outside the axes — px²."""
+        w = np.minimum(b.x1, taken[:, 2]) - np.maximum(b.x0, taken[:, 0])
+        h = np.minimum(b.y1, taken[:, 3]) - np.maximum(b.y0, taken[:, 1])
+        inside = max(min(b.x1, frame.x1) - max(b.x0, frame.x0), 0.0) * max(
             min(b.y1, frame.y1) - max(b.y0, frame.y0), 0.0
         )
-        return area + outside
+        over = float(np.sum(np.clip(w, 0, None) * np.clip(h, 0, None)))
+        return over + b.width * b.height - inside
 
+    placed: list[Bbox] = []
     for (u, v), text in zip(pts, labels, strict=True):
-        best: tuple[float, Any, Bbox] | None = None
+        best: tuple[float, Any, Bbox] = (math.inf, None, Bbox.null())
         for dx, dy in _LABEL_OFFSETS:
             ann = ax.annotate(
                 text,
@@ -261,17 +262,17 @@ def place_labels(
             )
             ann.update_positions(renderer)
             box = Text.get_window_extent(ann, renderer)  # the text alone, not the leader
-            cost = overlap(box)
-            if best is None or cost < best[0]:
-                if best is not None:
+            c = cost(box)
+            if c < best[0]:
+                if best[1] is not None:
                     best[1].remove()
-                best = (cost, ann, box)
+                best = (c, ann, box)
             else:
                 ann.remove()
-            if cost == 0.0:
+            if c == 0.0:
                 break
-        assert best is not None
         placed.append(best[2])
+        taken = np.vstack([taken, [best[2].x0, best[2].y0, best[2].x1, best[2].y1]])
     return placed
 
 
