@@ -254,9 +254,9 @@ def demo_report(result: DemoResult) -> dict[str, Path]:
                 f"{v['nominal']['rms']:.3f} mm (nominal) → {v['calibrated']['rms']:.3f} mm."
             )
         )
-        fixed = [f"{f.name} ({f.reason})" for f in getattr(sc.run.result, "fixed", ())]
+        fixed = [f.reason for f in getattr(sc.run.result, "fixed", ())]  # each names its own
         if fixed:
-            tables.add(Text("Fixed at nominal: " + "; ".join(fixed), kind="note"))
+            tables.add(Text("Held at nominal — " + "; ".join(fixed) + ".", kind="note"))
     tables.add(_COLUMNS)
     by = {sc.spec.name: sc for sc in result.scenarios}
     if "clearances-automatic" in by and "clearances-homography" in by:
