@@ -29,14 +29,16 @@ def shared() -> Path:
     return SHARED
 
 
-def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m robocal ARGS`` and capture its output."""
+def run_cli(
+    *args: str, cwd: Path | None = None, timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m robocal ARGS`` and capture its output (``timeout`` in s)."""
     return subprocess.run(
         [sys.executable, "-m", "robocal", *args],
         capture_output=True,
         text=True,
         cwd=cwd,
-        timeout=120,
+        timeout=timeout,
         check=False,
     )
 
@@ -47,6 +49,7 @@ def quick_demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     import json
 
     out = tmp_path_factory.mktemp("demo") / "run"
-    res = run_cli("demo", "--quick", "--quiet", "--out", str(out))
+    # ~30 s on two idle cores; a loaded machine may take several times that
+    res = run_cli("demo", "--quick", "--quiet", "--out", str(out), timeout=600)
     assert res.returncode == 0, res.stderr
     return out, json.loads((out / "results.json").read_text())
