@@ -213,3 +213,26 @@ def test_pessimistic_calibration_points_give_way_to_what_their_residuals_show(no
         assert cam.sample_sigma == NOISE_PX  # the tracked samples keep theirs
     np.testing.assert_allclose(guessed.std, known.std, rtol=0.3)
     assert np.all(np.abs(guessed.value - known.value) < 0.5 * known.std)
+
+
+def test_two_phones_filming_the_same_3d_motion(nominal):
+    """Two phones, each with its own pose and unknown focal length, see one 3-D path: the
+    second view adds the depth the first sees only through perspective."""
+    rng = np.random.default_rng(9)
+    deltas = {n: rng.uniform(-0.5, 0.5) for n in nominal.length_names}
+    true = nominal.shifted({**deltas, "theta1": np.radians(0.05), "theta2": np.radians(-0.04)})
+    q = irb120_validation_joints(300)
+    front, _ = _view("front", true, q, named_plane("xz"), (0.8, -0.5), rng, focal_guess=1420.0)
+    side, _ = _view("side", true, q, named_plane("yz"), (-0.6, 0.9), rng, focal_guess=1480.0)
+    one = identify_from_pixels(nominal, [front], "lengths,theta1,theta2", focal="each")
+    two = identify_from_pixels(nominal, [front, side], "lengths,theta1,theta2", focal="each")
+    for name in (*nominal.length_names, "theta1", "theta2"):
+        k = two.names.index(name)
+        err = two.value[k] - true.get(name)
+        assert abs(err) < 3 * two.std[k], (name, err, two.std[k])
+        if name in one.names:
+            assert two.std[k] < one.std[one.names.index(name)]
+    for name in nominal.length_names:
+        assert abs(two.value[two.names.index(name)] - true.get(name)) < 0.05, name
+    for cam in two.cameras.values():
+        assert cam.camera_matrix[0, 0] == pytest.approx(1450.0, abs=3 * cam.std["f"] + 0.5)
