@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import signal
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 __all__ = [
     "Interrupted",
@@ -96,6 +98,8 @@ def process_pool(workers: int, mp_context: Any) -> Iterator[ProcessPoolExecutor]
         waited for; on any exception (an error, :class:`Interrupted`) pending work is
         cancelled and the workers get SIGTERM and are joined, so none outlives the command.
     """
+    from concurrent.futures import ProcessPoolExecutor  # multiprocessing: only when pooled
+
     pool = ProcessPoolExecutor(workers, mp_context=mp_context, initializer=worker_init)
     try:
         yield pool

@@ -545,7 +545,7 @@ def write_observations_csv(path: str | os.PathLike[str], obs: Observations) -> P
 
 # --------------------------------------------------------------------------- robot files
 class _JointRow(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False, defer_build=True)
     theta: Number
     d: Number
     a: Number
@@ -556,13 +556,13 @@ class _JointRow(BaseModel):
 
 
 class _BaseSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
     rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
 
 
 class _RobotFile(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     name: str = "robot"
     convention: Literal["dh", "mdh"] = "dh"
     base: _BaseSpec | None = None

@@ -41,7 +41,6 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import cv2
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
@@ -68,13 +67,13 @@ Pattern = Literal["checkerboard", "charuco"]
 
 # --------------------------------------------------------------------------- file schema
 class _Size(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", defer_build=True)
     width: int = Field(gt=0)
     height: int = Field(gt=0)
 
 
 class _Distortion(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     k1: float = 0.0
     k2: float = 0.0
     p1: float = 0.0
@@ -83,7 +82,7 @@ class _Distortion(BaseModel):
 
 
 class _CalibrationInfo(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     rms_px: float | None = Field(default=None, ge=0)
     n_views: int | None = Field(default=None, ge=0)
     per_view_rms_px: list[float] = Field(default_factory=list)
@@ -95,7 +94,7 @@ class _CalibrationInfo(BaseModel):
 
 
 class _CameraFile(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     image_size: _Size | None = None
     camera_matrix: tuple[
         tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]
@@ -304,6 +303,8 @@ class LensModel:
         uv = _as_points(uv)
         if not self.has_distortion or len(uv) == 0:
             return self._normalize(uv)
+        import cv2  # ~0.1 s to import: only where OpenCV runs
+
         criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-10)
         xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist, criteria=criteria)
         xy = xy.reshape(-1, 2).astype(float)
@@ -512,6 +513,8 @@ def _board_shape(board: tuple[int, int]) -> tuple[int, int]:
 def _gray(image: ArrayLike) -> NDArray[np.uint8]:
     img = np.asarray(image)
     if img.ndim == 3 and img.shape[2] in (3, 4):
+        import cv2  # ~0.1 s to import: only where OpenCV runs
+
         img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY if img.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     if img.ndim != 2:
         raise InputError(f"expected a grey image of shape (H, W), got shape {img.shape}")
@@ -529,6 +532,8 @@ class _Charuco:
 def _charuco(
     board: tuple[int, int], square: float, marker: float | None, dictionary: str
 ) -> _Charuco:
+    import cv2  # ~0.1 s to import: only where OpenCV runs
+
     if not hasattr(cv2, "aruco") or not hasattr(cv2.aruco, "CharucoDetector"):
         raise InputError(
             "ChArUco detection needs cv2.aruco.CharucoDetector (OpenCV ≥ 4.7); this OpenCV "
@@ -553,6 +558,8 @@ def _charuco(
 
 
 def _checkerboard_corners(gray: NDArray, board: tuple[int, int]) -> NDArray | None:
+    import cv2  # ~0.1 s to import: only where OpenCV runs
+
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
     found, corners = cv2.findChessboardCorners(gray, board, flags=flags)
     if not found:
@@ -673,6 +680,8 @@ def calibrate_from_points(
         )
     obj = [np.ascontiguousarray(o, dtype=np.float32).reshape(-1, 1, 3) for o in object_points]
     img = [np.ascontiguousarray(p, dtype=np.float32).reshape(-1, 1, 2) for p in image_points]
+    import cv2  # ~0.1 s to import: only where OpenCV runs
+
     flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
     if zero_tangential:
         flags |= cv2.CALIB_ZERO_TANGENT_DIST

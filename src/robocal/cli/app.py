@@ -99,7 +99,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "link_1..N, tool0 at the tool point.",
     ),
     "demo": (
-        "core",
+        "demo",
         "The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot.",
     ),
 }

@@ -1,4 +1,4 @@
-"""Commands on robot models, plans and simulation: robots, fk, plan, simulate, study, demo."""
+"""Commands on robot models, plans and simulation: robots, fk, plan, simulate, study."""
 
 from __future__ import annotations
 
@@ -9,24 +9,21 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich import box
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.app import RobotOpt, app, out
 from robocal.cli.checks import (
     MAX_PLAN_POINTS,
     MAX_STUDY_POSES,
     MAX_STUDY_TRIALS,
     check_count,
-    check_output_folder,
     check_outputs,
     check_positive,
     check_seed,
 )
 from robocal.cli.parse import number_pair, numbers, parse_parameter_deltas
-from robocal.demo import run_demo
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.identify.design import undetermined_parameters
@@ -93,57 +90,6 @@ def fk(
     else:
         write_csv(out_path, header, columns)
         out.print(f"wrote {len(p)} positions to {out_path}")
-
-
-@app.command()
-def demo(
-    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the results.")] = Path(
-        "robocal-demo"
-    ),
-    quick: Annotated[bool, typer.Option("--quick", help="Small videos (seconds).")] = False,
-    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 20250101,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress messages.")] = False,
-) -> None:
-    """The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot."""
-    check_seed(seed)
-    check_output_folder("--out", out_dir)
-    say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
-    result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
-    for sc in result.scenarios:
-        table = Table(title=sc.spec.title, box=box.SIMPLE_HEAD)
-        for col in ("param", "nominal", "true", "robocal", "std", "error", "paper", "paper err"):
-            table.add_column(col, justify="right")
-        for p in sc.parameters():
-            paper = p["paper"]
-            table.add_row(
-                p["name"],
-                f"{p['nominal']:.4f}",
-                f"{p['true']:.4f}",
-                f"{p['value']:.4f}",
-                f"{p['std']:.4f}",
-                f"{p['value'] - p['true']:+.4f}",
-                "" if paper is None else f"{paper:.4f}",
-                "" if paper is None else f"{paper - p['true']:+.4f}",
-            )
-        out.print(table)
-        v = sc.run.validation
-        conds = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
-        out.print(
-            f"condition number {sc.run.result.condition_number:.3g}"
-            + (f" ({conds})" if conds else "")
-            + f" · residual RMS {sc.run.result.rms_residual:.3f} mm · validation RMS "
-            f"{v['nominal']['rms']:.3f} → {v['calibrated']['rms']:.3f} mm, relative error "
-            f"{v['nominal']['relative_error_percent']:.4f} → "
-            f"{v['calibrated']['relative_error_percent']:.4f} % · {sc.run.result.std_note()}\n"
-        )
-        warning = (v.get("verdict") or {}).get("warning")
-        if warning:
-            err.print(f"[bold red]warning:[/] {sc.spec.name}: {warning}")
-    times = " · ".join(f"{k.replace('_', ' ')} {t:.1f} s" for k, t in result.timings.items())
-    out.print(f"time: {times}")
-    out.print(
-        f"wrote {out_dir / 'results.json'}, {out_dir / 'report.html'} and {out_dir / 'report.md'}"
-    )
 
 
 _PAIR = "two numbers A,B (mm)"

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import qr
 
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.identify.parameters import file_unit_factor, is_measurement_name, parameter_unit
@@ -227,6 +226,47 @@ def _reason(name: str, partners: dict[str, float], identical: bool) -> str:
     )
 
 
+def _pivoted_span(
+    block: NDArray[np.float64], tolerance: float
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """Greedy column pivoting (that of a QR factorisation with pivoting), in NumPy.
+
+    Step by step the column with the largest norm left — after projection off the columns
+    already taken — is taken and normalised (Gram–Schmidt applied twice, which keeps the
+    basis orthonormal to rounding), until every remaining norm is at most ``tolerance``.
+
+    Parameters
+    ----------
+    block : ndarray of shape (m, k)
+        Columns (any units; here unit-norm columns projected off an earlier basis).
+    tolerance : float
+        Smallest accepted remaining norm (the ``|R[j, j]|`` of a pivoted QR).
+
+    Returns
+    -------
+    q : ndarray of shape (m, rank)
+        Orthonormal basis of the taken columns, in the order taken.
+    piv : ndarray of shape (rank,) of int
+        Indices of the taken columns into ``block``, in the order taken.
+    """
+    rest = np.array(block, dtype=float, copy=True)
+    m, k = rest.shape
+    q = np.zeros((m, 0))
+    taken: list[int] = []
+    for _ in range(min(m, k)):
+        norms = np.linalg.norm(rest, axis=0)
+        norms[taken] = -1.0
+        j = int(np.argmax(norms))
+        if norms[j] <= tolerance:
+            break
+        v = rest[:, j] - q @ (q.T @ rest[:, j])  # second pass against rounding
+        v /= np.linalg.norm(v)
+        q = np.column_stack([q, v])
+        taken.append(j)
+        rest -= np.outer(v, v @ rest)
+    return q, np.array(taken, dtype=np.intp)
+
+
 def select_identifiable(
     a: NDArray[np.float64],
     names: Sequence[str],
@@ -238,7 +278,7 @@ def select_identifiable(
 
     Columns are scaled to unit norm. Tier by tier (lowest first), the columns of a tier are
     projected off the span of those already kept and a QR factorisation with column
-    pivoting (``scipy.linalg.qr(pivoting=True)``) picks, greedily, the most independent
+    pivoting (:func:`_pivoted_span`) picks, greedily, the most independent
     ones; a column whose remaining norm is below ``tolerance`` is fixed. So a nuisance
     parameter in a low tier (a plane registration, the base frame) is kept and a robot
     parameter that acts like it is fixed — not the other way round.
@@ -272,11 +312,9 @@ def select_identifiable(
         block = unit[:, idx]
         for _ in range(2):  # re-orthogonalise once (classical Gram–Schmidt twice is stable)
             block = block - basis @ (basis.T @ block)
-        q, r, piv = qr(block, mode="economic", pivoting=True)
-        diag = np.abs(np.diag(r))
-        rank = int(np.count_nonzero(diag > tolerance))
-        keep += [int(j) for j in idx[piv[:rank]]]
-        basis = np.hstack([basis, q[:, :rank]])
+        q, piv = _pivoted_span(block, tolerance)
+        keep += [int(j) for j in idx[piv]]
+        basis = np.hstack([basis, q])
     keep_sorted = tuple(sorted(keep))
     kept_unit = unit[:, list(keep_sorted)]
     lost = [j for j in range(n) if j not in keep_sorted]
@@ -381,7 +419,7 @@ def normal_covariance(a: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     norms = np.linalg.norm(a, axis=0)
     scale = np.where(norms > 0, norms, 1.0)
-    r = qr(a / scale, mode="r")[0][: a.shape[1]]
+    r = np.linalg.qr(a / scale, mode="r")
     _, s, vt = np.linalg.svd(r, full_matrices=False)
     with np.errstate(divide="ignore"):
         v_over_s = vt.T / s

@@ -36,7 +36,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import qr
 
 from robocal.errors import DataWarning, IdentifiabilityError, InputError
 from robocal.identify.identifiability import (
@@ -882,6 +881,8 @@ def identify(
     exc_w = excitation_measures(jw)
     raw_cond = exc_w.condition_number  # unweighted = weighted when every sigma is equal
     if np.ptp(weights) > 0:
+        from scipy.linalg import qr  # ~0.2 s to import: kept off the eq. (7) path
+
         raw_cond = float(np.linalg.cond(qr(jw / weights[:, None], mode="r")[0]))
     free_names = tuple(names[k] for k in free)
     outliers = outlier_rows(residual, row)

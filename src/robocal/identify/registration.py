@@ -15,13 +15,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import InputError
-from robocal.measure.plane import PlaneCalibration
+
+if TYPE_CHECKING:
+    from robocal.measure.plane import PlaneCalibration
 
 __all__ = [
     "MappingUncertainty",

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from robocal.errors import ConvergenceError
 
@@ -98,6 +97,8 @@ def solve(
         history.append((x, cost))
         if done:
             raise StopIteration
+
+    from scipy.optimize import least_squares  # ~0.4 s to import: only when a fit runs
 
     res = least_squares(
         fun,

@@ -15,7 +15,7 @@ __all__ = ["AxesSpec", "CalibSpec", "Pair", "PointSpec", "StickSpec"]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
 
 
 Pair = tuple[float, float]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -151,6 +150,8 @@ def fit_homography(px: NDArray, mm: NDArray, source: str) -> NDArray:
             "and in the plane)",
             source=source,
         )
+    import cv2  # ~0.1 s to import: only when a homography is fitted
+
     H, _ = cv2.findHomography(px.astype(np.float64), mm.astype(np.float64), 0)
     if H is None or not np.all(np.isfinite(H)) or abs(H[2, 2]) < 1e-300:
         raise InputError("field 'points': no homography fits these reference points", source=source)

@@ -26,7 +26,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from robocal.errors import InputError
 from robocal.model.chain import SerialChain, check_joint_angles
@@ -156,6 +155,8 @@ def _rotvec(r_target: Array, r_current: Array) -> Array:
     """Rotation vectors of R_target · R_currentᵀ, (m, 3, 3) each -> (m, 3) radians."""
     if r_target.shape[0] == 0:
         return np.zeros((0, 3))
+    from scipy.spatial.transform import Rotation  # ~0.3 s to import: only when IK runs
+
     m = r_target @ np.transpose(r_current, (0, 2, 1))
     return Rotation.from_matrix(m).as_rotvec()
 

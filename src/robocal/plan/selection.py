@@ -39,7 +39,6 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import cho_factor, solve_triangular
 
 from robocal.errors import IdentifiabilityError, InputError
 from robocal.model.chain import SerialChain, check_joint_angles
@@ -130,6 +129,8 @@ def logdet_gains(information: ArrayLike, blocks: ArrayLike, *, remove: bool = Fa
     m = np.asarray(information, dtype=np.float64)
     b = np.asarray(blocks, dtype=np.float64)
     n, r, p = b.shape
+    from scipy.linalg import cho_factor, solve_triangular  # ~0.2 s to import: DETMAX only
+
     factor, lower = cho_factor(m, lower=True, check_finite=False)
     x = solve_triangular(factor, b.reshape(n * r, p).T, lower=lower, check_finite=False)
     x = x.reshape(p, n, r)

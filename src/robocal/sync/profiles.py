@@ -13,8 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import gaussian_filter1d
-from scipy.signal import correlate, correlation_lags
 
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
@@ -66,11 +64,56 @@ def _grid(t_first: float, t_last: float, step: float) -> NDArray[np.float64]:
     return t_first + step * np.arange(int(np.floor((t_last - t_first) / step)) + 1)
 
 
+def _gaussian_smooth(x: NDArray, sigma: float) -> NDArray:
+    """Gaussian smoothing along axis 0 with zeros beyond the ends (scipy.ndimage's
+    ``gaussian_filter1d(x, sigma, axis=0, mode="constant")``, kernel truncated at 4 sigma).
+
+    Parameters
+    ----------
+    x : ndarray of shape (n,) or (n, k)
+        Samples on a uniform grid.
+    sigma : float
+        Kernel std — grid samples.
+
+    Returns
+    -------
+    ndarray of the shape of ``x``
+    """
+    radius = int(4.0 * sigma + 0.5)
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    cols = x.reshape(x.shape[0], -1)
+    out = np.column_stack([np.convolve(c, kernel, mode="same") for c in cols.T])
+    if x.shape[0] < kernel.size:  # np.convolve's "same" follows the longer input
+        full = np.column_stack([np.convolve(c, kernel) for c in cols.T])
+        out = full[radius : radius + x.shape[0]]
+    return out.reshape(x.shape)
+
+
+def _correlate_full(y: NDArray, x: NDArray) -> NDArray:
+    """``c[k] = Σ_n y[n + k − (len(x) − 1)] · x[n]`` for every overlap (scipy.signal's
+    ``correlate(y, x, mode="full")``), through real FFTs.
+
+    Parameters
+    ----------
+    y, x : ndarray of shape (n_y,), (n_x,)
+
+    Returns
+    -------
+    ndarray of shape (n_y + n_x − 1,)
+        Lags ``−(n_x − 1) … n_y − 1``.
+    """
+    n = y.size + x.size - 1
+    nfft = 1 << max(n - 1, 1).bit_length()
+    spectrum = np.fft.rfft(y, nfft) * np.fft.rfft(x[::-1], nfft)
+    return np.fft.irfft(spectrum, nfft)[:n]
+
+
 def _speed(values: NDArray, weight: NDArray, step: float, smooth: float) -> tuple[NDArray, NDArray]:
     """Speed of (n, k) samples on a grid by normalised Gaussian smoothing and differences."""
     s = max(smooth / step, 0.5)
-    w_s = gaussian_filter1d(weight, s, mode="constant")
-    num = gaussian_filter1d(values * weight[:, None], s, axis=0, mode="constant")
+    w_s = _gaussian_smooth(weight, s)
+    num = _gaussian_smooth(values * weight[:, None], s)
     smoothed = num / np.maximum(w_s, 1e-12)[:, None]
     speed = np.linalg.norm(np.gradient(smoothed, step, axis=0), axis=1)
     valid = (weight > 0) & (w_s > 0.8)  # the kernel sums to 1: drop smoothed edges and gaps
@@ -167,7 +210,7 @@ def masked_correlation(
     b = np.where(log.valid, log.speed - log.speed[log.valid].mean(), 0.0)
 
     def corr(x: NDArray, y: NDArray) -> NDArray:
-        return correlate(y, x, mode="full", method="fft")
+        return _correlate_full(y, x)
 
     n = np.rint(corr(wa, wb))
     sa, sb = corr(a, wb), corr(wa, b)
@@ -181,7 +224,7 @@ def masked_correlation(
     )
     r = np.full(n.size, np.nan)
     r[ok] = (n * sab - sa * sb)[ok] / n2[ok] / np.sqrt(va[ok] * vb[ok])
-    lags = correlation_lags(log.speed.size, video.speed.size)
+    lags = np.arange(-(video.speed.size - 1), log.speed.size)
     return log.t0 - video.t0 + lags * video.step, r, n
 
 

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from robocal.errors import ConvergenceError, SyncError
 from robocal.model.chain import SerialChain
@@ -142,6 +141,8 @@ def fit_time_map(
         q0, _ = interpolate_joints(log, np.clip(rate * tv + offset, *log.span))
         shift0 = np.mean(prob.meas - tcp_position(chain, q0)[:, list(cols)], axis=0)
         x0 = np.concatenate([[rate * prob.t_ref + offset], [rate] if estimate_rate else [], shift0])
+        from scipy.optimize import least_squares  # ~0.4 s to import: only when a fit runs
+
         res = least_squares(
             _residual,
             x0,
