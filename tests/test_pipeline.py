@@ -9,6 +9,7 @@ from pathlib import Path
 import yaml
 
 from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
+from robocal.project import PROJECT_TEMPLATE
 from robocal.simulate.render import read_scene, read_truth
 from tests.conftest import run_cli
 
@@ -138,6 +139,23 @@ def test_init_writes_a_template_that_loads(tmp_path: Path) -> None:
     assert "exists already" in res.stderr
 
 
+def test_init_names_the_worked_examples_files_and_start_points(tmp_path: Path) -> None:
+    path = tmp_path / "p.yaml"
+    res = run_cli("init", str(path), "--start", "yz=401.5,300.25")
+    assert res.returncode == 0, res.stderr
+    data = yaml.safe_load(path.read_text())
+    xz, yz = data["planes"]
+    assert (xz["video"], xz["calibration"], xz["joints"]) == ("xz.mp4", "xz.calib.yaml", "xz.csv")
+    assert (yz["video"], yz["calibration"], yz["joints"]) == ("yz.mp4", "yz.calib.yaml", "yz.csv")
+    assert xz["track"]["start"] == [960.0, 540.0]
+    assert yz["track"]["start"] == [401.5, 300.25]
+    assert data["validation"] == [{"observations": "check.csv"}]
+    res = run_cli("init", str(tmp_path / "q.yaml"), "--start", "xy=1,2")
+    assert res.returncode == 2
+    assert res.stderr.startswith("error: --start: expected plane names xz or yz"), res.stderr
+    assert not (tmp_path / "q.yaml").exists()
+
+
 def test_stage_cache_reruns_on_changed_input(tmp_path: Path) -> None:
     from robocal.stage_cache import StageCache
 
@@ -225,3 +243,8 @@ def test_wrong_shape_manifest_entries_are_unreadable(tmp_path: Path) -> None:
         with pytest.warns(StageCacheWarning, match="unreadable stage manifest"):
             cache = StageCache(tmp_path)
         assert cache.run("a", cache.fingerprint([], {}, depends=["a"]), [], lambda: None)
+
+
+def test_formats_doc_shows_the_template_init_writes() -> None:
+    doc = Path(__file__).resolve().parents[1] / "docs" / "formats.md"
+    assert PROJECT_TEMPLATE in doc.read_text(encoding="utf-8")

@@ -726,3 +726,18 @@ def test_a_failing_side_file_leaves_nothing_behind(tmp_path) -> None:
             scene_path=blocked,
         )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]
+
+
+@pytest.mark.parametrize(
+    ("plane", "roll"), [("xz", 0.0), ("yz", 0.0), ("xz", 1.2), ("yz", -1.2), ("xz", -0.6)]
+)
+def test_scene_calibration_maps_the_crosses_to_their_plane_mm(plane: str, roll: float) -> None:
+    """The CALIB.yaml render writes (a perfect click on stick and crosses) measures every
+    reference cross at its plane position, whichever way the camera is rolled."""
+    _, _, scene = rd.prepare_scene(line_motion(), plane, 0.0, config(roll=roll))
+    cal = rd.scene_calibration(scene)
+    assert cal.plane == plane
+    np.testing.assert_allclose(
+        cal.to_plane(scene.reference_pixel), scene.reference_plane, atol=1e-6
+    )
+    np.testing.assert_allclose(cal.to_plane(scene.stick_pixel), scene.stick_plane, atol=1e-6)

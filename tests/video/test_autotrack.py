@@ -29,7 +29,7 @@ from robocal.video.subpixel import (
     refine_translation,
     spline_margin,
 )
-from robocal.video.tracks import read_track_csv
+from robocal.video.tracks import Track, read_track_csv, write_track_csv
 from tests.conftest import run_cli
 
 W, H = 320, 240
@@ -487,6 +487,35 @@ def test_cli_bad_input_exits_2_without_output(videos: dict, tmp_path: Path, case
     assert lines[0].startswith("error:"), res.stderr
     assert not out.exists()
     assert list(tmp_path.glob("*.csv")) == []
+
+
+def test_cli_keeps_clicked_points_unless_forced(videos: dict, tmp_path: Path) -> None:
+    """A TRACK.csv with clicked (manual) rows, as pick saves it, is not replaced by track
+    without --force; an autotracker track of the same name is."""
+    video, truth = videos["sharp"]
+    u, v = truth.uv[0]
+    out = tmp_path / "clip.track.csv"
+    clicked = Track(
+        frame=np.array([0, 5]),
+        t=np.array([0.0, 5 / 30]),
+        uv=np.array([[u, v], [u + 1.0, v]]),
+        score=np.full(2, np.nan),
+        status=("manual", "manual"),
+    )
+    write_track_csv(out, clicked)
+    before = out.read_bytes()
+    args = ["track", str(video), "--start", f"{u},{v}", "--out", str(out), "--quiet"]
+    res = run_cli(*args)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.startswith("error: --out:"), res.stderr
+    assert "2 clicked (manual) rows" in res.stderr
+    assert "--force" in res.stderr
+    assert out.read_bytes() == before
+    res = run_cli(*args, "--force")
+    assert res.returncode == 0, res.stderr
+    assert "manual" not in read_track_csv(out).status
+    res = run_cli(*args)  # the autotracker's own track is replaced as usual
+    assert res.returncode == 0, res.stderr
 
 
 def test_spline_margin_covers_the_smoothing() -> None:

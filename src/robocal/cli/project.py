@@ -12,11 +12,12 @@ from rich.table import Table
 from robocal.cli.app import app, err, out
 from robocal.cli.calibration import parameter_table
 from robocal.cli.checks import check_output_folder, check_outputs
+from robocal.cli.parse import named_pair
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.io import write_json
 from robocal.pipeline import run_project
-from robocal.project import PROJECT_TEMPLATE, load_project
+from robocal.project import load_project, project_template
 from robocal.report.calibration import calibration_report
 from robocal.report.document import write_report
 
@@ -25,12 +26,22 @@ from robocal.report.document import write_report
 def init(
     path: Annotated[Path, typer.Argument(help="Project file to write.")] = Path("project.yaml"),
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+    start: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--start",
+            help="PLANE=U,V: the marker's pixel in frame 0 of that plane's video (xz or yz; "
+            "repeatable).",
+        ),
+    ] = None,
 ) -> None:
     """Write a commented calibration-project template."""
+    starts = dict(named_pair(s, "--start") for s in start or [])
+    text = project_template(starts)
     if path.exists() and not force:
         raise InputError("exists already (use --force to overwrite)", source=str(path))
     check_outputs([("PATH", path)])
-    atomic_write_text(path, PROJECT_TEMPLATE)
+    atomic_write_text(path, text)
     out.print(f"wrote {path}: edit it, then run  robocal calibrate {path} --out results/")
 
 

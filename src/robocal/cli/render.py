@@ -16,7 +16,7 @@ from robocal.cli.checks import check_outputs, check_seed
 from robocal.cli.parse import grid_size, intervals, numbers
 from robocal.errors import InputError
 from robocal.io import load_robot, read_joints_csv
-from robocal.simulate.render import RenderConfig, joint_motion, render_video
+from robocal.simulate.render import RenderConfig, joint_motion, render_video, scene_calibration
 
 
 @app.command("render")
@@ -31,6 +31,13 @@ def render(
     ] = None,
     scene: Annotated[
         Path | None, typer.Option("--scene", help="Scene file (default: VIDEO.scene.yaml).")
+    ] = None,
+    calib: Annotated[
+        Path | None,
+        typer.Option(
+            "--calib",
+            help="Plane calibration a perfect click gives (default: VIDEO.calib.yaml).",
+        ),
     ] = None,
     size: Annotated[
         str, typer.Option("--size", help="Image size WIDTHxHEIGHT (px).")
@@ -73,14 +80,24 @@ def render(
 ) -> None:
     """Render a synthetic phone video of the tool marker following a joint log.
 
-    Writes the H.264 video, its ground truth (per frame: t, u, v, plane and base coordinates)
-    and a scene file (camera, stick, reference markers; mm and degrees).
+    Writes the H.264 video, its ground truth (per frame: t, u, v, plane and base coordinates),
+    a scene file (camera, stick, reference markers; mm and degrees) and the CALIB.yaml of the
+    stick and reference crosses at their exact pixels (what robocal pick writes for a real
+    video). Prints the marker's pixel in frame 0, for robocal track --start.
     """
     check_seed(seed)
     stem = out_path.with_suffix("")
     truth_path = truth if truth is not None else Path(f"{stem}.truth.csv")
     scene_path = scene if scene is not None else Path(f"{stem}.scene.yaml")
-    check_outputs([("--out", out_path), ("--truth", truth_path), ("--scene", scene_path)])
+    calib_path = calib if calib is not None else Path(f"{stem}.calib.yaml")
+    check_outputs(
+        [
+            ("--out", out_path),
+            ("--truth", truth_path),
+            ("--scene", scene_path),
+            ("--calib", calib_path),
+        ]
+    )
     chain = load_robot(robot)
     table = read_joints_csv(joints, chain.n_joints)
     if table.t is None:
@@ -137,8 +154,10 @@ def render(
                 scene_path=scene_path,
                 progress=lambda done, total: bar.update(task, completed=done, total=total),
             )
+    scene_calibration(result.scene).to_yaml(calib_path)
     cam = result.scene.camera
     t = result.truth.t
+    u0, v0 = result.truth.uv[0]
     summary = Table(
         title=f"synthetic video of {chain.name} in the {plane} plane", show_header=False
     )
@@ -156,4 +175,5 @@ def render(
         summary.add_row(what, value)
     if not quiet:
         out.print(summary)
-    out.print(f"wrote {out_path}, {truth_path} and {scene_path}")
+    out.print(f"wrote {out_path}, {truth_path}, {scene_path} and {calib_path}")
+    out.print(f"marker in frame 0 at {u0:.1f},{v0:.1f} px (robocal track --start)")

@@ -19,11 +19,31 @@ from robocal.errors import InputError
 from robocal.video.autotrack import TrackTarget, track_video
 from robocal.video.decode import probe_video
 from robocal.video.snap import recentre_track, snap_targets
-from robocal.video.tracks import Track, write_track_csv
+from robocal.video.tracks import Track, read_track_csv, write_track_csv
 
 
 def _extra_path(out_path: Path, name: str) -> Path:
     return out_path.with_name(f"{out_path.stem}-{name}{out_path.suffix or '.csv'}")
+
+
+def _check_no_clicks(paths: list[tuple[str, Path]], force: bool) -> None:
+    """Refuse to replace a TRACK.csv holding clicked points (status ``manual``, hand work from
+    ``robocal pick``) unless ``--force``; any other existing file is replaced as usual."""
+    if force:
+        return
+    for option, path in paths:
+        if not path.is_file():
+            continue
+        try:
+            clicked = read_track_csv(path).status.count("manual")
+        except InputError:  # not a track: an ordinary output, replaced
+            continue
+        if clicked:
+            raise InputError(
+                f"{path} holds {clicked} clicked (manual) rows, e.g. saved by robocal pick: "
+                "give another name, or --force to replace them",
+                source=option,
+            )
 
 
 def _summary(tracks: dict[str, Track], paths: dict[str, Path]) -> Table:
@@ -77,6 +97,10 @@ def track(
         float | None,
         typer.Option("--snap-radius", help="Symmetry patch radius (px; default 0.6 × --radius)."),
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option("--force", help="Replace an output that holds clicked (manual) rows."),
+    ] = False,
 ) -> None:
     """Track a marker (and more points) through a video with sub-pixel precision."""
     if mode not in ("template", "centroid"):
@@ -102,7 +126,9 @@ def track(
         ]
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
-    check_outputs([("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()])
+    outputs = [("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()]
+    check_outputs(outputs)
+    _check_no_clicks(outputs, force)
     info = probe_video(video)
     sr = 0.6 * radius if snap_radius is None else snap_radius
     if snap:

@@ -17,7 +17,8 @@ set). Gaussian sensor noise is added, and the grey picture becomes the Y plane o
 
 Files written beside the video: ``TRUTH.csv`` (frame, t, t_log, u, v, plane_u, plane_v, x, y,
 z, occluded — the projected TCP at each frame time) and ``SCENE.yaml`` (camera, plane, stick,
-reference markers, rendering settings; mm and degrees).
+reference markers, rendering settings; mm and degrees); :func:`scene_calibration` turns a
+scene into the CALIB.yaml a perfect click would give (``robocal render`` writes it).
 
 The package's modules: :mod:`.motion` (the TCP over time), :mod:`.config` (settings and
 scene layout), :mod:`.texture` (background value noise), :mod:`.scene` (the renderer),
@@ -35,6 +36,7 @@ from robocal.simulate.render.files import (
     Truth,
     read_scene,
     read_truth,
+    scene_calibration,
     write_scene,
     write_truth,
 )
@@ -66,6 +68,7 @@ __all__ = [
     "read_scene",
     "read_truth",
     "render_video",
+    "scene_calibration",
     "texture_at",
     "texture_raster",
     "write_frames_video",

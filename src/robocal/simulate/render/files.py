@@ -17,6 +17,7 @@ from robocal.camera.pinhole import PosedCamera
 from robocal.errors import InputError
 from robocal.files import atomic_write_text, load_yaml
 from robocal.io import read_table, write_csv
+from robocal.measure.plane import PlaneCalibration
 from robocal.plan.paths import Plane
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "Truth",
     "read_scene",
     "read_truth",
+    "scene_calibration",
     "write_scene",
     "write_truth",
 ]
@@ -191,6 +193,52 @@ class SceneInfo:
             },
             "render": dict(self.settings),
         }
+
+
+def scene_calibration(scene: SceneInfo, pixel_sigma: float = 0.05) -> PlaneCalibration:
+    """The plane calibration a perfect click on a synthetic video gives (its CALIB.yaml).
+
+    The stick method (the paper's and Tracker's): the scale from the stick's end markers, the
+    origin at the first end with its plane coordinates, the first axis towards the second end;
+    the second axis's image direction is read from the reference crosses, which are also the
+    check points. Pixels are the scene's exact (distorted) pixels: with ``--distortion`` the
+    calibration holds no lens model, so expect larger check-point residuals.
+
+    Parameters
+    ----------
+    scene : SceneInfo
+        The rendered scene (stick and reference crosses in plane mm and in px).
+    pixel_sigma : float
+        Pixel standard deviation written to the calibration — px.
+
+    Returns
+    -------
+    PlaneCalibration
+        ``method: stick`` on the scene's plane, the crosses as check points.
+    """
+    refs_mm, refs_px = scene.reference_plane, scene.reference_pixel
+    e1 = scene.stick_pixel[1] - scene.stick_pixel[0]
+    perp = np.array([e1[1], -e1[0]])  # e1 turned counterclockwise on screen (v down)
+    hi, lo = int(np.argmax(refs_mm[:, 1])), int(np.argmin(refs_mm[:, 1]))
+    up_px = refs_px[hi] - refs_px[lo]  # image direction of the second plane axis
+    if abs(perp[1]) >= abs(perp[0]):
+        second = "up" if (perp @ up_px > 0) == (perp[1] < 0) else "down"
+    else:
+        second = "right" if (perp @ up_px > 0) == (perp[0] > 0) else "left"
+    return PlaneCalibration.from_stick(
+        scene.plane_name,
+        scene.stick_pixel[0],
+        scene.stick_pixel[1],
+        scene.stick_length,
+        origin=scene.stick_pixel[0],
+        axis_point=scene.stick_pixel[1],
+        second_axis=second,
+        origin_mm=scene.stick_plane[0],
+        pixel_sigma=pixel_sigma,
+        check_px=refs_px,
+        check_mm=refs_mm,
+        source="<scene calibration>",
+    )
 
 
 def write_scene(path: str | os.PathLike[str], scene: SceneInfo) -> Path:
