@@ -5,10 +5,18 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import re
 import subprocess
 import sys
 
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
 import robocal.cli  # noqa: F401  (the package: app and entry point)
+from robocal.io import write_csv
+from robocal.model.kinematics import tcp_position
+from robocal.model.robots import builtin_robot
 
 APP = sys.modules["robocal.cli.app"]
 
@@ -49,3 +57,46 @@ def test_help_is_listed_without_importing_the_library() -> None:
     assert "HEAVY []" in run.stdout, run.stdout[-300:]
     for name in APP.COMMANDS:
         assert name in run.stdout
+
+
+#: What must not show in any --help: typer's ``<bool>`` for flags, the ``{name}`` usage of
+#: arguments, and reStructuredText markup from docstrings.
+NOT_PLAIN = re.compile(r"<bool>|``|:(?:func|mod|class|meth|data|attr|ref|obj):")
+
+
+@pytest.mark.parametrize("command", ["", *APP.COMMANDS])
+def test_every_help_reads_as_plain_text(command: str) -> None:
+    args = [command, "--help"] if command else ["--help"]
+    res = CliRunner().invoke(APP.app, args, env={"COLUMNS": "100"})
+    assert res.exit_code == 0, res.output
+    text = res.output
+    assert "Usage:" in text
+    assert NOT_PLAIN.search(text) is None, NOT_PLAIN.search(text)
+    usage = next(line for line in text.splitlines() if "Usage:" in line)
+    assert "{" not in usage, usage  # arguments as NAME / [NAME], not {name}
+    if command:
+        assert "--help" in text
+
+
+def test_identify_loads_no_scipy_opencv_or_plotting(tmp_path) -> None:
+    """The eq. (7) path of ``robocal identify`` starts fast: none of the heavy libraries."""
+    obs = tmp_path / "obs.csv"
+    rng = np.random.default_rng(3)
+    chain = builtin_robot("irb120")
+    q = np.radians(rng.uniform(-40, 40, (60, 6)))
+    xyz = tcp_position(chain, q) + rng.normal(0, 0.05, (60, 3))
+    header = [f"q{i + 1}" for i in range(6)] + ["x", "y", "z"]
+    write_csv(obs, header, [*np.degrees(q).T, *xyz.T])
+    code = (
+        "import sys\n"
+        "from robocal.entry import main\n"
+        f"sys.argv = ['robocal', 'identify', {str(obs)!r}, '--robot', 'irb120',"
+        f" '--out', {str(tmp_path / 'r.json')!r}]\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+        "heavy = [m for m in ('scipy', 'matplotlib', 'cv2', 'av') if m in sys.modules]\n"
+        "print('HEAVY', heavy)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "r.json").is_file()
+    assert "HEAVY []" in run.stdout, run.stdout[-300:]

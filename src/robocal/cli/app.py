@@ -12,7 +12,7 @@ from typing import Annotated, Any
 import typer
 import typer.main
 from rich.console import Console
-from typer.core import TyperCommand, TyperGroup
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 from typer.exceptions import TyperException
 
 from robocal import __version__
@@ -105,6 +105,42 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _FlagOption(TyperOption):
+    """An option whose help shows no ``<bool>`` type when it is a flag."""
+
+    def display_type_rich(self, ctx: Any) -> str | None:
+        return None if self.is_flag else super().display_type_rich(ctx)
+
+
+class _NamedArgument(TyperArgument):
+    """An argument shown as ``NAME`` (or ``[NAME]`` when optional), not ``{name}``."""
+
+    def _usage_display_name(self) -> str:
+        name = self.display_name_raw.upper()
+        name = name if self.required else f"[{name}]"
+        return name + ("..." if self.nargs != 1 else "")
+
+    def _rich_display_name(self) -> str:
+        return self.display_name_raw.upper() + ("..." if self.nargs != 1 else "")
+
+
+def _plain(params: list[Any]) -> list[Any]:
+    """Parameters with the plain help above (same objects, the subclass without new state)."""
+    for param in params:
+        if type(param) is TyperOption:
+            param.__class__ = _FlagOption
+        elif type(param) is TyperArgument:
+            param.__class__ = _NamedArgument
+    return params
+
+
+class _PlainCommand(TyperCommand):
+    """A command whose help reads as plain text: ``NAME`` arguments, no ``<bool>`` flags."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))
+
+
 class _LazyGroup(TyperGroup):
     """The command group: lists :data:`COMMANDS` in order, imports a command's module on
     first use, and lists help without importing any."""
@@ -115,8 +151,11 @@ class _LazyGroup(TyperGroup):
         return list(COMMANDS)
 
     def get_command(self, ctx: Any, cmd_name: str) -> Any:
-        if cmd_name in self.commands:
-            return self.commands[cmd_name]
+        if cmd_name in self.commands:  # built with the group (its module was imported first)
+            command = self.commands[cmd_name]
+            if type(command) is TyperCommand:
+                command.__class__ = _PlainCommand
+            return command
         if cmd_name not in COMMANDS:
             return None
         module, short = COMMANDS[cmd_name]
@@ -126,6 +165,8 @@ class _LazyGroup(TyperGroup):
         for info in app.registered_commands:
             name = info.name or info.callback.__name__.replace("_", "-")  # type: ignore[union-attr]
             if name == cmd_name:
+                if info.cls in (None, TyperCommand):
+                    info.cls = _PlainCommand
                 command = typer.main.get_command_from_info(
                     info,
                     pretty_exceptions_short=app.pretty_exceptions_short,
@@ -134,6 +175,9 @@ class _LazyGroup(TyperGroup):
                 self.add_command(command, cmd_name)
                 return command
         return None
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))
 
     def format_help(self, ctx: Any, formatter: Any) -> None:
         self._listing = True

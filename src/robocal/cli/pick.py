@@ -46,7 +46,7 @@ def pick(
     every click is centred on the disc, ring, cross or stick-end marker under it (to ~0.02 px) and
     the autotracker's track is recentred on the marker; a click with no symmetric marker near
     is kept as clicked. Saving: the calibration (YAML) and the track (CSV,
-    clicked points marked ``manual``) are written atomically; existing files are loaded.
+    clicked points marked 'manual') are written atomically; existing files are loaded.
     Ctrl-C or closing the page stops the server.
     """
     if not 0 <= port <= 65535:
