@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import sys
 import traceback
@@ -12,6 +13,7 @@ from typing import Annotated, Any
 import typer
 import typer.main
 from rich.console import Console
+from rich.table import Table
 from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 from typer.exceptions import TyperException
 
@@ -195,10 +197,45 @@ app = typer.Typer(
     help="Kinematic calibration of serial robots from low-cost measurements. "
     "Files: mm and degrees.",
 )
-# piped output (files, CI logs) gets room for the wide parameter tables instead of 80 columns
-out = Console(width=None if sys.stdout.isatty() else 120)
+# piped output (files, CI logs) gets 120 columns unless COLUMNS says otherwise; a terminal its width
+out = Console(width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120)
 err = Console(stderr=True)
 _state = {"debug": False}
+
+
+def _is_number(cell: object) -> bool:
+    text = str(cell).strip().replace("−", "-").removesuffix("%").strip()
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def number_columns(table: Table) -> Table:
+    """Keep numbers whole in a narrow terminal: a column whose cells are all numbers (or empty)
+    does not wrap, and text columns (names, reasons) wrap — fold a long name — when the
+    table is wider than the terminal. Tables are designed to fit 80 columns this way.
+
+    Parameters
+    ----------
+    table : rich.table.Table
+        With its rows added.
+
+    Returns
+    -------
+    rich.table.Table
+        The same table.
+    """
+    for column in table.columns:
+        cells = [str(c) for c in column.cells]
+        given = [c for c in cells if c.strip() not in ("", "—")]  # "—": no value
+        if given and all(_is_number(c) for c in given):
+            column.no_wrap = True
+        else:
+            column.overflow = "fold"  # a long name wraps onto the next line, never "…"
+    return table
+
 
 RobotOpt = Annotated[str, typer.Option("--robot", "-r", help="Built-in robot name or YAML file.")]
 

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, err, out
+from robocal.cli.app import RobotOpt, app, err, number_columns, out
 from robocal.cli.checks import check_outputs, check_seed
 from robocal.cli.parse import number_pair
 from robocal.crossval import cross_validate
@@ -41,11 +41,12 @@ from robocal.validate import (
 
 
 def parameter_table(result: IdentificationResult, title: str) -> Table:
-    """The identified parameters for the terminal: nominal, identified, difference, std."""
+    """The identified parameters for the terminal: nominal, identified, difference, std (and
+    the noise-only std, "noise std", when the std includes the misfit); fits 80 columns."""
     noise = result.std_sigma is not None and result.std_from == "misfit"
     table = Table(title=title)
     cols = ["parameter", "nominal", "identified", "difference", "std"]
-    for col in cols + (["std (noise only)"] if noise else []):
+    for col in cols + (["noise std"] if noise else []):
         table.add_column(col, justify="right")
     for row in result.file_units():
         cells = [
@@ -58,7 +59,7 @@ def parameter_table(result: IdentificationResult, title: str) -> Table:
         if noise:
             cells.append(f"{row['std_sigma']:.4g}")
         table.add_row(*cells)
-    return table
+    return number_columns(table)
 
 
 def _fixed_table(result: IdentificationResult) -> Table:
@@ -103,7 +104,7 @@ def _cv_table(report: dict[str, Any]) -> Table:
         f"{s['nominal']['rms']['mean']:.4f}",
         f"{s['calibrated']['rms']['mean']:.4f}",
     )
-    return table
+    return number_columns(table)
 
 
 @app.command("identify")
@@ -300,7 +301,7 @@ def _metrics_table(report: dict[str, Any]) -> Table:
     for label, get in rows:
         cells = [get(report[m]) for m in models]
         table.add_row(label, *("—" if c is None else f"{c:.4f}" for c in cells))
-    return table
+    return number_columns(table)
 
 
 @app.command()

@@ -13,7 +13,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.app import RobotOpt, app, number_columns, out
 from robocal.cli.checks import (
     MAX_PLAN_POINTS,
     MAX_STUDY_POSES,
@@ -63,7 +63,7 @@ def robots() -> None:
             ", ".join(f"{v:.2f}" for v in tcp),
             chain.source,
         )
-    out.print(table)
+    out.print(number_columns(table))
 
 
 @app.command()
@@ -181,7 +181,7 @@ def plan(
     table.add_row("condition number (lengths, eq. 7)", f"{exc.condition_number:.4g}")
     for key in ("o1", "o2", "o3", "o4", "o5"):
         table.add_row(f"{key.upper()} (unit-norm columns)", f"{getattr(exc, key):.4g}")
-    out.print(table)
+    out.print(number_columns(table))
     blind = undetermined_parameters(chain, traj.poses, measured)
     if blind:
         out.print(
@@ -310,7 +310,7 @@ def study(
             s["abs_error"]["max"],
         )
         table.add_row(name, *(f"{v:.4f}" for v in row))
-    out.print(table)
+    out.print(number_columns(table))
     val = summary["validation"]
     out.print(
         "validation rms (mean / p95): nominal "

@@ -3,16 +3,50 @@ the whole pipeline and the report)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich import box
 from rich.table import Table
 
-from robocal.cli.app import app, err, out
+from robocal.cli.app import app, err, number_columns, out
 from robocal.cli.checks import check_output_folder, check_seed
 from robocal.demo import run_demo
+
+
+def scenario_table(title: str, parameters: Iterable[Mapping[str, Any]]) -> Table:
+    """One scenario's parameters beside the paper's (mm, deg), for the terminal.
+
+    Parameters
+    ----------
+    title : str
+    parameters : iterable of mapping
+        ``name``, ``nominal``, ``true``, ``value`` (robocal's), ``std`` and ``paper`` (or
+        None) per parameter — as in the demo's results.json.
+
+    Returns
+    -------
+    rich.table.Table
+        Numbers never wrap (:func:`robocal.cli.app.number_columns`).
+    """
+    table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True)
+    for col in ("param", "nominal", "true", "robocal", "std", "error", "paper", "paper err"):
+        table.add_column(col, justify="right")
+    for p in parameters:
+        paper = p["paper"]
+        table.add_row(
+            p["name"],
+            f"{p['nominal']:.4f}",
+            f"{p['true']:.4f}",
+            f"{p['value']:.4f}",
+            f"{p['std']:.4f}",
+            f"{p['value'] - p['true']:+.4f}",
+            "" if paper is None else f"{paper:.4f}",
+            "" if paper is None else f"{paper - p['true']:+.4f}",
+        )
+    return number_columns(table)
 
 
 @app.command()
@@ -30,22 +64,7 @@ def demo(
     say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
     result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
     for sc in result.scenarios:
-        table = Table(title=sc.spec.title, box=box.SIMPLE_HEAD)
-        for col in ("param", "nominal", "true", "robocal", "std", "error", "paper", "paper err"):
-            table.add_column(col, justify="right")
-        for p in sc.parameters():
-            paper = p["paper"]
-            table.add_row(
-                p["name"],
-                f"{p['nominal']:.4f}",
-                f"{p['true']:.4f}",
-                f"{p['value']:.4f}",
-                f"{p['std']:.4f}",
-                f"{p['value'] - p['true']:+.4f}",
-                "" if paper is None else f"{paper:.4f}",
-                "" if paper is None else f"{paper - p['true']:+.4f}",
-            )
-        out.print(table)
+        out.print(scenario_table(sc.spec.title, sc.parameters()))
         v = sc.run.validation
         conds = ", ".join(f"{k} {c:.3g}" for k, c in sc.plane_condition_numbers.items())
         out.print(

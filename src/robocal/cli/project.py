@@ -9,7 +9,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robocal.cli.app import app, err, out
+from robocal.cli.app import app, err, number_columns, out
 from robocal.cli.calibration import parameter_table
 from robocal.cli.checks import check_output_folder, check_outputs
 from robocal.cli.parse import named_pair
@@ -99,7 +99,7 @@ def calibrate(
         stages.add_column(col, justify="right" if col == "s" else "left")
     for s in run.stages:
         stages.add_row(s.key, s.status, f"{s.seconds:.2f}")
-    out.print(stages)
+    out.print(number_columns(stages))
     out.print(parameter_table(run.result, f"identified parameters ({loaded.robot.name}; mm, deg)"))
     out.print(run.result.std_note())
     for f in getattr(run.result, "fixed", ()):

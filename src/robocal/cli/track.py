@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from robocal.cli.app import app, out
+from robocal.cli.app import app, number_columns, out
 from robocal.cli.checks import check_outputs, check_positive
 from robocal.cli.parse import named_pair, number_pair
 from robocal.errors import InputError
@@ -152,4 +152,4 @@ def track(
         tracks = {name: recentre_track(video, trk, sr)[0] for name, trk in tracks.items()}
     for name, trk in tracks.items():
         write_track_csv(paths[name], trk)
-    out.print(_summary(tracks, paths))
+    out.print(number_columns(_summary(tracks, paths)))
