@@ -2,10 +2,12 @@
 
 Wall time (best of ``--repeat``) of ``robocal --help`` against ``python -c pass`` (the
 interpreter alone), and of ``robocal identify`` on 1,000 simulated poses (XZ + YZ, 0.05 mm
-noise) against the same identification as a library call in one process. Targets (issue 13):
-``--help`` ≤ 0.5 s, and any command's overhead ≤ 0.5 s over ``python -c pass``.
+noise) against ``python -c pass`` and against the same identification as a library call in
+one process; then ``robocal COMMAND --help`` for every command (which loads that command's
+module and what it needs of the library). Targets (issue 13): ``--help`` ≤ 0.5 s, and any
+command's overhead ≤ 0.5 s over ``python -c pass``.
 
-    python benchmarks/bench_cli.py [--repeat 3]
+    python benchmarks/bench_cli.py [--repeat 5] [--no-commands]
 """
 
 from __future__ import annotations
@@ -14,11 +16,11 @@ import argparse
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from robocal.cli.app import COMMANDS
 from robocal.identify import identify_lengths
 from robocal.io import write_observations_csv
 from robocal.model import builtin_robot
@@ -27,6 +29,7 @@ from robocal.simulate.poses import irb120_plane_joints
 from timing import best_time
 
 ROBOCAL = [sys.executable, "-m", "robocal"]
+TARGET_S = 0.5
 
 
 def wall(cmd: list[str], repeat: int) -> float:
@@ -36,7 +39,8 @@ def wall(cmd: list[str], repeat: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--no-commands", action="store_true", help="skip COMMAND --help")
     args = parser.parse_args()
     robot = builtin_robot("irb120")
     rng = np.random.default_rng(0)
@@ -50,21 +54,29 @@ def main() -> None:
         t_pass = wall([sys.executable, "-c", "pass"], args.repeat)
         t_help = wall([*ROBOCAL, "--help"], args.repeat)
         t_cli = wall([*ROBOCAL, "identify", "--robot", "irb120", *files, "--out", out], args.repeat)
+        per_command = (
+            {}
+            if args.no_commands
+            else {name: wall([*ROBOCAL, name, "--help"], args.repeat) for name in COMMANDS}
+        )
     t_lib = best_time(lambda: identify_lengths(robot, obs), args.repeat)
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import robocal.cli"], check=True)
-    t_import = time.perf_counter() - t0
     print(__doc__.splitlines()[0])
-    print(f"python -c pass {t_pass:.3f} s · import robocal.cli {t_import:.3f} s")
+    print(f"python -c pass {t_pass:.3f} s · library identify_lengths (1,000 poses) {t_lib:.4f} s")
     print(
-        f"robocal --help {t_help:.3f} s: {t_help / t_pass:.1f}× python -c pass, overhead "
-        f"{t_help - t_pass:.3f} s (target ≤ 0.5 s)"
+        f"robocal --help {t_help:.3f} s = {t_help / t_pass:.1f}× python -c pass; overhead "
+        f"{t_help - t_pass:.3f} s (target ≤ {TARGET_S} s)"
     )
+    over = t_cli - t_pass - t_lib
     print(
-        f"robocal identify (1,000 poses) {t_cli:.3f} s: overhead over python -c pass "
-        f"{t_cli - t_pass - t_lib:.3f} s beyond the library's {t_lib:.3f} s "
-        f"({t_cli / t_lib:.0f}× the library call)"
+        f"robocal identify (1,000 poses) {t_cli:.3f} s = {t_cli / t_pass:.1f}× python -c pass "
+        f"= {t_cli / t_lib:.0f}× the library call; overhead beyond both {over:.3f} s "
+        f"(target ≤ {TARGET_S} s)"
     )
+    if per_command:
+        print("robocal COMMAND --help (loads the command's module): overhead over python -c pass")
+        for name, t in per_command.items():
+            flag = "" if t - t_pass <= TARGET_S else f"  > {TARGET_S} s"
+            print(f"  {name:<17} {t:6.3f} s  overhead {t - t_pass:6.3f} s{flag}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@ import pytest
 from rich.console import Console
 
 from robocal.cli.demo import scenario_table
+from robocal.demo import SCENARIOS
+from robocal.demo.paper import PAPER_TABLES
 from robocal.io import write_observations_csv
 from robocal.model import builtin_robot
 from robocal.simulate import simulate_observations
@@ -76,7 +78,7 @@ def test_identify_tables_fit_80_columns(planar_files: Path) -> None:
     result = json.loads((planar_files / "r.json").read_text(encoding="utf-8"))
     for p in result["parameters"]:
         assert f"{p['value']:.4f}" in text
-        assert p["name"] in text.replace("\n", "")  # a long name may wrap, but is all there
+    assert "…" not in text  # a long name folds onto the next line, never cut
     _fits([*args, "--kfold", "3"], planar_files)
 
 
@@ -89,16 +91,34 @@ def test_validate_and_plan_tables_fit_80_columns(planar_files: Path) -> None:
     _fits(["plan", "--robot", "irb120", "--plane", "yz", "--out", "p.csv"], planar_files)
 
 
-def test_demo_tables_fit_80_columns(quick_demo: tuple[Path, dict]) -> None:
-    _, data = quick_demo
-    for scenario in data["scenarios"]:
+def _scenario_parameters(rng: np.random.Generator) -> list[dict]:
+    """Parameters as the demo's results.json lists them: the paper's lengths (with its
+    values) and, as in ``clearances-full``, joint offsets and plane registrations (without)."""
+    nominal = builtin_robot("irb120")
+    rows = []
+    lengths = ("d1", "a2", "a3", "d4", "d6")
+    for name, paper in zip(lengths, PAPER_TABLES["table4"]["automatic"], strict=True):
+        value = nominal.get(name) + 0.5 + rng.normal(0, 0.02)
+        rows.append({"name": name, "nominal": nominal.get(name), "true": value + 0.01})
+        rows[-1] |= {"value": value, "std": 0.0123, "paper": paper}
+    for name in ("theta2", "theta3", "plane_xz_rot", "plane_yz_scale", "surface_top_a"):
+        value = float(rng.normal(0, 0.3))
+        rows.append({"name": name, "nominal": 0.0, "true": 0.0, "value": value, "std": 1.2e-5})
+        rows[-1]["paper"] = None
+    return rows
+
+
+def test_demo_tables_fit_80_columns(rng: np.random.Generator) -> None:
+    parameters = _scenario_parameters(rng)
+    for scenario in SCENARIOS:
         texts = {}
         for width in (200, 80):
-            console = Console(width=width, record=True, file=open(os.devnull, "w"))  # noqa: SIM115
-            console.print(scenario_table(scenario["title"], scenario["parameters"]))
+            with open(os.devnull, "w", encoding="utf-8") as sink:
+                console = Console(width=width, record=True, file=sink)
+                console.print(scenario_table(scenario.title, parameters))
             texts[width] = console.export_text()
-            console.file.close()
         assert max(len(line) for line in texts[80].splitlines()) <= 80, texts[80]
         assert _numbers(texts[80]) == _numbers(texts[200]), texts[80]
-        for p in scenario["parameters"]:
+        for p in parameters:
             assert f"{p['value']:.4f}" in texts[80]
+        assert "…" not in texts[80]  # a long name folds onto the next line, never cut
