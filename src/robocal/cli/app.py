@@ -84,7 +84,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Write a commented calibration-project template.",
     ),
     "calibrate": (
-        "project",
+        "calibrate",
         "Video → track → measure → sync → identify → validate → report; re-runs only what changed.",
     ),
     "study": (

@@ -1,4 +1,4 @@
-"""Commands: robocal calibrate (run a calibration project) and robocal init (write a template)."""
+"""Command: robocal init (write a commented calibration-project template)."""
 
 from __future__ import annotations
 
@@ -6,20 +6,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from robocal.cli.app import app, err, number_columns, out
-from robocal.cli.calibration import parameter_table
-from robocal.cli.checks import check_output_folder, check_outputs
+from robocal.cli.app import app, out
+from robocal.cli.checks import check_outputs
 from robocal.cli.parse import named_pair
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
-from robocal.io import write_json
-from robocal.pipeline import run_project
-from robocal.project import load_project, project_template
-from robocal.report.calibration import calibration_report
-from robocal.report.document import write_report
+from robocal.project import project_template
 
 
 @app.command()
@@ -43,77 +36,3 @@ def init(
     check_outputs([("PATH", path)])
     atomic_write_text(path, text)
     out.print(f"wrote {path}: edit it, then run  robocal calibrate {path} --out results/")
-
-
-@app.command()
-def calibrate(
-    project: Annotated[Path, typer.Argument(help="Project YAML (robocal init writes one).")],
-    out_dir: Annotated[Path, typer.Option("--out", help="Output folder (stages are cached).")],
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
-) -> None:
-    """Video → track → measure → sync → identify → validate → report; re-runs only what changed."""
-    check_output_folder("--out", out_dir)
-    loaded = load_project(project)  # every cheap check happens here, before any long work
-    if quiet:
-        run = run_project(loaded, out_dir)
-    elif not err.is_terminal:  # make, CI, a pipe: a plain line per stage, no bar
-        started: set[str] = set()
-
-        def plain(label: str, done: int, total: int) -> None:
-            if label not in started:
-                started.add(label)
-                err.print(f"… {label}", markup=False, highlight=False)
-
-        run = run_project(loaded, out_dir, progress=plain)
-    else:
-        columns = (
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed}"),
-            TimeElapsedColumn(),
-        )
-        with Progress(*columns, console=err, transient=True) as bar:
-            tasks: dict[str, int] = {}
-
-            def progress(label: str, done: int, total: int) -> None:
-                if label not in tasks:
-                    tasks[label] = bar.add_task(label, total=total or None)
-                bar.update(tasks[label], completed=done)
-
-            run = run_project(loaded, out_dir, progress=progress)
-    report = calibration_report(run)
-    paths = write_report(report, out_dir)
-    write_json(
-        out_dir / "results.json",
-        {
-            "result": run.result.to_dict(),
-            "validation": run.validation,
-            "sync": {p.name: p.sync for p in run.planes},
-            "stages": [
-                {"stage": s.key, "status": s.status, "seconds": s.seconds} for s in run.stages
-            ],
-        },
-    )
-    stages = Table(title="stages")
-    for col in ("stage", "status", "s"):
-        stages.add_column(col, justify="right" if col == "s" else "left")
-    for s in run.stages:
-        stages.add_row(s.key, s.status, f"{s.seconds:.2f}")
-    out.print(number_columns(stages))
-    out.print(parameter_table(run.result, f"identified parameters ({loaded.robot.name}; mm, deg)"))
-    out.print(run.result.std_note())
-    for f in getattr(run.result, "fixed", ()):
-        out.print(f"fixed at nominal: {f.name} — {f.reason}")
-    if run.validation is not None:
-        v = run.validation
-        out.print(
-            f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
-            f"{v['calibrated']['rms']:.4f} mm (calibrated)"
-        )
-        warning = (v.get("verdict") or {}).get("warning")
-        if warning:
-            err.print(f"[bold red]warning:[/] {warning}")
-    out.print(
-        f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
-        f"{paths['html']} and {paths['markdown']}"
-    )
