@@ -13,12 +13,17 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.linalg import qr
 
 import robocal
 from robocal.errors import DataWarning, IdentifiabilityError, InputError
 from robocal.identify import identify, identify_lengths
 from robocal.identify.auto import identify_auto
-from robocal.identify.identifiability import DeterminabilityRule
+from robocal.identify.identifiability import (
+    DEFAULT_RANK_TOLERANCE,
+    DeterminabilityRule,
+    select_identifiable,
+)
 from robocal.io import write_observations_csv
 from robocal.model import irb120_ik
 from robocal.model.kinematics import forward_kinematics, tcp_position
@@ -175,3 +180,32 @@ def test_a_gross_outlier_is_named_not_absorbed(nominal, rng):
     with pytest.warns(DataWarning, match=r"\(18\)"):
         fit = identify_lengths(nominal, Observations(obs.q, pos, plane=obs.plane))
     assert np.all(np.abs(fit.value - fit.nominal) < 1.0)
+
+
+def test_column_selection_agrees_with_a_pivoted_qr_on_the_rank() -> None:
+    """select_identifiable (NumPy, no SciPy at start-up) finds the rank a pivoted QR finds, and
+    its kept columns span every column."""
+    rng = np.random.default_rng(17)
+    for _ in range(60):
+        m, n = int(rng.integers(20, 120)), int(rng.integers(2, 12))
+        r = int(rng.integers(1, n + 1))
+        a = rng.normal(size=(m, r)) @ rng.normal(size=(r, n)) * rng.uniform(0.1, 100, n)
+        sel = select_identifiable(a, [f"p{i}" for i in range(n)])
+        unit = a / np.linalg.norm(a, axis=0)
+        diag = np.abs(np.diag(qr(unit, mode="r", pivoting=True)[0]))
+        assert len(sel.keep) == int(np.count_nonzero(diag > DEFAULT_RANK_TOLERANCE)) == r
+        kept = a[:, list(sel.keep)]
+        resid = a - kept @ np.linalg.lstsq(kept, a, rcond=None)[0]
+        assert np.abs(resid).max() < 1e-8 * np.abs(a).max()
+
+
+def test_column_selection_keeps_the_first_of_identical_columns() -> None:
+    rng = np.random.default_rng(5)
+    b = rng.normal(size=(80, 3))
+    a = np.column_stack([b[:, 0], b[:, 0], b[:, 1], -2.0 * b[:, 1], b[:, 2]])
+    sel = select_identifiable(a, ["d1", "theta5", "a2", "a3", "d4"])
+    assert sel.keep == (0, 2, 4)
+    fixed = {f.name: f for f in sel.fixed}
+    assert set(fixed) == {"theta5", "a3"}
+    assert fixed["theta5"].confounded_with == {"d1": 1.0}
+    assert fixed["a3"].confounded_with == {"a2": -2.0}

@@ -234,6 +234,8 @@ def _pivoted_span(
     Step by step the column with the largest norm left — after projection off the columns
     already taken — is taken and normalised (Gram–Schmidt applied twice, which keeps the
     basis orthonormal to rounding), until every remaining norm is at most ``tolerance``.
+    Of columns tied within rounding the first is taken, so the choice among equally
+    independent parameters follows their order, not rounding noise.
 
     Parameters
     ----------
@@ -256,9 +258,10 @@ def _pivoted_span(
     for _ in range(min(m, k)):
         norms = np.linalg.norm(rest, axis=0)
         norms[taken] = -1.0
-        j = int(np.argmax(norms))
-        if norms[j] <= tolerance:
+        top = float(norms.max())
+        if top <= tolerance:
             break
+        j = int(np.argmax(norms >= top * (1.0 - 1e-9)))  # a tie (within rounding): the first
         v = rest[:, j] - q @ (q.T @ rest[:, j])  # second pass against rounding
         v /= np.linalg.norm(v)
         q = np.column_stack([q, v])
