@@ -39,7 +39,6 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import cv2
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
@@ -57,13 +56,13 @@ Pattern = Literal["checkerboard", "charuco"]
 
 # --------------------------------------------------------------------------- file schema
 class _Size(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", defer_build=True)
     width: int = Field(gt=0)
     height: int = Field(gt=0)
 
 
 class _Distortion(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     k1: float = 0.0
     k2: float = 0.0
     p1: float = 0.0
@@ -72,7 +71,7 @@ class _Distortion(BaseModel):
 
 
 class _CalibrationInfo(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     rms_px: float | None = Field(default=None, ge=0)
     n_views: int | None = Field(default=None, ge=0)
     per_view_rms_px: list[float] = Field(default_factory=list)
@@ -84,7 +83,7 @@ class _CalibrationInfo(BaseModel):
 
 
 class _CameraFile(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
     image_size: _Size | None = None
     camera_matrix: tuple[
         tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]
@@ -293,6 +292,8 @@ class LensModel:
         uv = _as_points(uv)
         if not self.has_distortion or len(uv) == 0:
             return self._normalize(uv)
+        import cv2  # ~0.1 s to import: only where OpenCV runs
+
         criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 50, 1e-10)
         xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), self.K, self.dist, criteria=criteria)
         xy = xy.reshape(-1, 2).astype(float)

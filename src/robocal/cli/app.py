@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import re
 import sys
 import traceback
@@ -12,7 +13,8 @@ from typing import Annotated, Any
 import typer
 import typer.main
 from rich.console import Console
-from typer.core import TyperCommand, TyperGroup
+from rich.table import Table
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 from typer.exceptions import TyperException
 
 from robocal import __version__
@@ -82,7 +84,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Write a commented calibration-project template.",
     ),
     "calibrate": (
-        "project",
+        "calibrate",
         "Video → track → measure → sync → identify → validate → report; re-runs only what changed.",
     ),
     "study": (
@@ -99,10 +101,46 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "link_1..N, tool0 at the tool point.",
     ),
     "demo": (
-        "core",
+        "demo",
         "The paper's IRB 120 experiment in silico, from rendered phone videos to calibrated robot.",
     ),
 }
+
+
+class _FlagOption(TyperOption):
+    """An option whose help shows no ``<bool>`` type when it is a flag."""
+
+    def display_type_rich(self, ctx: Any) -> str | None:
+        return None if self.is_flag else super().display_type_rich(ctx)
+
+
+class _NamedArgument(TyperArgument):
+    """An argument shown as ``NAME`` (or ``[NAME]`` when optional), not ``{name}``."""
+
+    def _usage_display_name(self) -> str:
+        name = self.display_name_raw.upper()
+        name = name if self.required else f"[{name}]"
+        return name + ("..." if self.nargs != 1 else "")
+
+    def _rich_display_name(self) -> str:
+        return self.display_name_raw.upper() + ("..." if self.nargs != 1 else "")
+
+
+def _plain(params: list[Any]) -> list[Any]:
+    """Parameters with the plain help above (same objects, the subclass without new state)."""
+    for param in params:
+        if type(param) is TyperOption:
+            param.__class__ = _FlagOption
+        elif type(param) is TyperArgument:
+            param.__class__ = _NamedArgument
+    return params
+
+
+class _PlainCommand(TyperCommand):
+    """A command whose help reads as plain text: ``NAME`` arguments, no ``<bool>`` flags."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))
 
 
 class _LazyGroup(TyperGroup):
@@ -115,8 +153,11 @@ class _LazyGroup(TyperGroup):
         return list(COMMANDS)
 
     def get_command(self, ctx: Any, cmd_name: str) -> Any:
-        if cmd_name in self.commands:
-            return self.commands[cmd_name]
+        if cmd_name in self.commands:  # built with the group (its module was imported first)
+            command = self.commands[cmd_name]
+            if type(command) is TyperCommand:
+                command.__class__ = _PlainCommand
+            return command
         if cmd_name not in COMMANDS:
             return None
         module, short = COMMANDS[cmd_name]
@@ -126,6 +167,8 @@ class _LazyGroup(TyperGroup):
         for info in app.registered_commands:
             name = info.name or info.callback.__name__.replace("_", "-")  # type: ignore[union-attr]
             if name == cmd_name:
+                if info.cls in (None, TyperCommand):
+                    info.cls = _PlainCommand
                 command = typer.main.get_command_from_info(
                     info,
                     pretty_exceptions_short=app.pretty_exceptions_short,
@@ -134,6 +177,9 @@ class _LazyGroup(TyperGroup):
                 self.add_command(command, cmd_name)
                 return command
         return None
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))
 
     def format_help(self, ctx: Any, formatter: Any) -> None:
         self._listing = True
@@ -151,10 +197,45 @@ app = typer.Typer(
     help="Kinematic calibration of serial robots from low-cost measurements. "
     "Files: mm and degrees.",
 )
-# piped output (files, CI logs) gets room for the wide parameter tables instead of 80 columns
-out = Console(width=None if sys.stdout.isatty() else 120)
+# piped output (files, CI logs) gets 120 columns unless COLUMNS says otherwise; a terminal its width
+out = Console(width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120)
 err = Console(stderr=True)
 _state = {"debug": False}
+
+
+def _is_number(cell: object) -> bool:
+    text = str(cell).strip().replace("−", "-").removesuffix("%").strip()
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def number_columns(table: Table) -> Table:
+    """Keep numbers whole in a narrow terminal: a column whose cells are all numbers (or empty)
+    does not wrap, and text columns (names, reasons) wrap — fold a long name — when the
+    table is wider than the terminal. Tables are designed to fit 80 columns this way.
+
+    Parameters
+    ----------
+    table : rich.table.Table
+        With its rows added.
+
+    Returns
+    -------
+    rich.table.Table
+        The same table.
+    """
+    for column in table.columns:
+        cells = [str(c) for c in column.cells]
+        given = [c for c in cells if c.strip() not in ("", "—")]  # "—": no value
+        if given and all(_is_number(c) for c in given):
+            column.no_wrap = True
+        else:
+            column.overflow = "fold"  # a long name wraps onto the next line, never "…"
+    return table
+
 
 RobotOpt = Annotated[str, typer.Option("--robot", "-r", help="Built-in robot name or YAML file.")]
 

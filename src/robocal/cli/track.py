@@ -13,18 +13,38 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from robocal.cli.app import app, out
+from robocal.cli.app import app, number_columns, out
 from robocal.cli.checks import check_outputs, check_positive
 from robocal.cli.parse import named_pair, number_pair
 from robocal.errors import InputError
 from robocal.video.autotrack import TrackTarget
 from robocal.video.decode import probe_video
 from robocal.video.onepass import track_centred
-from robocal.video.tracks import Track, write_track_csv
+from robocal.video.tracks import Track, read_track_csv, write_track_csv
 
 
 def _extra_path(out_path: Path, name: str) -> Path:
     return out_path.with_name(f"{out_path.stem}-{name}{out_path.suffix or '.csv'}")
+
+
+def _check_no_clicks(paths: list[tuple[str, Path]], force: bool) -> None:
+    """Refuse to replace a TRACK.csv holding clicked points (status ``manual``, hand work from
+    ``robocal pick``) unless ``--force``; any other existing file is replaced as usual."""
+    if force:
+        return
+    for option, path in paths:
+        if not path.is_file():
+            continue
+        try:
+            clicked = read_track_csv(path).status.count("manual")
+        except InputError:  # not a track: an ordinary output, replaced
+            continue
+        if clicked:
+            raise InputError(
+                f"{path} holds {clicked} clicked (manual) rows, e.g. saved by robocal pick: "
+                "give another name, or --force to replace them",
+                source=option,
+            )
 
 
 def _summary(tracks: dict[str, Track], paths: dict[str, Path]) -> Table:
@@ -78,6 +98,10 @@ def track(
         float | None,
         typer.Option("--snap-radius", help="Symmetry patch radius (px; default 0.6 × --radius)."),
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option("--force", help="Replace an output that holds clicked (manual) rows."),
+    ] = False,
 ) -> None:
     """Track a marker (and more points) through a video with sub-pixel precision."""
     if mode not in ("template", "centroid"):
@@ -103,7 +127,9 @@ def track(
         ]
     ]
     paths = {"marker": out_path} | {n: _extra_path(out_path, n) for n, _ in extra}
-    check_outputs([("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()])
+    outputs = [("--out" if n == "marker" else f"--point {n}", p) for n, p in paths.items()]
+    check_outputs(outputs)
+    _check_no_clicks(outputs, force)
     info = probe_video(video)
     sr = 0.6 * radius if snap_radius is None else snap_radius
     end = info.n_frames if stop is None else stop
@@ -128,4 +154,4 @@ def track(
             tracks, _ = run(progress=lambda index: bar.update(task, completed=index - frame + 1))
     for name, trk in tracks.items():
         write_track_csv(paths[name], trk)
-    out.print(_summary(tracks, paths))
+    out.print(number_columns(_summary(tracks, paths)))
