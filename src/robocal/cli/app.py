@@ -59,7 +59,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Import a Tracker point-mass track with the world coordinates Tracker exports.",
     ),
     "camera-calibrate": (
-        "measure",
+        "camera",
         "Lens calibration (camera matrix, distortion) from checkerboard or ChArUco views.",
     ),
     "measure": (
