@@ -9,14 +9,14 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure as MplFigure
-from matplotlib.text import Text
-from matplotlib.transforms import Bbox
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure as MplFigure
+    from matplotlib.transforms import Bbox
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
@@ -34,8 +34,18 @@ _COLORS = {"measured": "#1f77b4", "nominal": "#d62728", "calibrated": "#2ca02c"}
 _STATUS_COLORS = {"ok": "#2ca02c", "manual": "#1f77b4", "uncertain": "#f0b429", "lost": "#d62728"}
 
 
-def _png(fig: MplFigure) -> bytes:
+def _new_figure(**kwargs: Any) -> MplFigure:
+    """A matplotlib figure on an Agg canvas (matplotlib is imported here, on first use: it
+    costs ~0.3 s, which commands that draw nothing should not pay)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
     FigureCanvasAgg(fig)
+    return fig
+
+
+def _png(fig: MplFigure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     return buf.getvalue()
@@ -65,7 +75,7 @@ def plot_paths(
         The figure encoded as PNG (the path beside the error magnitude along it, mm).
     """
     m, n, c = (np.asarray(a, dtype=float) for a in (measured, nominal, calibrated))
-    fig = MplFigure(figsize=(9.6, 4.2))
+    fig = _new_figure(figsize=(9.6, 4.2))
     ax0, ax1 = fig.subplots(1, 2)
     ax0.plot(m[:, 0], m[:, 1], ".", ms=2.5, color=_COLORS["measured"], label="measured")
     ax0.plot(n[:, 0], n[:, 1], "-", lw=0.8, color=_COLORS["nominal"], label="nominal model")
@@ -120,7 +130,7 @@ def plot_residuals(
     t = np.asarray(t, dtype=float)
     b, a = np.asarray(before, dtype=float), np.asarray(after, dtype=float)
     k = b.shape[1]
-    fig = MplFigure(figsize=(9.6, 1.9 * k + 0.6))
+    fig = _new_figure(figsize=(9.6, 1.9 * k + 0.6))
     axes = np.atleast_1d(fig.subplots(k, 1, sharex=True))
     for i, ax in enumerate(axes):
         ax.plot(t, b[:, i], lw=0.7, color=_COLORS["nominal"], label="nominal")
@@ -151,7 +161,7 @@ def plot_error_histogram(before: ArrayLike, after: ArrayLike, title: str) -> byt
     """
     b, a = np.asarray(before, dtype=float), np.asarray(after, dtype=float)
     b, a = b[np.isfinite(b)], a[np.isfinite(a)]
-    fig = MplFigure(figsize=(6.4, 3.4))
+    fig = _new_figure(figsize=(6.4, 3.4))
     ax = fig.subplots()
     hi = max(float(np.max(b)) if b.size else 1.0, float(np.max(a)) if a.size else 1.0)
     bins = np.linspace(0.0, hi * 1.02 + 1e-12, 40)
@@ -222,6 +232,10 @@ def place_labels(
     """
     pts = np.asarray(xy, dtype=float).reshape(-1, 2)
     fig = ax.get_figure()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+    from matplotlib.transforms import Bbox
+
     canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
     renderer = canvas.get_renderer()
     clear = pts if keep_clear is None else np.vstack([pts, np.reshape(keep_clear, (-1, 2))])
@@ -335,8 +349,7 @@ def plot_frame_overlay(
     """
     img = np.asarray(gray)
     h, w = img.shape[:2]
-    fig = MplFigure(figsize=(9.6, 9.6 * h / w + 0.4))
-    FigureCanvasAgg(fig)
+    fig = _new_figure(figsize=(9.6, 9.6 * h / w + 0.4))
     ax = fig.subplots()
     ax.imshow(img, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
     for name, (uv, status) in tracks.items():
@@ -410,7 +423,7 @@ def plot_parameter_errors(
     bytes
         The figure encoded as PNG (one bar group per parameter).
     """
-    fig = MplFigure(figsize=(7.2, 3.4))
+    fig = _new_figure(figsize=(7.2, 3.4))
     ax = fig.subplots()
     x = np.arange(len(names))
     width = 0.8 / max(len(errors), 1)
@@ -466,7 +479,7 @@ def plot_sync(
         The figure encoded as PNG (left: speeds against log time; right: correlation against
         offset with the found offset marked).
     """
-    fig = MplFigure(figsize=(9.6, 3.4))
+    fig = _new_figure(figsize=(9.6, 3.4))
     ax0, ax1 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.2, 1]})
     ax0.plot(log_t, log_speed, lw=1.0, color=_COLORS["nominal"], label="joint log (nominal model)")
     ax0.plot(
@@ -510,7 +523,7 @@ def plot_reprojection(
     """
     uv, r = np.asarray(uv, dtype=float), np.asarray(residual, dtype=float)
     mag = np.hypot(r[:, 0], r[:, 1])
-    fig = MplFigure(figsize=(9.6, 3.6))
+    fig = _new_figure(figsize=(9.6, 3.6))
     ax, hx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [2.4, 1]})
     w, h = image_size if image_size is not None else (uv[:, 0].max(), uv[:, 1].max())
     typical = float(np.percentile(mag, 90)) if len(mag) else 1.0
