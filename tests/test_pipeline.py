@@ -11,7 +11,7 @@ import yaml
 from robocal import pipeline
 from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
 from robocal.pipeline import run_project
-from robocal.project import PROJECT_TEMPLATE
+from robocal.project_template import PROJECT_TEMPLATE
 from robocal.simulate.render import read_scene, read_truth
 from tests.conftest import run_cli
 

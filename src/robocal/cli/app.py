@@ -203,6 +203,15 @@ err = Console(stderr=True)
 _state = {"debug": False}
 
 
+def deferred(module: str, name: str) -> Any:
+    """``module.name``, imported when a command runs rather than when its help is shown.
+
+    For commands whose work loads most of robocal (``calibrate``, ``demo``, ``render``):
+    their ``--help`` then costs what ``robocal --help`` costs.
+    """
+    return getattr(importlib.import_module(module), name)
+
+
 def _is_number(cell: object) -> bool:
     text = str(cell).strip().replace("−", "-").removesuffix("%").strip()
     try:

@@ -9,13 +9,8 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robocal.cli.app import app, err, number_columns, out
-from robocal.cli.calibration import parameter_table
+from robocal.cli.app import app, deferred, err, number_columns, out
 from robocal.cli.checks import check_output_folder
-from robocal.pipeline import run_project
-from robocal.project import load_project
-from robocal.report.calibration import calibration_report
-from robocal.report.document import write_report
 from robocal.tables import write_json
 
 
@@ -27,6 +22,11 @@ def calibrate(
 ) -> None:
     """Video → track → measure → sync → identify → validate → report; re-runs only what changed."""
     check_output_folder("--out", out_dir)
+    load_project = deferred("robocal.project", "load_project")
+    run_project = deferred("robocal.pipeline", "run_project")
+    calibration_report = deferred("robocal.report.calibration", "calibration_report")
+    write_report = deferred("robocal.report.document", "write_report")
+    parameter_table = deferred("robocal.cli.calibration", "parameter_table")
     loaded = load_project(project)  # every cheap check happens here, before any long work
     if quiet:
         run = run_project(loaded, out_dir)

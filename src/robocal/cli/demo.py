@@ -11,9 +11,8 @@ import typer
 from rich import box
 from rich.table import Table
 
-from robocal.cli.app import app, err, number_columns, out
+from robocal.cli.app import app, deferred, err, number_columns, out
 from robocal.cli.checks import check_output_folder, check_seed
-from robocal.demo import run_demo
 
 
 def scenario_table(title: str, parameters: Iterable[Mapping[str, Any]]) -> Table:
@@ -62,7 +61,7 @@ def demo(
     check_seed(seed)
     check_output_folder("--out", out_dir)
     say = None if quiet else (lambda msg: err.print(f"[dim]… {msg}[/dim]"))
-    result = run_demo(out_dir, quick=quick, seed=seed, progress=say)
+    result = deferred("robocal.demo", "run_demo")(out_dir, quick=quick, seed=seed, progress=say)
     for sc in result.scenarios:
         out.print(scenario_table(sc.spec.title, sc.parameters()))
         v = sc.run.validation

@@ -12,7 +12,7 @@ from robocal.cli.checks import check_outputs
 from robocal.cli.parse import named_pair
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
-from robocal.project import project_template
+from robocal.project_template import project_template
 
 
 @app.command()

@@ -11,13 +11,12 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, out
+from robocal.cli.app import RobotOpt, app, deferred, out
 from robocal.cli.checks import check_outputs, check_seed
 from robocal.cli.parse import grid_size, intervals, numbers
 from robocal.errors import InputError
 from robocal.io import read_joints_csv
 from robocal.robot_file import load_robot
-from robocal.simulate.render import RenderConfig, joint_motion, render_video, scene_calibration
 
 
 @app.command("render")
@@ -99,6 +98,10 @@ def render(
             ("--calib", calib_path),
         ]
     )
+    render = "robocal.simulate.render"  # loaded here: OpenCV, PyAV and scipy.sparse
+    RenderConfig, joint_motion = deferred(render, "RenderConfig"), deferred(render, "joint_motion")
+    render_video = deferred(render, "render_video")
+    scene_calibration = deferred(render, "scene_calibration")
     chain = load_robot(robot)
     table = read_joints_csv(joints, chain.n_joints)
     if table.t is None:
