@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from robocal.camera.pinhole import camera_matrix
 from robocal.errors import InputError
 from robocal.identify.projective import PixelView
 from robocal.measure.plane import PlaneCalibration
@@ -30,10 +31,6 @@ from robocal.video.tracks import Track
 __all__ = ["camera_view", "focal_guess"]
 
 Array = NDArray[np.float64]
-
-
-def _centred(focal: float, width: int, height: int) -> Array:
-    return np.array([[focal, 0, (width - 1) / 2], [0, focal, (height - 1) / 2], [0, 0, 1.0]])
 
 
 def focal_guess(
@@ -61,7 +58,7 @@ def focal_guess(
     --------
     >>> rng = np.random.default_rng(0)
     >>> xyz = rng.uniform(-100, 100, (30, 3)) + [0, 0, 1500]
-    >>> k = _centred(1800.0, 1920, 1080)
+    >>> k = camera_matrix(1920, 1080, 1800.0)
     >>> uv = cv2.projectPoints(xyz, np.zeros(3), np.zeros(3), k, None)[0].reshape(-1, 2)
     >>> abs(focal_guess(xyz, uv, (1920, 1080)) - 1800) < 0.1 * 1800
     True
@@ -70,7 +67,7 @@ def focal_guess(
     dist = np.zeros(5) if distortion is None else distortion
     best, best_rms = float(width), np.inf
     for focal in width * np.geomspace(0.5, 3.0, 19):
-        k = _centred(focal, width, height)
+        k = camera_matrix(width, height, focal)
         ok, rvec, tvec = cv2.solvePnP(xyz, uv, k, dist, flags=cv2.SOLVEPNP_ITERATIVE)
         if not ok:
             continue
@@ -151,7 +148,7 @@ def camera_view(
         tcp = tcp_position(chain, interpolate_joints(log, times[inside])[0])
         xyz = np.vstack([points_xyz, tcp])
         uv = np.vstack([points_px, track.uv[use][inside]])
-        k, dist = _centred(focal_guess(xyz, uv, image_size), *image_size), np.zeros(5)
+        k, dist = camera_matrix(*image_size, focal_guess(xyz, uv, image_size)), np.zeros(5)
     else:
         raise InputError(
             f"{where}: expected a lens model (the calibration's camera: CAMERA.yaml) or the "
