@@ -141,14 +141,38 @@ def test_no_import_cycle_between_packages() -> None:
     assert cycle is None, "import cycle between robocal packages: " + " → ".join(cycle or [])
 
 
-def test_robocal_imports_sit_at_module_top() -> None:
-    inside = [
-        f"{path.relative_to(ROOT)}:{node.lineno}"
-        for path in MODULES.values()
+#: The tests and benchmarks: they import robocal as its users do, at module top, too.
+CHECKOUT = Path(__file__).resolve().parent.parent
+SCRIPTS = sorted(
+    [*CHECKOUT.joinpath("tests").rglob("*.py"), *CHECKOUT.joinpath("benchmarks").glob("*.py")]
+)
+
+
+def _inside(paths: list[Path], base: Path) -> list[str]:
+    """``file:line`` of every robocal import below module top in ``paths``."""
+    return [
+        f"{path.relative_to(base)}:{node.lineno}"
+        for path in paths
         for node, top in _imports(ast.parse(path.read_text(encoding="utf-8")))
         if not top and _targets(node)
     ]
+
+
+def test_robocal_imports_sit_at_module_top() -> None:
+    inside = _inside(list(MODULES.values()), ROOT)
     assert inside == [], "robocal imports inside a function or class: " + ", ".join(inside)
+
+
+def test_tests_import_robocal_at_module_top() -> None:
+    assert len(SCRIPTS) > 50
+    inside = _inside(SCRIPTS, CHECKOUT)
+    assert inside == [], "robocal imports inside a test function or class: " + ", ".join(inside)
+
+
+def test_an_import_inside_a_function_is_found(tmp_path: Path) -> None:
+    script = tmp_path / "t.py"
+    script.write_text("import os\n\ndef f():\n    from robocal.errors import InputError\n")
+    assert _inside([script], tmp_path) == ["t.py:4"]
 
 
 @pytest.mark.parametrize("unit", ["robocal", *UNITS])

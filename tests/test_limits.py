@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from robocal.errors import InputError
+from robocal.robot_file import load_robot
 from tests.conftest import run_cli
 
 _RUNNER = """
@@ -114,9 +116,6 @@ def test_bomb_is_refused_within_bounds(name: str, tmp_path: Path) -> None:
 
 
 def test_yaml_duplicate_key_and_boolean_are_refused(tmp_path: Path) -> None:
-    from robocal.errors import InputError
-    from robocal.robot_file import load_robot
-
     base = "name: r\njoints:\n  - {theta: 0, d: 290, a: 0, alpha: -90}\n"
     (tmp_path / "dup.yaml").write_text(base + "name: s\n")
     with pytest.raises(InputError, match=r"line 4: duplicate key 'name' \(first on line 1\)"):

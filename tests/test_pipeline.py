@@ -13,6 +13,7 @@ from robocal.demo.inputs import REST_FRAMES, SNAP_FRACTION, demo_settings
 from robocal.pipeline import run_project
 from robocal.project_template import PROJECT_TEMPLATE
 from robocal.simulate.render import read_scene, read_truth
+from robocal.stage_cache import MANIFEST, StageCache, StageCacheWarning
 from tests.conftest import run_cli
 
 SETTINGS = demo_settings(quick=True)
@@ -175,7 +176,6 @@ def test_init_names_the_worked_examples_files_and_start_points(tmp_path: Path) -
 
 
 def test_stage_cache_reruns_on_changed_input(tmp_path: Path) -> None:
-    from robocal.stage_cache import StageCache
 
     src = tmp_path / "in.txt"
     src.write_text("a")
@@ -200,8 +200,6 @@ def test_stage_cache_reruns_on_changed_input(tmp_path: Path) -> None:
 def test_corrupt_manifest_warns_and_reruns(tmp_path: Path) -> None:
     import pytest
 
-    from robocal.stage_cache import MANIFEST, StageCache, StageCacheWarning
-
     (tmp_path / MANIFEST).write_text("{not json")
     with pytest.warns(StageCacheWarning, match="runs again"):
         cache = StageCache(tmp_path)
@@ -210,7 +208,6 @@ def test_corrupt_manifest_warns_and_reruns(tmp_path: Path) -> None:
 
 
 def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -> None:
-    from robocal.stage_cache import MANIFEST
 
     demo_out, _ = quick_demo
     project = demo_project(demo_out, tmp_path)
@@ -253,8 +250,6 @@ def test_corrupted_outputs_are_repaired_by_a_rerun(quick_demo, tmp_path: Path) -
 
 def test_wrong_shape_manifest_entries_are_unreadable(tmp_path: Path) -> None:
     import pytest
-
-    from robocal.stage_cache import MANIFEST, StageCache, StageCacheWarning
 
     for bad in ("[1,2]", '"text"', '{"a": []}', '{"a": {"fingerprint": "f", "outputs": 3}}'):
         (tmp_path / MANIFEST).write_text(bad)

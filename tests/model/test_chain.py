@@ -10,6 +10,7 @@ import pytest
 from robocal.errors import InputError, RobotModelError
 from robocal.model import SerialChain, builtin_robot, parse_parameter_name
 from robocal.model.robots import builtin_robot_names
+from robocal.model.rotations import matrix_rpy, rpy_matrix
 
 
 def test_irb120_is_table_1():
@@ -115,7 +116,6 @@ def test_base_and_beta_default_to_plain_dh():
 
 
 def test_rpy_round_trip_and_convention():
-    from robocal.model.rotations import matrix_rpy, rpy_matrix
 
     roll, pitch, yaw = 0.3, -0.2, 1.1
     r = rpy_matrix(roll, pitch, yaw)

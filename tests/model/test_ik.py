@@ -11,6 +11,7 @@ from robocal.model import builtin_robot, builtin_robot_names, forward_kinematics
 from robocal.model.ik import IKResult, irb120_ik, joint_jacobian, solve_ik
 from robocal.model.ik_paths import follow_path
 from robocal.model.robots import irb120
+from robocal.model.rotations import rpy_matrix
 
 TOL_MM, TOL_RAD = 1e-6, 1e-9
 
@@ -310,7 +311,6 @@ def test_follow_path_bad_input():
 
 
 def test_closed_form_ik_honours_the_base_frame() -> None:
-    from robocal.model.rotations import rpy_matrix
 
     chain = irb120()
     base = np.eye(4)

@@ -11,6 +11,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
+from robocal.cli import main
 from robocal.errors import InputError, RobotModelError
 from robocal.model import SerialChain, builtin_robot, forward_kinematics, xacro
 from robocal.model.rotations import matrix_rpy, rpy_matrix
@@ -501,7 +502,7 @@ def test_xacro_errors(body, match):
 
 
 def test_macro_expansion_bomb_is_stopped(monkeypatch):
-    monkeypatch.setattr(xacro, "_MAX_ELEMENTS", 5_000)  # the same guard, reached sooner
+    monkeypatch.setattr(xacro, "MAX_ELEMENTS", 5_000)  # the same guard, reached sooner
     levels = ['<xacro:macro name="m0" params=""><link name="x"/></xacro:macro>']
     for k in range(1, 10):
         calls = f"<xacro:m{k - 1}/>" * 10
@@ -545,7 +546,6 @@ def _assert_error(res, *parts):
 
 def _main(monkeypatch, capsys, *args: str) -> subprocess.CompletedProcess[str]:
     """The CLI entry point in-process (as ``python -m robocal`` runs it, but faster)."""
-    from robocal.cli import main  # the whole CLI: imported only by the CLI tests
 
     monkeypatch.setattr(sys, "argv", ["robocal", *args])
     with pytest.raises(SystemExit) as info:

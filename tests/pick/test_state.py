@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from robocal.camera.lens import LensModel
 from robocal.errors import InputError
+from robocal.measure.plane import PlaneCalibration
 from robocal.pick.picks import CalibrationPicks, MarkerEdit, ReferencePoint, TrackStart, parse_model
 from robocal.pick.state import PickSession
 from robocal.video.tracks import Track, read_track_csv
@@ -228,7 +230,6 @@ def test_degenerate_calibration_is_refused_and_nothing_written(tmp_path: Path) -
 
 
 def test_saved_calibration_is_the_plane_format(tmp_path: Path) -> None:
-    from robocal.measure.plane import PlaneCalibration
 
     s = session(tmp_path)
     s.set_picks(STICK)
@@ -249,8 +250,6 @@ def test_the_page_cannot_choose_a_camera_file(tmp_path: Path) -> None:
 
 
 def test_a_camera_file_is_passed_through(tmp_path: Path) -> None:
-    from robocal.camera.lens import LensModel
-    from robocal.measure.plane import PlaneCalibration
 
     cam_dir = tmp_path / "lens"
     cam_dir.mkdir()

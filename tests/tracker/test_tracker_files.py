@@ -18,6 +18,7 @@ from robocal.tracker.coords import TrackerCoords
 from robocal.tracker.export import export_tracker_track, tracker_plane_mapping
 from robocal.tracker.osp_xml import parse_osp_xml
 from robocal.tracker.project import read_tracker_project
+from robocal.video.tracks import read_track_csv
 from tests.conftest import run_cli
 
 T = "org.opensourcephysics.cabrillo.tracker."
@@ -512,7 +513,6 @@ def test_cli_import_writes_track_csv_with_unit(fixtures, tmp_path):
 def test_imported_track_reads_in_robocal_pixels(shared, tmp_path) -> None:
     """import-tracker keeps Tracker's stored u, v (pixel centres at +0.5, as the contract
     says); reading that CSV back as a track shifts them into robocal's convention."""
-    from robocal.video.tracks import read_track_csv
 
     out = tmp_path / "ball.csv"
     res = run_cli(

@@ -14,6 +14,7 @@ from robocal.video import onepass
 from robocal.video.autotrack import TrackTarget, track_video
 from robocal.video.decode import iter_frames
 from robocal.video.snap import recentre_track, snap_to_center
+from robocal.video.tracks import read_track_csv
 from tests.conftest import run_cli
 
 
@@ -108,7 +109,6 @@ def test_track_snap_removes_the_click_offset(moving_marker) -> None:
             args += ["--snap", "--snap-radius", f"{0.7 * ring_px:.2f}"]
         done = run_cli(*args)
         assert done.returncode == 0, done.stderr
-    from robocal.video.tracks import read_track_csv
 
     plain = read_track_csv(folder / "plain.csv")
     snapped = read_track_csv(folder / "snapped.csv")

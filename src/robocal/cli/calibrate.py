@@ -76,7 +76,7 @@ def calibrate(
     out.print(number_columns(stages))
     out.print(parameter_table(run.result, f"identified parameters ({loaded.robot.name}; mm, deg)"))
     out.print(run.result.std_note())
-    for f in getattr(run.result, "fixed", ()):
+    for f in run.result.fixed:
         out.print(f"fixed at nominal: {f.name} — {f.reason}")
     if run.validation is not None:
         v = run.validation

@@ -188,7 +188,7 @@ class DemoScenario:
             "n_equations": res.n_equations,
             "validation": self.run.validation,
             "sync": {p.name: p.sync for p in self.run.planes},
-            "fixed": [{"name": f.name, "reason": f.reason} for f in getattr(res, "fixed", ())],
+            "fixed": [{"name": f.name, "reason": f.reason} for f in res.fixed],
             **({"cameras": res.to_dict()["cameras"]} if res.cameras else {}),
         }
 

@@ -41,7 +41,13 @@ from robocal.model.xacro_expressions import (
     value_text,
 )
 
-__all__ = ["KINEMATICS_IRRELEVANT", "XacroResult", "expand_xacro", "expand_xacro_file"]
+__all__ = [
+    "KINEMATICS_IRRELEVANT",
+    "MAX_ELEMENTS",
+    "XacroResult",
+    "expand_xacro",
+    "expand_xacro_file",
+]
 
 XACRO_NAMESPACES: frozenset[str] = frozenset(
     {"http://ros.org/wiki/xacro", "http://www.ros.org/wiki/xacro", "http://wiki.ros.org/xacro"}
@@ -49,7 +55,8 @@ XACRO_NAMESPACES: frozenset[str] = frozenset(
 KINEMATICS_IRRELEVANT: frozenset[str] = frozenset(
     {"visual", "collision", "inertial", "gazebo", "transmission", "material", "ros2_control"}
 )
-_MAX_ELEMENTS = 200_000
+#: Most elements a xacro expansion may produce (a macro bomb is refused past it).
+MAX_ELEMENTS = 200_000
 _MAX_MACRO_DEPTH = 60
 _MAX_INCLUDE_DEPTH = 20
 
@@ -126,8 +133,8 @@ class _Expander:
             if name in self.skip:
                 return
             self.count += 1
-            if self.count > _MAX_ELEMENTS:
-                raise self.error(f"expansion produced more than {_MAX_ELEMENTS} elements")
+            if self.count > MAX_ELEMENTS:
+                raise self.error(f"expansion produced more than {MAX_ELEMENTS} elements")
             new = ET.SubElement(out, elem.tag)
             for key, value in elem.attrib.items():
                 new.set(key, value_text(self.subst(value, scope, f"<{name} {key}=...>")))

@@ -510,7 +510,7 @@ def parameters_section(run: CalibrationRun, truth: SerialChain | None = None) ->
     ]
     if res.reduced_chi2 is not None:
         conds.append(["reduced χ²", _f(res.reduced_chi2, 3)])
-    exc = getattr(res, "excitation", None) or {}
+    exc = res.excitation or {}
     for k in ("o1", "o2", "o3", "o4", "o5"):
         if isinstance(exc.get(k), float):
             conds.append([f"{k.upper()} (scaled Jacobian)", f"{exc[k]:.4g}"])
@@ -528,7 +528,7 @@ def parameters_section(run: CalibrationRun, truth: SerialChain | None = None) ->
     held = res.held_note()
     if held:
         head.add(Text(held[0].upper() + held[1:] + " (std_held in result.json).", kind="note"))
-    fixed = getattr(res, "fixed", ())
+    fixed = res.fixed
     if fixed:
         rows = [[f.name, f.reason] for f in fixed]
         head.add(

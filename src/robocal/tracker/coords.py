@@ -25,8 +25,8 @@ from robocal.arrays import readonly
 from robocal.errors import InputError
 from robocal.tracker.osp_xml import (
     OspObject,
-    _finite,
-    _get,
+    finite_number,
+    get_property,
 )
 
 __all__ = ["TrackerCoords", "coords_from_osp"]
@@ -223,18 +223,18 @@ def coords_from_osp(obj: OspObject | None, src: str) -> TrackerCoords:
     """
     if obj is None:
         raise InputError("expected a 'coords' object (the coordinate system)", source=src)
-    data = _get(obj, "framedata", "array", src, required=True)
+    data = get_property(obj, "framedata", "array", src, required=True)
     frames, origin, angle, scale = [], [], [], []
     for n in sorted(data.items):
         fd = data.items[n]
         if not isinstance(fd, OspObject):
             raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
         vals = [
-            _get(fd, k, "number", src, required=True)
+            get_property(fd, k, "number", src, required=True)
             for k in ("xorigin", "yorigin", "angle", "xscale", "yscale")
         ]
         for k, v in zip(("xorigin", "yorigin", "angle", "xscale", "yscale"), vals, strict=True):
-            _finite(v, f"{obj.path}/framedata[{n}]/{k}", src)
+            finite_number(v, f"{obj.path}/framedata[{n}]/{k}", src)
         if vals[3] <= 0 or vals[4] <= 0:
             raise InputError(
                 f"{obj.path}/framedata[{n}]: expected positive xscale, yscale (px per unit), "
@@ -252,7 +252,8 @@ def coords_from_osp(obj: OspObject | None, src: str) -> TrackerCoords:
             source=src,
         )
     flags = {
-        k: bool(_get(obj, k, "boolean", src)) for k in ("fixedorigin", "fixedangle", "fixedscale")
+        k: bool(get_property(obj, k, "boolean", src))
+        for k in ("fixedorigin", "fixedangle", "fixedscale")
     }
     return TrackerCoords.from_key_values(
         frames,

@@ -18,9 +18,9 @@ from robocal.errors import InputError
 from robocal.tracker.coords import TrackerCoords
 from robocal.tracker.osp_xml import (
     OspObject,
-    _finite,
-    _get,
-    _number_row,
+    finite_number,
+    get_property,
+    number_row,
 )
 
 __all__ = [
@@ -176,19 +176,19 @@ class OffsetOrigin:
 def point_mass_from_osp(obj: OspObject, name: str, src: str) -> PointMassTrack:
     """A ``PointMass`` track object as the typed track
     (``src`` names the file in errors)."""
-    data = _get(obj, "framedata", "array", src)
+    data = get_property(obj, "framedata", "array", src)
     frames, uv = [], []
     for n in sorted(data.items) if data is not None else []:
         fd = data.items[n]
         if not isinstance(fd, OspObject):
             raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
-        x = _get(fd, "x", "number", src, required=True)
-        y = _get(fd, "y", "number", src, required=True)
-        _finite(x, f"{fd.path}/x", src)
-        _finite(y, f"{fd.path}/y", src)
+        x = get_property(fd, "x", "number", src, required=True)
+        y = get_property(fd, "y", "number", src, required=True)
+        finite_number(x, f"{fd.path}/x", src)
+        finite_number(y, f"{fd.path}/y", src)
         frames.append(n)
         uv.append((x, y))
-    mass = _get(obj, "mass", "number", src)
+    mass = get_property(obj, "mass", "number", src)
     return PointMassTrack(
         name,
         1.0 if mass is None else mass,
@@ -200,28 +200,28 @@ def point_mass_from_osp(obj: OspObject, name: str, src: str) -> PointMassTrack:
 def tape_from_osp(obj: OspObject, name: str, src: str) -> TapeMeasure:
     """A ``TapeMeasure`` track object (tape or calibration stick) as the typed track
     (``src`` names the file in errors)."""
-    data = _get(obj, "framedata", "array", src)
+    data = get_property(obj, "framedata", "array", src)
     frames, ends = [], []
     for n in sorted(data.items) if data is not None else []:
         fd = data.items[n]
         if not isinstance(fd, OspObject):
             raise InputError(f"{obj.path}/framedata[{n}]: expected a FrameData object", source=src)
         vals = [
-            _finite(_get(fd, k, "number", src, required=True), f"{fd.path}/{k}", src)
+            finite_number(get_property(fd, k, "number", src, required=True), f"{fd.path}/{k}", src)
             for k in ("x1", "y1", "x2", "y2")
         ]
         frames.append(n)
         ends.append([vals[0:2], vals[2:4]])
-    lengths = _get(obj, "worldlengths", "array", src)
+    lengths = get_property(obj, "worldlengths", "array", src)
     lf, wl = [], []
     for n in sorted(lengths.items) if lengths is not None else []:
         v = lengths.items[n]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise InputError(f"{obj.path}/worldlengths[{n}]: expected a number", source=src)
         lf.append(n)
-        wl.append(_finite(float(v), f"{obj.path}/worldlengths[{n}]", src))
+        wl.append(finite_number(float(v), f"{obj.path}/worldlengths[{n}]", src))
     flag = {
-        k: bool(_get(obj, k, "boolean", src))
+        k: bool(get_property(obj, k, "boolean", src))
         for k in ("stickmode", "fixedtape", "fixedlength", "readonly")
     }
     return TapeMeasure(
@@ -239,17 +239,19 @@ def tape_from_osp(obj: OspObject, name: str, src: str) -> TapeMeasure:
 
 def _world_rows(obj: OspObject, n_values: int, legacy_keys: Sequence[str], src: str):
     """Key frames and world coordinates of a Calibration or OffsetOrigin track."""
-    arr = _get(obj, "world_coordinates", "array", src)
+    arr = get_property(obj, "world_coordinates", "array", src)
     if arr is not None:
         frames = sorted(arr.items)
         rows = [
-            _number_row(arr.items[n], n_values, f"{obj.path}/world_coordinates[{n}]", src)
+            number_row(arr.items[n], n_values, f"{obj.path}/world_coordinates[{n}]", src)
             for n in frames
         ]
         return frames, rows, False
     if all(k in obj.props for k in legacy_keys):
         row = [
-            _finite(_get(obj, k, "number", src, required=True), f"{obj.path}/{k}", src)
+            finite_number(
+                get_property(obj, k, "number", src, required=True), f"{obj.path}/{k}", src
+            )
             for k in legacy_keys
         ]
         return [0], [row], True
@@ -260,7 +262,7 @@ def calibration_from_osp(obj: OspObject, name: str, src: str) -> CalibrationPoin
     """A ``Calibration`` (calibration points) track object as the typed track
     (``src`` names the file in errors)."""
     frames, rows, legacy = _world_rows(obj, 4, ("worldX0", "worldY0", "worldX1", "worldY1"), src)
-    axes = _get(obj, "axes", "text", src) or "XY"
+    axes = get_property(obj, "axes", "text", src) or "XY"
     if axes not in ("XY", "X", "Y"):
         raise InputError(f"{obj.path}/axes: expected XY, X or Y, got {axes!r}", source=src)
     return CalibrationPoints(

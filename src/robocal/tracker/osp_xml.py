@@ -39,8 +39,12 @@ __all__ = [
     "MAX_ZIP_ENTRIES",
     "OspArray",
     "OspObject",
+    "finite_number",
+    "get_property",
+    "number_row",
     "parse_osp_xml",
     "read_tracker_xml",
+    "short_class_name",
 ]
 
 #: Largest .trk document accepted (bytes, after decompression for a .trz).
@@ -61,7 +65,7 @@ _REFUSE_DTD = (
 )
 
 
-def _short(cls: str) -> str:
+def short_class_name(cls: str) -> str:
     """``org.x.y.PointMass`` → ``PointMass``; ``A$FrameData`` → ``A$FrameData``."""
     return cls.rsplit(".", 1)[-1]
 
@@ -266,7 +270,7 @@ class OspObject:
     @property
     def short_class(self) -> str:
         """The class name without its package."""
-        return _short(self.cls)
+        return short_class_name(self.cls)
 
 
 _INDEX = re.compile(r"\[(\d+)\]\Z")
@@ -477,7 +481,27 @@ _KINDS: dict[str, tuple[type, ...]] = {
 }
 
 
-def _get(obj: OspObject, name: str, kind: str, source: str, *, required: bool = False) -> Any:
+def get_property(
+    obj: OspObject, name: str, kind: str, source: str, *, required: bool = False
+) -> Any:
+    """The property ``name`` of ``obj`` checked to be of ``kind`` (a number as float).
+
+    Parameters
+    ----------
+    obj : OspObject
+    name : str
+        Property name in Tracker's XML.
+    kind : {"text", "integer", "number", "boolean", "object", "collection", "array"}
+    source : str
+        File name for error messages.
+    required : bool
+        Raise when the property is absent (else return None).
+
+    Raises
+    ------
+    InputError
+        The property is missing (when required) or of another kind.
+    """
     value = obj.props.get(name)
     if value is None:
         if required:
@@ -495,13 +519,14 @@ def _get(obj: OspObject, name: str, kind: str, source: str, *, required: bool = 
     return float(value) if kind == "number" else value
 
 
-def _finite(value: float, what: str, source: str) -> float:
+def finite_number(value: float, what: str, source: str) -> float:
+    """``value`` if finite, else an InputError naming ``what`` in ``source``."""
     if not math.isfinite(value):
         raise InputError(f"{what}: expected a finite number, got {value}", source=source)
     return value
 
 
-def _number_row(arr: Any, n: int, where: str, source: str) -> list[float]:
+def number_row(arr: Any, n: int, where: str, source: str) -> list[float]:
     """A row of ``n`` finite numbers from a (dense) OspArray."""
     if not isinstance(arr, OspArray) or arr.length != n or len(arr.items) != n:
         raise InputError(f"{where}: expected {n} numbers", source=source)
@@ -510,5 +535,5 @@ def _number_row(arr: Any, n: int, where: str, source: str) -> list[float]:
         v = arr.items[i]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise InputError(f"{where}: expected {n} numbers", source=source)
-        out.append(_finite(float(v), where, source))
+        out.append(finite_number(float(v), where, source))
     return out

@@ -35,11 +35,11 @@ from robocal.tracker.objects import (
 )
 from robocal.tracker.osp_xml import (
     OspObject,
-    _finite,
-    _get,
-    _short,
+    finite_number,
+    get_property,
     parse_osp_xml,
     read_tracker_xml,
+    short_class_name,
 )
 
 __all__ = [
@@ -255,18 +255,18 @@ class TrackerProject:
 def _video(
     clip: OspObject | None, path: Path, members: Sequence[str], src: str, notes: list[str]
 ) -> TrackerVideo | None:
-    video = _get(clip, "video", "object", src) if clip is not None else None
+    video = get_property(clip, "video", "object", src) if clip is not None else None
     if video is None:
         return None
-    stored = _get(video, "path", "text", src)
+    stored = get_property(video, "path", "text", src)
     stored = stored.strip() if stored else None
-    count = _get(video, "frame_count", "integer", src)
+    count = get_property(video, "frame_count", "integer", src)
     if count is None and clip is not None:
-        count = _get(clip, "video_framecount", "integer", src)
-    rate = _get(video, "frame_rate", "number", src)
+        count = get_property(clip, "video_framecount", "integer", src)
+    rate = get_property(video, "frame_rate", "number", src)
     filters = tuple(
-        _short(f.cls)
-        for f in (_get(video, "filters", "collection", src) or [])
+        short_class_name(f.cls)
+        for f in (get_property(video, "filters", "collection", src) or [])
         if isinstance(f, OspObject)
     )
     resolved = None
@@ -296,7 +296,7 @@ def _video(
             notes.append(
                 f"video {stored!r} not found (neither as stored nor as {base!r} next to the file)"
             )
-    starts = _get(video, "start_times", "array", src)
+    starts = get_property(video, "start_times", "array", src)
     times: tuple[float, ...] = ()
     if starts is not None and starts.length == len(starts.items):
         times = tuple(
@@ -318,16 +318,16 @@ def _video(
             f"video filters {', '.join(geo)} change the image geometry: positions are in the "
             "filtered image's pixels, not the raw video's"
         )
-    return TrackerVideo(_short(video.cls), stored, resolved, count, rate, filters, times)
+    return TrackerVideo(short_class_name(video.cls), stored, resolved, count, rate, filters, times)
 
 
 def _clip(obj: OspObject | None, src: str) -> ClipInfo:
     if obj is None:
         return ClipInfo()
-    start = _get(obj, "startframe", "integer", src)
-    size = _get(obj, "stepsize", "integer", src)
-    count = _get(obj, "stepcount", "integer", src)
-    t0 = _get(obj, "starttime", "number", src)
+    start = get_property(obj, "startframe", "integer", src)
+    size = get_property(obj, "stepsize", "integer", src)
+    count = get_property(obj, "stepcount", "integer", src)
+    t0 = get_property(obj, "starttime", "number", src)
     start = 0 if start is None else start
     size = 1 if size is None else size
     if start < 0 or size < 1 or (count is not None and count < 0):
@@ -336,7 +336,7 @@ def _clip(obj: OspObject | None, src: str) -> ClipInfo:
             f"{start}, {size}, {count}",
             source=src,
         )
-    t0 = 0.0 if t0 is None or math.isnan(t0) else _finite(t0, "videoclip/starttime", src)
+    t0 = 0.0 if t0 is None or math.isnan(t0) else finite_number(t0, "videoclip/starttime", src)
     return ClipInfo(start, size, count, t0)
 
 
@@ -357,25 +357,27 @@ def _project(
             f"{root.cls or 'no class'!r}",
             source=src,
         )
-    version = _get(root, "semantic_version", "text", src) or _get(root, "version", "text", src)
-    w, h = _get(root, "width", "number", src), _get(root, "height", "number", src)
-    unit = _get(root, "length_unit", "text", src)
+    version = get_property(root, "semantic_version", "text", src) or get_property(
+        root, "version", "text", src
+    )
+    w, h = get_property(root, "width", "number", src), get_property(root, "height", "number", src)
+    unit = get_property(root, "length_unit", "text", src)
     if unit is None or not unit.strip():
         unit = "m"
         notes.append("the file stores no length_unit; Tracker's default is m")
-    clip_obj = _get(root, "videoclip", "object", src)
-    control = _get(root, "clipcontrol", "object", src)
-    delta_t = _get(control, "delta_t", "number", src) if control is not None else None
+    clip_obj = get_property(root, "videoclip", "object", src)
+    control = get_property(root, "clipcontrol", "object", src)
+    delta_t = get_property(control, "delta_t", "number", src) if control is not None else None
     if delta_t is None:
         raise InputError("expected clipcontrol/delta_t (the frame duration, ms)", source=src)
     if not (math.isfinite(delta_t) and delta_t > 0):
         raise InputError(f"expected clipcontrol/delta_t > 0 ms, got {delta_t}", source=src)
-    coords = coords_from_osp(_get(root, "coords", "object", src), src)
+    coords = coords_from_osp(get_property(root, "coords", "object", src), src)
     pms, tapes, cals, offsets, others = [], [], [], [], []
-    for i, trk in enumerate(_get(root, "tracks", "collection", src) or []):
+    for i, trk in enumerate(get_property(root, "tracks", "collection", src) or []):
         if not isinstance(trk, OspObject):
             continue
-        name = _get(trk, "name", "text", src)
+        name = get_property(trk, "name", "text", src)
         if name is None:
             name = f"(unnamed {trk.short_class} {i + 1})"
             notes.append(f"track {i + 1} ({trk.short_class}) has no name; calling it {name!r}")
@@ -390,7 +392,7 @@ def _project(
             offsets.append(offset_origin_from_osp(trk, name, src))
         else:
             others.append((trk.short_class, name))
-    ref = _get(root, "referenceframe", "text", src)
+    ref = get_property(root, "referenceframe", "text", src)
     if ref is not None and ref not in [p.name for p in pms]:
         raise InputError(
             f"referenceframe names {ref!r}, which is not a point-mass track of the file "
