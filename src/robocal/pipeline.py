@@ -31,7 +31,7 @@ from robocal.io import read_observations_csv, write_observations_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.observations import Observations, stack_observations
-from robocal.project import LoadedPlane, LoadedProject, load_project
+from robocal.project import LoadedPlane, LoadedProject, load_project, view_labels
 from robocal.robot_file import write_robot_yaml
 from robocal.stage_cache import StageCache, StageRecord
 from robocal.sync.align import SyncResult, synchronise
@@ -102,10 +102,13 @@ def mapping_uncertainties(planes: Sequence[PlaneRun]) -> dict[str, MappingUncert
     Returns
     -------
     dict of str to MappingUncertainty
-        By plane label; of planes sharing a label (two videos of one plane) the larger.
+        By plane label; of planes sharing a label (two videos of one plane) the larger;
+        none for a calibration that is not planar (xyz points at several offsets).
     """
     out: dict[str, MappingUncertainty] = {}
     for p in planes:
+        if not p.calibration.planar:  # a camera-model video: no plane mapping to propagate
+            continue
         unc = MappingUncertainty.from_calibration(p.calibration)
         if unc is None:
             continue
@@ -151,18 +154,11 @@ def identify_observations(
     return identify_auto(chain, obs, params, loss=loss, strict=strict, mapping=mapping, rule=rule)
 
 
-def _view_labels(names: Sequence[str]) -> list[str]:
-    """Camera-parameter labels (lower-case letters and digits) for the project's video names."""
-    labels = ["".join(c for c in n.lower() if c.isascii() and c.isalnum()) for n in names]
-    if any(not lab for lab in labels) or len(set(labels)) != len(labels):
-        labels = [f"v{i + 1}" for i in range(len(names))]
-    return labels
-
-
 def camera_views(
     chain: Any, loaded: Sequence[LoadedPlane], runs: Sequence[PlaneRun]
-) -> tuple[list[PixelView], dict[str, Focal], dict[str, Timing]]:
-    """The camera views of synchronised videos, with each one's focal and timing settings.
+) -> tuple[list[PixelView], dict[str, Focal], dict[str, Timing], dict[str, str]]:
+    """The camera views of synchronised videos, with each one's focal, timing and phone
+    settings.
 
     Parameters
     ----------
@@ -178,8 +174,10 @@ def camera_views(
     views : list of PixelView
     focal, timing : dict by view label
         For :func:`~robocal.identify.projective.identify_from_pixels`.
+    phone : dict of view label to phone name
+        The videos with a ``camera.phone`` (which share its estimated focal length).
     """
-    views, focal, timing = [], {}, {}
+    views, focal, timing, phone = [], {}, {}, {}
     for lp, run in zip(loaded, runs, strict=True):
         label = run.view or run.name
         e = lp.entry
@@ -199,12 +197,14 @@ def camera_views(
             )
         )
         focal[label] = "each" if e.camera.focal == "estimate" else "known"
+        if e.camera.phone is not None:
+            phone[label] = e.camera.phone
         timing[label] = (
             "rolling"
             if e.camera.estimate_row_time
             else ("offset" if e.camera.estimate_offset else "fixed")
         )
-    return views, focal, timing
+    return views, focal, timing, phone
 
 
 def _camera_file(calib_path: Path) -> list[Path]:
@@ -277,7 +277,13 @@ def _plane_stages(
 
     def do_measure() -> None:
         track = read_track_csv(track_csv)
-        write_plane_csv(plane_csv, measure_track(track, calib, include_uncertain=include_uncertain))
+        plane = measure_track(
+            track,
+            calib,
+            include_uncertain=include_uncertain,
+            for_alignment=lp.measurement == "camera",
+        )
+        write_plane_csv(plane_csv, plane)
 
     cache.run(f"{key}/measure", fp_measure, [plane_csv], do_measure)
 
@@ -364,7 +370,7 @@ def run_project(
     out = Path(out_dir)
     cache = StageCache(out)
     chain = lp.robot
-    labels = _view_labels([p.entry.name for p in lp.planes])
+    labels = view_labels([p.entry.name for p in lp.planes])
     planes = [
         replace(_plane_stages(cache, chain, p, out / "planes" / p.entry.name, progress), view=label)
         for p, label in zip(lp.planes, labels, strict=True)
@@ -395,9 +401,16 @@ def run_project(
 
     def identify() -> IdentificationResult:
         if by_camera:
-            views, focal, timing = camera_views(chain, lp.planes, planes)
+            views, focal, timing, phone = camera_views(chain, lp.planes, planes)
             return identify_from_pixels(
-                chain, views, d.parameters, focal=focal, timing=timing, strict=d.strict, rule=rule
+                chain,
+                views,
+                d.parameters,
+                focal=focal,
+                timing=timing,
+                phone=phone,
+                strict=d.strict,
+                rule=rule,
             )
         return identify_observations(
             chain, [p.observations for p in planes], d.parameters, d.loss, d.strict, mapping, rule

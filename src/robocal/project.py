@@ -34,6 +34,7 @@ __all__ = [
     "PlaneEntry",
     "ProjectFile",
     "load_project",
+    "view_labels",
 ]
 
 
@@ -61,13 +62,25 @@ class SyncSettings(BaseModel):
 
 
 class CameraSettings(BaseModel):
-    """Identification through the camera model (``measurement: camera``)."""
+    """Identification through the camera model (``measurement: camera``); videos with one
+    ``phone`` share one estimated focal length (``camera_{phone}_f``)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
     focal: Literal["known", "estimate"] = "known"
+    phone: str | None = None
     row_time: Number = Field(0.0, ge=0.0, lt=1e-3)
     estimate_row_time: bool = False
     estimate_offset: bool = True
+
+    @field_validator("phone")
+    @classmethod
+    def _phone_ok(cls, v: str | None) -> str | None:
+        if v is not None and not (v.isascii() and v.isalnum() and v == v.lower()):
+            raise ValueError(
+                "expected a phone name of lower-case letters and digits (it names the "
+                f"parameter camera_{{phone}}_f), got {v!r}"
+            )
+        return v
 
 
 class PlaneEntry(BaseModel):
@@ -141,6 +154,50 @@ class LoadedProject:
     planes: tuple[LoadedPlane, ...]
     validation_observations: tuple[Path, ...]
     validation_planes: tuple[LoadedPlane, ...]
+
+
+def view_labels(names: list[str]) -> list[str]:
+    """Camera-parameter labels (lower-case letters and digits) for the project's video names:
+    the names without other characters, or ``v1``, ``v2``… when that leaves one empty or two
+    alike."""
+    labels = ["".join(c for c in n.lower() if c.isascii() and c.isalnum()) for n in names]
+    if any(not lab for lab in labels) or len(set(labels)) != len(labels):
+        labels = [f"v{i + 1}" for i in range(len(names))]
+    return labels
+
+
+def _check_phones(planes: tuple[LoadedPlane, ...], source: str) -> None:
+    """Refuse a ``camera.phone`` that cannot share a focal length: without ``focal:
+    estimate``, named like a video's camera label, or on videos of different image sizes."""
+    labels = view_labels([p.entry.name for p in planes])
+    sizes: dict[str, dict[str, tuple[int, int]]] = {}
+    for i, p in enumerate(planes):
+        cam = p.entry.camera
+        if cam.phone is None:
+            continue
+        where = f"planes[{i + 1}].camera.phone"
+        if cam.focal != "estimate":
+            raise InputError(
+                f"{where}: a phone shares an estimated focal length, so expected focal: "
+                f"estimate, got focal: {cam.focal}",
+                source=source,
+            )
+        if cam.phone in labels:
+            raise InputError(
+                f"{where}: expected a name no video's camera has, got {cam.phone!r} (the "
+                f"camera label of video {planes[labels.index(cam.phone)].entry.name!r})",
+                source=source,
+            )
+        if p.image_size is not None:
+            sizes.setdefault(cam.phone, {})[p.entry.name] = p.image_size
+    for phone, of in sizes.items():
+        if len(set(of.values())) > 1:
+            which = ", ".join(f"{n}: {w}×{h}" for n, (w, h) in of.items())
+            raise InputError(
+                f"phone {phone}: expected its videos at one resolution (a focal length in px "
+                f"is shared only there), got {which}",
+                source=source,
+            )
 
 
 def _field_path(loc: tuple[Any, ...]) -> str:
@@ -219,29 +276,37 @@ def _load_plane(entry: PlaneEntry, base: Path, chain: SerialChain, where: str) -
 def _measurement(
     entry: PlaneEntry, calib: PlaneCalibration, image_size: tuple[int, int] | None, where: str
 ) -> Literal["camera", "plane"]:
-    """``camera`` or ``plane``: ``auto`` is the camera model where the inputs allow it (the
-    calibration's ``at`` and either its lens model or ``camera.focal: estimate`` with the
-    video's size)."""
+    """``camera`` or ``plane``: ``auto`` is the camera model where the inputs allow it (points
+    with base-frame positions — the calibration's ``at`` or xyz points — and either its lens
+    model or ``camera.focal: estimate`` with the video's size), and must be for a calibration
+    whose xyz points are not in one plane (the plane method cannot use it)."""
     lens_ok = calib.camera is not None or (
         entry.camera.focal == "estimate" and image_size is not None
     )
-    if entry.measurement == "plane" or (
-        entry.measurement == "auto" and (calib.at is None or not lens_ok)
-    ):
+    no_lens = (
+        "expected a lens model in the calibration file (camera: CAMERA.yaml from robocal "
+        "camera-calibrate), or camera.focal: estimate with the video (for its image size)"
+    )
+    if entry.measurement == "plane":
+        calib.require_planar("measurement plane")
         return "plane"
-    if calib.at is None:
+    if entry.measurement == "auto" and not (calib.has_base_points and lens_ok):
+        if not calib.planar:
+            raise InputError(
+                "measurement auto: the calibration's xyz points are not in one plane, so only "
+                f"the camera model can use them, which {no_lens.replace('expected', 'needs')}",
+                source=where,
+            )
+        return "plane"
+    if not calib.has_base_points:
         raise InputError(
-            "measurement camera: expected the plane's offset 'at' (mm) in the calibration file "
-            f"{entry.calibration!r}, which places its points in the robot's frame",
+            "measurement camera: expected the plane's offset 'at' (mm) or xyz points in the "
+            f"calibration file {entry.calibration!r}, which place its points in the robot's "
+            "frame",
             source=where,
         )
     if not lens_ok:
-        raise InputError(
-            "measurement camera: expected a lens model in the calibration file (camera: "
-            "CAMERA.yaml from robocal camera-calibrate), or camera.focal: estimate with the "
-            "video (for its image size)",
-            source=where,
-        )
+        raise InputError(f"measurement camera: {no_lens}", source=where)
     return "camera"
 
 
@@ -279,6 +344,7 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
         _load_plane(p, base, chain, f"{source}: planes[{i + 1}] ({p.name})")
         for i, p in enumerate(data.planes)
     )
+    _check_phones(planes, source)
     kinds = {p.measurement for p in planes}
     if len(kinds) > 1:
         which = ", ".join(f"{p.entry.name}: {p.measurement}" for p in planes)

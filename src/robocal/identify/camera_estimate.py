@@ -34,7 +34,8 @@ class CameraEstimate:
         RMS of the tracked samples' pixel residuals.
     std : dict of str to float
         Std of each estimated camera field (``rx`` … ``tz``, ``f``, ``dt``, ``rowtime``) — rad,
-        mm, px, s; fields held fixed are absent.
+        mm, px, s; fields held fixed are absent, and so is ``f`` when the focal length is the
+        phone's (its std is that of the parameter ``camera_{phone}_f``, given once).
     dt : float
         Clock offset left by the synchronisation — s (0 when not estimated).
     row_time : float
@@ -46,6 +47,9 @@ class CameraEstimate:
     sample_sigma, points_sigma : float
         The std of a tracked and of a calibration-point coordinate the fit used — px (the
         points': as given, or the smaller value their residuals show).
+    phone : str or None
+        The phone whose focal length this view shares with its other views (the parameter
+        ``camera_{phone}_f``), or None when the view has its own or a known one.
     """
 
     rotation: Array
@@ -60,6 +64,7 @@ class CameraEstimate:
     sample_sigma: float = 0.05
     points_sigma: float = 0.05
     n_read: int | None = field(default=None, repr=False)
+    phone: str | None = None
 
     @property
     def n_samples(self) -> int:
@@ -72,8 +77,8 @@ class CameraEstimate:
         return -np.asarray(self.rotation).T @ np.asarray(self.translation)
 
     def to_dict(self) -> dict[str, Any]:
-        """The RESULT.json ``cameras`` entry (INTERFACE.md)."""
-        return {
+        """The RESULT.json ``cameras`` entry (INTERFACE.md); ``phone`` only when shared."""
+        out: dict[str, Any] = {
             "rotation": np.asarray(self.rotation).tolist(),
             "translation_mm": np.asarray(self.translation).tolist(),
             "position_mm": self.position.tolist(),
@@ -86,6 +91,9 @@ class CameraEstimate:
             "sample_sigma_px": self.sample_sigma,
             "points_sigma_px": self.points_sigma,
         }
+        if self.phone is not None:
+            out["phone"] = self.phone
+        return out
 
     @classmethod
     def from_dict(
@@ -108,6 +116,7 @@ class CameraEstimate:
             sample_sigma=float(data.get("sample_sigma_px", 0.05)),
             points_sigma=float(data.get("points_sigma_px", 0.05)),
             n_read=int(data.get("n_samples", 0)),
+            phone=None if data.get("phone") is None else str(data["phone"]),
         )
 
     def exact_dict(self) -> dict[str, Any]:

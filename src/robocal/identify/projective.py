@@ -7,7 +7,8 @@ where it was measured, in the image::
     r = (project(camera, FK(q; robot)) − uv) / σ_px
 
 with each camera's pose (rotation vector and translation of ``X_c = R X + t``, base frame
-→ camera) and optionally its focal length estimated together with the robot's parameters —
+→ camera) and optionally its focal length (one per view, or one shared by the views of one
+phone: ``camera_{phone}_f``) estimated together with the robot's parameters —
 a bundle adjustment whose 3-D points come from the kinematics. The projection and its
 derivatives by pose and focal length are OpenCV's (:func:`cv2.projectPoints`, with the
 lens distortion of CAMERA.yaml); by the robot parameters they are chained through the
@@ -21,7 +22,8 @@ the rolling shutter's ``row_time`` can be estimated with the rest; their derivat
 ``∂uv/∂X · J_q(q) · q̇`` (times ``v`` for the row time).
 
 The gauge: calibration points with known base-frame coordinates (reference marks, stick
-ends: plane coordinates plus the plane's offset) enter as residuals too; they fix each
+ends: plane coordinates plus the plane's offset, or x, y, z anywhere in the robot's frame —
+points not all in one plane fix a pose far better) enter as residuals too; they fix each
 camera's pose — and so the scale — in the robot's frame. Without them the pose and the
 robot's base are confounded and the determinability rule holds what the data cannot
 separate at nominal, as everywhere else: the same rule, the same stopping criteria
@@ -41,6 +43,7 @@ covariance up.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, get_args
@@ -82,6 +85,7 @@ Timing = Literal["fixed", "offset", "rolling"]
 #: estimated clock offset and row time never move a sample outside the log
 LOG_MARGIN = 0.1
 _POSE = CAMERA_FIELDS[:6]
+_LABEL = re.compile(r"^[a-z0-9]+$")
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,9 +236,14 @@ class _PixelModel:
     """Weighted pixel residuals and their Jacobian for a full value vector."""
 
     def __init__(
-        self, chain: SerialChain, views: Sequence[PixelView], names: Sequence[str]
+        self,
+        chain: SerialChain,
+        views: Sequence[PixelView],
+        names: Sequence[str],
+        focal_names: Sequence[str | None],
     ) -> None:
         self.chain, self.views, self.names = chain, list(views), tuple(names)
+        self.focal_names = tuple(focal_names)  # each view's focal parameter (None: known)
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [n for n in names if not is_measurement_name(n)]
         self.keep = [np.all(np.isfinite(v.uv), axis=1) for v in self.views]
@@ -252,7 +261,9 @@ class _PixelModel:
         v = self.views[k]
         get = [values[self.col[f"camera_{v.name}_{f}"]] for f in _POSE]
         km = v.camera_matrix.copy()
-        km[0, 0] = km[1, 1] = self._get(values, k, "f", km[0, 0])
+        c = self.col.get(self.focal_names[k] or "")
+        if c is not None:
+            km[0, 0] = km[1, 1] = float(values[c])
         return np.array(get[:3]), np.array(get[3:]), km
 
     def timing(self, values: Array, k: int) -> tuple[float, float]:
@@ -303,8 +314,8 @@ class _PixelModel:
                 uv = uv.reshape(-1, 2)
                 jac = np.zeros((2 * len(pts), n_names))
                 jac[:, [self.col[f"camera_{v.name}_{f}"] for f in _POSE]] = jcv[:, :6]
-                if f"camera_{v.name}_f" in self.col:
-                    jac[:, self.col[f"camera_{v.name}_f"]] = jcv[:, 6] + jcv[:, 7]
+                if (self.focal_names[k] or "") in self.col:
+                    jac[:, self.col[self.focal_names[k]]] = jcv[:, 6] + jcv[:, 7]
                 if robotic and (jx is not None or xdot is not None):
                     duv_dx = (jcv[:, 3:6] @ rot).reshape(-1, 2, 3)
                     if jx is not None:
@@ -451,6 +462,40 @@ def _per_view(
     return {v.name: out[v.name] for v in views}
 
 
+def _focal_names(
+    views: Sequence[PixelView], focal_of: Mapping[str, str], phone: Mapping[str, str] | None
+) -> list[str | None]:
+    """Each view's focal-length parameter: ``camera_{phone}_f`` shared by the views of one
+    phone, ``camera_{view}_f`` of its own, or None (known)."""
+    phone = dict(phone or {})
+    labels = {v.name for v in views}
+    unknown = sorted(set(phone) - labels)
+    if unknown:
+        raise InputError(f"phone: expected view names, got {', '.join(unknown)} (no such view)")
+    for view, label in phone.items():
+        if not isinstance(label, str) or not _LABEL.match(label):
+            raise InputError(
+                f"phone of view {view}: expected lower-case letters and digits (it names the "
+                f"parameter camera_{{phone}}_f), got {label!r}"
+            )
+        if focal_of[view] != "each":
+            raise InputError(
+                f"phone of view {view}: a shared focal length is estimated, so expected "
+                f"focal each for view {view}, got {focal_of[view]}"
+            )
+        if label in labels:
+            raise InputError(
+                f"phone {label}: expected a name no view has (camera_{label}_f would be both "
+                f"the phone's and view {label}'s focal length)"
+            )
+    return [
+        f"camera_{phone[v.name]}_f"
+        if v.name in phone
+        else (f"camera_{v.name}_f" if focal_of[v.name] == "each" else None)
+        for v in views
+    ]
+
+
 def identify_from_pixels(
     chain: SerialChain,
     views: Sequence[PixelView],
@@ -458,6 +503,7 @@ def identify_from_pixels(
     *,
     focal: Focal | Mapping[str, Focal] = "known",
     timing: Timing | Mapping[str, Timing] = "fixed",
+    phone: Mapping[str, str] | None = None,
     strict: bool = False,
     rule: DeterminabilityRule | None = None,
     max_nfev: int | None = None,
@@ -475,11 +521,16 @@ def identify_from_pixels(
         Robot parameters and groups (:mod:`robocal.identify.parameters`); the base
         rotation is left out (the camera pose holds it). ``camera_{view}_*`` are added.
     focal : {"known", "each"} or mapping of view name to it
-        Keep each view's focal length, or estimate it per view (``fx = fy``).
+        Keep each view's focal length, or estimate it (``fx = fy``): per view, or per phone.
     timing : {"fixed", "offset", "rolling"} or mapping of view name to it
         For views with a joint log (:meth:`PixelView.from_log`): keep the synchronised
         times, also estimate each view's clock offset ``dt``, or the offset and the
         rolling-shutter row time.
+    phone : mapping of view name to phone name, optional
+        Views filmed by one phone (at one resolution and zoom) share one estimated focal
+        length, ``camera_{phone}_f`` (start value: the geometric mean of theirs); their focal
+        setting must be ``each``. A phone name is lower-case letters and digits, not the name
+        of a view. Views not named here have their own.
     strict : bool
         Refuse parameters the data do not determine instead of holding them at nominal.
     rule : DeterminabilityRule, optional
@@ -495,7 +546,7 @@ def identify_from_pixels(
     ------
     InputError
         Bad views, a view whose camera cannot be placed, duplicate view names, a timing
-        to estimate for a view without a joint log.
+        to estimate for a view without a joint log, a bad ``phone`` mapping.
     IdentifiabilityError
         Nothing requested determined, or (``strict``) anything not determined.
     """
@@ -516,18 +567,23 @@ def identify_from_pixels(
             f"a timing to estimate needs the view's joint log (PixelView.from_log), none for "
             f"{', '.join(untimed)}"
         )
+    focal_names = _focal_names(views, focal_of, phone)
     fields_of = {
         v.name: [
             *_POSE,
-            *(("f",) if focal_of[v.name] == "each" else ()),
+            *(("f",) if focal_names[k] == f"camera_{v.name}_f" else ()),
             *{"fixed": (), "offset": ("dt",), "rolling": ("dt", "rowtime")}[timing_of[v.name]],
         ]
-        for v in views
+        for k, v in enumerate(views)
     }
     cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in fields_of[v.name])
-    names = (*requested, *cam_names)
-    model = _PixelModel(chain, views, names)
+    shared = tuple(dict.fromkeys(n for n in focal_names if n is not None and n not in cam_names))
+    names = (*requested, *cam_names, *shared)
+    model = _PixelModel(chain, views, names, focal_names)
     start = np.array([chain.get(n) if n in requested else 0.0 for n in names])
+    for n in shared:  # a phone's focal length starts at the geometric mean of its views'
+        guesses = [v.camera_matrix[0, 0] for v, f in zip(views, focal_names, strict=True) if f == n]
+        start[model.col[n]] = float(np.exp(np.mean(np.log(guesses))))
     for v in views:
         rvec, tvec = _start_pose(chain, v)
         initial = {
@@ -568,7 +624,7 @@ def identify_from_pixels(
                 # the calibration points are better than their sigma said: they get the noise
                 # their residuals show, and parameters held before the fit that this noise
                 # determines are estimated after all
-                views, model = tuned, _PixelModel(chain, tuned, names)
+                views, model = tuned, _PixelModel(chain, tuned, names, focal_names)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
                     jac_now[:, free], residual, row, sequence, has_sigma=True
@@ -632,6 +688,7 @@ def identify_from_pixels(
             -px,
             v.sigma,
             v.points_sigma,
+            phone=(phone or {}).get(v.name),
         )
     sig = np.concatenate(
         [

@@ -251,7 +251,13 @@ class MappingUncertainty:
         (``pixel_sigma`` × mm per px) and what the points show: the RMS residual of the
         homography's reference points per degree of freedom, or of the stick method's check
         points — which also measures what the stick and axes ignore, such as camera tilt.
+
+        Raises
+        ------
+        InputError
+            For a calibration whose xyz points are not in one plane (not ``planar``).
         """
+        cal.require_planar("the plane calibration's uncertainty")
         pts = np.asarray(cal.points_mm, dtype=np.float64).reshape(-1, 2)
         res = np.asarray(cal.residuals, dtype=np.float64).reshape(-1, 2)
         if cal.stick is not None:

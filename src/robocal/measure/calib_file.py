@@ -2,16 +2,17 @@
 
 The format is described with the calibration it holds, in :mod:`robocal.measure.plane`;
 :class:`~robocal.measure.plane.PlaneCalibration` reads it (``from_yaml``, ``from_dict``) and
-writes it (``to_yaml``, ``to_dict``). Pairs are (u, v) px or (first, second) mm.
+writes it (``to_yaml``, ``to_dict``). Pairs are (u, v) px or (first, second) mm; a point's
+``xyz`` is (x, y, z) mm in the robot's base frame.
 """
 
 from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["AxesSpec", "CalibSpec", "Pair", "PointSpec", "StickSpec"]
+__all__ = ["AxesSpec", "CalibSpec", "Pair", "PointSpec", "StickSpec", "Triple"]
 
 
 class _Strict(BaseModel):
@@ -19,6 +20,7 @@ class _Strict(BaseModel):
 
 
 Pair = tuple[float, float]
+Triple = tuple[float, float, float]
 
 
 class StickSpec(_Strict):
@@ -40,11 +42,24 @@ class AxesSpec(_Strict):
 
 
 class PointSpec(_Strict):
-    """One ``points`` entry: image position (px), plane coordinates (mm), optional name."""
+    """One ``points`` entry: image position (px), and either plane coordinates (``mm``, placed
+    in the base frame by the file's ``at``) or base-frame coordinates (``xyz``, mm); an
+    optional name."""
 
     px: Pair
-    mm: Pair
+    mm: Pair | None = None
+    xyz: Triple | None = None
     name: str | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> PointSpec:
+        if (self.mm is None) == (self.xyz is None):
+            given = "both" if self.mm is not None else "neither"
+            raise ValueError(
+                "expected exactly one of 'mm' (first, second plane coordinate) or 'xyz' "
+                f"(x, y, z in the base frame), got {given}"
+            )
+        return self
 
 
 class CalibSpec(_Strict):

@@ -4,6 +4,9 @@ A homography ``H`` (3 × 3) maps undistorted image pixels to plane millimetres,
 ``plane_mm ~ H · (u, v, 1)``. :func:`stick_homography` builds the stick method's similarity
 (one scale, a rotation, possibly a reflection); :func:`fit_homography` fits ≥ 4 reference
 points (normalised DLT by ``cv2.findHomography`` without RANSAC, refined by Gauss–Newton).
+Points given in 3-D that are not all in the filmed plane fix a projective camera instead
+(:func:`fit_projection`, ≥ 6 points not all in one plane), which gives the homography of any
+plane of the filmed orientation (:func:`projection_homography`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,14 @@ from robocal.camera.lens import LensModel
 from robocal.errors import InputError
 from robocal.measure.calib_file import AxesSpec, StickSpec
 
-__all__ = ["apply_homography", "dlt_rank_ok", "fit_homography", "stick_homography"]
+__all__ = [
+    "apply_homography",
+    "dlt_rank_ok",
+    "fit_homography",
+    "fit_projection",
+    "projection_homography",
+    "stick_homography",
+]
 
 _DEGENERATE = 1e-6  # relative singular value below which a point set is degenerate
 
@@ -167,3 +177,80 @@ def fit_homography(px: NDArray, mm: NDArray, source: str) -> NDArray:
             source=source,
         )
     return H if np.all(w > 0) else -H
+
+
+def fit_projection(px: NDArray, xyz: NDArray, source: str) -> NDArray:
+    """The projective camera ``(u, v, 1) ~ P · (x, y, z, 1)`` through ≥ 6 points (normalised
+    linear DLT), with the sign that gives the points positive depth.
+
+    Parameters
+    ----------
+    px : ndarray of shape (m, 2)
+        Undistorted image positions — px.
+    xyz : ndarray of shape (m, 3)
+        Their base-frame positions — mm, not all in one plane.
+    source : str
+        For messages.
+
+    Returns
+    -------
+    ndarray of shape (3, 4)
+
+    Raises
+    ------
+    InputError
+        Fewer than 6 points, or points all in one plane (or a line).
+    """
+    n = len(px)
+    if n < 6:
+        raise InputError(
+            "field 'points': xyz points not all at one offset from the filmed plane fix the "
+            f"camera only as at least 6 points not all in one plane, got {n}",
+            source=source,
+        )
+    tp = _normalizer(px)
+    c = xyz.mean(axis=0)
+    spread = float(np.sqrt(np.mean(np.sum((xyz - c) ** 2, axis=1))))
+    s3 = math.sqrt(3) / spread if spread > 0 else 1.0
+    t3 = np.diag([s3, s3, s3, 1.0])
+    t3[:3, 3] = -s3 * c
+    a = px @ tp[:2, :2].T + tp[:2, 2]
+    X = np.column_stack([(xyz - c) * s3, np.ones(n)])
+    zero = np.zeros((n, 4))
+    A = np.empty((2 * n, 12))
+    A[0::2] = np.hstack([X, zero, -a[:, :1] * X])
+    A[1::2] = np.hstack([zero, X, -a[:, 1:] * X])
+    _, sv, vt = np.linalg.svd(A)
+    centred = np.linalg.svd(xyz - c, compute_uv=False)
+    if centred[2] <= _DEGENERATE * centred[0] or sv[10] <= _DEGENERATE * sv[0]:
+        raise InputError(
+            "field 'points': the xyz points are not at one offset from the filmed plane but "
+            "all lie in one plane (or a line); expected them in the filmed plane, or at "
+            "least 6 not all in one plane",
+            source=source,
+        )
+    P = np.linalg.solve(tp, vt[-1].reshape(3, 4) @ t3)
+    depth = np.column_stack([xyz, np.ones(n)]) @ P[2]
+    return P if np.median(depth) > 0 else -P
+
+
+def projection_homography(P: NDArray, first: int, normal: int, offset: float) -> NDArray:
+    """The homography from undistorted pixels to the plane ``X[normal] = offset`` of a
+    projective camera, plane coordinates ``(X[first], X[2])``.
+
+    Parameters
+    ----------
+    P : ndarray of shape (3, 4)
+        Camera (:func:`fit_projection`), points in front at positive depth.
+    first, normal : int
+        Base axes (0 x, 1 y) of the first plane coordinate and of the plane's normal.
+    offset : float
+        The plane's offset along its normal — mm.
+
+    Returns
+    -------
+    ndarray of shape (3, 3)
+        Positive homogeneous weight in front of the camera.
+    """
+    to_image = np.column_stack([P[:, first], P[:, 2], P[:, normal] * offset + P[:, 3]])
+    return np.linalg.solve(to_image, np.eye(3))

@@ -43,6 +43,24 @@ u right, v down, (0, 0) the centre of the top-left pixel)::
 With ``method: stick`` a ``points`` list is optional and used only as check points (their
 residuals are reported, the mapping does not use them).
 
+Instead of plane coordinates (and ``at``), the points of a ``method: homography`` file may give
+their base-frame positions — marks on a table and on a wall, anywhere in the robot's frame::
+
+    points:
+      - {px: [700.5, 300.2], xyz: [224.0, 0.0, 780.0], name: W1}   # mm, base frame
+      - {px: [640.2, 880.7], xyz: [250.0, -300.0, 0.0], name: T1}
+      - ...
+
+All points of a file use one form (``mm`` or ``xyz``), and ``at`` goes with ``mm`` only. xyz
+points all at one offset from the filmed plane (one y for ``xz``, one x for ``yz``) are plane
+points with that ``at``: the same homography. Points at several offsets cannot define the
+plane method's homography (:attr:`PlaneCalibration.planar` is False): the plane method refuses
+them (:func:`robocal.measure.plane_track.measure_track`) and they serve the camera model
+(``measurement: camera``), which fits them as they are. For the time alignment with the joint
+log only, such a calibration maps pixels to the plane through the points' mean offset by the
+projective camera that ≥ 6 points not all in one plane fix (linear DLT,
+:func:`~robocal.measure.homography.fit_projection`).
+
 The mapping is ``plane_mm = H · undistort(uv)`` with a 3×3 homography ``H`` (for the stick an
 affine similarity: one scale, a rotation, possibly a reflection). ``second_axis`` fixes the
 handedness: standing in front of an xz plane (camera looking along +y) x points right and z up
@@ -75,6 +93,8 @@ from robocal.measure.calib_file import CalibSpec
 from robocal.measure.homography import (
     apply_homography,
     fit_homography,
+    fit_projection,
+    projection_homography,
     stick_homography,
 )
 from robocal.observations import PLANE_AXES
@@ -124,9 +144,16 @@ class PlaneCalibration:
     camera_path : Path or None
         The CAMERA.yaml the lens model came from (None when given inline or not at all).
     at : float or None
-        The plane's offset along its normal — mm (y of ``xz``, x of ``yz``), when known.
+        The plane's offset along its normal — mm (y of ``xz``, x of ``yz``), when known (from
+        the file's ``at``, or the one offset of all its xyz points).
     source : str
         Where the calibration came from, for messages.
+    points_xyz : ndarray of shape (m, 3) or None
+        The points' base-frame positions — mm, when the file gives them as ``xyz`` (then
+        ``points_mm`` are their in-plane coordinates (first, second)).
+    projection : ndarray of shape (3, 4) or None
+        The projective camera fitted to xyz points at several offsets from the plane (then
+        ``H`` is its homography of the plane through their mean offset); None otherwise.
     """
 
     plane: str
@@ -142,6 +169,8 @@ class PlaneCalibration:
     camera_path: Path | None = None
     at: float | None = None
     source: str = "<calibration>"
+    points_xyz: NDArray[np.float64] | None = None
+    projection: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         if self.plane not in PLANE_AXES:
@@ -165,6 +194,15 @@ class PlaneCalibration:
             raise InputError(
                 "expected as many reference pixels as plane points", source=self.source
             )
+        if self.points_xyz is not None:
+            xyz = readonly(np.asarray(self.points_xyz).reshape(-1, 3), float)
+            if len(xyz) != len(self.points_px):
+                raise InputError(
+                    "expected as many reference pixels as xyz points", source=self.source
+                )
+            object.__setattr__(self, "points_xyz", xyz)
+        if self.projection is not None:
+            object.__setattr__(self, "projection", readonly(self.projection, float))
         names = tuple(self.point_names) or tuple(f"P{i + 1}" for i in range(len(self.points_px)))
         object.__setattr__(self, "point_names", names)
         if not (math.isfinite(self.pixel_sigma) and self.pixel_sigma > 0):
@@ -277,6 +315,42 @@ class PlaneCalibration:
         return cls._from_spec(spec, source=source, camera=camera)
 
     @classmethod
+    def from_base_points(
+        cls,
+        plane: str,
+        px: ArrayLike,
+        xyz: ArrayLike,
+        *,
+        names: Sequence[str] | None = None,
+        camera: LensModel | None = None,
+        pixel_sigma: float = 0.05,
+        source: str = "<calibration>",
+    ) -> PlaneCalibration:
+        """The homography method from reference points with base-frame positions (``xyz``).
+
+        Parameters
+        ----------
+        plane : {"xz", "yz"}
+        px : array_like of shape (m, 2)
+            Image positions — px (original image).
+        xyz : array_like of shape (m, 3)
+            Their positions in the robot's base frame — mm: ≥ 4 at one offset from the plane,
+            or ≥ 6 not all in one plane.
+        names : sequence of str, optional
+        camera : LensModel, optional
+            Undistort pixels first.
+        pixel_sigma : float
+            Default pixel standard deviation — px.
+        """
+        spec = {
+            "plane": plane,
+            "method": "homography",
+            "pixel_sigma": pixel_sigma,
+            "points": _point_list(px, xyz, names, key="xyz"),
+        }
+        return cls._from_spec(spec, source=source, camera=camera)
+
+    @classmethod
     def from_dict(
         cls, data: Any, source: str = "<calibration>", base_dir: str | os.PathLike[str] = "."
     ) -> PlaneCalibration:
@@ -326,9 +400,19 @@ class PlaneCalibration:
                 ) from None
         pts = spec.points or []
         px = np.array([p.px for p in pts], dtype=float).reshape(-1, 2)
-        mm = np.array([p.mm for p in pts], dtype=float).reshape(-1, 2)
         names = tuple(p.name or f"P{i + 1}" for i, p in enumerate(pts))
         ideal = camera.undistort_points(px) if camera is not None and len(px) else px
+        xyz, at = _base_form(spec, source)
+        projection = None
+        if xyz is None:
+            mm = np.array([p.mm for p in pts], dtype=float).reshape(-1, 2)
+        else:
+            first, normal = _axes_of(spec.plane)
+            mm = xyz[:, [first, 2]]
+            if at is None:
+                offsets = xyz[:, normal]
+                projection = fit_projection(ideal, xyz, source)
+                H = projection_homography(projection, first, normal, float(offsets.mean()))
         common = {
             "plane": spec.plane,
             "camera": camera,
@@ -337,8 +421,10 @@ class PlaneCalibration:
             "points_mm": mm,
             "point_names": names,
             "camera_path": camera_path,
-            "at": spec.at,
+            "at": at,
             "source": source,
+            "points_xyz": xyz,
+            "projection": projection,
         }
         if spec.method == "stick":
             stick, axes = spec.stick, spec.axes
@@ -356,10 +442,43 @@ class PlaneCalibration:
                     "use method: stick)",
                     source=source,
                 )
-        H = fit_homography(ideal, mm, source)
+        if projection is None:
+            H = fit_homography(ideal, mm, source)
         return cls(method="homography", H=H, **common)
 
     # ---------------------------------------------------------------- mapping
+    @property
+    def planar(self) -> bool:
+        """Whether the mapping is the plane method's: False for xyz points at several offsets
+        from the plane, whose homography (through their mean offset) serves the time
+        alignment only."""
+        return self.projection is None
+
+    @property
+    def has_base_points(self) -> bool:
+        """Whether the points have base-frame positions (``at``, or xyz points), so that the
+        camera model can use them (:meth:`base_points`)."""
+        return self.at is not None or self.points_xyz is not None
+
+    def require_planar(self, what: str = "the plane method") -> None:
+        """Refuse a calibration whose points are not in one plane of the filmed orientation.
+
+        Raises
+        ------
+        InputError
+            One line: what needs the plane, where the points lie, what to do instead.
+        """
+        if self.planar or self.points_xyz is None:
+            return
+        normal = "xy"[_axes_of(self.plane)[1]]
+        off = self.points_xyz[:, _axes_of(self.plane)[1]]
+        raise InputError(
+            f"{what} needs the calibration points in the filmed {self.plane} plane, got xyz "
+            f"points at {normal} = {off.min():g} … {off.max():g} mm; identify this video "
+            "through the camera model (measurement: camera)",
+            source=self.source,
+        )
+
     @property
     def axis_names(self) -> tuple[str, str]:
         """Robot coordinate names of the first and second plane coordinate, e.g. ``("x", "z")``."""
@@ -472,17 +591,24 @@ class PlaneCalibration:
     # ---------------------------------------------------------------- residuals and summary
     @property
     def residuals(self) -> NDArray[np.float64]:
-        """Reference (or check) point residuals ``to_plane(px) − mm``, shape (m, 2) — mm."""
-        if len(self.points_px) == 0:
+        """Reference (or check) point residuals ``to_plane(px) − mm``, shape (m, 2) — mm
+        (shape (0, 2) when the points are not in one plane: :attr:`planar` False)."""
+        if len(self.points_px) == 0 or not self.planar:
             return np.zeros((0, 2))
         return self.to_plane(self.points_px) - self.points_mm
 
     @property
     def residuals_px(self) -> NDArray[np.float64]:
-        """Reprojection residuals ``to_image(mm) − px``, shape (m, 2) — px."""
+        """Reprojection residuals ``to_image(mm) − px`` (or, not :attr:`planar`, of the xyz
+        points through the fitted projective camera), shape (m, 2) — px."""
         if len(self.points_px) == 0:
             return np.zeros((0, 2))
-        return self.to_image(self.points_mm) - self.points_px
+        if self.projection is None or self.points_xyz is None:
+            return self.to_image(self.points_mm) - self.points_px
+        hom = np.column_stack([self.points_xyz, np.ones(len(self.points_xyz))]) @ self.projection.T
+        ideal = hom[:, :2] / hom[:, 2:3]
+        seen = self.camera.distort_points(ideal) if self.camera is not None else ideal
+        return seen - self.points_px
 
     def describe(self) -> dict[str, Any]:
         """A summary for printing and reports.
@@ -496,7 +622,9 @@ class PlaneCalibration:
             ``second_axis_turn`` (``counterclockwise`` or ``clockwise`` from the first axis, on
             screen), ``camera`` (``None``, the CAMERA.yaml path, or ``inline``),
             ``pixel_sigma``, and ``reference`` = {``n_points``, ``role`` (``fit`` or ``check``),
-            ``rms_px``, ``max_px``, ``rms_mm``, ``max_mm``} or None without points.
+            ``rms_px``, ``max_px``, ``rms_mm``, ``max_mm``} or None without points
+            (``rms_mm``, ``max_mm`` None when not :attr:`planar`: the points are not in the
+            plane).
         """
         if len(self.points_px):
             at = self.points_px.mean(axis=0)
@@ -528,8 +656,8 @@ class PlaneCalibration:
                 "role": "fit" if self.method == "homography" else "check",
                 "rms_px": float(np.sqrt(np.mean(r_px**2))),
                 "max_px": float(np.max(r_px)),
-                "rms_mm": float(np.sqrt(np.mean(r_mm**2))),
-                "max_mm": float(np.max(r_mm)),
+                "rms_mm": float(np.sqrt(np.mean(r_mm**2))) if len(r_mm) else None,
+                "max_mm": float(np.max(r_mm)) if len(r_mm) else None,
             }
         return info
 
@@ -548,8 +676,10 @@ class PlaneCalibration:
         Raises
         ------
         InputError
-            Without ``at`` (the plane's offset is what places the points in 3-D).
+            Without ``at`` or xyz points (what places the points in 3-D).
         """
+        if self.points_xyz is not None:
+            return self.point_names, self.points_px, self.points_xyz
         if self.at is None:
             raise InputError(
                 "expected the plane's offset 'at' (mm: y of an xz plane, x of a yz plane) to "
@@ -561,9 +691,9 @@ class PlaneCalibration:
             ends = np.array([self.stick["a"], self.stick["b"]], dtype=float)
             names = (*names, "stick_a", "stick_b")
             px, mm = np.vstack([px, ends]), np.vstack([mm, self.to_plane(ends)])
-        first = 0 if self.plane == "xz" else 1
+        first, normal = _axes_of(self.plane)
         xyz = np.empty((len(mm), 3))
-        xyz[:, first], xyz[:, 1 - first], xyz[:, 2] = mm[:, 0], self.at, mm[:, 1]
+        xyz[:, first], xyz[:, normal], xyz[:, 2] = mm[:, 0], self.at, mm[:, 1]
         return tuple(names), readonly(px, float), readonly(xyz, float)
 
     # ---------------------------------------------------------------- files
@@ -581,7 +711,7 @@ class PlaneCalibration:
             else:
                 data["camera"] = self.camera.to_dict()
         data["pixel_sigma"] = float(self.pixel_sigma)
-        if self.at is not None:
+        if self.at is not None and self.points_xyz is None:
             data["at"] = float(self.at)
         if self.stick is not None:
             data["stick"] = {
@@ -589,7 +719,11 @@ class PlaneCalibration:
             }
         if self.axes is not None:
             data["axes"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.axes.items()}
-        if len(self.points_px):
+        if self.points_xyz is not None:
+            data["points"] = _point_list(
+                self.points_px, self.points_xyz, self.point_names, key="xyz"
+            )
+        elif len(self.points_px):
             data["points"] = _point_list(self.points_px, self.points_mm, self.point_names)
         return data
 
@@ -620,17 +754,67 @@ def _pair(p: ArrayLike) -> list[float]:
     return [float(v) for v in np.asarray(p, dtype=float).ravel()]
 
 
-def _point_list(px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None) -> list:
+def _axes_of(plane: str) -> tuple[int, int]:
+    """Base axes (0 x, 1 y) of a plane's first coordinate and of its normal."""
+    return (0, 1) if plane == "xz" else (1, 0)
+
+
+#: xyz points whose offsets from the plane differ by no more are in one plane — mm
+_ONE_OFFSET = 1e-6
+
+
+def _base_form(spec: CalibSpec, source: str) -> tuple[NDArray[np.float64] | None, float | None]:
+    """The xyz points of a file that gives them (else None) and the plane's offset ``at`` (the
+    file's, or the one offset of all xyz points; None when they have several)."""
+    pts = spec.points or []
+    if not pts or pts[0].xyz is None:
+        for i, p in enumerate(pts):
+            if p.xyz is not None:
+                raise InputError(
+                    f"field 'points[{i}]': expected mm like points[0] (all points of a file "
+                    "give mm, or all give xyz), got xyz",
+                    source=source,
+                )
+        return None, spec.at
+    for i, p in enumerate(pts):
+        if p.xyz is None:
+            raise InputError(
+                f"field 'points[{i}]': expected xyz like points[0] (all points of a file give "
+                "mm, or all give xyz), got mm",
+                source=source,
+            )
+    if spec.at is not None:
+        raise InputError(
+            "field 'at': not used with xyz points (they give their own base-frame position); "
+            "remove it, or give the points' plane coordinates as mm",
+            source=source,
+        )
+    if spec.method != "homography":
+        raise InputError(
+            f"field 'points': xyz points go with method homography, got method {spec.method} "
+            "(give the stick's check points as mm, with at)",
+            source=source,
+        )
+    xyz = np.array([p.xyz for p in pts], dtype=float)
+    offsets = xyz[:, _axes_of(spec.plane)[1]]
+    at = float(offsets.mean()) if np.ptp(offsets) <= _ONE_OFFSET else None
+    return xyz, at
+
+
+def _point_list(
+    px: ArrayLike, mm: ArrayLike, names: Sequence[str] | None = None, *, key: str = "mm"
+) -> list:
+    width = 3 if key == "xyz" else 2
     px_a = np.asarray(px, dtype=float).reshape(-1, 2)
-    mm_a = np.asarray(mm, dtype=float).reshape(-1, 2)
+    mm_a = np.asarray(mm, dtype=float).reshape(-1, width)
     if len(px_a) != len(mm_a):
         raise InputError(
-            f"expected as many pixel points as plane points, got {len(px_a)} and {len(mm_a)}",
+            f"expected as many pixel points as {key} points, got {len(px_a)} and {len(mm_a)}",
             source="points",
         )
     out = []
     for i, (p, m) in enumerate(zip(px_a, mm_a, strict=True)):
-        item: dict[str, Any] = {"px": [float(p[0]), float(p[1])], "mm": [float(m[0]), float(m[1])]}
+        item: dict[str, Any] = {"px": [float(p[0]), float(p[1])], key: [float(v) for v in m]}
         if names is not None:
             item["name"] = str(names[i])
         out.append(item)

@@ -155,7 +155,11 @@ class PlaneTrack:
 
 
 def measure_track(
-    track: Track, calib: PlaneCalibration, *, include_uncertain: bool = False
+    track: Track,
+    calib: PlaneCalibration,
+    *,
+    include_uncertain: bool = False,
+    for_alignment: bool = False,
 ) -> PlaneTrack:
     """Map a pixel track to plane coordinates.
 
@@ -166,6 +170,11 @@ def measure_track(
     calib : PlaneCalibration
     include_uncertain : bool
         Keep frames with status ``uncertain`` too (default: only ``ok`` and ``manual``).
+    for_alignment : bool
+        The track serves only the time alignment of a video identified through the camera
+        model: a calibration whose xyz points are not in one plane
+        (:attr:`~robocal.measure.plane.PlaneCalibration.planar` False) maps it through the
+        plane at their mean offset. Without it such a calibration is refused.
 
     Returns
     -------
@@ -176,8 +185,11 @@ def measure_track(
     Raises
     ------
     InputError
-        No frame of the track is kept.
+        No frame of the track is kept, or (without ``for_alignment``) a calibration that is
+        not planar.
     """
+    if not for_alignment:
+        calib.require_planar()
     keep = track.found if include_uncertain else track.reliable
     if np.any(~np.isfinite(track.t[keep])):
         raise InputError(

@@ -102,9 +102,22 @@ def write_calibration(calib: PlaneCalibration, path: str | os.PathLike[str]) -> 
 
 
 def picks_from_calibration_file(path: str | os.PathLike[str]) -> CalibrationPicks:
-    """The clicks that reproduce a calibration file (validated as a ``PlaneCalibration`` first)."""
+    """The clicks that reproduce a calibration file (validated as a ``PlaneCalibration`` first).
+
+    Raises
+    ------
+    InputError
+        For a file whose points give base-frame ``xyz``: the page edits plane coordinates
+        (``mm``) only, and saving its clicks would drop them.
+    """
     path = Path(path)
     calib = PlaneCalibration.from_yaml(path)
+    if calib.points_xyz is not None:
+        raise InputError(
+            "expected reference points with plane coordinates (mm), got xyz points (base "
+            "frame), which pick does not edit: edit this file by hand, or pick into a new one",
+            source=str(path),
+        )
     raw = load_yaml_mapping(path)
     points = [
         {"uv": list(px), "plane": list(mm), "name": name}

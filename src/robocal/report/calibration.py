@@ -323,7 +323,12 @@ def plane_calibration_table(cal: PlaneCalibration) -> TableBlock:
         what = "reference points (fitted)" if ref["role"] == "fit" else "check points"
         rows += [
             [what, str(ref["n_points"])],
-            ["their plane error RMS / max (mm)", f"{ref['rms_mm']:.4f} / {ref['max_mm']:.4f}"],
+            [
+                "their plane error RMS / max (mm)",
+                "— (not in one plane)"
+                if ref["rms_mm"] is None
+                else f"{ref['rms_mm']:.4f} / {ref['max_mm']:.4f}",
+            ],
             ["their reprojection RMS / max (px)", f"{ref['rms_px']:.4f} / {ref['max_px']:.4f}"],
         ]
     return TableBlock(["plane calibration", "value"], rows, caption="pixels → mm", numeric=False)
@@ -335,36 +340,45 @@ def check_point_table(cal: PlaneCalibration) -> TableBlock | None:
     Returns
     -------
     TableBlock or None
-        Name, image position (px), known plane coordinates (mm), mapped − known per plane
-        coordinate and its length (mm), reprojection error (px); None without points.
+        Name, image position (px), known plane coordinates (mm; x, y, z for xyz points),
+        mapped − known per plane coordinate and its length (mm; "—" for xyz points not in
+        one plane, which the plane mapping does not fit), reprojection error (px); None
+        without points.
     """
     if not len(cal.points_px):
         return None
     first, second = cal.axis_names
-    res, res_px = cal.residuals, cal.residuals_px
+    res_px = cal.residuals_px
+    res = cal.residuals if cal.planar else np.full((len(cal.points_px), 2), np.nan)
+    known = cal.points_mm if cal.points_xyz is None else cal.points_xyz
+    mm_txt = lambda v: "—" if not np.isfinite(v) else f"{v:+.4f}"  # noqa: E731
     rows = [
         [
             name,
             f"{px[0]:.2f}, {px[1]:.2f}",
-            f"{mm[0]:.2f}, {mm[1]:.2f}",
-            f"{r[0]:+.4f}",
-            f"{r[1]:+.4f}",
-            f"{math.hypot(*r):.4f}",
+            ", ".join(f"{v:.2f}" for v in mm),
+            mm_txt(r[0]),
+            mm_txt(r[1]),
+            mm_txt(math.hypot(*r)).lstrip("+"),
             f"{math.hypot(*rp):.4f}",
         ]
         for name, px, mm, r, rp in zip(
-            cal.point_names, cal.points_px, cal.points_mm, res, res_px, strict=True
+            cal.point_names, cal.points_px, known, res, res_px, strict=True
         )
     ]
-    caption = (
-        "reference points: the homography is fitted to them, so these are fit residuals"
-        if cal.method == "homography"
-        else "check points: not used by the stick calibration, an independent check"
-    )
+    if not cal.planar:
+        caption = (
+            "reference points in 3-D, not in one plane: the camera model fits them; the "
+            "reprojection is through the projective camera they fix"
+        )
+    elif cal.method == "homography":
+        caption = "reference points: the homography is fitted to them, so these are fit residuals"
+    else:
+        caption = "check points: not used by the stick calibration, an independent check"
     header = [
         "point",
         "image u, v (px)",
-        f"known {first}, {second} (mm)",
+        f"known {first}, {second} (mm)" if cal.points_xyz is None else "known x, y, z (mm)",
         f"error {first} (mm)",
         f"error {second} (mm)",
         "|error| (mm)",

@@ -2,9 +2,10 @@
 
 For every camera: its estimated pose (the centre in the robot's frame and where it looks),
 focal length, the clock offset left by the synchronisation and the rolling-shutter row time,
-each with its std; the reprojection residuals in pixels over the frame; and how far the
-calibrated robot's tool leaves the filmed plane — what the plane method would have read as
-in-plane motion.
+each with its std (a focal length shared by the videos of one phone once, in its own
+table); the reprojection residuals in pixels over the frame; and how far the calibrated
+robot's tool leaves the filmed plane — what the plane method would have read as in-plane
+motion.
 """
 
 from __future__ import annotations
@@ -21,6 +22,24 @@ __all__ = ["camera_section"]
 
 def _with_std(value: float, std: float | None, fmt: str) -> str:
     return format(value, fmt) + ("" if std is None else " ± " + format(std, fmt))
+
+
+def _phone_rows(run: CalibrationRun) -> list[list[str]]:
+    """One row per phone: its videos and its one focal length ± std (None when held)."""
+    res = run.result
+    videos: dict[str, list[str]] = {}
+    focal: dict[str, float] = {}
+    for p in run.planes:
+        c = res.cameras.get(p.view or p.name)
+        if c is not None and c.phone is not None:
+            videos.setdefault(c.phone, []).append(p.name)
+            focal[c.phone] = float(c.camera_matrix[0, 0])
+    rows = []
+    for phone, names in videos.items():
+        key = f"camera_{phone}_f"
+        std = float(res.std[res.names.index(key)]) if key in res.names else None
+        rows.append([phone, ", ".join(names), _with_std(focal[phone], std, ".1f")])
+    return rows
 
 
 def camera_section(run: CalibrationRun, name_prefix: str = "") -> Section | None:
@@ -68,7 +87,9 @@ def camera_section(run: CalibrationRun, name_prefix: str = "") -> Section | None
                 ", ".join(f"{v:.1f}" for v in c.position)
                 + ("" if pos_std is None else f" (± {pos_std:.2f})"),
                 f"{tilt:.2f}",
-                _with_std(float(c.camera_matrix[0, 0]), std.get("f"), ".1f"),
+                f"phone {c.phone} (below)"
+                if c.phone is not None
+                else _with_std(float(c.camera_matrix[0, 0]), std.get("f"), ".1f"),
                 _with_std(1e3 * c.dt, None if "dt" not in std else 1e3 * std["dt"], ".2f"),
                 _with_std(
                     1e6 * c.row_time, None if "rowtime" not in std else 1e6 * std["rowtime"], ".2f"
@@ -94,6 +115,17 @@ def camera_section(run: CalibrationRun, name_prefix: str = "") -> Section | None
             numeric=False,
         )
     )
+    phones = _phone_rows(run)
+    if phones:
+        sec.add(
+            TableBlock(
+                ["phone", "videos", "focal length (px)"],
+                phones,
+                caption="focal lengths shared by the videos of one phone (± one std; one "
+                "parameter, camera_{phone}_f, estimated from all its videos)",
+                numeric=False,
+            )
+        )
     sizes = {lp.entry.name: lp.image_size for lp in run.project.planes}
     out_rows = []
     for p in run.planes:
