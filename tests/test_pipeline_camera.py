@@ -22,6 +22,8 @@ from robocal.pipeline import run_project
 from robocal.plan.defaults import default_spec, plan_from_spec
 from robocal.plan.paths import named_plane
 from robocal.project import load_project
+from robocal.report.camera import camera_section
+from robocal.report.document import TableBlock
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.sync.joints import JointLog, interpolate_joints
 from robocal.tables import write_csv
@@ -208,3 +210,69 @@ def test_camera_measurement_refusals(filmed, tmp_path) -> None:
     assert res.returncode == 2
     assert "'at'" in res.stderr
     assert res.stderr.count("\n") == 1
+
+
+@pytest.fixture(scope="module")
+def table_and_wall(tmp_path_factory, nominal):
+    """XZ and YZ filmed by one phone (its lens model known but for the focal length); the XZ
+    video's marks are on a table and a wall: x, y, z at three offsets from the plane."""
+    folder = tmp_path_factory.mktemp("xyz-project")
+    rng = np.random.default_rng(14)
+    true = nominal.shifted({n: rng.uniform(-0.4, 0.4) for n in nominal.length_names})
+    cams = {
+        name: _inputs(folder, nominal, true, name, tilt, rng)
+        for name, tilt in (("xz", (1.0, -0.6)), ("yz", (-0.7, 1.1)))
+    }
+    xyz = np.array(PlaneCalibration.from_yaml(folder / "xz.calib.yaml").base_points()[2])
+    xyz[:, 1] += np.tile([150.0, -100.0, 0.0], 3)[: len(xyz)]
+    px = project(cams["xz"], xyz) + rng.normal(0, NOISE_PX, (len(xyz), 2))
+    cal = PlaneCalibration.from_base_points("xz", px, xyz, camera=cams["xz"].lens)
+    cal.to_yaml(folder / "xz.calib.yaml")
+    return folder, true
+
+
+def test_marks_off_the_plane_and_one_phone_through_the_pipeline(table_and_wall, nominal):
+    folder, true = table_and_wall
+    assert "xyz" in (folder / "xz.calib.yaml").read_text()
+    assert {p.measurement for p in load_project(_project(folder, ("xz", "yz"))).planes} == {
+        "camera"
+    }
+    project = _project(folder, ("xz", "yz"), camera={"focal": "estimate", "phone": "pixel"})
+    run = run_project(project, folder / "out")
+    res = run.result
+    assert [n for n in res.names if n.endswith("_f")] == ["camera_pixel_f"]
+    k = res.names.index("camera_pixel_f")
+    assert abs(res.value[k] - 1450.0) < 3 * res.std[k]
+    for name in nominal.length_names:
+        j = res.names.index(name)
+        assert abs(res.value[j] - true.get(name)) < 3 * res.std[j], name
+    assert {c.phone for c in res.cameras.values()} == {"pixel"}
+    section = camera_section(run)
+    tables = {b.header[-1]: b for b in section.blocks if isinstance(b, TableBlock)}
+    assert [row[:2] for row in tables["focal length (px)"].rows] == [["pixel", "xz, yz"]]
+    assert tables["focal length (px)"].rows[0][2] == f"{res.value[k]:.1f} ± {res.std[k]:.1f}"
+    assert [row[3] for row in tables["samples"].rows] == ["phone pixel (below)"] * 2
+    saved = json.loads((folder / "out" / "result.json").read_text())
+    assert {c["phone"] for c in saved["cameras"].values()} == {"pixel"}
+    # the plane method cannot use marks off the plane: one line, exit 2, nothing written
+    plane = _project(folder, ("xz", "yz"), measurement="plane")
+    cli = run_cli("calibrate", str(plane), "--out", str(folder / "plane-out"))
+    assert cli.returncode == 2
+    assert "measurement plane needs the calibration points in the filmed xz plane" in cli.stderr
+    assert cli.stderr.count("\n") == 1
+    assert not (folder / "plane-out").exists()
+
+
+@pytest.mark.parametrize(
+    ("camera", "message"),
+    [
+        ({"focal": "known", "phone": "pixel"}, "expected focal: estimate"),
+        ({"focal": "estimate", "phone": "Pixel 7"}, "lower-case letters and digits"),
+        ({"focal": "estimate", "phone": "yz"}, "no video's camera has"),
+        ({"focal": "estimate", "phone_name": "pixel"}, "phone_name: Extra inputs"),
+    ],
+)
+def test_a_phone_that_cannot_share_is_refused(filmed, camera, message) -> None:
+    folder, _ = filmed
+    with pytest.raises(InputError, match=message):
+        load_project(_project(folder, ("xz", "yz"), camera=camera))
