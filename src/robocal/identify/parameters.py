@@ -24,7 +24,8 @@ of the measurement:
     pose of the camera ``view`` in image-space identification
     (:mod:`robocal.identify.projective`): the rotation vector (radians) and translation (mm)
     of ``X_c = R X + t`` from the base frame to the camera, and its focal length (px);
-    always estimated with pixel data (the focal length when asked for).
+    always estimated with pixel data (the focal length when asked for). Views of one phone
+    that share a focal length have ``camera_{phone}_f`` instead of their own.
 ``surface_{label}_a``, ``surface_{label}_b``, ``surface_{label}_d``
     plane of the contact surface ``label`` (see
     :class:`robocal.observations.PlaneContactObservations`): the tool point satisfies

@@ -1,9 +1,9 @@
 """One video as a camera view: its pixel track, calibration points and joint log together.
 
 :func:`camera_view` turns what the measure and sync stages hold for a video — the tracked
-pixels (TRACK.csv), the calibration file's points placed in the robot's frame by the plane's
-offset ``at``, the clock offset and rate the synchronisation found, and the joint log — into
-the :class:`~robocal.identify.projective.PixelView` that
+pixels (TRACK.csv), the calibration file's points in the robot's frame (placed by the plane's
+offset ``at``, or given as x, y, z), the clock offset and rate the synchronisation found, and
+the joint log — into the :class:`~robocal.identify.projective.PixelView` that
 :func:`~robocal.identify.projective.identify_from_pixels` fits.
 
 Intrinsics come from the calibration's lens model (CAMERA.yaml from ``camera-calibrate``);
@@ -102,7 +102,7 @@ def camera_view(
     track : Track
         The marker's pixel track (video clock, px).
     calibration : PlaneCalibration
-        Its calibration points (with ``at``), pixel sigma and lens model.
+        Its calibration points (with ``at``, or xyz), pixel sigma and lens model.
     log : JointLog
         The joint log (s, radians).
     offset, rate : float
@@ -122,8 +122,8 @@ def camera_view(
     Raises
     ------
     InputError
-        Without ``at``, without frame times, with fewer than 4 calibration points, or with
-        neither a lens model nor the image size.
+        Without ``at`` or xyz points, without frame times, with fewer than 4 calibration
+        points, or with neither a lens model nor the image size.
     """
     where = f"view {name}"
     _, points_px, points_xyz = calibration.base_points()
