@@ -98,8 +98,32 @@ def _pixels(irb120, rng):
     return identify_from_pixels(irb120, [view], "a2,a3,d4")
 
 
+def _one_phone(irb120, rng):
+    """Two videos of one phone sharing an estimated focal length (``camera_{phone}_f``)."""
+    true = irb120.shifted({"a2": 0.3, "d4": -0.2})
+    views = []
+    for name, tilt in (("xz", (1.0, 0.7)), ("yz", (-0.8, 1.2))):
+        plane = named_plane(name)
+        q = irb120_plane_joints(name, 80)
+        tcp = tcp_position(true, q)
+        rot, t = look_at_plane(plane, tcp.mean(axis=0), 1450.0, tilt=np.radians(tilt))
+        cam = PosedCamera(1920, 1080, camera_matrix(1920, 1080, 1450.0), np.zeros(5), rot, t)
+        uv = np.column_stack([tcp @ plane.u, tcp @ plane.v])
+        lo, hi = uv.min(axis=0) - 30, uv.max(axis=0) + 30
+        grid = [(a, b) for a in (0, 0.5, 1) for b in (0, 0.5, 1) if (a, b) != (0.5, 0.5)]
+        refs = plane.to_base(np.array([lo + (hi - lo) * np.array(g) for g in grid]))
+        refs[::2] += 120.0 * plane.normal  # marks off the plane too
+        px = project(cam, tcp) + rng.normal(0, 0.05, (len(q), 2))
+        ref_px = project(cam, refs) + rng.normal(0, 0.05, (len(refs), 2))
+        k = camera_matrix(1920, 1080, 1430.0)
+        views.append(PixelView(name, q, px, k, cam.dist, refs, ref_px, 0.05, 0.05))
+    phone = {"xz": "pixel", "yz": "pixel"}
+    return identify_from_pixels(irb120, views, "a2,a3,d4", focal="each", phone=phone)
+
+
 CASES = {
     "pixels": _pixels,
+    "pixels, one phone": _one_phone,
     "eq7": _eq7,
     "registered planes": _registered,
     "3d all, huber": _full_3d,
@@ -145,6 +169,8 @@ def test_exact_dict_restores_every_array_bit_for_bit(result):
     for view, camera in result.cameras.items():
         for name in ("rotation", "translation", "camera_matrix", "reprojection_rms_px"):
             np.testing.assert_array_equal(getattr(back.cameras[view], name), getattr(camera, name))
+        assert back.cameras[view].phone == camera.phone
+        assert back.cameras[view].std == camera.std
     for label, surface in result.surfaces.items():
         np.testing.assert_array_equal(back.surfaces[label].normal, surface.normal)
         assert back.surfaces[label].d == surface.d
