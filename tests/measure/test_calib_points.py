@@ -152,7 +152,7 @@ def test_points_at_several_offsets_serve_the_camera_model_not_the_plane(tmp_path
         ([{"px": [1, 2], "xyz": [0, 0]}], {}, r"points\[0\]\.xyz\[2\]': Field required"),
         ([{"px": [1, 2], "xyz": [0, "a", 0]}], {}, r"points\[0\]\.xyz\[1\]': .*valid number"),
         ([{"px": [1, 2], "xyz": [0, 0, ".nan"]}], {}, r"points\[0\]\.xyz\[2\]'"),
-        ([{"px": [1, 2]}], {}, r"points\[0\]': .*exactly one of 'mm' .* or 'xyz'.*neither"),
+        ([{"px": [1, 2]}], {}, r"points\[0\]\.mm': Field required \(or xyz"),
         ([{"px": [1, 2], "mm": [0, 0], "xyz": [0, 0, 0]}], {}, "got both"),
         ([{"px": [1, 2], "xyz": [0, 0, 0]}], {"at": 0.0}, "field 'at': not used with xyz"),
     ],

@@ -380,6 +380,7 @@ class PlaneCalibration:
     ) -> PlaneCalibration:
         if not isinstance(data, dict):
             raise InputError(f"expected a mapping, got {type(data).__name__}", source=source)
+        _point_forms(data.get("points"), source)
         try:
             spec = CalibSpec.model_validate(data)
         except ValidationError as exc:
@@ -761,6 +762,27 @@ def _axes_of(plane: str) -> tuple[int, int]:
 
 #: xyz points whose offsets from the plane differ by no more are in one plane — mm
 _ONE_OFFSET = 1e-6
+
+
+def _point_forms(points: Any, source: str) -> None:
+    """Name the field of a point that gives neither or both of ``mm`` and ``xyz``."""
+    if not isinstance(points, list):
+        return
+    for i, p in enumerate(points):
+        if not isinstance(p, dict):
+            continue
+        if "mm" not in p and "xyz" not in p:
+            raise InputError(
+                f"field 'points[{i}].mm': Field required (or xyz: the point's x, y, z in the "
+                "base frame, mm)",
+                source=source,
+            )
+        if "mm" in p and "xyz" in p:
+            raise InputError(
+                f"field 'points[{i}].xyz': expected mm (plane coordinates) or xyz (base "
+                "frame), got both",
+                source=source,
+            )
 
 
 def _base_form(spec: CalibSpec, source: str) -> tuple[NDArray[np.float64] | None, float | None]:
