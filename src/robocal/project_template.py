@@ -57,6 +57,7 @@ _TEMPLATE_FIRST_PLANE = """\
                            # auto: camera where the inputs allow it
     camera:                # measurement camera only
       focal: known         # known (the calibration's CAMERA.yaml) | estimate
+      # phone: pixel7      # with focal: estimate, videos of one phone share one focal length
       row_time: 0.0        # s per image row (rolling shutter; ~2e-5 for a 1080p phone)
       estimate_row_time: false
       estimate_offset: true  # refine the clock offset left by sync
