@@ -186,7 +186,7 @@ def test_save_then_load_restores_the_state(tmp_path: Path, picks: CalibrationPic
     expected = picks
     if picks.method == "homography":  # only points with plane coordinates are saved
         expected = picks.model_copy(update={"points": picks.points[:4]})
-    skip = {"camera": True, "pixel_sigma": True, "points": {"__all__": {"name"}}}
+    skip = {"camera": True, "pixel_sigma": True, "at": True, "points": {"__all__": {"name"}}}
     assert again.picks.model_dump(exclude=skip) == expected.model_dump(exclude=skip)
     assert again.snapshot()["track"] == s.snapshot()["track"]
 
@@ -270,6 +270,26 @@ def test_a_camera_file_is_passed_through(tmp_path: Path) -> None:
     np.testing.assert_allclose(calib.camera.K, K)
     assert calib.stick is not None
     assert calib.stick["length"] == 150.0
+
+
+def test_the_plane_offset_survives_an_edit(tmp_path: Path) -> None:
+    (tmp_path / "c.yaml").write_text(
+        "plane: xz\nmethod: homography\nat: -12.5\npoints:\n"
+        "  - {px: [10, 10], mm: [-100, 700]}\n  - {px: [150, 12], mm: [100, 700]}\n"
+        "  - {px: [148, 110], mm: [100, 560]}\n  - {px: [12, 108], mm: [-100, 560]}\n"
+    )
+    s = session(tmp_path)
+    s.load()
+    assert s.picks.at == -12.5
+    moved = [
+        p.model_copy(update={"uv": (11.0, 10.0)}) if i == 0 else p
+        for i, p in enumerate(s.picks.points)
+    ]
+    s.set_picks(s.picks.model_copy(update={"points": moved}))  # the page edits, at kept
+    s.save()
+    calib = PlaneCalibration.from_yaml(tmp_path / "c.yaml")
+    assert calib.at == -12.5
+    assert calib.points_px[0, 0] == 11.0
 
 
 def _state(s: PickSession) -> dict:

@@ -47,6 +47,8 @@ def calibration_spec(picks: CalibrationPicks, *, source: str = "calibration") ->
         data["camera"] = picks.camera
     if picks.pixel_sigma is not None:
         data["pixel_sigma"] = picks.pixel_sigma
+    if picks.at is not None:
+        data["at"] = picks.at
     if picks.method == "stick":
         missing = [
             name
@@ -129,6 +131,7 @@ def picks_from_calibration_file(path: str | os.PathLike[str]) -> CalibrationPick
         "points": points,
         "camera": raw.get("camera"),
         "pixel_sigma": raw.get("pixel_sigma"),
+        "at": calib.at,
     }
     if calib.stick is not None and calib.axes is not None:
         picks |= {

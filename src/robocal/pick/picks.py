@@ -77,6 +77,9 @@ class CalibrationPicks(_Model):
         through from a loaded calibration.
     pixel_sigma : float or None
         Click/track precision — px, passed through.
+    at : float or None
+        The plane's offset along its normal (y of ``xz``, x of ``yz``) — mm, passed through
+        (it places the points in the robot's frame for the camera model).
     """
 
     plane: Literal["xz", "yz"] = "xz"
@@ -91,6 +94,7 @@ class CalibrationPicks(_Model):
     points: Annotated[list[ReferencePoint], Field(max_length=MAX_REFERENCE_POINTS)] = []
     camera: str | dict[str, Any] | None = None
     pixel_sigma: Annotated[Finite, Field(gt=0)] | None = None
+    at: Finite | None = None
 
     def pixels(self) -> list[tuple[str, tuple[float, float]]]:
         """Every clicked pixel with the field it belongs to."""
