@@ -38,7 +38,8 @@ from robocal.simulate.observe import simulate_observations
 from robocal.simulate.render import RenderConfig, joint_motion, render_video
 from robocal.tables import write_csv
 from robocal.video.decode import iter_frames
-from robocal.video.snap import snap_to_center, track_symmetric_marker
+from robocal.video.pointfit import locate_cross, locate_dot
+from robocal.video.snap import track_symmetric_marker
 from robocal.video.tracks import Track, write_track_csv
 
 __all__ = [
@@ -55,6 +56,7 @@ LOG_RATE = 100.0  # Hz, the joint log's sampling rate
 STICK_END_RADIUS_MM = 4.5  # the rendered stick's end rings
 REST_FRAMES = 16  # frames averaged for the clicks (the robot rests during the lead-in)
 SNAP_FRACTION = 0.7  # snap patch radius / marker radius: the patch stays on the marker
+CROSS_ARM = 0.75  # a rendered cross's arm length from its centre / its half size
 
 
 @dataclass(frozen=True)
@@ -72,9 +74,7 @@ class DemoSettings:
     lead_in: float  # s of video before the motion
     lead_out: float
     marker_radius: float  # mm
-    reference_size: float  # mm, half size of the reference crosses (their arms, 0.19 × that
-    # wide, are drawn an odd number of pixels wide: the rendered thin lines then keep their
-    # centre to 0.005 px; at half-integer widths the renderer's anti-aliasing biases it ~0.05 px)
+    reference_size: float  # mm, half size of the reference crosses (arms 0.1875 × that wide)
     template_radius: float  # px
     noise_grey: float
     manual_every: int
@@ -102,7 +102,7 @@ def demo_settings(quick: bool) -> DemoSettings:
             0.6,
             0.3,
             10.0,
-            16.0,
+            14.0,
             13.0,
             2.0,
             2,
@@ -122,7 +122,7 @@ def demo_settings(quick: bool) -> DemoSettings:
         1.0,
         0.5,
         6.0,
-        8.0,
+        12.0,
         9.0,
         2.0,
         2,
@@ -309,18 +309,17 @@ def make_plane_video(
     still = np.mean(rest, axis=0)
     px_per_mm = scene.camera.focal / scene.distance
 
-    def click(p: NDArray, radius_mm: float) -> NDArray[np.float64]:
+    def stick_end(p: NDArray) -> NDArray[np.float64]:
         guess = np.asarray(p) + rng.uniform(-1.5, 1.5, 2)
-        radius = max(2.0, SNAP_FRACTION * radius_mm * px_per_mm)
-        return snap_to_center(still, guess, radius)[0]
+        return locate_dot(still, guess, STICK_END_RADIUS_MM * px_per_mm)[0]
+
+    def cross(p: NDArray) -> NDArray[np.float64]:
+        guess = np.asarray(p) + rng.uniform(-1.5, 1.5, 2)
+        return locate_cross(still, guess, CROSS_ARM * s.reference_size * px_per_mm)[0]
 
     names = ["stick_a", "stick_b", *(f"ref{i + 1}" for i in range(len(scene.reference_pixel)))]
-    located = {
-        n: click(p, STICK_END_RADIUS_MM) for n, p in zip(names[:2], scene.stick_pixel, strict=True)
-    }
-    located |= {
-        n: click(p, s.reference_size) for n, p in zip(names[2:], scene.reference_pixel, strict=True)
-    }
+    located = {n: stick_end(p) for n, p in zip(names[:2], scene.stick_pixel, strict=True)}
+    located |= {n: cross(p) for n, p in zip(names[2:], scene.reference_pixel, strict=True)}
     marker_click = truth.uv[0] + rng.uniform(-1.5, 1.5, 2)
     snap_radius = SNAP_FRACTION * scene.ring_radius * px_per_mm
     t0 = time.perf_counter()
