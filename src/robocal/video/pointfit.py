@@ -5,7 +5,7 @@ edges (a pixel integrates the light falling on it), so their samples are aliased
 of symmetry of the pixel values is off the true centre by a periodic function of the sub-pixel
 phase, up to ≈ 0.07 px at a 1.5 px arm width (only whole-pixel widths are free of it), and the
 bilinear resampling of :func:`~robocal.video.symmetry.snap_to_center` adds as much again; on
-a stick end's small dot (a few px) the snap is off by 0.02–0.04 px. Here the pixels are fitted
+a stick end's small dot (a few px) the snap is off by 0.02–0.07 px. Here the pixels are fitted
 by least squares with a model of what each pixel sees:
 
 * :func:`locate_cross` — two straight bands (the arms), each pixel's value the band's area in
