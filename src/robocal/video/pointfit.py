@@ -40,7 +40,7 @@ Array = NDArray[np.float64]
 _ACROSS = 2.5  # px of background fitted on each side of an arm
 _HALF_DIAGONAL = 0.5 * math.sqrt(2.0)  # a pixel reaches this far from its centre
 _THINNER = np.array([1.0, 1.0, 0.8, 1.0, 1.0, 0.8, 1.0, 1.25, 1.0])  # a start: thinner, darker
-_AGREE = 0.25  # px: farther from the centre of symmetry, the fit is not trusted (that is kept)
+_AGREE = 0.25  # px: farther from the centre of symmetry, the fit is not trusted (refused)
 
 
 def _antiderivatives(x: Array, sigma: float) -> tuple[Array, Array, Array]:
@@ -199,13 +199,15 @@ def locate_cross(
     ------
     TrackingError
         Nothing point-symmetric near ``uv`` (see :func:`snap_to_center`), or no cross there:
-        no two arms, arms too short for their width, or a fit that fails.
+        no two arms, arms too short for their width, a fit that fails or that lands more than
+        0.25 px from the centre of symmetry.
 
     Notes
     -----
     Arms narrower than a pixel, sharp and along the pixel axes, may lie wholly inside one
     pixel row: where inside it is then not in the image (±(1 − width) / 2 px). A fit farther
-    than 0.25 px from the centre of symmetry is not trusted: that centre is returned.
+    than 0.25 px from the centre of symmetry is not trusted: a TrackingError says so (no
+    silent return of the biased centre of symmetry).
     """
     img = np.asarray(gray, dtype=float)
     start = np.asarray(uv, dtype=float).reshape(2)
@@ -261,7 +263,11 @@ def locate_cross(
     normals = np.array([[-math.sin(x[1]), math.cos(x[1])], [-math.sin(x[4]), math.cos(x[4])]])
     meet = np.linalg.solve(normals, x[[0, 3]])
     if np.linalg.norm(meet) > _AGREE:  # a degenerate fit (arms of ~1 px at a half-pixel phase)
-        meet = np.zeros(2)
+        raise TrackingError(
+            f"the cross near ({rough[0]:.1f}, {rough[1]:.1f}) px: its arms' fit lands "
+            f"{np.linalg.norm(meet):.2f} px from its centre of symmetry (expected ≤ {_AGREE} px); "
+            "is it a cross with straight arms crossing near perpendicular?"
+        )
     center = rough + meet
     if np.linalg.norm(center - start) > search:
         raise TrackingError(
@@ -355,7 +361,8 @@ def locate_dot(
     ------
     TrackingError
         Nothing point-symmetric near ``uv`` (see :func:`snap_to_center`), no dot inside the
-        surround, or a fit that does not converge.
+        surround, a fit that does not converge or that lands more than 0.25 px from the
+        centre of symmetry.
     """
     img = np.asarray(gray, dtype=float)
     start = np.asarray(uv, dtype=float).reshape(2)
@@ -390,7 +397,13 @@ def locate_dot(
     res = least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
     if res.status < 0:
         raise TrackingError(f"the dot's edge fit failed ({res.message})")
-    meet = res.x[:2] if np.linalg.norm(res.x[:2]) <= _AGREE else np.zeros(2)
+    meet = res.x[:2]
+    if np.linalg.norm(meet) > _AGREE:
+        raise TrackingError(
+            f"the dot near ({rough[0]:.1f}, {rough[1]:.1f}) px: its edge fit lands "
+            f"{np.linalg.norm(meet):.2f} px from its centre of symmetry (expected ≤ {_AGREE} px); "
+            "is it a round dot on a uniform surround?"
+        )
     center = rough + meet
     if np.linalg.norm(center - start) > search:
         raise TrackingError(
