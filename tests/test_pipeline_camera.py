@@ -19,13 +19,15 @@ from robocal.errors import InputError
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.kinematics import tcp_position
 from robocal.pipeline import run_project
-from robocal.plan.defaults import default_spec, plan_from_spec
+from robocal.plan.defaults import default_spec, placed_spec, plan_from_spec
 from robocal.plan.paths import named_plane
 from robocal.project import load_project
 from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.simulate.render import RenderConfig, joint_motion, scene_layout
 from robocal.sync.joints import JointLog, interpolate_joints
 from robocal.tables import write_csv
 from robocal.video.tracks import Track, write_track_csv
+from robocal.view_plan import plan_view
 from tests.conftest import run_cli
 
 NOISE_PX = 0.05
@@ -208,3 +210,56 @@ def test_camera_measurement_refusals(filmed, tmp_path) -> None:
     assert res.returncode == 2
     assert "'at'" in res.stderr
     assert res.stderr.count("\n") == 1
+
+
+def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, nominal) -> None:
+    """``plan --shape volume``'s path, filmed by the camera it was planned for (the renderer's
+    placement), projected to pixels and calibrated with the focal length unknown: the depth
+    tells the focal length from the distance, and the joint offsets a plane hides are fitted."""
+    rng = np.random.default_rng(14)
+    deltas = {
+        n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3) for n in nominal.length_names
+    }
+    deltas |= {f"theta{i}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(1, 7)}
+    true = nominal.shifted(deltas)
+    config = RenderConfig(width=1920, height=1080, distance=1000.0, tilt=(0.012, -0.02))
+    spec = placed_spec(nominal, named_plane("xz"))
+    plan = plan_view(nominal, spec, config, depth=200.0, n=24, max_speed=np.radians(25))
+    traj = plan.trajectory
+    t_log = np.linspace(0.0, traj.t[-1], 10 * len(traj.t))
+    q_log = np.column_stack([np.interp(t_log, traj.t, traj.q[:, j]) for j in range(6)])
+    header = ["t", *(f"q{i + 1}" for i in range(6))]
+    write_csv(tmp_path / "xz-joints.csv", header, [t_log, *np.degrees(q_log).T])
+    cam = plan.camera
+    video_t = np.arange(0.0, t_log[-1] - OFFSET - 0.3, 1 / 29.97)
+    q = interpolate_joints(JointLog(t_log, q_log), video_t + OFFSET)[0]
+    xyz = tcp_position(true, q)
+    assert np.ptp(xyz[:, 1]) > 150.0  # the marker leaves the plane by ±100 mm
+    uv = project(cam, xyz) + rng.normal(0, NOISE_PX, (len(video_t), 2))
+    n = len(video_t)
+    write_track_csv(
+        tmp_path / "xz-track.csv", Track(np.arange(n), video_t, uv, np.ones(n), ("ok",) * n)
+    )
+    _, scene, _ = scene_layout(joint_motion(true, traj.t, traj.q), "xz", 0.0, config)
+    ref_px = scene.reference_pixel + rng.normal(0, NOISE_PX, scene.reference_pixel.shape)
+    cal = PlaneCalibration.from_points("xz", ref_px, scene.reference_plane, at=0.0)
+    cal.to_yaml(tmp_path / "xz.calib.yaml")
+    _blank_video(tmp_path / "xz.mkv")
+    project_path = _project(tmp_path, ("xz",), video="xz.mkv", camera={"focal": "estimate"})
+    data = yaml.safe_load(project_path.read_text())
+    data["parameters"] = "lengths,offsets,tool"
+    project_path.write_text(yaml.safe_dump(data, sort_keys=False))
+    res = run_project(project_path, tmp_path / "out").result
+    est = res.cameras["xz"]
+    assert est.camera_matrix[0, 0] == pytest.approx(cam.focal, abs=3 * est.std["f"])
+    assert {"theta3", "theta5"} <= set(res.names)  # what the plane path cannot determine
+    held = np.zeros(len(res.names)) if res.std_held is None else res.std_held
+    robot = [k for k, name in enumerate(res.names) if not name.startswith("camera_")]
+    for k in robot:
+        err = res.value[k] - true.get(res.names[k])
+        assert abs(err) < 3 * np.hypot(res.std[k], held[k]), (res.names[k], err, res.std[k])
+    # one view at 0.05 px leaves the lengths ~0.1 mm (the camera's scale and pose from the
+    # crosses): precise enough to mean something, not the 0.05 mm of two planes
+    std = dict(zip(res.names, res.std, strict=True))
+    assert max(std[name] for name in nominal.length_names) < 0.2
+    assert max(np.degrees(std[f"theta{i}"]) for i in range(2, 6)) < 0.05

@@ -57,6 +57,11 @@ Progress = Callable[[str, int, int], None]
 #: The identify stage's full-precision numbers (:meth:`IdentificationResult.exact_dict`),
 #: beside RESULT.json, so a cached stage is read back instead of recomputed.
 EXACT_RESULT = ".robocal-identify.json"
+#: Largest RMS (mm) the time alignment may leave for a video identified through the camera
+#: model: the alignment compares plane millimetres, which a marker off the plane (a 3-D path,
+#: ``plan --shape volume``) misses by its perspective (~10 mm at ±100 mm from the plane seen
+#: from 1 m); the camera model refits the clock offset in pixels from there.
+CAMERA_SYNC_MAX_RESIDUAL = 40.0
 
 
 @dataclass(frozen=True)
@@ -295,6 +300,7 @@ def _plane_stages(
             max_offset=e.sync.max_offset,
             mode=e.sync.mode,
             include_uncertain=include_uncertain,
+            max_residual=CAMERA_SYNC_MAX_RESIDUAL if lp.measurement == "camera" else 5.0,
             source=str(lp.joints_path),
         )
         write_observations_csv(obs_csv, res.observations)

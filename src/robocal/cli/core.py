@@ -13,7 +13,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, number_columns, out
+from robocal.cli.app import RobotOpt, app, deferred, number_columns, out
 from robocal.cli.checks import (
     MAX_PLAN_POINTS,
     MAX_STUDY_POSES,
@@ -23,15 +23,16 @@ from robocal.cli.checks import (
     check_positive,
     check_seed,
 )
-from robocal.cli.parse import number_pair, numbers, parse_parameter_deltas
+from robocal.cli.parse import grid_size, number_pair, numbers, parse_parameter_deltas
 from robocal.errors import InputError
 from robocal.files import atomic_write_text
 from robocal.identify.design import undetermined_parameters
 from robocal.io import read_joints_csv, write_observations_csv
 from robocal.model.kinematics import tcp_position
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
-from robocal.plan.defaults import default_spec, plan_from_spec
+from robocal.plan.defaults import default_spec, placed_spec, plan_from_spec
 from robocal.plan.excitation import excitation
+from robocal.plan.paths import named_plane
 from robocal.plan.rapid import rapid_module
 from robocal.robot_file import load_robot, write_robot_yaml
 from robocal.simulate.observe import simulate_observations
@@ -96,11 +97,18 @@ def plan(
     at: Annotated[float, typer.Option("--at", help="Plane offset: y for xz, x for yz (mm).")] = 0.0,
     shape: Annotated[
         str | None,
-        typer.Option("--shape", help="raster, rectangle, circle, lissajous or polyline."),
+        typer.Option(
+            "--shape", help="raster, rectangle, circle, lissajous, polyline or volume (3-D)."
+        ),
     ] = None,
     n: Annotated[
-        int, typer.Option("--n", help=f"Number of path points (at most {MAX_PLAN_POINTS}).")
-    ] = 200,
+        int | None,
+        typer.Option(
+            "--n",
+            help=f"Number of path points (at most {MAX_PLAN_POINTS}; default 200), or of "
+            "poses selected for a volume (default 24).",
+        ),
+    ] = None,
     center: Annotated[
         str | None, typer.Option("--center", help="Centre U,V in the plane (mm).")
     ] = None,
@@ -123,14 +131,41 @@ def plan(
             "offset: horizontal in the plane if it fits, else tilted, else along the normal.",
         ),
     ] = None,
+    depth: Annotated[
+        float | None,
+        typer.Option("--depth", help="Volume: slab thickness about the plane (mm)."),
+    ] = None,
+    distance: Annotated[
+        float, typer.Option("--distance", help="Volume: camera to plane centre (mm), as render.")
+    ] = 1450.0,
+    image_size: Annotated[
+        str, typer.Option("--image-size", help="Volume: image WIDTHxHEIGHT (px), as render.")
+    ] = "1920x1080",
+    focal: Annotated[
+        float | None,
+        typer.Option("--focal", help="Volume: focal length, px (default: 1450 × W/1920)."),
+    ] = None,
+    tilt: Annotated[
+        str | None, typer.Option("--tilt", help="Volume: camera tilts DEG,DEG, as render.")
+    ] = None,
+    roll: Annotated[float, typer.Option("--roll", help="Volume: camera roll (deg).")] = 0.0,
 ) -> None:
     """Plan a constant-orientation tool path in a plane, with its excitation figures and the
     parameters this plane alone cannot determine."""
-    """Plan a constant-orientation tool path in a plane, with its excitation figures."""
+    volume = shape == "volume"
+    n = n if n is not None else (24 if volume else 200)
     check_count(n, "--n", 1, MAX_PLAN_POINTS)
     check_outputs([("--out", out_path), ("--rapid", rapid)])
     chain = load_robot(robot)
     direction = numbers(tool_direction, (3,), "--tool-direction", "DX,DY,DZ") or None
+    if volume:
+        _plan_volume(
+            chain, robot, plane, out_path, at, n, center, size, speed, dwell, rapid, direction,
+            depth, distance, image_size, focal, tilt, roll,
+        )  # fmt: skip
+        return
+    if depth is not None:
+        raise InputError("--depth is for --shape volume", source="--depth")
     spec = default_spec(chain, plane, at, tool_direction=direction)
     size_wh = number_pair(size, "--size", _PAIR) if size is not None else (spec.width, spec.height)
     poly = None
@@ -181,6 +216,82 @@ def plan(
             "this plan alone cannot determine (lengths and offsets, 0.05 mm noise): "
             + "; ".join(f.reason for f in blind)
         )
+    out.print(f"wrote {out_path}" + (f" and {rapid}" if rapid else ""))
+
+
+def _plan_volume(
+    chain, robot, plane, out_path, at, n, center, size, speed, dwell, rapid, direction,
+    depth, distance, image_size, focal, tilt, roll,
+) -> None:  # fmt: skip
+    """``plan --shape volume``: a 3-D path in the camera's view (:mod:`robocal.view_plan`)."""
+    if depth is None:
+        raise InputError("--shape volume needs --depth (mm)", source="--depth")
+    if plane not in ("xz", "yz"):
+        raise InputError(f"expected xz or yz for a volume, got {plane!r}", source="--plane")
+    if dwell > 0:
+        raise InputError("a volume is filmed in continuous motion: expected --dwell 0")
+    render = "robocal.simulate.render"  # loaded here: OpenCV, PyAV
+    config_type = deferred(render, "RenderConfig")
+    plan_view = deferred("robocal.view_plan", "plan_view")
+    width, height = grid_size(image_size, "--image-size", "WIDTHxHEIGHT in pixels")
+    tilts = numbers(tilt, (2,), "--tilt", "degrees") or [0.0, 0.0]
+    config = config_type(
+        width=width,
+        height=height,
+        focal=focal,
+        distance=distance,
+        tilt=(np.radians(tilts[0]), np.radians(tilts[1])),
+        roll=np.radians(roll),
+    )
+    geometry = named_plane(plane, at)
+    if chain.n_joints == 6 and chain.name.startswith("abb-irb120"):
+        spec = placed_spec(chain, geometry, direction)
+    else:
+        spec = default_spec(chain, plane, at, tool_direction=direction)
+    size_wh = number_pair(size, "--size", _PAIR) if size is not None else (spec.width, spec.height)
+    spec = replace(
+        spec,
+        center=number_pair(center, "--center", _PAIR) if center is not None else spec.center,
+        width=size_wh[0],
+        height=size_wh[1],
+        shape="volume",
+    )
+    result = plan_view(chain, spec, config, depth=depth, n=n, at=at, max_speed=np.radians(speed))
+    traj = result.trajectory
+    program = None
+    if rapid is not None:
+        program = rapid_module(traj.q, t=traj.t, mode="continuous", wait=1.0, robot=chain.name)
+    header = ["t", *(f"q{i + 1}" for i in range(chain.n_joints))]
+    write_csv(out_path, header, [traj.t, *np.degrees(traj.q).T])
+    if program is not None:
+        atomic_write_text(rapid, program)
+    exc = result.view.excitation
+    table = Table(
+        title=f"plan volume about {plane} ({n} poses of {result.n_candidates} in view, "
+        f"{len(traj.t)} points, {traj.duration:.1f} s)"
+    )
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_row("condition number (pixels, camera projected out)", f"{exc.condition_number:.4g}")
+    for key in ("o1", "o2", "o3", "o4", "o5"):
+        table.add_row(f"{key.upper()} (unit-norm columns)", f"{getattr(exc, key):.4g}")
+    for name, std in zip(result.view.names, result.view.std, strict=True):
+        shown = f"{np.degrees(std):.3g} deg" if name.startswith("theta") else f"{std:.3g} mm"
+        table.add_row(f"predicted std {name} (0.05 px)", shown)
+    out.print(number_columns(table))
+    if result.view.held:
+        out.print(
+            "this view alone cannot determine (camera pose and focal length estimated, 0.05 px "
+            "noise): " + "; ".join(f.reason for f in result.view.held)
+        )
+    cam = result.camera
+    out.print(
+        f"render with: robocal render {out_path} --robot {robot} --plane {plane} --at {at:g} "
+        f"--size {cam.width}x{cam.height} --distance {distance:g}"
+        + (f" --focal {focal:g}" if focal else "")
+        + (f" --tilt {tilts[0]:g},{tilts[1]:g}" if tilt else "")
+        + (f" --roll {roll:g}" if roll else "")
+    )
     out.print(f"wrote {out_path}" + (f" and {rapid}" if rapid else ""))
 
 

@@ -214,8 +214,9 @@ def _render(
     s: DemoSettings,
     folder: Path,
     seed: int,
+    traj: JointTrajectory | None = None,
 ):
-    traj = plan_plane(nominal, plane, s)
+    traj = plan_plane(nominal, plane, s) if traj is None else traj
     t, q = dense_log(traj)
     joints_csv = folder / f"{key}-joints.csv"
     header = ["t", *(f"q{i + 1}" for i in range(q.shape[1]))]
@@ -272,6 +273,7 @@ def make_plane_video(
     s: DemoSettings,
     folder: Path,
     seed: int,
+    traj: JointTrajectory | None = None,
 ) -> PlaneVideo:
     """Render one plane's video and derive its tracks and calibration files.
 
@@ -291,6 +293,9 @@ def make_plane_video(
         Where the video, joint log, truth, tracks and calibration files are written.
     seed : int
         Seed of the rendering noise and of the simulated clicks.
+    traj : JointTrajectory, optional
+        The motion filmed (s, radians); default: the plane's default plan at the demo's size
+        (:func:`plan_plane`). A 3-D path (``robocal.view_plan``) is filmed about ``plane``.
 
     Returns
     -------
@@ -298,7 +303,7 @@ def make_plane_video(
         The written files' paths, the true marker positions (px and plane mm), the true clock
         offset (s), the render and tracking wall times (s) and the autotracker's track.
     """
-    joints_csv, res = _render(key, plane, truth_robot, nominal, s, folder, seed)
+    joints_csv, res = _render(key, plane, truth_robot, nominal, s, folder, seed, traj)
     rng = np.random.default_rng(seed + 7)
     truth = res.truth
     scene = res.scene
@@ -357,6 +362,10 @@ def make_plane_video(
         # checkerboard calibration would give: identification through the camera model
         "camera": PlaneCalibration.from_points(
             plane, refs_px, scene.reference_plane, camera=scene.camera.lens, at=scene.at
+        ),
+        # the same without a lens model: the focal length is estimated with the rest
+        "camera_focal": PlaneCalibration.from_points(
+            plane, refs_px, scene.reference_plane, at=scene.at
         ),
     }
     calib_paths = {}

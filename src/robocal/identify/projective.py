@@ -72,7 +72,7 @@ from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import walk_chain, walk_jacobian
 from robocal.sync.joints import JointLog, interpolate_joints
 
-__all__ = ["CameraEstimate", "PixelView", "identify_from_pixels"]
+__all__ = ["CameraEstimate", "PixelView", "identify_from_pixels", "pixel_jacobian"]
 
 Array = NDArray[np.float64]
 Focal = Literal["known", "each"]
@@ -670,3 +670,52 @@ def identify_from_pixels(
         cameras=cameras,
         residual_unit="px",
     )
+
+
+def pixel_jacobian(
+    chain: SerialChain,
+    view: PixelView,
+    params: Sequence[str],
+    rotation: Array,
+    translation: Array,
+    *,
+    focal: Focal = "known",
+) -> tuple[Array, tuple[str, ...]]:
+    """The weighted Jacobian :func:`identify_from_pixels` fits, at a given camera pose.
+
+    For planning (which poses excite the parameters through this camera), at the robot
+    ``chain`` and the camera ``X_c = rotation · X + translation``.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Robot at the linearisation point (lengths mm, angles rad).
+    view : PixelView
+        Samples (``q``; ``uv`` only selects the finite rows) and calibration points.
+    params : sequence of str
+        Robot parameter names (columns first, in this order).
+    rotation : ndarray of shape (3, 3)
+        Base → camera rotation.
+    translation : ndarray of shape (3,)
+        mm.
+    focal : {"known", "each"}
+        Whether the focal length is a column (``camera_{view}_f``, px).
+
+    Returns
+    -------
+    jacobian : ndarray of shape (2 n_samples + 2 n_points, n_names)
+        Rows of the samples (u, v per sample, in order), then of the calibration points;
+        divided by their sigmas (per mm, rad or px of each parameter).
+    names : tuple of str
+        ``params`` then ``camera_{view}_rx … _tz`` (and ``_f``).
+    """
+    fields = [*_POSE, *(("f",) if focal == "each" else ())]
+    names = (*params, *(f"camera_{view.name}_{f}" for f in fields))
+    model = _PixelModel(chain, [view], names)
+    rvec = cv2.Rodrigues(np.asarray(rotation, dtype=np.float64))[0].reshape(3)
+    camera = dict(zip(_POSE, (*rvec, *np.asarray(translation, float)), strict=True))
+    camera["f"] = float(view.camera_matrix[0, 0])
+    values = np.array(
+        [chain.get(n) for n in params] + [camera[f] for f in fields], dtype=np.float64
+    )
+    return model.evaluate(values)[1], names

@@ -20,7 +20,7 @@ from robocal.plan.paths import Plane, named_plane, vertical_plane
 from robocal.plan.placement import place_path
 from robocal.plan.trajectory import JointTrajectory, plan_planar
 
-__all__ = ["PlanSpec", "default_spec", "plan_from_spec"]
+__all__ = ["PlanSpec", "default_spec", "placed_spec", "plan_from_spec"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +112,7 @@ def default_spec(
             return PlanSpec(geometry, q0, (520.0, 420.0), 260.0, 220.0, "lissajous")
         if at == 0.0 and tool_direction is None:
             return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
-        return _placed(chain, geometry, tool_direction)
+        return placed_spec(chain, geometry, tool_direction)
     p = tcp_position(chain, q0)[0]
     reach = float(np.sum(np.abs(chain.a)) + np.sum(np.abs(chain.d)) + np.linalg.norm(chain.tool))
     center = (
@@ -123,8 +123,31 @@ def default_spec(
     return PlanSpec(geometry, q0, center, reach / 4, reach / 4, shape)
 
 
-def _placed(chain: SerialChain, geometry: Plane, tool_direction: ArrayLike | None) -> PlanSpec:
-    """The largest default square that :func:`place_path` fits into ``geometry``."""
+def placed_spec(
+    chain: SerialChain, geometry: Plane, tool_direction: ArrayLike | None = None
+) -> PlanSpec:
+    """The largest default square that :func:`place_path` fits into ``geometry``.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        A robot of the IRB 120's structure.
+    geometry : Plane
+        The plane, at any offset.
+    tool_direction : array_like of shape (3,), optional
+        The tool axis to keep (base frame); default: the first that fits.
+
+    Returns
+    -------
+    PlanSpec
+        A raster of the largest of 300, 240, 200, 150, 100 mm squares that fits, its centre and
+        start pose 15° or more from the wrist singularity.
+
+    Raises
+    ------
+    InputError
+        When not even the 100 mm square fits.
+    """
     error = None
     for size in _PLACED_SIZES:
         try:

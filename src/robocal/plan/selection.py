@@ -46,7 +46,14 @@ from robocal.model.kinematics import position_jacobian
 from robocal.observations import PLANES
 from robocal.plan.excitation import Excitation, excitation_measures
 
-__all__ = ["CRITERIA", "Selection", "logdet_gains", "select_poses", "subset_criterion"]
+__all__ = [
+    "CRITERIA",
+    "Selection",
+    "logdet_gains",
+    "select_blocks",
+    "select_poses",
+    "subset_criterion",
+]
 
 Array = NDArray[np.float64]
 Criterion = Literal["O1", "condition"]
@@ -143,11 +150,13 @@ def logdet_gains(information: ArrayLike, blocks: ArrayLike, *, remove: bool = Fa
 class _Objective:
     """Criterion of a design (higher is better) and its one-pose moves, for all candidates."""
 
-    def __init__(self, blocks: Array, criterion: str) -> None:
+    def __init__(self, blocks: Array, criterion: str, prior: Array | None = None) -> None:
         self.blocks = blocks  # (N, r, p), column-scaled over the full set
         self.outer = np.einsum("nri,nrj->nij", blocks, blocks)  # B_jᵀ B_j, (N, p, p)
         self.criterion = criterion
         self.ridge = RIDGE * np.eye(blocks.shape[2])
+        if prior is not None:  # information every design holds (rows not selected)
+            self.ridge = self.ridge + prior.T @ prior
 
     def information(self, in_design: NDArray[np.bool_]) -> Array:
         return self.outer[in_design].sum(axis=0) + self.ridge
@@ -277,8 +286,7 @@ def select_poses(
     IdentifiabilityError
         A parameter has no effect on any candidate's measured coordinates.
     """
-    q, blocks, r = _validate(chain, candidates, k, names, measured, criterion)
-    n = q.shape[0]
+    _, blocks, r = _validate(chain, candidates, k, names, measured, criterion)
     scale = np.linalg.norm(blocks, axis=(0, 1))
     dead = np.flatnonzero(~(scale > 1e-12 * max(float(scale.max()), 1.0)))
     if dead.size:
@@ -289,7 +297,22 @@ def select_poses(
             [{col_names[i]: 1.0} for i in dead],
         )
     objective = _Objective(blocks / scale, criterion)
+    return _search(objective, blocks, k, r, criterion, rng, max_iter, max_depth)
 
+
+def _search(
+    objective: _Objective,
+    blocks: Array,
+    k: int,
+    r: int,
+    criterion: str,
+    rng: np.random.Generator | None,
+    max_iter: int,
+    max_depth: int,
+    prior: Array | None = None,
+) -> Selection:
+    """The DETMAX exchange of the module docstring on ``objective``'s blocks."""
+    n = blocks.shape[0]
     in_design = np.zeros(n, dtype=bool)
     if rng is None:
         in_design[:k] = True
@@ -320,9 +343,10 @@ def select_poses(
 
     indices = np.flatnonzero(in_design)
     flat = blocks.reshape(n, -1)
+    extra = np.zeros((0, blocks.shape[2])) if prior is None else prior
 
     def measures(idx: NDArray[np.intp]) -> Excitation:
-        return excitation_measures(flat[idx].reshape(-1, blocks.shape[2]))
+        return excitation_measures(np.vstack([flat[idx].reshape(-1, blocks.shape[2]), extra]))
 
     return Selection(
         indices=indices,
@@ -333,6 +357,70 @@ def select_poses(
         iterations=iterations,
         history=tuple(history),
     )
+
+
+def select_blocks(
+    blocks: ArrayLike,
+    k: int,
+    *,
+    prior: ArrayLike | None = None,
+    criterion: Criterion = "O1",
+    rng: np.random.Generator | None = None,
+    max_iter: int = 1000,
+    max_depth: int = 3,
+) -> Selection:
+    """:func:`select_poses` on any observation blocks: choose ``k`` of ``N`` candidates.
+
+    For measurements other than tool coordinates (pixels of a camera, whose pose is estimated
+    too): each candidate contributes its own rows of the identification Jacobian, and rows
+    every design holds (the camera's calibration points) enter as ``prior``.
+
+    Parameters
+    ----------
+    blocks : array_like of shape (N, r, p)
+        ``r`` weighted Jacobian rows per candidate, ``p`` parameters.
+    k : int
+        Number of candidates to keep, ``1 ≤ k ≤ N``.
+    prior : array_like of shape (m, p), optional
+        Weighted rows in every design (not selectable).
+    criterion : {"O1", "condition"}
+    rng : numpy.random.Generator, optional
+        Draw the starting subset at random; default: the first ``k`` candidates.
+    max_iter, max_depth : int
+        As in :func:`select_poses`.
+
+    Returns
+    -------
+    Selection
+        ``before`` and ``after`` include the prior rows.
+
+    Raises
+    ------
+    InputError
+        Blocks not of shape (N, r, p) or not finite, ``k`` out of range, an unknown criterion.
+    IdentifiabilityError
+        A parameter column that is zero in every block and in the prior.
+    """
+    b = np.asarray(blocks, dtype=np.float64)
+    if b.ndim != 3 or not b.size or not np.all(np.isfinite(b)):
+        raise InputError(f"expected finite blocks of shape (N, r, p), got shape {b.shape}")
+    if criterion not in CRITERIA:
+        raise InputError(f"unknown criterion {criterion!r}: expected one of {', '.join(CRITERIA)}")
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 1 <= k <= len(b):
+        raise InputError(f"k must be an integer from 1 to {len(b)}, got {k!r}")
+    p = b.shape[2]
+    extra = np.zeros((0, p)) if prior is None else np.asarray(prior, dtype=np.float64)
+    if extra.ndim != 2 or extra.shape[1] != p or not np.all(np.isfinite(extra)):
+        raise InputError(f"expected finite prior rows of shape (m, {p}), got {extra.shape}")
+    scale = np.sqrt(np.sum(b**2, axis=(0, 1)) + np.sum(extra**2, axis=0))
+    dead = np.flatnonzero(~(scale > 1e-12 * max(float(scale.max()), 1.0)))
+    if dead.size:
+        raise IdentifiabilityError(
+            f"columns {dead.tolist()}: no effect in any candidate block or the prior",
+            [{str(i): 1.0} for i in dead],
+        )
+    objective = _Objective(b / scale, criterion, extra / scale)
+    return _search(objective, b, int(k), b.shape[1], criterion, rng, max_iter, max_depth, extra)
 
 
 def subset_criterion(

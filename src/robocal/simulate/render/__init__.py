@@ -47,9 +47,11 @@ from robocal.simulate.render.texture import texture_at, texture_raster
 from robocal.simulate.render.video import (
     RenderResult,
     frame_times,
+    place_camera,
     prepare_scene,
     render_video,
     rendered_frames,
+    scene_layout,
 )
 
 __all__ = [
@@ -63,6 +65,7 @@ __all__ = [
     "default_layout",
     "frame_times",
     "joint_motion",
+    "place_camera",
     "point_motion",
     "prepare_scene",
     "read_scene",
@@ -70,6 +73,7 @@ __all__ = [
     "render_video",
     "rendered_frames",
     "scene_calibration",
+    "scene_layout",
     "texture_at",
     "texture_raster",
     "write_frames_video",

@@ -11,18 +11,26 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from robocal.camera.pinhole import PosedCamera, camera_matrix, look_at_plane, project
 from robocal.errors import InputError
 from robocal.plan.paths import Plane, named_plane
-from robocal.simulate.render.config import MAX_FRAMES, RenderConfig, default_layout
+from robocal.simulate.render.config import MAX_FRAMES, Layout, RenderConfig, default_layout
 from robocal.simulate.render.encode import TIME_BASE, _check_video_path, write_frames_video
 from robocal.simulate.render.files import SceneInfo, Truth, write_scene, write_truth
 from robocal.simulate.render.motion import Motion
 from robocal.simulate.render.scene import SceneRenderer
 
-__all__ = ["RenderResult", "frame_times", "prepare_scene", "render_video", "rendered_frames"]
+__all__ = [
+    "RenderResult",
+    "frame_times",
+    "place_camera",
+    "prepare_scene",
+    "render_video",
+    "rendered_frames",
+    "scene_layout",
+]
 
 Array = NDArray[np.float64]
 
@@ -109,6 +117,46 @@ def _plane(plane: str | Plane, at: float) -> Plane:
     return plane if isinstance(plane, Plane) else named_plane(plane, at)
 
 
+def place_camera(plane: Plane, center: ArrayLike, config: RenderConfig) -> PosedCamera:
+    """The phone as the renderer places it: looking at ``center`` of ``plane``.
+
+    The optical axis meets the plane at ``center`` at ``config.distance``, turned by the
+    config's tilts and roll (:func:`robocal.camera.pinhole.look_at_plane`), with the config's
+    image size, focal length and lens distortion.
+
+    Parameters
+    ----------
+    plane : Plane
+        The measurement plane (base frame, mm).
+    center : array_like of shape (2,)
+        The plane point looked at, plane coordinates — mm.
+    config : RenderConfig
+        Image size (px), focal length (px), distortion, distance (mm), tilt, roll (rad), side.
+
+    Returns
+    -------
+    PosedCamera
+        Base frame → camera.
+    """
+    c = np.asarray(center, dtype=float).reshape(1, 2)
+    r, t = look_at_plane(
+        plane,
+        plane.to_base(c)[0],
+        config.distance,
+        tilt=config.tilt,
+        roll=config.roll,
+        side=config.side,
+    )
+    return PosedCamera(
+        config.width,
+        config.height,
+        camera_matrix(config.width, config.height, config.focal),
+        np.asarray(config.distortion, dtype=float),
+        r,
+        t,
+    )
+
+
 def prepare_scene(
     motion: Motion, plane: str | Plane = "xz", at: float = 0.0, config: RenderConfig | None = None
 ) -> tuple[SceneRenderer, Truth, SceneInfo]:
@@ -118,6 +166,39 @@ def prepare_scene(
     ------
     InputError
         When the marker, the stick or a reference marker falls outside the image.
+    """
+    config = config or RenderConfig()
+    truth, scene, layout = scene_layout(motion, plane, at, config)
+    renderer = SceneRenderer(scene.camera, scene.plane, motion, config, layout)
+    return renderer, truth, scene
+
+
+def scene_layout(
+    motion: Motion, plane: str | Plane = "xz", at: float = 0.0, config: RenderConfig | None = None
+) -> tuple[Truth, SceneInfo, Layout]:
+    """What :func:`prepare_scene` places, without the (costly) renderer: ground truth per
+    frame, the scene (camera, stick, crosses) and its layout.
+
+    Parameters
+    ----------
+    motion : Motion
+        The TCP over time (mm, s).
+    plane : {"xz", "yz"} or Plane
+    at : float
+        Plane offset — mm.
+    config : RenderConfig, optional
+
+    Returns
+    -------
+    truth : Truth
+    scene : SceneInfo
+    layout : Layout
+
+    Raises
+    ------
+    InputError
+        When the marker (at any frame), the stick or a reference marker falls outside the
+        image.
     """
     config = config or RenderConfig()
     pl = _plane(plane, at)
@@ -131,22 +212,7 @@ def prepare_scene(
     sample_t = np.linspace(*motion.span, 512)
     rel_all = motion.position(np.concatenate([motion.t, sample_t])) - pl.origin
     layout = default_layout(np.column_stack([rel_all @ pl.u, rel_all @ pl.v]), config)
-    r, t = look_at_plane(
-        pl,
-        pl.to_base(layout.center[None])[0],
-        config.distance,
-        tilt=config.tilt,
-        roll=config.roll,
-        side=config.side,
-    )
-    camera = PosedCamera(
-        config.width,
-        config.height,
-        camera_matrix(config.width, config.height, config.focal),
-        np.asarray(config.distortion, dtype=float),
-        r,
-        t,
-    )
+    camera = place_camera(pl, layout.center, config)
     uv = project(camera, xyz)
     ring = config.marker_radius * config.ring_ratio
     margin = ring * camera.focal / config.distance
@@ -200,8 +266,7 @@ def prepare_scene(
         reference_pixel=ref_px,
         settings=settings,
     )
-    renderer = SceneRenderer(camera, pl, motion, config, layout)
-    return renderer, truth, scene
+    return truth, scene, layout
 
 
 def _inside(

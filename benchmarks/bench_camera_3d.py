@@ -1,0 +1,158 @@
+"""A 3-D path filmed by one phone of unknown focal length, through the camera model (issue 12).
+
+A robot with the paper's clearances, random length errors (±0.3 mm) and small joint offsets
+(±0.05°) follows a path planned by ``robocal plan --shape volume`` (24 poses chosen by
+D-optimality on the pixel Jacobian in a ±depth/2 slab about the XZ plane), rendered by the
+demo's renderer (jittered frame times, the camera aimed 0.5–2° off the plane), tracked by
+the autotracker and calibrated by ``robocal calibrate``'s pipeline with ``measurement:
+camera``, ``camera: {focal: estimate}`` and no lens model, parameters ``lengths,offsets,tool``
+(what the determinability rule admits is estimated; the rest held at nominal). Printed per
+seed: the largest length error (mm), the largest |error| / std over every estimated robot
+parameter (std including what held parameters add at their bound, ``std_held``), the focal
+length's error, which parameters were held and why, and the timing. Target: lengths within
+0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
+raster (depth 0) through the same camera and settings.
+
+    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from robocal.demo.inputs import demo_settings, make_plane_video, plan_plane
+from robocal.files import atomic_write_text
+from robocal.model.robots import irb120
+from robocal.pipeline import run_project
+from robocal.plan.defaults import placed_spec
+from robocal.plan.paths import named_plane
+from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.simulate.render import RenderConfig
+from robocal.view_plan import plan_view
+
+PARAMS = "lengths,offsets,tool"
+
+
+def _project(folder: Path, video, label: str) -> Path:
+    entry = {
+        "name": "xz",
+        "plane": "xz",
+        "track_csv": str(video.auto_track_csv),
+        "video": str(video.video),
+        "calibration": str(video.calib["camera_focal"]),
+        "joints": str(video.joints_csv),
+        "sync": {"mode": "continuous"},
+        "measurement": "camera",
+        "camera": {"focal": "estimate"},
+    }
+    data = {"robot": "irb120", "parameters": PARAMS, "planes": [entry]}
+    path = folder / f"{label}.yaml"
+    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _summary(run, true, nominal, focal: float) -> str:
+    res = run.result
+    held = res.std_held if res.std_held is not None else np.zeros(len(res.names))
+    robot = [k for k, n in enumerate(res.names) if not n.startswith("camera_")]
+    err = {res.names[k]: res.value[k] - true.get(res.names[k]) for k in robot}
+    std = {res.names[k]: float(np.hypot(res.std[k], held[k])) for k in robot}
+    lengths = [n for n in err if n in nominal.length_names]
+    worst_len = max(abs(err[n]) for n in lengths) if lengths else math.nan
+    z = {n: abs(err[n]) / std[n] for n in err}
+    worst_z = max(z, key=z.get)
+    cam = next(iter(res.cameras.values()))
+    f_err = cam.camera_matrix[0, 0] - focal
+    estimated = ", ".join(res.names[k] for k in robot)
+    held_text = "; ".join(f"{f.name}: {f.reason}" for f in res.fixed) or "none"
+    return (
+        f"max |length error| {worst_len:.4f} mm, max |error|/std {z[worst_z]:.2f} "
+        f"({worst_z}), focal error {f_err:+.2f} px (std {cam.std.get('f', math.nan):.2f}), "
+        f"reprojection {cam.reprojection_rms_px:.3f} px\n      estimated: {estimated}\n"
+        f"      held: {held_text}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument("--depth", type=float, default=200.0, help="slab thickness (mm)")
+    parser.add_argument("--distance", type=float, default=1000.0, help="camera to plane (mm)")
+    parser.add_argument("--size", default="1920x1080", help="video width x height (px)")
+    parser.add_argument("--n", type=int, default=24, help="poses selected")
+    parser.add_argument("--speed", type=float, default=15.0, help="joint speed (deg/s)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the planar raster")
+    args = parser.parse_args()
+    print(__doc__.splitlines()[0])
+    nominal = irb120()
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    for seed in args.seeds:
+        rng = np.random.default_rng(seed)
+        deltas = {
+            k: PAPER_CLEARANCES.get(k, 0.0) + rng.uniform(-0.3, 0.3) for k in nominal.length_names
+        }
+        deltas |= {f"theta{i + 1}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(6)}
+        true = nominal.shifted(deltas)
+        tilt = tuple(float(rng.choice([-1, 1]) * rng.uniform(0.5, 2.0)) for _ in range(2))
+        s = replace(
+            demo_settings(False),
+            width=width,
+            height=height,
+            distance=args.distance,
+            tilt_deg=tilt,
+            fps=29.97,
+            pts_jitter=0.1,
+            max_speed_deg=args.speed,
+        )
+        config = RenderConfig(
+            width=width,
+            height=height,
+            distance=args.distance,
+            tilt=tuple(math.radians(v) for v in tilt),
+            marker_radius=s.marker_radius,
+            reference_size=s.reference_size,
+        )
+        t0 = time.perf_counter()
+        spec = placed_spec(nominal, named_plane("xz"))
+        plan = plan_view(
+            nominal, spec, config, depth=args.depth, n=args.n, max_speed=np.radians(args.speed)
+        )
+        t_plan = time.perf_counter() - t0
+        cases = [("3-D path", plan.trajectory)]
+        if not args.no_baseline:
+            cases.append(("planar raster", plan_plane(nominal, "xz", s)))
+        focal = config.camera_focal
+        lines = [
+            f"seed {seed} (aim {tilt[0]:+.2f}°/{tilt[1]:+.2f}°, f {focal:.0f} px at "
+            f"{args.distance:g} mm, plan {t_plan:.1f} s, {plan.n_candidates} candidates):"
+        ]
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            for i, (label, traj) in enumerate(cases):
+                key = label.replace(" ", "-").replace("3-D", "3d")
+                t0 = time.perf_counter()
+                video = make_plane_video(
+                    key, "xz", true, nominal, s, folder, seed * 100 + i, traj=traj
+                )
+                t_video = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                run = run_project(_project(folder, video, key), folder / key)
+                t_fit = time.perf_counter() - t0
+                lines.append(
+                    f"  {label} ({traj.duration:.0f} s, {video.n_frames} frames; render + "
+                    f"track {t_video:.0f} s, calibrate {t_fit:.0f} s): "
+                    + _summary(run, true, nominal, focal)
+                )
+        print("\n".join(lines), flush=True)
+
+
+if __name__ == "__main__":
+    main()
