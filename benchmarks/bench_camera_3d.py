@@ -28,14 +28,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from robocal.demo.inputs import demo_settings, make_plane_video, plan_plane
+from robocal.demo.inputs import demo_settings, make_plane_video, plan_plane, render_config
 from robocal.files import atomic_write_text
 from robocal.model.robots import irb120
 from robocal.pipeline import run_project
 from robocal.plan.defaults import placed_spec
 from robocal.plan.paths import named_plane
 from robocal.simulate.perturb import PAPER_CLEARANCES
-from robocal.simulate.render import RenderConfig
 from robocal.view_plan import plan_view
 
 PARAMS = "lengths,offsets,tool"
@@ -112,14 +111,7 @@ def main() -> None:
             pts_jitter=0.1,
             max_speed_deg=args.speed,
         )
-        config = RenderConfig(
-            width=width,
-            height=height,
-            distance=args.distance,
-            tilt=tuple(math.radians(v) for v in tilt),
-            marker_radius=s.marker_radius,
-            reference_size=s.reference_size,
-        )
+        config = render_config(s)  # the phone make_plane_video renders with
         t0 = time.perf_counter()
         spec = placed_spec(nominal, named_plane("xz"))
         plan = plan_view(

@@ -111,16 +111,26 @@ def test_sync_finds_the_clock_offset_within_a_frame(quick_demo) -> None:
     out, data = quick_demo
     for sc in data["scenarios"]:
         robot = "clearances" if sc["name"].startswith("clearances") else "nominal"
+        volume = sc["name"].endswith("-3d")  # the 3-D path about XZ
         for plane, s in sc["sync"].items():
-            scene = read_scene(out / "inputs" / f"{robot}-{plane}-scene.yaml")
+            key = f"{robot}-{plane}" + ("-3d" if volume else "")
+            scene = read_scene(out / "inputs" / f"{key}-scene.yaml")
             true_offset = scene.settings["time_offset"]
-            assert abs(s["offset_s"] - true_offset) < 1 / scene.settings["fps"] / 10
+            offset = s["offset_s"]
+            if volume:
+                # the sync compares plane millimetres, which a marker off the plane misses by
+                # its perspective: the camera model refits the clock in pixels
+                assert abs(offset - true_offset) < 1 / scene.settings["fps"]
+                offset += sc["cameras"][plane]["dt_s"]
+            assert abs(offset - true_offset) < 1 / scene.settings["fps"] / 10
 
 
 def test_tracking_is_sub_pixel(quick_demo) -> None:
     _, data = quick_demo
     for key, v in data["videos"].items():
-        assert v["tracking_rms_px"] < 0.05, key
+        # the 3-D path changes the marker's size in the image by ±12 %, which the tracker's
+        # template does not follow: errors grow with the depth (~0.07 px at ±75 mm)
+        assert v["tracking_rms_px"] < (0.1 if key.endswith("-3d") else 0.05), key
 
 
 def test_full_parameter_scenario_reports_fixed_or_identified(quick_demo) -> None:
@@ -175,3 +185,12 @@ def test_report_reads_as_words_and_defines_its_metrics(quick_demo) -> None:
         assert f"(figures/main-{plane}-sync.png)" in md
         assert (out / "figures" / f"main-{plane}-sync.png").is_file()
     assert "orange arrows are the plane's +x and +z axes" in md
+
+
+def test_one_phone_on_a_3d_path_estimates_its_focal_length(quick_demo) -> None:
+    _, data = quick_demo
+    sc = _scenario(data, "clearances-camera-3d")
+    assert "f" in sc["cameras"]["xz"]["std"]  # no lens model: the depth tells the focal length
+    assert {p["name"] for p in sc["parameters"]} >= {"d1", "a2", "a3", "d4", "d6"}
+    for p in sc["parameters"]:
+        assert abs(p["value"] - p["true"]) < 3 * p["std"], p["name"]

@@ -12,7 +12,12 @@ the marker), averaged over the frames; from them two calibration files are writt
 
 * ``stick`` — the paper's method (Tracker's): scale from the stick, axes from its two ends,
   origin at its first end (whose robot coordinates are known: the stick is a fixture);
-* ``homography`` — robocal's: the eight reference crosses, perspective-correct.
+* ``homography`` — robocal's: the eight reference crosses, perspective-correct;
+* ``camera`` and ``camera_focal`` — the crosses placed in the robot's frame by the plane's
+  offset, for the camera model, with the lens model and without one (focal length estimated).
+
+Besides the planar rasters, :func:`plan_volume` plans the 3-D path of ``robocal plan --shape
+volume`` about the XZ plane for the demo's camera: one phone sees the marker move in depth.
 
 A manual-mode track imitates a person clicking the marker on every second frame: the true
 position plus about 1 px of scatter, rounded to whole pixels.
@@ -32,7 +37,8 @@ from robocal.io import write_observations_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.model.kinematics import tcp_position
-from robocal.plan.defaults import default_spec, plan_from_spec
+from robocal.plan.defaults import default_spec, placed_spec, plan_from_spec
+from robocal.plan.paths import named_plane
 from robocal.plan.trajectory import JointTrajectory
 from robocal.simulate.observe import simulate_observations
 from robocal.simulate.render import RenderConfig, joint_motion, render_video
@@ -40,6 +46,7 @@ from robocal.tables import write_csv
 from robocal.video.decode import iter_frames
 from robocal.video.snap import snap_to_center, track_symmetric_marker
 from robocal.video.tracks import Track, write_track_csv
+from robocal.view_plan import plan_view
 
 __all__ = [
     "DemoSettings",
@@ -48,6 +55,8 @@ __all__ = [
     "dense_log",
     "make_plane_video",
     "manual_track",
+    "plan_volume",
+    "render_config",
     "write_validation",
 ]
 
@@ -85,6 +94,8 @@ class DemoSettings:
     fps: float = 30.0  # frames/s of the rendered videos
     pts_jitter: float = 0.0  # frame-time jitter, std in frame periods (variable frame rate)
     row_time: float = 0.0  # rolling shutter, s per image row
+    volume_depth: float = 150.0  # mm, slab thickness of the 3-D path (plan --shape volume)
+    volume_poses: int = 24  # poses the 3-D path is chosen from
 
 
 def demo_settings(quick: bool) -> DemoSettings:
@@ -184,6 +195,66 @@ def plan_plane(nominal: SerialChain, plane: str, s: DemoSettings) -> JointTrajec
     return plan_from_spec(nominal, spec, s.n_points, max_speed=math.radians(s.max_speed_deg))
 
 
+def render_config(s: DemoSettings, seed: int = 0) -> RenderConfig:
+    """The demo's phone: image size, distance, tilt, marker, crosses, noise and encoding.
+
+    Parameters
+    ----------
+    s : DemoSettings
+    seed : int
+        Seed of the rendering noise.
+
+    Returns
+    -------
+    RenderConfig
+        Without the reference crosses, which :func:`make_plane_video` places around the path.
+    """
+    return RenderConfig(
+        width=s.width,
+        height=s.height,
+        distance=s.distance,
+        tilt=tuple(math.radians(v) for v in s.tilt_deg),
+        marker_radius=s.marker_radius,
+        reference_size=s.reference_size,
+        lead_in=s.lead_in,
+        lead_out=s.lead_out,
+        noise=s.noise_grey,
+        seed=seed,
+        threads=1,
+        preset=s.preset,
+        fps=s.fps,
+        pts_jitter=s.pts_jitter,
+        row_time=s.row_time,
+    )
+
+
+def plan_volume(nominal: SerialChain, s: DemoSettings) -> JointTrajectory:
+    """The 3-D path about the XZ plane that the demo's phone films (``plan --shape volume``).
+
+    Parameters
+    ----------
+    nominal : SerialChain
+        The robot the plan is made for (lengths mm, angles rad).
+    s : DemoSettings
+        Supplies the camera (:func:`render_config`), the path size (``path_size``, mm), the
+        slab thickness (``volume_depth``, mm), the poses (``volume_poses``) and the speed.
+
+    Returns
+    -------
+    JointTrajectory
+        ``t`` in s, ``q`` of shape (n_rows, n_joints) in radians.
+    """
+    spec = replace(placed_spec(nominal, named_plane("xz")), width=s.path_size, height=s.path_size)
+    return plan_view(
+        nominal,
+        spec,
+        render_config(s),
+        depth=s.volume_depth,
+        n=s.volume_poses,
+        max_speed=math.radians(s.max_speed_deg),
+    ).trajectory
+
+
 @dataclass(frozen=True)
 class PlaneVideo:
     """One rendered plane video with everything the demo derived from it."""
@@ -222,23 +293,7 @@ def _render(
     header = ["t", *(f"q{i + 1}" for i in range(q.shape[1]))]
     note = f"joint log of the {plane} plan (deg, s)"
     write_csv(joints_csv, header, [t, *np.degrees(q).T], comments=[note])
-    config = RenderConfig(
-        width=s.width,
-        height=s.height,
-        distance=s.distance,
-        tilt=tuple(math.radians(v) for v in s.tilt_deg),
-        marker_radius=s.marker_radius,
-        reference_size=s.reference_size,
-        lead_in=s.lead_in,
-        lead_out=s.lead_out,
-        noise=s.noise_grey,
-        seed=seed,
-        threads=1,
-        preset=s.preset,
-        fps=s.fps,
-        pts_jitter=s.pts_jitter,
-        row_time=s.row_time,
-    )
+    config = render_config(s, seed)
     config = replace(config, references=_references(truth_robot, q, plane, config))
     video = folder / f"{key}.mp4"
     res = render_video(

@@ -1,7 +1,8 @@
 """``robocal demo``: the paper's IRB 120 experiment in silico, end to end, from rendered video.
 
-Four phone videos are rendered — the nominal robot in the XZ and YZ planes, and the robot with
-the paper's 0.5 mm clearances at d1, d4, d6 in both planes — each with its joint log. Every
+Five phone videos are rendered — the nominal robot in the XZ and YZ planes, and the robot with
+the paper's 0.5 mm clearances at d1, d4, d6 in both planes and on a 3-D path about XZ — each
+with its joint log. Every
 scenario is a calibration project (``DIR/projects/*.yaml``) run by the same pipeline as
 ``robocal calibrate`` (measure → sync → identify → validate); the videos are tracked once and
 the projects share the tracks. The scenarios follow the paper, then show what robocal adds:
@@ -15,6 +16,9 @@ clearances-homography      robocal: XZ + YZ, homography from eight reference cro
 clearances-full            robocal: as above, nonlinear fit of lengths and joint offsets
 clearances-camera          robocal: XZ + YZ, the pixels fitted through a projective camera
                            model (camera poses and clock offsets estimated; no plane assumed)
+clearances-camera-3d       robocal: one phone, a 3-D path (``plan --shape volume``) about
+                           XZ, camera model with the focal length estimated (no lens model);
+                           lengths, joint offsets and tool as far as one view determines them
 =========================  =========================================================
 
 Validation (the role of the paper's Fig. 10): a different trajectory, in a third plane,
@@ -39,6 +43,7 @@ from robocal.demo.inputs import (
     PlaneVideo,
     demo_settings,
     make_plane_video,
+    plan_volume,
     write_validation,
 )
 from robocal.demo.paper import PAPER_TABLES
@@ -65,9 +70,10 @@ class ScenarioSpec:
     robot: str  # "nominal" or "clearances": which true robot the videos show
     planes: tuple[str, ...]
     measurement: str  # automatic | manual
-    method: str  # stick | homography | camera
+    method: str  # stick | homography | camera | camera_focal (focal length estimated)
     parameters: str
     paper: tuple[str, str] | None  # (table, mode) in PAPER_TABLES
+    path: str = "plane"  # plane: the default rasters; volume: the 3-D path (one plane only)
 
 
 SCENARIOS: tuple[ScenarioSpec, ...] = (
@@ -140,6 +146,17 @@ SCENARIOS: tuple[ScenarioSpec, ...] = (
         "camera",
         "lengths",
         None,
+    ),
+    ScenarioSpec(
+        "clearances-camera-3d",
+        "0.5 mm clearances, one phone, 3-D path, camera model, focal length estimated (robocal)",
+        "clearances",
+        ("xz",),
+        "automatic",
+        "camera_focal",
+        "lengths,offsets,tool",
+        None,
+        "volume",
     ),
 )
 
@@ -231,6 +248,11 @@ def _tracking_rms(v: PlaneVideo) -> float:
     return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
+def _video_key(robot: str, plane: str, path: str) -> str:
+    """``clearances-xz``, or ``clearances-xz-3d`` for the 3-D path about XZ."""
+    return f"{robot}-{plane}" + ("-3d" if path == "volume" else "")
+
+
 def _make_video(args: tuple) -> PlaneVideo:
     return make_plane_video(*args)
 
@@ -240,7 +262,7 @@ def _project(
 ) -> Path:
     planes = []
     for plane in spec.planes:
-        v = videos[f"{spec.robot}-{plane}"]
+        v = videos[_video_key(spec.robot, plane, spec.path)]
         track = v.manual_track_csv if spec.measurement == "manual" else v.auto_track_csv
         planes.append(
             {
@@ -251,7 +273,8 @@ def _project(
                 "calibration": os.path.relpath(v.calib[spec.method], folder),
                 "joints": os.path.relpath(v.joints_csv, folder),
                 "sync": {"mode": "continuous"},
-                "measurement": "camera" if spec.method == "camera" else "plane",
+                "measurement": "camera" if spec.method.startswith("camera") else "plane",
+                **({"camera": {"focal": "estimate"}} if spec.method == "camera_focal" else {}),
             }
         )
     data = {
@@ -312,6 +335,11 @@ def run_demo(
         (f"{r}-{p}", p, robots[r], nominal, s, inputs, seed + 11 * i)
         for i, (r, p) in enumerate([(r, p) for r in robots for p in ("xz", "yz")])
     ]
+    volume = plan_volume(nominal, s)
+    jobs.append(
+        (_video_key("clearances", "xz", "volume"), "xz", robots["clearances"], nominal, s, inputs,
+         seed + 11 * len(jobs), volume)
+    )  # fmt: skip
     say(f"rendering and tracking {len(jobs)} videos ({s.width}×{s.height})")
     workers = max(1, min(len(jobs), processes or min(2, os.cpu_count() or 1)))
     if workers > 1:
