@@ -28,6 +28,9 @@ if TYPE_CHECKING:  # robocal.demo.run imports this module
 
 __all__ = ["demo_report", "scenario_table"]
 
+#: How a calibration method reads in the report's tables.
+METHOD_WORDS = {"camera_focal": "camera, focal length estimated"}
+
 
 def _f(v: float | None, d: int = 4) -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:.{d}f}"
@@ -106,7 +109,7 @@ def _summary(result: DemoResult) -> TableBlock:
             [
                 sc.spec.name,
                 sc.spec.measurement,
-                sc.spec.method,
+                METHOD_WORDS.get(sc.spec.method, sc.spec.method),
                 "+".join(sc.spec.planes),
                 _f(sc.run.result.condition_number, 2),
                 _f(worst),
