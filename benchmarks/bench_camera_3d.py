@@ -13,7 +13,7 @@ length's error, which parameters were held and why, and the timing. Target: leng
 0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
 raster (depth 0) through the same camera and settings.
 
-    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
+    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000] [--no-baseline]
 """
 
 from __future__ import annotations
@@ -66,6 +66,7 @@ def _summary(run, true, nominal, focal: float) -> str:
     std = {res.names[k]: float(np.hypot(res.std[k], held[k])) for k in robot}
     lengths = [n for n in err if n in nominal.length_names]
     worst_len = max(abs(err[n]) for n in lengths) if lengths else math.nan
+    len_std = max(std[n] for n in lengths) if lengths else math.nan
     z = {n: abs(err[n]) / std[n] for n in err}
     worst_z = max(z, key=z.get)
     cam = next(iter(res.cameras.values()))
@@ -73,7 +74,8 @@ def _summary(run, true, nominal, focal: float) -> str:
     estimated = ", ".join(res.names[k] for k in robot)
     held_text = "; ".join(f"{f.name}: {f.reason}" for f in res.fixed) or "none"
     return (
-        f"max |length error| {worst_len:.4f} mm, max |error|/std {z[worst_z]:.2f} "
+        f"max |length error| {worst_len:.4f} mm (largest std {len_std:.4f}), max "
+        f"|error|/std {z[worst_z]:.2f} "
         f"({worst_z}), focal error {f_err:+.2f} px (std {cam.std.get('f', math.nan):.2f}), "
         f"reprojection {cam.reprojection_rms_px:.3f} px\n      estimated: {estimated}\n"
         f"      held: {held_text}"
@@ -101,8 +103,12 @@ def main() -> None:
         deltas |= {f"theta{i + 1}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(6)}
         true = nominal.shifted(deltas)
         tilt = tuple(float(rng.choice([-1, 1]) * rng.uniform(0.5, 2.0)) for _ in range(2))
+        demo = demo_settings(False)
+        # the tracker's template keeps its size relative to the marker's image (demo: 1280 px
+        # wide at 1450 mm)
+        zoom = (width / args.distance) / (demo.width / demo.distance)
         s = replace(
-            demo_settings(False),
+            demo,
             width=width,
             height=height,
             distance=args.distance,
@@ -110,6 +116,7 @@ def main() -> None:
             fps=29.97,
             pts_jitter=0.1,
             max_speed_deg=args.speed,
+            template_radius=demo.template_radius * zoom,
         )
         config = render_config(s)  # the phone make_plane_video renders with
         t0 = time.perf_counter()
