@@ -13,7 +13,8 @@ length's error, which parameters were held and why, and the timing. Target: leng
 0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
 raster (depth 0) through the same camera and settings.
 
-    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000] [--no-baseline]
+    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
+                                         [--no-baseline]
 """
 
 from __future__ import annotations
