@@ -59,6 +59,55 @@ def test_help_is_listed_without_importing_the_library() -> None:
         assert name in run.stdout
 
 
+#: What importing a command's module must not load (the module declares the options; its work
+#: and the library load when the command runs): for the modules that call their work through
+#: ``deferred``, not even numpy; for the others at least no OpenCV, PyAV, SciPy or matplotlib.
+HEAVY = ("scipy", "matplotlib", "cv2", "av")
+LIGHT = {
+    "core": ("numpy", "yaml", "robocal.model", "robocal.robot_file"),
+    "plan": ("numpy", "robocal.plan", "robocal.identify"),
+    "simulate": ("numpy", "robocal.simulate", "robocal.identify", "multiprocessing"),
+    "calibration": ("numpy", "robocal.identify", "robocal.validate", "robocal.measure"),
+    "track": ("numpy", "robocal.video"),
+    "pick": ("numpy", "robocal.pick", "http.server"),
+    "calibrate": ("robocal.pipeline", "robocal.project", "robocal.report"),
+    "demo": ("numpy", "robocal.demo"),
+}
+
+
+@pytest.mark.parametrize("module", sorted({m for m, _ in APP.COMMANDS.values()}))
+def test_a_command_module_loads_no_heavy_library(module: str) -> None:
+    forbidden = HEAVY + LIGHT.get(module, ())
+    code = (
+        "import sys\n"
+        "import robocal.cli.app\n"
+        f"import robocal.cli.{module}\n"
+        f"print('LOADED', [m for m in {forbidden!r} if m in sys.modules])\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "LOADED []" in run.stdout, f"robocal.cli.{module}: {run.stdout[-300:]}"
+
+
+def test_a_built_in_robot_loads_no_yaml_or_schema(tmp_path) -> None:
+    """``load_robot`` of a built-in name needs neither PyYAML nor the pydantic robot schema;
+    a robot file loads them (and still reads)."""
+    path = tmp_path / "r.yaml"
+    code = (
+        "import sys\n"
+        "from robocal.robot_file import load_robot, write_robot_yaml\n"
+        "chain = load_robot('irb120')\n"
+        "print('BUILTIN', [m for m in ('yaml', 'robocal.robot_schema') if m in sys.modules])\n"
+        f"write_robot_yaml(chain, {str(path)!r})\n"
+        f"n = load_robot({str(path)!r}).n_joints\n"
+        "print('FILE', n, 'robocal.robot_schema' in sys.modules)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "BUILTIN []" in run.stdout, run.stdout[-300:]
+    assert "FILE 6 True" in run.stdout, run.stdout[-300:]
+
+
 #: What must not show in any --help: typer's ``<bool>`` for flags, the ``{name}`` usage of
 #: arguments, and reStructuredText markup from docstrings.
 NOT_PLAIN = re.compile(r"<bool>|``|:(?:func|mod|class|meth|data|attr|ref|obj):")

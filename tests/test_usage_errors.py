@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robocal.cli import calibration as calibration_commands
+from robocal.cli import calibration_run as calibration_commands
 from robocal.cli.app import main
 from robocal.identify.auto import identify_auto
 from robocal.io import write_observations_csv

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from robocal.errors import InputError
-from robocal.files import load_yaml, read_text
+from robocal.files import read_text
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
 from robocal.identify.projective import Focal, PixelView, Timing, identify_from_pixels
@@ -42,6 +42,7 @@ from robocal.validate import compare_models
 from robocal.video.autotrack import TrackTarget, track_video
 from robocal.video.snap import track_symmetric_marker
 from robocal.video.tracks import read_track_csv, write_track_csv
+from robocal.yaml_files import load_yaml
 
 __all__ = [
     "CalibrationRun",

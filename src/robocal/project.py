@@ -19,13 +19,14 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator
 
 from robocal.errors import InputError
-from robocal.files import Count, Number, load_yaml, read_text
+from robocal.files import read_text
 from robocal.identify.parameters import resolve_parameters
 from robocal.io import JointTable, read_joints_csv
 from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.robot_file import load_robot
 from robocal.video.decode import probe_video
+from robocal.yaml_files import Count, Number, load_yaml
 
 __all__ = [
     "CameraSettings",

@@ -5,16 +5,15 @@ Lengths in mm, angles in degrees in the file; radians in :class:`~robocal.model.
 
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import RobotModelError
-from robocal.files import Number, atomic_write_text, load_yaml, read_text
+from robocal.files import atomic_write_text
 from robocal.model.chain import SerialChain
 from robocal.model.robots import BUILTIN_ROBOTS, builtin_robot
 from robocal.model.rotations import rpy_matrix
@@ -29,44 +28,10 @@ __all__ = [
 ]
 
 
-class _JointRow(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False, defer_build=True)
-    theta: Number
-    d: Number
-    a: Number
-    alpha: Number
-    beta: Number = 0.0
-    min: Number = -180.0
-    max: Number = 180.0
-
-
-class _BaseSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
-    xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-
-
-class _RobotFile(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
-    name: str = "robot"
-    convention: Literal["dh", "mdh"] = "dh"
-    base: _BaseSpec | None = None
-    joints: list[_JointRow] = Field(min_length=1)
-    tool: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
-    source: str = ""
-
-
-def _field_path(loc: tuple[Any, ...]) -> str:
-    parts: list[str] = []
-    for i, item in enumerate(loc):
-        if isinstance(item, int):
-            if loc[i - 1 : i] == ("joints",):
-                parts[-1] = f"joints[{item + 1}]"
-            else:
-                parts[-1] = f"{parts[-1]}[{item}]"
-        else:
-            parts.append(str(item))
-    return ".".join(parts)
+def _schema() -> Any:
+    """:mod:`robocal.robot_schema` (pydantic, PyYAML), loaded on the first robot file read:
+    a built-in robot, and writing a robot file, need neither."""
+    return importlib.import_module("robocal.robot_schema")
 
 
 def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
@@ -87,16 +52,7 @@ def robot_from_dict(data: Any, source: str = "<robot>") -> SerialChain:
             f"expected a mapping with 'joints' (robot file schema), got {type(data).__name__}",
             source=source,
         )
-    try:
-        spec = _RobotFile.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = _field_path(tuple(err["loc"]))
-        got = err.get("input")
-        got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
-        raise RobotModelError(
-            f"field '{field}': {err['msg']}{got_txt}", source=source, column=None
-        ) from None
+    spec = _schema().validate_robot_file(data, source)
     rows = np.array([[j.theta, j.d, j.a, j.alpha, j.min, j.max, j.beta] for j in spec.joints])
     base = np.eye(4)
     if spec.base is not None:
@@ -161,6 +117,8 @@ def _clean(value: float) -> float:
 
 def robot_to_yaml(chain: SerialChain) -> str:
     """The robot file text (flow-style joint rows, as in INTERFACE.md)."""
+    import yaml  # only to write; PyYAML is not loaded for a built-in robot
+
     data = robot_to_dict(chain)
     head = {k: v for k, v in data.items() if k not in ("joints", "tool", "base")}
     text = yaml.safe_dump(head, sort_keys=False, allow_unicode=True, width=1000)
@@ -182,8 +140,7 @@ def write_robot_yaml(chain: SerialChain, path: str | os.PathLike[str]) -> Path:
 
 def read_robot_yaml(path: str | os.PathLike[str]) -> SerialChain:
     """Read a robot file (INTERFACE.md schema)."""
-    data = load_yaml(read_text(path), str(path), error=RobotModelError)
-    return robot_from_dict(data, source=str(path))
+    return robot_from_dict(_schema().read_robot_data(path), source=str(path))
 
 
 def load_robot(spec: str | os.PathLike[str]) -> SerialChain:

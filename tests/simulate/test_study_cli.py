@@ -8,7 +8,8 @@ from typing import Any
 import pytest
 from typer.testing import CliRunner
 
-import robocal.cli.core as core
+import robocal.cli.simulate_run as cli_simulate
+import robocal.simulate.study as study_module
 from robocal.cli import app
 
 
@@ -36,7 +37,7 @@ def test_scheduler_does_not_get_a_process_count(
         seen.update(kwargs)
         raise _Stop
 
-    monkeypatch.setattr(core, "run_study", fake_run_study)
+    monkeypatch.setattr(study_module, "run_study", fake_run_study)  # looked up when study runs
     args = [
         "study",
         "--robot",
@@ -50,4 +51,4 @@ def test_scheduler_does_not_get_a_process_count(
     res = CliRunner().invoke(app, args)
     assert isinstance(res.exception, _Stop), res.output
     for key, value in expected.items():
-        assert seen[key] == (core.os.cpu_count() if value == "cpu" else value), key
+        assert seen[key] == (cli_simulate.os.cpu_count() if value == "cpu" else value), key

@@ -45,13 +45,17 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import InputError
-from robocal.files import atomic_write_text, load_yaml_mapping, validation_error
+from robocal.files import atomic_write_text
+from robocal.yaml_files import load_yaml_mapping, validation_error
 
 __all__ = ["DIST_NAMES", "LensModel"]
 
 DIST_NAMES: tuple[str, ...] = ("k1", "k2", "p1", "p2", "k3")
 #: Calibration pattern kinds (:mod:`robocal.camera.lens_calibration`).
 Pattern = Literal["checkerboard", "charuco"]
+MIN_VIEWS = 5
+"""Fewest views with a detected board that a lens calibration accepts
+(:func:`robocal.camera.lens_calibration.calibrate_camera`)."""
 
 
 # --------------------------------------------------------------------------- file schema

@@ -17,13 +17,10 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from robocal.camera.lens import DIST_NAMES, LensModel, Pattern
+from robocal.camera.lens import DIST_NAMES, MIN_VIEWS, LensModel, Pattern
 from robocal.errors import InputError
 
 __all__ = ["MIN_VIEWS", "calibrate_camera", "calibrate_from_points", "detect_board"]
-
-MIN_VIEWS = 5
-"""Fewest views with a detected board that :func:`calibrate_camera` accepts."""
 
 
 # --------------------------------------------------------------------------- detection

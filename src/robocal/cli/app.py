@@ -34,12 +34,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Tool positions x, y, z (mm) for each row of joint angles.",
     ),
     "plan": (
-        "core",
+        "plan",
         "Plan a constant-orientation tool path in a plane, with its excitation figures "
         "and the parameters this plane alone cannot determine.",
     ),
     "simulate": (
-        "core",
+        "simulate",
         'Simulate plane measurements of a robot with errors ("CAD with errors").',
     ),
     "render": (
@@ -88,7 +88,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Video → track → measure → sync → identify → validate → report; re-runs only what changed.",
     ),
     "study": (
-        "core",
+        "simulate",
         "Monte Carlo tolerance study: simulate, identify and validate many robots with errors.",
     ),
     "urdf-import": (
@@ -206,8 +206,9 @@ _state = {"debug": False}
 def deferred(module: str, name: str) -> Any:
     """``module.name``, imported when a command runs rather than when its help is shown.
 
-    For commands whose work loads most of robocal (``calibrate``, ``demo``, ``render``):
-    their ``--help`` then costs what ``robocal --help`` costs.
+    A command module declares the options and calls its work through this: the work's own
+    module (``robocal.cli.core_run``, ``calibration_run``, ...) or the library functions
+    (``calibrate``, ``demo``, ``render``), so ``COMMAND --help`` loads none of the library.
     """
     return getattr(importlib.import_module(module), name)
 
@@ -219,6 +220,11 @@ def _is_number(cell: object) -> bool:
     except ValueError:
         return False
     return True
+
+
+def format_value(value: float | None, digits: int = 4) -> str:
+    """A number with ``digits`` significant digits, or "—" when there is none."""
+    return "—" if value is None else f"{value:.{digits}g}"
 
 
 def number_columns(table: Table) -> Table:

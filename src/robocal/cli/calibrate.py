@@ -26,7 +26,7 @@ def calibrate(
     run_project = deferred("robocal.pipeline", "run_project")
     calibration_report = deferred("robocal.report.calibration", "calibration_report")
     write_report = deferred("robocal.report.document", "write_report")
-    parameter_table = deferred("robocal.cli.calibration", "parameter_table")
+    parameter_table = deferred("robocal.cli.calibration_run", "parameter_table")
     loaded = load_project(project)  # every cheap check happens here, before any long work
     if quiet:
         run = run_project(loaded, out_dir)

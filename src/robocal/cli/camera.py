@@ -6,21 +6,17 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
-import cv2
 import numpy as np
 import typer
 from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from robocal.camera.lens import LensModel
-from robocal.camera.lens_calibration import MIN_VIEWS, calibrate_camera
-from robocal.cli.app import app, err, out
+from robocal.camera.lens import MIN_VIEWS, LensModel
+from robocal.cli.app import app, deferred, err, format_value, out
 from robocal.cli.checks import check_outputs
-from robocal.cli.measure import format_value
 from robocal.cli.parse import grid_size
 from robocal.errors import InputError
-from robocal.video.decode import iter_frames
 
 IMAGE_SUFFIXES = frozenset(
     {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm"}
@@ -36,6 +32,9 @@ def _parse_board(text: str) -> tuple[int, int]:
 
 def _views(paths: list[Path], every: int) -> Iterator[np.ndarray]:
     """Grey views from image files and (every k-th frame of) videos, lazily."""
+    import cv2  # OpenCV and PyAV load when views are read, not for --help
+
+    iter_frames = deferred("robocal.video.decode", "iter_frames")
     for path in paths:
         if not path.exists():
             raise InputError("file not found", source=str(path))
@@ -102,7 +101,7 @@ def camera_calibrate(
     with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
         total = len(inputs) if all(p.suffix.lower() in IMAGE_SUFFIXES for p in inputs) else None
         task = bar.add_task("views", total=total, found=0)
-        model = calibrate_camera(
+        model = deferred("robocal.camera.lens_calibration", "calibrate_camera")(
             _views(inputs, every),
             pattern,
             shape,

@@ -17,11 +17,6 @@ from robocal.measure.plane_track import measure_track, write_plane_csv
 from robocal.video.tracks import STATUSES, read_track_csv
 
 
-def format_value(value: float | None, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits, or "—" when there is none."""
-    return "—" if value is None else f"{value:.{digits}g}"
-
-
 def calibration_table(calib: PlaneCalibration) -> Table:
     """The calibration summary (method, scale, angle, reprojection error) as a rich table."""
     d = calib.describe()

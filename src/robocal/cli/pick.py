@@ -8,10 +8,9 @@ from typing import Annotated
 
 import typer
 
-from robocal.cli.app import app, out
+from robocal.cli.app import app, deferred, out
 from robocal.cli.checks import check_outputs
 from robocal.errors import InputError
-from robocal.pick.server import PickServer
 
 
 @app.command("pick")
@@ -56,7 +55,10 @@ def pick(
         raise InputError(
             f"expected a radius from 2 to 50 px, got {snap_radius}", source="--snap-radius"
         )
-    server = PickServer(video, calib, track, port=port, snap_radius=snap_radius)
+    # the server (HTTP, OpenCV, PyAV) loads when the command runs, not for --help
+    server = deferred("robocal.pick.server", "PickServer")(
+        video, calib, track, port=port, snap_radius=snap_radius
+    )
     try:
         for line in server.load_messages:
             out.print(line)

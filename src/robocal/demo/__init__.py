@@ -1,7 +1,12 @@
 """The paper's experiment in silico (``robocal demo``): rendered videos → calibrated robot."""
 
-from robocal.demo.paper import PAPER_LINK_NAMES, PAPER_TABLES
-from robocal.demo.run import SCENARIOS, DemoResult, DemoScenario, run_demo
+from typing import TYPE_CHECKING
+
+from robocal.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from robocal.demo.paper import PAPER_LINK_NAMES, PAPER_TABLES
+    from robocal.demo.run import SCENARIOS, DemoResult, DemoScenario, run_demo
 
 __all__ = [
     "PAPER_LINK_NAMES",
@@ -11,3 +16,16 @@ __all__ = [
     "DemoScenario",
     "run_demo",
 ]
+
+# the names load on first use: importing one module of the package loads only that one
+__getattr__, __dir__ = lazy_exports(
+    globals(),
+    {
+        "PAPER_LINK_NAMES": "robocal.demo.paper",
+        "PAPER_TABLES": "robocal.demo.paper",
+        "SCENARIOS": "robocal.demo.run",
+        "DemoResult": "robocal.demo.run",
+        "DemoScenario": "robocal.demo.run",
+        "run_demo": "robocal.demo.run",
+    },
+)

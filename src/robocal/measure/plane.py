@@ -70,7 +70,7 @@ from pydantic import ValidationError
 from robocal.arrays import readonly
 from robocal.camera.lens import LensModel
 from robocal.errors import InputError
-from robocal.files import atomic_write_text, load_yaml_mapping, validation_error
+from robocal.files import atomic_write_text
 from robocal.measure.calib_file import CalibSpec
 from robocal.measure.homography import (
     apply_homography,
@@ -78,6 +78,7 @@ from robocal.measure.homography import (
     stick_homography,
 )
 from robocal.observations import PLANE_AXES
+from robocal.yaml_files import load_yaml_mapping, validation_error
 
 __all__ = ["PlaneCalibration"]
 

@@ -5,10 +5,24 @@ reads/writes CALIB.yaml and TRACK.csv; :mod:`robocal.pick.server` serves the pag
 on the loopback interface (standard library only); ``static/`` is the page (plain HTML/JS/CSS).
 """
 
-from __future__ import annotations
+from typing import TYPE_CHECKING
 
-from robocal.pick.picks import CalibrationPicks, ReferencePoint
-from robocal.pick.server import PickServer
-from robocal.pick.state import PickSession
+from robocal.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from robocal.pick.picks import CalibrationPicks, ReferencePoint
+    from robocal.pick.server import PickServer
+    from robocal.pick.state import PickSession
 
 __all__ = ["CalibrationPicks", "PickServer", "PickSession", "ReferencePoint"]
+
+# the names load on first use: importing one module of the package loads only that one
+__getattr__, __dir__ = lazy_exports(
+    globals(),
+    {
+        "CalibrationPicks": "robocal.pick.picks",
+        "ReferencePoint": "robocal.pick.picks",
+        "PickServer": "robocal.pick.server",
+        "PickSession": "robocal.pick.state",
+    },
+)

@@ -1,11 +1,16 @@
 """Calibration plans: planar trajectories, excitation measures, pose selection, robot programs."""
 
-from robocal.plan.defaults import PlanSpec, default_spec, plan_from_spec
+from typing import TYPE_CHECKING
+
+from robocal.lazy import lazy_exports
 from robocal.plan.excitation import Excitation, excitation, excitation_measures, observation_matrix
-from robocal.plan.paths import Plane, named_plane, vertical_plane
-from robocal.plan.rapid import rapid_module, write_rapid
-from robocal.plan.selection import Selection, select_poses
-from robocal.plan.trajectory import JointTrajectory, plan_planar, time_parametrise
+
+if TYPE_CHECKING:
+    from robocal.plan.defaults import PlanSpec, default_spec, plan_from_spec
+    from robocal.plan.paths import Plane, named_plane, vertical_plane
+    from robocal.plan.rapid import rapid_module, write_rapid
+    from robocal.plan.selection import Selection, select_poses
+    from robocal.plan.trajectory import JointTrajectory, plan_planar, time_parametrise
 
 __all__ = [
     "Excitation",
@@ -26,3 +31,23 @@ __all__ = [
     "vertical_plane",
     "write_rapid",
 ]
+
+# the names load on first use: importing one module of the package loads only that one
+__getattr__, __dir__ = lazy_exports(
+    globals(),
+    {
+        "PlanSpec": "robocal.plan.defaults",
+        "default_spec": "robocal.plan.defaults",
+        "plan_from_spec": "robocal.plan.defaults",
+        "Plane": "robocal.plan.paths",
+        "named_plane": "robocal.plan.paths",
+        "vertical_plane": "robocal.plan.paths",
+        "rapid_module": "robocal.plan.rapid",
+        "write_rapid": "robocal.plan.rapid",
+        "Selection": "robocal.plan.selection",
+        "select_poses": "robocal.plan.selection",
+        "JointTrajectory": "robocal.plan.trajectory",
+        "plan_planar": "robocal.plan.trajectory",
+        "time_parametrise": "robocal.plan.trajectory",
+    },
+)

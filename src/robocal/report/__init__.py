@@ -1,16 +1,21 @@
 """Reports: matplotlib figures (:mod:`~robocal.report.plots`) and a self-contained HTML page
 with a Markdown twin (:mod:`~robocal.report.document`)."""
 
-from robocal.report.document import (
-    Definitions,
-    Figure,
-    Group,
-    Report,
-    Section,
-    TableBlock,
-    Text,
-    write_report,
-)
+from typing import TYPE_CHECKING
+
+from robocal.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from robocal.report.document import (
+        Definitions,
+        Figure,
+        Group,
+        Report,
+        Section,
+        TableBlock,
+        Text,
+        write_report,
+    )
 
 __all__ = [
     "Definitions",
@@ -22,3 +27,18 @@ __all__ = [
     "Text",
     "write_report",
 ]
+
+# the names load on first use: importing one module of the package loads only that one
+__getattr__, __dir__ = lazy_exports(
+    globals(),
+    {
+        "Definitions": "robocal.report.document",
+        "Figure": "robocal.report.document",
+        "Group": "robocal.report.document",
+        "Report": "robocal.report.document",
+        "Section": "robocal.report.document",
+        "TableBlock": "robocal.report.document",
+        "Text": "robocal.report.document",
+        "write_report": "robocal.report.document",
+    },
+)

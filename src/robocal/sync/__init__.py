@@ -5,9 +5,14 @@ The two run on different clocks: ``t_log = rate · t_video + offset``. See
 stop-and-go dwell averaging) and :func:`read_plane_track` for PLANE.csv.
 """
 
-from robocal.sync.align import SyncMode, SyncResult, synchronise
-from robocal.sync.joints import JointLog, interpolate_joints, joint_log
-from robocal.sync.samples import PlaneSamples, read_plane_track
+from typing import TYPE_CHECKING
+
+from robocal.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from robocal.sync.align import SyncMode, SyncResult, synchronise
+    from robocal.sync.joints import JointLog, interpolate_joints, joint_log
+    from robocal.sync.samples import PlaneSamples, read_plane_track
 
 __all__ = [
     "JointLog",
@@ -19,3 +24,18 @@ __all__ = [
     "read_plane_track",
     "synchronise",
 ]
+
+# the names load on first use: importing one module of the package loads only that one
+__getattr__, __dir__ = lazy_exports(
+    globals(),
+    {
+        "SyncMode": "robocal.sync.align",
+        "SyncResult": "robocal.sync.align",
+        "synchronise": "robocal.sync.align",
+        "JointLog": "robocal.sync.joints",
+        "interpolate_joints": "robocal.sync.joints",
+        "joint_log": "robocal.sync.joints",
+        "PlaneSamples": "robocal.sync.samples",
+        "read_plane_track": "robocal.sync.samples",
+    },
+)

@@ -15,10 +15,11 @@ from numpy.typing import NDArray
 
 from robocal.camera.pinhole import PosedCamera
 from robocal.errors import InputError
-from robocal.files import atomic_write_text, load_yaml
+from robocal.files import atomic_write_text
 from robocal.measure.plane import PlaneCalibration
 from robocal.plan.paths import Plane
 from robocal.tables import read_table, write_csv
+from robocal.yaml_files import load_yaml
 
 __all__ = [
     "TRUTH_COLUMNS",

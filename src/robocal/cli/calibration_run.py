@@ -1,0 +1,298 @@
+"""The work of identify and validate: read the files, call the library, print the tables.
+
+Loaded when one of these commands runs (their options are in :mod:`robocal.cli.calibration`);
+:func:`parameter_table` is the identified-parameter table ``calibrate`` prints too.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rich.table import Table
+
+from robocal.cli.app import deferred, err, number_columns, out
+from robocal.cli.checks import check_outputs, check_seed
+from robocal.cli.parse import number_pair
+from robocal.errors import InputError
+from robocal.identify.auto import identify_auto
+from robocal.identify.identifiability import DeterminabilityRule
+from robocal.identify.nonlinear import LOSSES, identify
+from robocal.identify.parameters import resolve_parameters
+from robocal.identify.registration import MappingUncertainty, registrations_from_dict
+from robocal.identify.residual_model import planar_groups, split_measurements
+from robocal.identify.result import IdentificationResult
+from robocal.io import read_measurements_csv, read_surface_csv
+from robocal.model.chain import SerialChain
+from robocal.observations import AXES, DistanceObservations, Observations
+from robocal.robot_file import load_robot, robot_from_dict, write_robot_yaml
+from robocal.tables import read_json, read_table, write_json
+from robocal.validate import (
+    compare_distance_models,
+    compare_models,
+    compare_surface_models,
+    surfaces_from_dict,
+)
+
+
+def parameter_table(result: IdentificationResult, title: str) -> Table:
+    """The identified parameters for the terminal: nominal, identified, difference, std (and
+    the noise-only std, "noise std", when the std includes the misfit); fits 80 columns."""
+    noise = result.std_sigma is not None and result.std_from == "misfit"
+    table = Table(title=title)
+    cols = ["parameter", "nominal", "identified", "difference", "std"]
+    for col in cols + (["noise std"] if noise else []):
+        table.add_column(col, justify="right")
+    for row in result.file_units():
+        cells = [
+            row["name"],
+            f"{row['nominal']:.4f}",
+            f"{row['value']:.4f}",
+            f"{row['value'] - row['nominal']:+.4f}",
+            f"{row['std']:.4g}",
+        ]
+        if noise:
+            cells.append(f"{row['std_sigma']:.4g}")
+        table.add_row(*cells)
+    return number_columns(table)
+
+
+def _fixed_table(result: IdentificationResult) -> Table:
+    table = Table(title="fixed at nominal (not identifiable from these measurements)")
+    table.add_column("parameter")
+    table.add_column("reason")
+    for f in result.fixed:
+        table.add_row(f.name, f.reason)
+    return table
+
+
+def _read_one(path: Path, chain: SerialChain, sigma: float | None) -> Any:
+    """A position, distance or (a ``surface`` column and no x, y, z, distance) plane-contact
+    file."""
+    header = read_table(path).header
+    if "surface" in header and not any(c in header for c in (*AXES, "distance")):
+        return read_surface_csv(path, chain.n_joints, sigma=sigma)
+    return read_measurements_csv(path, chain.n_joints, sigma=sigma)
+
+
+def _read_all(paths: list[Path], chain: SerialChain, sigma: float | None) -> list[Any]:
+    return [_read_one(p, chain, sigma) for p in paths]
+
+
+def _cv_table(report: dict[str, Any]) -> Table:
+    table = Table(title=f"{report['k']}-fold cross-validation (held-out RMS, mm)")
+    for col in ("fold", "train rows", "test rows", "nominal", "calibrated"):
+        table.add_column(col, justify="right")
+    for f in report["folds"]:
+        table.add_row(
+            str(f["fold"] + 1),
+            str(f["n_train"]),
+            str(f["n_test"]),
+            f"{f['nominal']['rms']:.4f}",
+            f"{f['calibrated']['rms']:.4f}",
+        )
+    s = report["summary"]
+    table.add_row(
+        "mean",
+        "",
+        "",
+        f"{s['nominal']['rms']['mean']:.4f}",
+        f"{s['calibrated']['rms']['mean']:.4f}",
+    )
+    return number_columns(table)
+
+
+def run_identify(
+    *,
+    observations: list[Path],
+    robot: str,
+    out_path: Path,
+    params: str,
+    loss: str,
+    strict: bool,
+    sigma: float | None,
+    robot_out: Path | None,
+    kfold: int | None,
+    seed: int,
+    max_nfev: int | None,
+    max_std: str,
+    max_change: str,
+    calib: list[Path] | None,
+) -> None:
+    """The work of ``robocal identify`` (options: :mod:`robocal.cli.calibration`)."""
+    check_outputs([("--out", out_path), ("--robot-out", robot_out)])
+    check_seed(seed)
+    if sigma is not None and not sigma > 0:
+        raise InputError(f"expected a positive number of mm, got {sigma}", source="--sigma")
+    if loss not in LOSSES:
+        raise InputError(f"expected one of {', '.join(LOSSES)}, got {loss!r}", source="--loss")
+    if max_nfev is not None and max_nfev < 1:
+        raise InputError(f"expected a positive count, got {max_nfev}", source="--max-nfev")
+    std_mm, std_deg = _pair(max_std, "--max-std")
+    change_mm, change_deg = _pair(max_change, "--max-change")
+    rule = DeterminabilityRule(std_mm, std_deg, change_mm, change_deg)
+    chain = load_robot(robot)
+    obs = _read_all(observations, chain, sigma)
+    pos, dist, surf = split_measurements(obs)
+    names = resolve_parameters(
+        chain,
+        params,
+        planes=_planar(pos),
+        distances=dist is not None,
+        surfaces=() if surf is None else surf.surfaces,
+    )
+    options: dict[str, Any] = {"loss": loss, "strict": strict, "rule": rule}
+    mapping = _mapping(calib or [], _planar(pos))
+    if mapping:
+        options["mapping"] = mapping
+    if max_nfev is not None:
+        options["max_nfev"] = max_nfev
+    if surf is not None:  # eq. (7) has no plane-contact form: always the nonlinear fit
+        result = identify(chain, obs, names, **options)
+    else:
+        result = identify_auto(chain, obs, names, **options)
+    data = result.to_dict()
+    cv = None
+    if kfold is not None:
+        kinds = [x for x in (pos, dist, surf) if x is not None]
+        if len(kinds) > 1:
+            raise InputError(
+                "--kfold: expected position files, distance files or plane-contact files, "
+                "not a mix: cross-validate each kind on its own"
+            )
+        single = kinds[0]
+        cross_validate = deferred("robocal.crossval", "cross_validate")
+        cv = cross_validate(chain, single, names, kfold, seed, **options)
+        data["cross_validation"] = cv
+    write_json(out_path, data)
+    if robot_out is not None:
+        write_robot_yaml(result.calibrated_robot(chain, [str(p) for p in observations]), robot_out)
+    out.print(parameter_table(result, f"identified parameters ({chain.name}; mm, deg)"))
+    if result.fixed:
+        out.print(_fixed_table(result))
+        if result.held_note():
+            out.print(f"note: {result.held_note()}")
+    line = (
+        f"condition number {result.condition_number:.4g} · scaled "
+        f"{result.scaled_condition_number:.4g} · residual RMS {result.rms_residual:.4f} "
+        f"{result.residual_unit} · "
+        f"{result.n_equations} equations · {result.std_note()}"
+    )
+    if result.reduced_chi2 is not None:
+        line += f" · reduced χ² {result.reduced_chi2:.3f}"
+    out.print(line)
+    if result.excitation is not None:
+        e = result.excitation
+        out.print(" · ".join(f"{k.upper()} {e[k]:.4g}" for k in ("o1", "o2", "o3", "o4", "o5")))
+    if cv is not None:
+        out.print(_cv_table(cv))
+    out.print(f"wrote {out_path}")
+
+
+def _planar(pos: Observations | None) -> tuple[str, ...]:
+    return tuple(planar_groups(pos))
+
+
+def _mapping(paths: list[Path], planes: tuple[str, ...]) -> dict[str, MappingUncertainty]:
+    """--calib files → plane-mapping uncertainty by plane label (xz, yz)."""
+    out: dict[str, MappingUncertainty] = {}
+    if not paths:
+        return out
+    # the plane-calibration reader (PyYAML, the lens model) loads only for --calib
+    PlaneCalibration = deferred("robocal.measure.plane", "PlaneCalibration")
+    for path in paths:
+        cal = PlaneCalibration.from_yaml(path)
+        if cal.plane not in planes:
+            have = ", ".join(planes) or "none"
+            raise InputError(
+                f"a calibration of plane {cal.plane}, but the planar observation groups are {have}",
+                source=str(path),
+            )
+        if cal.plane in out:
+            raise InputError(f"a second calibration of plane {cal.plane}", source=str(path))
+        unc = MappingUncertainty.from_calibration(cal)
+        if unc is not None:
+            out[cal.plane] = unc
+    return out
+
+
+def _pair(text: str, option: str) -> tuple[float, float]:
+    """``"0.5,0.05"`` → (0.5, 0.05): two positive numbers (mm, deg)."""
+    expected = "MM,DEG (two positive numbers)"
+    values = number_pair(text, option, expected)
+    if not all(v > 0 for v in values):
+        raise InputError(f"expected {expected}, got {text!r}", source=option)
+    return values
+
+
+def _metrics_table(report: dict[str, Any]) -> Table:
+    table = Table(title="validation (mm)")
+    table.add_column("metric")
+    models = [k for k in ("nominal", "calibrated") if report.get(k) is not None]
+    for m in models:
+        table.add_column(m, justify="right")
+    first = report["nominal"]
+    rows: list[tuple[str, Any]] = [("rms", lambda m: m["rms"])]
+    for axis in first["mean_abs"]:
+        label = axis if axis in ("distance", "surface") else f"e{axis}"
+        rows.append((f"mean |{label}|", lambda m, a=axis: m["mean_abs"][a]))
+        rows.append((f"max |{label}|", lambda m, a=axis: m["max_abs"][a]))
+    rows += [
+        ("mean 3-D", lambda m: m["mean_3d"]),
+        ("max 3-D", lambda m: m["max_3d"]),
+        ("relative error %", lambda m: m["relative_error_percent"]),
+    ]
+    for label, get in rows:
+        cells = [get(report[m]) for m in models]
+        table.add_row(label, *("—" if c is None else f"{c:.4f}" for c in cells))
+    return number_columns(table)
+
+
+def run_validate(
+    *,
+    observations: list[Path],
+    robot: str,
+    out_path: Path,
+    calibration: Path | None,
+) -> None:
+    """The work of ``robocal validate`` (options: :mod:`robocal.cli.calibration`)."""
+    check_outputs([("--out", out_path)])
+    chain = load_robot(robot)
+    calibrated = None
+    data: dict[str, Any] = {}
+    if calibration is not None:
+        data = read_json(calibration)
+        if not isinstance(data, dict) or "robot" not in data:
+            raise InputError("expected a RESULT.json with a 'robot' entry", source=str(calibration))
+        calibrated = robot_from_dict(data["robot"], source=f"{calibration}: robot")
+        if calibrated.n_joints != chain.n_joints:
+            raise InputError(
+                f"the calibrated robot has {calibrated.n_joints} joints, --robot has "
+                f"{chain.n_joints}",
+                source=str(calibration),
+            )
+    pos, dist, surf = split_measurements(_read_all(observations, chain, None))
+    if sum(x is not None for x in (pos, dist, surf)) > 1:
+        raise InputError(
+            "expected position files, distance files or plane-contact files, not a mix: "
+            "validate each kind on its own"
+        )
+    if surf is not None:
+        s = data.get("surfaces") if calibrated is not None else None
+        planes = None if s is None else surfaces_from_dict(s, source=str(calibration))
+        report = compare_surface_models(chain, calibrated, surf, planes)
+    elif isinstance(dist, DistanceObservations):
+        d = data.get("distance") if calibrated is not None else None
+        pivot, offset = (None, None)
+        if isinstance(d, dict) and "pivot" in d and "offset" in d:
+            pivot, offset = d["pivot"], float(d["offset"])
+        report = compare_distance_models(chain, calibrated, dist, pivot, offset)
+    else:
+        regs = registrations_from_dict(data.get("registration", {}), source=f"{calibration}")
+        report = compare_models(chain, calibrated, pos, regs)  # type: ignore[arg-type]
+    write_json(out_path, report)
+    out.print(_metrics_table(report))
+    warning = (report.get("verdict") or {}).get("warning")
+    if warning:
+        err.print(f"[bold red]warning:[/] {warning}")
+    out.print(f"wrote {out_path}")

@@ -1,0 +1,89 @@
+"""Commands on robots with errors: simulate (measurements) and study (Monte Carlo).
+
+Their options and help are here; the work is in :mod:`robocal.cli.simulate_run`, loaded when a
+command runs, so ``--help`` loads none of the library.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robocal.cli.app import RobotOpt, app, deferred
+from robocal.cli.checks import MAX_STUDY_POSES, MAX_STUDY_TRIALS
+
+
+@app.command()
+def simulate(
+    joints: Annotated[Path, typer.Argument(help="Joint CSV: q1..qN (deg), optional t.")],
+    robot: RobotOpt,
+    plane: Annotated[str, typer.Option("--plane", help="xz, yz or 3d.")],
+    out_path: Annotated[Path, typer.Option("--out", help="Observation CSV to write.")],
+    perturb: Annotated[
+        str | None,
+        typer.Option("--perturb", help="'paper' (d1, d4, d6 + 0.5 mm) or NAME=DELTA,..."),
+    ] = None,
+    noise: Annotated[float, typer.Option("--noise", help="Gaussian noise std (mm).")] = 0.0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    outliers: Annotated[
+        float, typer.Option("--outliers", help="Fraction of rows with a gross error.")
+    ] = 0.0,
+    with_sigma: Annotated[
+        bool, typer.Option("--with-sigma", help="Write the noise as a sigma column.")
+    ] = False,
+    true_robot: Annotated[
+        Path | None, typer.Option("--true-robot", help="Write the simulated true robot YAML.")
+    ] = None,
+) -> None:
+    """Simulate plane measurements of a robot with errors ("CAD with errors")."""
+    deferred("robocal.cli.simulate_run", "run_simulate")(
+        joints=joints,
+        robot=robot,
+        plane=plane,
+        out_path=out_path,
+        perturb=perturb,
+        noise=noise,
+        seed=seed,
+        outliers=outliers,
+        with_sigma=with_sigma,
+        true_robot=true_robot,
+    )
+
+
+@app.command()
+def study(
+    robot: RobotOpt,
+    out_path: Annotated[Path, typer.Option("--out", help="STUDY.json to write.")],
+    tolerance: Annotated[
+        float, typer.Option("--tolerance", help="Half-width of the uniform length error (mm).")
+    ] = 0.5,
+    trials: Annotated[
+        int,
+        typer.Option("--trials", help=f"Monte Carlo trials (at most {MAX_STUDY_TRIALS})."),
+    ] = 200,
+    noise: Annotated[float, typer.Option("--noise", help="Measurement noise std (mm).")] = 0.05,
+    n: Annotated[
+        int, typer.Option("--n", help=f"Poses per plane (at most {MAX_STUDY_POSES}).")
+    ] = 100,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    processes: Annotated[
+        int | None, typer.Option("--processes", help="Local worker processes (default: all).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Dask scheduler ADDRESS.")
+    ] = None,
+) -> None:
+    """Monte Carlo tolerance study: simulate, identify and validate many robots with errors."""
+    deferred("robocal.cli.simulate_run", "run_study")(
+        robot=robot,
+        out_path=out_path,
+        tolerance=tolerance,
+        trials=trials,
+        noise=noise,
+        n=n,
+        seed=seed,
+        processes=processes,
+        scheduler=scheduler,
+    )

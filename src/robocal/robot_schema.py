@@ -1,0 +1,85 @@
+"""The robot file's schema (INTERFACE.md's robot YAML), checked with pydantic.
+
+Kept apart from :mod:`robocal.robot_file` (which loads it on the first robot file read), so a
+command on a built-in robot loads neither pydantic nor PyYAML.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from robocal.errors import RobotModelError
+from robocal.files import read_text
+from robocal.yaml_files import Number, load_yaml
+
+__all__ = ["RobotFileSpec", "read_robot_data", "validate_robot_file"]
+
+
+class _JointRow(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False, defer_build=True)
+    theta: Number
+    d: Number
+    a: Number
+    alpha: Number
+    beta: Number = 0.0
+    min: Number = -180.0
+    max: Number = 180.0
+
+
+class _BaseSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
+    xyz: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    rpy: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+
+
+class RobotFileSpec(BaseModel):
+    """A robot file as read: lengths in mm, angles in degrees."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, defer_build=True)
+    name: str = "robot"
+    convention: Literal["dh", "mdh"] = "dh"
+    base: _BaseSpec | None = None
+    joints: list[_JointRow] = Field(min_length=1)
+    tool: list[Number] = Field(default_factory=lambda: [0.0, 0.0, 0.0], min_length=3, max_length=3)
+    source: str = ""
+
+
+def _field_path(loc: tuple[Any, ...]) -> str:
+    parts: list[str] = []
+    for i, item in enumerate(loc):
+        if isinstance(item, int):
+            if loc[i - 1 : i] == ("joints",):
+                parts[-1] = f"joints[{item + 1}]"
+            else:
+                parts[-1] = f"{parts[-1]}[{item}]"
+        else:
+            parts.append(str(item))
+    return ".".join(parts)
+
+
+def validate_robot_file(data: dict[str, Any], source: str) -> RobotFileSpec:
+    """The robot-file mapping checked against the schema (mm, degrees).
+
+    Raises
+    ------
+    RobotModelError
+        Naming the first invalid field, e.g. ``joints[3].alpha`` (joints counted from 1).
+    """
+    try:
+        return RobotFileSpec.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = _field_path(tuple(err["loc"]))
+        got = err.get("input")
+        got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
+        raise RobotModelError(
+            f"field '{field}': {err['msg']}{got_txt}", source=source, column=None
+        ) from None
+
+
+def read_robot_data(path: str | os.PathLike[str]) -> Any:
+    """A robot file's YAML data (not yet checked), with errors as :class:`RobotModelError`."""
+    return load_yaml(read_text(path), str(path), error=RobotModelError)
