@@ -16,6 +16,7 @@ import types
 from typing import TYPE_CHECKING, Any
 
 from robocal.errors import IdentifiabilityError, InputError, RobocalError, RobotModelError
+from robocal.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from robocal.identify import (
@@ -73,13 +74,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'robocal' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__, __dir__ = lazy_exports(globals(), _LAZY)
 
 
 class _Package(types.ModuleType):

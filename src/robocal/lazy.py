@@ -28,8 +28,9 @@ def lazy_exports(
         plain attribute reads).
     exports : mapping of str to str
         Public name → the module that defines it (e.g. ``"identify_lengths"`` →
-        ``"robocal.identify.linear"``). A name must not also be a submodule of the package
-        (importing the submodule would bind the module under that name).
+        ``"robocal.identify.linear"``). A name that is also a submodule of the package needs
+        more (importing the submodule binds the module under that name): ``robocal.plan``
+        imports ``excitation`` eagerly, ``robocal`` keeps ``identify`` with a property.
 
     Returns
     -------
