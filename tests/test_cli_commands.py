@@ -60,8 +60,9 @@ def test_help_is_listed_without_importing_the_library() -> None:
 
 
 #: What importing a command's module must not load (the module declares the options; its work
-#: and the library load when the command runs): for the modules that call their work through
-#: ``deferred``, not even numpy; for the others at least no OpenCV, PyAV, SciPy or matplotlib.
+#: and the library load when the command runs, through ``deferred``): not even numpy, but for
+#: camera-calibrate (its option default MIN_VIEWS is the lens model's); never OpenCV, PyAV,
+#: SciPy or matplotlib.
 HEAVY = ("scipy", "matplotlib", "cv2", "av")
 LIGHT = {
     "core": ("numpy", "yaml", "robocal.model", "robocal.robot_file"),
@@ -70,7 +71,14 @@ LIGHT = {
     "calibration": ("numpy", "robocal.identify", "robocal.validate", "robocal.measure"),
     "track": ("numpy", "robocal.video"),
     "pick": ("numpy", "robocal.pick", "http.server"),
-    "calibrate": ("robocal.pipeline", "robocal.project", "robocal.report"),
+    "render": ("numpy", "robocal.simulate", "robocal.io"),
+    "tracker_import": ("numpy", "robocal.tracker"),
+    "camera": ("robocal.video", "robocal.camera.lens_calibration"),  # numpy: MIN_VIEWS
+    "measure": ("numpy", "robocal.measure"),
+    "sync": ("numpy", "robocal.sync"),
+    "project": ("numpy", "robocal.project_template"),
+    "calibrate": ("numpy", "robocal.pipeline", "robocal.project", "robocal.report"),
+    "urdf": ("numpy", "robocal.model"),
     "demo": ("numpy", "robocal.demo"),
 }
 

@@ -1,4 +1,8 @@
-"""Command: robocal calibrate (run a calibration project: video to report, cached stages)."""
+"""Command: robocal calibrate (the whole chain for a project, re-running only what changed).
+
+The options and help are here; the work is in :mod:`robocal.cli.calibrate_run`, loaded when the
+command runs, so ``--help`` loads none of the library.
+"""
 
 from __future__ import annotations
 
@@ -6,12 +10,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from robocal.cli.app import app, deferred, err, number_columns, out
-from robocal.cli.checks import check_output_folder
-from robocal.tables import write_json
+from robocal.cli.app import app, deferred
 
 
 @app.command()
@@ -21,73 +21,8 @@ def calibrate(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Video → track → measure → sync → identify → validate → report; re-runs only what changed."""
-    check_output_folder("--out", out_dir)
-    load_project = deferred("robocal.project", "load_project")
-    run_project = deferred("robocal.pipeline", "run_project")
-    calibration_report = deferred("robocal.report.calibration", "calibration_report")
-    write_report = deferred("robocal.report.document", "write_report")
-    parameter_table = deferred("robocal.cli.calibration_run", "parameter_table")
-    loaded = load_project(project)  # every cheap check happens here, before any long work
-    if quiet:
-        run = run_project(loaded, out_dir)
-    elif not err.is_terminal:  # make, CI, a pipe: a plain line per stage, no bar
-        started: set[str] = set()
-
-        def plain(label: str, done: int, total: int) -> None:
-            if label not in started:
-                started.add(label)
-                err.print(f"… {label}", markup=False, highlight=False)
-
-        run = run_project(loaded, out_dir, progress=plain)
-    else:
-        columns = (
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed}"),
-            TimeElapsedColumn(),
-        )
-        with Progress(*columns, console=err, transient=True) as bar:
-            tasks: dict[str, int] = {}
-
-            def progress(label: str, done: int, total: int) -> None:
-                if label not in tasks:
-                    tasks[label] = bar.add_task(label, total=total or None)
-                bar.update(tasks[label], completed=done)
-
-            run = run_project(loaded, out_dir, progress=progress)
-    report = calibration_report(run)
-    paths = write_report(report, out_dir)
-    write_json(
-        out_dir / "results.json",
-        {
-            "result": run.result.to_dict(),
-            "validation": run.validation,
-            "sync": {p.name: p.sync for p in run.planes},
-            "stages": [
-                {"stage": s.key, "status": s.status, "seconds": s.seconds} for s in run.stages
-            ],
-        },
-    )
-    stages = Table(title="stages")
-    for col in ("stage", "status", "s"):
-        stages.add_column(col, justify="right" if col == "s" else "left")
-    for s in run.stages:
-        stages.add_row(s.key, s.status, f"{s.seconds:.2f}")
-    out.print(number_columns(stages))
-    out.print(parameter_table(run.result, f"identified parameters ({loaded.robot.name}; mm, deg)"))
-    out.print(run.result.std_note())
-    for f in getattr(run.result, "fixed", ()):
-        out.print(f"fixed at nominal: {f.name} — {f.reason}")
-    if run.validation is not None:
-        v = run.validation
-        out.print(
-            f"validation RMS {v['nominal']['rms']:.4f} mm (nominal) → "
-            f"{v['calibrated']['rms']:.4f} mm (calibrated)"
-        )
-        warning = (v.get("verdict") or {}).get("warning")
-        if warning:
-            err.print(f"[bold red]warning:[/] {warning}")
-    out.print(
-        f"wrote {out_dir / 'result.json'}, {out_dir / 'robot-calibrated.yaml'}, "
-        f"{paths['html']} and {paths['markdown']}"
+    deferred("robocal.cli.calibrate_run", "run_calibrate")(
+        project=project,
+        out_dir=out_dir,
+        quiet=quiet,
     )

@@ -1,52 +1,18 @@
-"""Command: robocal camera-calibrate (lens calibration from checkerboard or ChArUco views)."""
+"""Command: robocal camera-calibrate (lens calibration from checkerboard or ChArUco views).
+
+The options and help are here; the work is in :mod:`robocal.cli.camera_run`, loaded when the
+command runs, so ``--help`` loads only the lens model (for the MIN_VIEWS default).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich import box
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from robocal.camera.lens import MIN_VIEWS, LensModel
-from robocal.cli.app import app, deferred, err, format_value, out
-from robocal.cli.checks import check_outputs
-from robocal.cli.parse import grid_size
-from robocal.errors import InputError
-
-IMAGE_SUFFIXES = frozenset(
-    {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pgm", ".ppm"}
-)
-
-
-def _parse_board(text: str) -> tuple[int, int]:
-    cols, rows = grid_size(text, "--board", "COLSxROWS inner corners such as 9x6", times_sign=True)
-    if cols < 2 or rows < 2:
-        raise InputError(f"expected at least 2x2 inner corners, got {text!r}", source="--board")
-    return cols, rows
-
-
-def _views(paths: list[Path], every: int) -> Iterator[np.ndarray]:
-    """Grey views from image files and (every k-th frame of) videos, lazily."""
-    import cv2  # OpenCV and PyAV load when views are read, not for --help
-
-    iter_frames = deferred("robocal.video.decode", "iter_frames")
-    for path in paths:
-        if not path.exists():
-            raise InputError("file not found", source=str(path))
-        if path.suffix.lower() in IMAGE_SUFFIXES:
-            img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-            if img is None:
-                raise InputError("cannot read this image file", source=str(path))
-            yield img
-            continue
-        for frame in iter_frames(path):
-            if frame.index % every == 0:
-                yield frame.gray
+from robocal.camera.lens import MIN_VIEWS
+from robocal.cli.app import app, deferred
 
 
 @app.command("camera-calibrate")
@@ -76,69 +42,16 @@ def camera_calibrate(
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Lens calibration (camera matrix, distortion) from checkerboard or ChArUco views."""
-    if pattern not in ("checkerboard", "charuco"):
-        raise InputError(f"expected checkerboard or charuco, got {pattern!r}", source="--pattern")
-    if every < 1:
-        raise InputError(f"expected --every ≥ 1, got {every}", source="--every")
-    if min_views < 3:
-        raise InputError(f"expected --min-views ≥ 3, got {min_views}", source="--min-views")
-    check_outputs([("--out", out_path)])
-    shape = _parse_board(board)
-    source = str(inputs[0]) if len(inputs) == 1 else f"{len(inputs)} inputs"
-    columns = (
-        TextColumn("board found in {task.fields[found]} of"),
-        MofNCompleteColumn(),
-        TextColumn("views"),
-        BarColumn(),
-        TimeElapsedColumn(),
+    deferred("robocal.cli.camera_run", "run_camera_calibrate")(
+        inputs=inputs,
+        board=board,
+        square=square,
+        out_path=out_path,
+        pattern=pattern,
+        every=every,
+        fix_k3=fix_k3,
+        marker=marker,
+        dictionary=dictionary,
+        min_views=min_views,
+        quiet=quiet,
     )
-    seen = [0]
-
-    def progress(n_seen: int, n_found: int) -> None:
-        seen[0] = n_seen
-        bar.update(task, completed=n_seen, found=n_found)
-
-    with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
-        total = len(inputs) if all(p.suffix.lower() in IMAGE_SUFFIXES for p in inputs) else None
-        task = bar.add_task("views", total=total, found=0)
-        model = deferred("robocal.camera.lens_calibration", "calibrate_camera")(
-            _views(inputs, every),
-            pattern,
-            shape,
-            square,  # type: ignore[arg-type]
-            fix_k3=fix_k3,
-            marker=marker,
-            dictionary=dictionary,
-            min_views=min_views,
-            progress=progress,
-            source=source,
-        )
-    model.to_yaml(out_path)
-    _print_camera(model)
-    out.print(f"board found in {model.n_views} of {seen[0]} images · wrote {out_path}")
-
-
-def _print_camera(model: LensModel) -> None:
-    table = Table(title="camera model", box=box.SIMPLE_HEAD)
-    for col in ("parameter", "value", "std"):
-        table.add_column(col, justify="right")
-    d = model.describe()
-    for name in ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"):
-        fixed = name == "k3" and model.fix_k3
-        table.add_row(
-            name, f"{d[name]:.6g}", "fixed" if fixed else format_value(model.std.get(name), 3)
-        )
-    out.print(table)
-    errs = np.asarray(model.per_view_errors)
-    size = model.image_size or (0, 0)
-    per_view = (
-        f" · per view min / median / max {errs.min():.3g} / {np.median(errs):.3g} / "
-        f"{errs.max():.3g} px"
-        if errs.size
-        else ""
-    )
-    out.print(
-        f"RMS reprojection error {format_value(model.rms)} px over {model.n_views} views "
-        f"({size[0]}×{size[1]} px){per_view}"
-    )
-    out.print("K = " + np.array2string(model.K, precision=3, suppress_small=True))

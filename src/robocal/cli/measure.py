@@ -1,42 +1,17 @@
-"""Command: robocal measure (pixels to plane mm)."""
+"""Command: robocal measure (pixels to plane mm).
+
+The options and help are here; the work is in :mod:`robocal.cli.measure_run`, loaded when the
+command runs, so ``--help`` loads none of the library.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich import box
-from rich.table import Table
 
-from robocal.cli.app import app, out
-from robocal.cli.checks import check_outputs
-from robocal.measure.plane import PlaneCalibration
-from robocal.measure.plane_track import measure_track, write_plane_csv
-from robocal.video.tracks import STATUSES, read_track_csv
-
-
-def calibration_table(calib: PlaneCalibration) -> Table:
-    """The calibration summary (method, scale, angle, reprojection error) as a rich table."""
-    d = calib.describe()
-    table = Table(title=f"plane calibration ({calib.source})", box=box.SIMPLE_HEAD)
-    table.add_column("item")
-    table.add_column("value", justify="right")
-    table.add_row("plane (columns)", f"{d['plane']} ({', '.join(d['axes'])})")
-    table.add_row("method", d["method"])
-    table.add_row("scale (mm/px)", f"{d['scale_mm_per_px']:.6g}")
-    table.add_row("first axis angle (deg, ccw from +u)", f"{d['angle_deg']:.4f}")
-    table.add_row("second axis turn", d["second_axis_turn"])
-    table.add_row("lens model", d["camera"] or "none")
-    table.add_row("pixel sigma (px)", f"{d['pixel_sigma']:g}")
-    ref = d["reference"]
-    if ref is not None:
-        role = "reference points (fit)" if ref["role"] == "fit" else "check points"
-        table.add_row(role, str(ref["n_points"]))
-        table.add_row("reprojection RMS / max (px)", f"{ref['rms_px']:.4g} / {ref['max_px']:.4g}")
-        table.add_row("plane error RMS / max (mm)", f"{ref['rms_mm']:.4g} / {ref['max_mm']:.4g}")
-    return table
+from robocal.cli.app import app, deferred
 
 
 @app.command("measure")
@@ -52,24 +27,9 @@ def measure(
     ] = False,
 ) -> None:
     """Map a pixel track to robot-plane millimetres with a plane calibration."""
-    check_outputs([("--out", out_path)])
-    calib = PlaneCalibration.from_yaml(calib_path)
-    track = read_track_csv(track_path)
-    plane = measure_track(track, calib, include_uncertain=include_uncertain)
-    desc = calib.describe()
-    write_plane_csv(
-        out_path,
-        plane,
-        comments=[
-            f"from {track_path.name} with {calib_path.name}: method {desc['method']}, scale "
-            f"{desc['scale_mm_per_px']:.6g} mm/px",
-        ],
-    )
-    out.print(calibration_table(calib))
-    counts = {s: track.status.count(s) for s in STATUSES}
-    dropped = track.n_frames - plane.n_frames
-    out.print(
-        f"wrote {plane.n_frames} of {track.n_frames} frames to {out_path} "
-        f"({', '.join(f'{k} {v}' for k, v in counts.items() if v)}; {dropped} left out) · "
-        f"median sigma {np.median(plane.sigma):.4g} mm"
+    deferred("robocal.cli.measure_run", "run_measure")(
+        track_path=track_path,
+        calib_path=calib_path,
+        out_path=out_path,
+        include_uncertain=include_uncertain,
     )

@@ -1,4 +1,8 @@
-"""Command: robocal init (write a commented calibration-project template)."""
+"""Command: robocal init (write a commented calibration-project template).
+
+The options and help are here; the work is in :mod:`robocal.cli.project_run`, loaded when the
+command runs, so ``--help`` loads none of the library.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,7 @@ from typing import Annotated
 
 import typer
 
-from robocal.cli.app import app, out
-from robocal.cli.checks import check_outputs
-from robocal.cli.parse import named_pair
-from robocal.errors import InputError
-from robocal.files import atomic_write_text
-from robocal.project_template import project_template
+from robocal.cli.app import app, deferred
 
 
 @app.command()
@@ -29,10 +28,8 @@ def init(
     ] = None,
 ) -> None:
     """Write a commented calibration-project template."""
-    starts = dict(named_pair(s, "--start") for s in start or [])
-    text = project_template(starts)
-    if path.exists() and not force:
-        raise InputError("exists already (use --force to overwrite)", source=str(path))
-    check_outputs([("PATH", path)])
-    atomic_write_text(path, text)
-    out.print(f"wrote {path}: edit it, then run  robocal calibrate {path} --out results/")
+    deferred("robocal.cli.project_run", "run_init")(
+        path=path,
+        force=force,
+        start=start,
+    )

@@ -1,22 +1,17 @@
-"""Command: robocal render (synthetic phone video with ground truth)."""
+"""Command: robocal render (synthetic phone video with ground truth).
+
+The options and help are here; the work is in :mod:`robocal.cli.render_run`, loaded when the
+command runs, so ``--help`` loads none of the library.
+"""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.progress import Progress
-from rich.table import Table
 
-from robocal.cli.app import RobotOpt, app, deferred, out
-from robocal.cli.checks import check_outputs, check_seed
-from robocal.cli.parse import grid_size, intervals, numbers
-from robocal.errors import InputError
-from robocal.io import read_joints_csv
-from robocal.robot_file import load_robot
+from robocal.cli.app import RobotOpt, app, deferred
 
 
 @app.command("render")
@@ -85,99 +80,33 @@ def render(
     stick and reference crosses at their exact pixels (what robocal pick writes for a real
     video). Prints the marker's pixel in frame 0, for robocal track --start.
     """
-    check_seed(seed)
-    stem = out_path.with_suffix("")
-    truth_path = truth if truth is not None else Path(f"{stem}.truth.csv")
-    scene_path = scene if scene is not None else Path(f"{stem}.scene.yaml")
-    calib_path = calib if calib is not None else Path(f"{stem}.calib.yaml")
-    check_outputs(
-        [
-            ("--out", out_path),
-            ("--truth", truth_path),
-            ("--scene", scene_path),
-            ("--calib", calib_path),
-        ]
-    )
-    render = "robocal.simulate.render"  # loaded here: OpenCV, PyAV and scipy.sparse
-    RenderConfig, joint_motion = deferred(render, "RenderConfig"), deferred(render, "joint_motion")
-    render_video = deferred(render, "render_video")
-    scene_calibration = deferred(render, "scene_calibration")
-    chain = load_robot(robot)
-    table = read_joints_csv(joints, chain.n_joints)
-    if table.t is None:
-        raise InputError("expected a column t (s): rendering needs time stamps", source=str(joints))
-    width, height = grid_size(size, "--size", "WIDTHxHEIGHT in pixels")
-    tilts = numbers(tilt, (2,), "--tilt", "degrees") or [0.0, 0.0]
-    dist = numbers(distortion, (2, 5), "--distortion", "dimensionless")
-    dist = [*dist, 0.0, 0.0, 0.0][:5] if dist else [0.0] * 5
-    if plane not in ("xz", "yz"):
-        raise InputError(f"expected xz or yz, got {plane!r}", source="--plane")
-    config = RenderConfig(
-        width=width,
-        height=height,
-        focal=focal,
-        distortion=tuple(dist),  # type: ignore[arg-type]
-        distance=distance,
-        tilt=(math.radians(tilts[0]), math.radians(tilts[1])),
-        roll=math.radians(roll),
-        marker_radius=marker,
-        links=links,
-        occlusions=intervals(occlude, "--occlude"),
+    deferred("robocal.cli.render_run", "run_render")(
+        joints=joints,
+        robot=robot,
+        plane=plane,
+        out_path=out_path,
+        at=at,
+        truth=truth,
+        scene=scene,
+        calib=calib,
+        size=size,
         fps=fps,
-        pts_jitter=vfr,
+        vfr=vfr,
+        focal=focal,
+        distance=distance,
+        tilt=tilt,
+        roll=roll,
+        distortion=distortion,
         exposure=exposure,
         row_time=row_time,
         noise=noise,
+        marker=marker,
+        links=links,
+        occlude=occlude,
         lead_in=lead_in,
         lead_out=lead_out,
         crf=crf,
         preset=preset,
         seed=seed,
+        quiet=quiet,
     )
-    motion = joint_motion(chain, table.t, table.q)
-    if quiet:
-        result = render_video(
-            out_path,
-            motion,
-            plane=plane,
-            at=at,
-            config=config,
-            truth_path=truth_path,
-            scene_path=scene_path,
-        )
-    else:
-        with Progress(console=Console(stderr=True), transient=True) as bar:
-            task = bar.add_task("rendering", total=None)
-            result = render_video(
-                out_path,
-                motion,
-                plane=plane,
-                at=at,
-                config=config,
-                truth_path=truth_path,
-                scene_path=scene_path,
-                progress=lambda done, total: bar.update(task, completed=done, total=total),
-            )
-    scene_calibration(result.scene).to_yaml(calib_path)
-    cam = result.scene.camera
-    t = result.truth.t
-    u0, v0 = result.truth.uv[0]
-    summary = Table(
-        title=f"synthetic video of {chain.name} in the {plane} plane", show_header=False
-    )
-    summary.add_column("what")
-    summary.add_column("value", justify="right")
-    rows = [
-        ("frames", f"{len(t)} over {t[-1]:.3f} s"),
-        ("image", f"{cam.width} × {cam.height} px, f = {cam.focal:.1f} px"),
-        ("scale at the plane", f"{distance / cam.focal:.4f} mm/px"),
-        ("marker radius", f"{marker * cam.focal / distance:.2f} px"),
-        ("log time of the first frame", f"{result.scene.settings['time_offset']:.6f} s"),
-        ("speed", f"{result.frames_per_second:.1f} frames/s"),
-    ]
-    for what, value in rows:
-        summary.add_row(what, value)
-    if not quiet:
-        out.print(summary)
-    out.print(f"wrote {out_path}, {truth_path}, {scene_path} and {calib_path}")
-    out.print(f"marker in frame 0 at {u0:.1f},{v0:.1f} px (robocal track --start)")

@@ -1,0 +1,76 @@
+"""The work of ``robocal sync`` (joint log and video track in time)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.table import Table
+
+from robocal.cli.app import out
+from robocal.cli.checks import check_outputs, check_positive
+from robocal.io import read_joints_csv, write_observations_csv
+from robocal.robot_file import load_robot
+from robocal.sync import read_plane_track, synchronise
+
+
+def run_sync(
+    *,
+    plane: Path,
+    robot: str,
+    joints: Path,
+    out_path: Path,
+    rate: bool,
+    mode: str,
+    max_offset: float | None,
+    offset_guess: float,
+    include_uncertain: bool,
+    loss: str,
+    max_residual: float,
+) -> None:
+    """The work of ``robocal sync`` (options: :mod:`robocal.cli.sync`)."""
+    check_outputs([("--out", out_path)])
+    check_positive(max_offset, "--max-offset", "s")
+    check_positive(max_residual, "--max-residual", "mm")
+    chain = load_robot(robot)
+    log = read_joints_csv(joints, chain.n_joints)
+    samples = read_plane_track(plane)
+    result = synchronise(
+        chain,
+        log,
+        samples,
+        estimate_rate=rate,
+        max_offset=max_offset,
+        offset_guess=offset_guess,
+        mode=mode,
+        include_uncertain=include_uncertain,  # type: ignore[arg-type]
+        loss=loss,
+        max_residual=max_residual,
+        source=str(joints),
+    )
+    write_observations_csv(out_path, result.observations)
+    table = Table(title=f"sync ({result.mode}, axes {', '.join(result.axes)})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_row(
+        "offset t_log − rate·t_video",
+        f"{1e3 * result.offset:.3f} ± {1e3 * result.offset_std:.3f} ms",
+    )
+    table.add_row(
+        "rate", f"{result.rate:.6f}" + (f" ± {result.rate_std:.6f}" if rate else " (fixed)")
+    )
+    table.add_row("residual RMS", f"{result.residual_rms:.3f} mm")
+    table.add_row(
+        "translation (measured − nominal)",
+        ", ".join(f"{a} {v:+.3f}" for a, v in zip(result.axes, result.translation, strict=True))
+        + " mm",
+    )
+    table.add_row("speed correlation at the peak", f"{result.correlation:.3f}")
+    table.add_row("frames used / in file", f"{result.n_used} / {result.n_frames}")
+    table.add_row("dropped: status", str(result.n_excluded))
+    table.add_row("dropped: outside the joint log", str(result.n_outside))
+    if result.mode == "stop-and-go":
+        table.add_row("dropped: in transit", str(result.n_transition))
+        table.add_row("dwells (observations)", str(result.n_dwells))
+        table.add_row("log dwells without a video dwell", str(result.n_dwells_unmatched))
+    out.print(table)
+    out.print(f"wrote {result.observations.n_rows} observations to {out_path}")
