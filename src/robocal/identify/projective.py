@@ -768,7 +768,8 @@ def pixel_jacobian(
     """
     fields = [*_POSE, *(("f",) if focal == "each" else ())]
     names = (*params, *(f"camera_{view.name}_{f}" for f in fields))
-    model = _PixelModel(chain, [view], names)
+    focal_names = [f"camera_{view.name}_f" if focal == "each" else None]
+    model = _PixelModel(chain, [view], names, focal_names)
     rvec = cv2.Rodrigues(np.asarray(rotation, dtype=np.float64))[0].reshape(3)
     camera = dict(zip(_POSE, (*rvec, *np.asarray(translation, float)), strict=True))
     camera["f"] = float(view.camera_matrix[0, 0])
