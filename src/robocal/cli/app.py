@@ -35,8 +35,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "plan": (
         "plan",
-        "Plan a constant-orientation tool path in a plane, with its excitation figures "
-        "and the parameters this plane alone cannot determine.",
+        "Plan a constant-orientation tool path in a plane or a 3-D volume in a phone's "
+        "view, with its excitation figures and the parameters it cannot determine.",
     ),
     "simulate": (
         "simulate",

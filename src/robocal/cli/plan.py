@@ -76,8 +76,8 @@ def plan(
     ] = None,
     roll: Annotated[float, typer.Option("--roll", help="Volume: camera roll (deg).")] = 0.0,
 ) -> None:
-    """Plan a constant-orientation tool path in a plane (or, with --shape volume, a 3-D path
-    in a phone's view), with its excitation figures and the parameters it cannot determine."""
+    """Plan a constant-orientation tool path in a plane or a 3-D volume in a phone's view,
+    with its excitation figures and the parameters it cannot determine."""
     deferred("robocal.cli.plan_run", "run_plan")(
         robot=robot,
         plane=plane,
