@@ -274,6 +274,32 @@ def test_robust_refinement_resists_a_thin_occluder() -> None:
     assert err[True] < err[False] / 3
 
 
+def test_a_marker_changing_size_is_tracked_without_a_scale_bias() -> None:
+    # a 3-D path: the marker's image grows and shrinks by 15 % (depth), its centre off the
+    # pixel grid; the error must not follow the scale (a constant recentre cannot remove it)
+    n = 40
+    k = np.arange(n)
+    scale = 1.0 + 0.15 * np.sin(2.0 * np.pi * k / n)
+    truth = np.column_stack([60.37 + 8.0 * np.sin(0.3 * k), 45.71 + 5.0 * np.cos(0.2 * k)])
+    rng = np.random.default_rng(11)
+    frames = []
+    for i in k:
+        img = ring_marker(
+            (100, 120), *truth[i], r_in=8.7 * scale[i], r_out=14.8 * scale[i], psf=0.6
+        )
+        img = np.clip(np.round(img + rng.normal(0.0, 4.0, img.shape)), 0, 255).astype(np.uint8)
+        frames.append(Frame(index=int(i), t=i / 30.0, gray=img))
+    track = track_frames(frames, [TrackTarget(start=tuple(truth[0]), radius=19.0)])["marker"]
+    assert track.status == ("ok",) * n
+    err = track.uv - truth
+    design = np.column_stack([np.ones(n), scale - 1.0])
+    coef = np.linalg.lstsq(design, err, rcond=None)[0]
+    per_10_percent = 0.1 * float(np.hypot(*coef[1]))
+    assert per_10_percent < 0.01  # px of error per 10 % of scale (0.04 px with a template
+    # cut at whole pixels, 0.015 px with pixel weights not point-symmetric about the centre)
+    assert np.sqrt(np.mean(np.sum(err**2, axis=1))) < 0.02
+
+
 def test_lost_target_is_searched_for_in_a_widening_window() -> None:
     truth = np.array([[40.0, 40.0]] * 5 + [[120.0, 80.0]] * 15)  # a jump of 89 px
     frames = make_frames(truth, noise=1.0)

@@ -60,6 +60,28 @@ def marker_weights(tpl: NDArray, half: int) -> NDArray[np.float64]:
     return disc * np.clip(1.0 - (dist - _EDGE) / 1.5, 0.0, 1.0)
 
 
+def _symmetric(w: NDArray) -> NDArray[np.float64]:
+    """The point-symmetric part of pixel weights about the centre pixel.
+
+    The template's centre pixel is the marker's centre of symmetry, so symmetric weights keep
+    the match's cost even in the shift for a point-symmetric marker at any image scale.
+    Thresholded weights (:func:`marker_weights`) and the residual variance are not exactly
+    symmetric (noise, compression): their asymmetry, weighting the edge residuals of a marker
+    whose image grew or shrank, would pull the match toward one side.
+
+    Parameters
+    ----------
+    w : ndarray of shape (n, n)
+        Pixel weights, ``n`` odd.
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        ``(w + w rotated by 180°) / 2``.
+    """
+    return 0.5 * (w + w[::-1, ::-1])
+
+
 class TemplateTracker(TargetTracker):
     """Template mode: NCC search, quadratic peak, spline Gauss–Newton refinement."""
 
@@ -72,8 +94,12 @@ class TemplateTracker(TargetTracker):
         self._check_start(frame, half + 3)
         u, v = self.target.start
         cu, cv = round(u), round(v)
-        # the template: the (smoothed) frame at whole pixels around the start point
-        tpl = self._spline(frame.gray, cu, cv).sample(float(cu), float(cv), half)[0]
+        # the template: the (smoothed) frame resampled on a grid centred at the start point,
+        # so the start point is the template's centre pixel. Cut at whole pixels instead, the
+        # marker's centre would sit at a sub-pixel phase φ in it, and matching against the
+        # marker at another image scale s would peak ≈ φ·(1 − s) away from the centre: a
+        # bias that varies with depth along a 3-D path, which no constant offset removes
+        tpl = self._spline(frame.gray, cu, cv).sample(float(u), float(v), half)[0]
         spread = float(tpl.std())
         if spread < 2.0:
             raise TrackingError(
@@ -83,11 +109,10 @@ class TemplateTracker(TargetTracker):
             )
         self.t0 = tpl.astype(np.float32)
         self.tpl = self.t0.copy()
-        self.prior = marker_weights(tpl, half)
+        self.prior = _symmetric(marker_weights(tpl, half))
         self.weights = self.prior
         self.var: NDArray[np.float64] | None = None
-        self.offset = np.array([u - cu, v - cv])  # start point relative to the template centre
-        self.predictor = Predictor(np.array([float(cu), float(cv)]), frame.t)
+        self.predictor = Predictor(np.array([float(u), float(v)]), frame.t)
         self.rows.add(frame, (u, v), 1.0, "ok", 0.0)
 
     def _match(self, gray: NDArray, centre: NDArray, reach: float) -> Match | None:
@@ -128,7 +153,7 @@ class TemplateTracker(TargetTracker):
         if res is None:  # at the image border, flat, or running away: the NCC peak only
             status = self._status(match.peak)
             status = "lost" if self.n_lost or status == "lost" else "uncertain"
-            uv = None if status == "lost" else np.array([uq, vq]) + self.offset
+            uv = None if status == "lost" else np.array([uq, vq])
             self.record(frame, uv, match.peak, status, NAN)
             return
         status = self._status(res.score)
@@ -137,7 +162,7 @@ class TemplateTracker(TargetTracker):
         elif status == "ok" and not res.converged:
             status = "uncertain"
         sigma = res.sigma * max(1.0, math.sqrt(4.0 * math.pi) * target.smooth)
-        self.record(frame, np.array([res.u, res.v]) + self.offset, res.score, status, sigma)
+        self.record(frame, np.array([res.u, res.v]), res.score, status, sigma)
         if status == "ok" and abs(res.gain) > 1e-6:
             self._update_template(res)
 
@@ -156,7 +181,7 @@ class TemplateTracker(TargetTracker):
         support = self.prior > 0.5
         nu = float(np.median(self.var[support])) if support.any() else 0.0
         if nu > 0.0:
-            self.weights = self.prior / (1.0 + self.var / nu)
+            self.weights = self.prior / (1.0 + _symmetric(self.var) / nu)
         e, tau = self.target.evolve, self.target.tether
         if e > 0.0:
             tpl = self.tpl + (e * res.inlier).astype(np.float32) * (aligned - self.tpl)
