@@ -2,6 +2,11 @@
 
 The template evolves (``T ← (1 − e)·T + e·aligned patch``, outlier pixels excluded) and is
 tethered to the first one (``T ← (1 − τ)·T + τ·T₀``); see :mod:`robocal.video.autotrack`.
+
+The template is resampled so that the start point (on a point-symmetric marker: its snapped
+centre) is its centre pixel, and the pixel weights are made point-symmetric about it: the match
+of a point-symmetric marker is then unbiased at any image scale (a 3-D path, where the marker's
+image grows and shrinks with depth), not only at the template's own.
 """
 
 from __future__ import annotations
@@ -97,8 +102,9 @@ class TemplateTracker(TargetTracker):
         # the template: the (smoothed) frame resampled on a grid centred at the start point,
         # so the start point is the template's centre pixel. Cut at whole pixels instead, the
         # marker's centre would sit at a sub-pixel phase φ in it, and matching against the
-        # marker at another image scale s would peak ≈ φ·(1 − s) away from the centre: a
-        # bias that varies with depth along a 3-D path, which no constant offset removes
+        # marker at another image scale s would peak off its centre by an amount that grows
+        # with |1 − s| (≈ |φ|·|1 − s| for small φ): a bias that varies with depth along a
+        # 3-D path, which no constant offset (recentre) removes
         tpl = self._spline(frame.gray, cu, cv).sample(float(u), float(v), half)[0]
         spread = float(tpl.std())
         if spread < 2.0:
