@@ -9,7 +9,8 @@ camera``, ``camera: {focal: estimate}`` and no lens model, parameters ``lengths,
 (what the determinability rule admits is estimated; the rest held at nominal). Printed per
 seed: the largest length error (mm), the largest |error| / std over every estimated robot
 parameter (std including what held parameters add at their bound, ``std_held``), the focal
-length's error, which parameters were held and why, and the timing. Target: lengths within
+length's error, which parameters were held and why, the track's RMS error against the truth
+(px; within and beyond 40 mm of the plane) and the timing. Target: lengths within
 0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
 raster (depth 0) through the same camera and settings.
 
@@ -36,6 +37,7 @@ from robocal.pipeline import run_project
 from robocal.plan.defaults import placed_spec
 from robocal.plan.paths import named_plane
 from robocal.simulate.perturb import PAPER_CLEARANCES
+from robocal.simulate.render import read_truth
 from robocal.view_plan import plan_view
 
 PARAMS = "lengths,offsets,tool"
@@ -80,6 +82,25 @@ def _summary(run, true, nominal, focal: float) -> str:
         f"({worst_z}), focal error {f_err:+.2f} px (std {cam.std.get('f', math.nan):.2f}), "
         f"reprojection {cam.reprojection_rms_px:.3f} px\n      estimated: {estimated}\n"
         f"      held: {held_text}"
+    )
+
+
+def _track_error(video) -> str:
+    """The autotracker's RMS error against the renderer's truth, near and far from the plane."""
+    truth = read_truth(video.truth_csv)
+    track = video.auto_track
+    ok = track.reliable
+    frames = track.frame[ok]
+    err = np.hypot(*(track.uv[ok] - truth.uv[frames]).T)
+    depth = np.abs(truth.xyz[frames, 1])  # mm from the xz plane
+    far = depth > 40.0
+
+    def rms(e) -> float:
+        return float(np.sqrt(np.mean(e**2))) if e.size else math.nan
+
+    return (
+        f"track RMS vs truth {rms(err):.3f} px (|depth| <= 40 mm {rms(err[~far]):.3f}, "
+        f"> 40 mm {rms(err[far]):.3f})"
     )
 
 
@@ -150,6 +171,7 @@ def main() -> None:
                     f"  {label} ({traj.duration:.0f} s, {video.n_frames} frames; render + "
                     f"track {t_video:.0f} s, calibrate {t_fit:.0f} s): "
                     + _summary(run, true, nominal, focal)
+                    + f"\n      {_track_error(video)}"
                 )
         print("\n".join(lines), flush=True)
 
