@@ -533,6 +533,19 @@ def test_truth_and_scene_files(clips: dict[str, rd.RenderResult]) -> None:
     np.testing.assert_allclose(project(scene.camera, truth.xyz), truth.uv, atol=1e-6)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_a_written_scene_reads_back_at_any_camera_aim(tmp_path: Path, seed: int) -> None:
+    """Rounded to 9 decimals, a tilted camera's rotation was no longer orthonormal to the 1e-9
+    its reader checks: the renderer's own scene file was refused."""
+    rng = np.random.default_rng(seed)
+    tilt = tuple(float(a) for a in np.radians(rng.uniform(-2.0, 2.0, 2)))
+    cfg = config(width=320, height=240, tilt=tilt, roll=float(np.radians(rng.uniform(-3, 3))))
+    scene = rd.scene_layout(line_motion(duration=0.4), "xz", 0.0, cfg)[1]
+    path = rd.write_scene(tmp_path / "scene.yaml", scene)
+    again = rd.read_scene(path)
+    np.testing.assert_allclose(again.camera.R, scene.camera.R, rtol=0, atol=1e-15)
+
+
 def test_read_scene_errors(tmp_path: Path, clips: dict[str, rd.RenderResult]) -> None:
     bad = tmp_path / "scene.yaml"
     bad.write_text("format: robocal-scene 1\ncamera: {width: 4}\n")

@@ -164,8 +164,8 @@ class SceneInfo:
         return {
             "format": "robocal-scene 1",
             "camera": {
-                **{
-                    k: (lst(v) if isinstance(v, list) else v)
+                **{  # the rotation unrounded: rounded, it is no longer orthonormal to 1e-9
+                    k: (lst(v) if isinstance(v, list) and k != "R" else v)
                     for k, v in self.camera.to_dict().items()
                 },
                 "distance": float(self.distance),
