@@ -111,6 +111,9 @@ def process_pool(workers: int, mp_context: Any) -> Iterator[ProcessPoolExecutor]
                 p.terminate()
         for p in procs:
             p.join(10)
+        # with its workers gone the pool's manager thread ends at once: wait for it here, or
+        # the interpreter's exit hook may wake it through a pipe it is closing (EBADF traceback)
+        pool.shutdown(wait=True)
         raise
     else:
         pool.shutdown(wait=True)
