@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import nullcontext
 from pathlib import Path
 
 from rich.console import Console
@@ -99,7 +100,14 @@ def run_render(
         seed=seed,
     )
     motion = joint_motion(chain, table.t, table.q)
-    if quiet:
+    with nullcontext() if quiet else Progress(console=Console(stderr=True), transient=True) as bar:
+        progress = None
+        if bar is not None:
+            task = bar.add_task("rendering", total=None)
+
+            def progress(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=total)
+
         result = render_video(
             out_path,
             motion,
@@ -108,20 +116,8 @@ def run_render(
             config=config,
             truth_path=truth_path,
             scene_path=scene_path,
+            progress=progress,
         )
-    else:
-        with Progress(console=Console(stderr=True), transient=True) as bar:
-            task = bar.add_task("rendering", total=None)
-            result = render_video(
-                out_path,
-                motion,
-                plane=plane,
-                at=at,
-                config=config,
-                truth_path=truth_path,
-                scene_path=scene_path,
-                progress=lambda done, total: bar.update(task, completed=done, total=total),
-            )
     scene_calibration(result.scene).to_yaml(calib_path)
     cam = result.scene.camera
     t = result.truth.t

@@ -262,18 +262,9 @@ def locate_cross(
         x, rms = min(fits, key=lambda f: f[1])
     normals = np.array([[-math.sin(x[1]), math.cos(x[1])], [-math.sin(x[4]), math.cos(x[4])]])
     meet = np.linalg.solve(normals, x[[0, 3]])
-    if np.linalg.norm(meet) > _AGREE:  # a degenerate fit (arms of ~1 px at a half-pixel phase)
-        raise TrackingError(
-            f"the cross near ({rough[0]:.1f}, {rough[1]:.1f}) px: its arms' fit lands "
-            f"{np.linalg.norm(meet):.2f} px from its centre of symmetry (expected ≤ {_AGREE} px); "
-            "is it a cross with straight arms crossing near perpendicular?"
-        )
-    center = rough + meet
-    if np.linalg.norm(center - start) > search:
-        raise TrackingError(
-            f"no cross centre within {search:g} px of ({start[0]:.1f}, {start[1]:.1f})"
-        )
-    return center, rms
+    # a fit far from the centre of symmetry is degenerate (arms of ~1 px at a half-pixel phase)
+    what = ("cross", "its arms' fit", "a cross with straight arms crossing near perpendicular")
+    return _accepted(rough, meet, start, search, what), rms
 
 
 def _arms(rel: Array, dev: Array, alpha: float, width: float, radius: float) -> tuple[float, float]:
@@ -397,16 +388,29 @@ def locate_dot(
     res = least_squares(residual, np.clip(x0, lo, hi), bounds=(lo, hi), x_scale="jac")
     if res.status < 0:
         raise TrackingError(f"the dot's edge fit failed ({res.message})")
-    meet = res.x[:2]
+    what = ("dot", "its edge fit", "a round dot on a uniform surround")
+    center = _accepted(rough, res.x[:2], start, search, what)
+    return center, float(np.sqrt(np.mean(res.fun**2)))
+
+
+def _accepted(
+    rough: Array, meet: Array, start: Array, search: float, what: tuple[str, str, str]
+) -> NDArray[np.float64]:
+    """``rough + meet`` (px), refused when the fit strayed from the centre of symmetry
+    ``rough`` by more than ``_AGREE`` or the centre from the click ``start`` by ``search``.
+
+    ``what``: the feature's name, its fit's and what it is expected to be (for the message).
+    """
+    kind, fit, expected = what
     if np.linalg.norm(meet) > _AGREE:
         raise TrackingError(
-            f"the dot near ({rough[0]:.1f}, {rough[1]:.1f}) px: its edge fit lands "
+            f"the {kind} near ({rough[0]:.1f}, {rough[1]:.1f}) px: {fit} lands "
             f"{np.linalg.norm(meet):.2f} px from its centre of symmetry (expected ≤ {_AGREE} px); "
-            "is it a round dot on a uniform surround?"
+            f"is it {expected}?"
         )
     center = rough + meet
     if np.linalg.norm(center - start) > search:
         raise TrackingError(
-            f"no dot centre within {search:g} px of ({start[0]:.1f}, {start[1]:.1f})"
+            f"no {kind} centre within {search:g} px of ({start[0]:.1f}, {start[1]:.1f})"
         )
-    return center, float(np.sqrt(np.mean(res.fun**2)))
+    return center
