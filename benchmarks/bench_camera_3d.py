@@ -1,8 +1,10 @@
 """A 3-D path filmed by one phone of unknown focal length, through the camera model (issue 12).
 
-A robot with the paper's clearances, random length errors (±0.3 mm) and small joint offsets
-(±0.05°) follows a path planned by ``robocal plan --shape volume`` (24 poses chosen by
-D-optimality on the pixel Jacobian in a ±depth/2 slab about the XZ plane), rendered by the
+A robot with the paper's clearances, random length errors (±0.3 mm), small joint offsets
+(±0.05°) and tool offsets across the tool axis (tool_x, tool_y ±0.3 mm) follows a path planned
+by ``robocal plan --shape volume --turn`` (24 poses chosen by D-optimality on the pixel
+Jacobian in a ±depth/2 slab about the XZ plane, the tool turned by up to ±turn about the
+plane's normal; ``--turn 0`` keeps the start pose's orientation), rendered by the
 demo's renderer (jittered frame times, the camera aimed 0.5–2° off the plane), tracked by
 the autotracker and calibrated by ``robocal calibrate``'s pipeline with ``measurement:
 camera``, ``camera: {focal: estimate}`` and no lens model, parameters ``lengths,offsets,tool``
@@ -15,7 +17,7 @@ length's error, which parameters were held and why, the track's RMS error agains
 raster (depth 0) through the same camera and settings.
 
     python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
-                                         [--no-baseline]
+                                         [--turn 45] [--no-baseline]
 """
 
 from __future__ import annotations
@@ -111,6 +113,7 @@ def main() -> None:
     parser.add_argument("--distance", type=float, default=1000.0, help="camera to plane (mm)")
     parser.add_argument("--size", default="1920x1080", help="video width x height (px)")
     parser.add_argument("--n", type=int, default=24, help="poses selected")
+    parser.add_argument("--turn", type=float, default=45.0, help="tool turn half-range (deg)")
     parser.add_argument("--speed", type=float, default=15.0, help="joint speed (deg/s)")
     parser.add_argument("--no-baseline", action="store_true", help="skip the planar raster")
     args = parser.parse_args()
@@ -123,6 +126,7 @@ def main() -> None:
             k: PAPER_CLEARANCES.get(k, 0.0) + rng.uniform(-0.3, 0.3) for k in nominal.length_names
         }
         deltas |= {f"theta{i + 1}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(6)}
+        deltas |= {k: rng.uniform(-0.3, 0.3) for k in ("tool_x", "tool_y")}
         true = nominal.shifted(deltas)
         tilt = tuple(float(rng.choice([-1, 1]) * rng.uniform(0.5, 2.0)) for _ in range(2))
         demo = demo_settings(False)
@@ -144,7 +148,13 @@ def main() -> None:
         t0 = time.perf_counter()
         spec = placed_spec(nominal, named_plane("xz"))
         plan = plan_view(
-            nominal, spec, config, depth=args.depth, n=args.n, max_speed=np.radians(args.speed)
+            nominal,
+            spec,
+            config,
+            depth=args.depth,
+            n=args.n,
+            max_speed=np.radians(args.speed),
+            turn=np.radians(args.turn),
         )
         t_plan = time.perf_counter() - t0
         cases = [("3-D path", plan.trajectory)]

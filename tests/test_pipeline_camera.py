@@ -281,14 +281,16 @@ def test_a_phone_that_cannot_share_is_refused(filmed, camera, message) -> None:
 
 
 def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, nominal) -> None:
-    """``plan --shape volume``'s path, filmed by the camera it was planned for (the renderer's
-    placement), projected to pixels and calibrated with the focal length unknown: the depth
-    tells the focal length from the distance, and the joint offsets a plane hides are fitted."""
+    """``plan --shape volume``'s path (the tool turned about the plane normal), filmed by the
+    camera the renderer places, projected to pixels and calibrated with the focal length
+    unknown: the depth tells the focal length from the distance, the joint offsets a plane
+    hides are fitted, and the turns separate the tool's offsets from the camera's pose."""
     rng = np.random.default_rng(14)
     deltas = {
         n: PAPER_CLEARANCES.get(n, 0.0) + rng.uniform(-0.3, 0.3) for n in nominal.length_names
     }
     deltas |= {f"theta{i}": np.radians(rng.uniform(-0.05, 0.05)) for i in range(1, 7)}
+    deltas |= {"tool_x": 0.3, "tool_y": -0.3}  # across the tool axis: the turns see them
     true = nominal.shifted(deltas)
     config = RenderConfig(width=1920, height=1080, distance=1000.0, tilt=(0.012, -0.02))
     spec = placed_spec(nominal, named_plane("xz"))
@@ -298,7 +300,10 @@ def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, n
     q_log = np.column_stack([np.interp(t_log, traj.t, traj.q[:, j]) for j in range(6)])
     header = ["t", *(f"q{i + 1}" for i in range(6))]
     write_csv(tmp_path / "xz-joints.csv", header, [t_log, *np.degrees(q_log).T])
-    cam = plan.camera
+    # one camera for the marker and the crosses: the renderer's for the true robot's motion
+    # (the plan's camera, placed for the nominal one, sits ~0.5 mm away)
+    _, scene, _ = scene_layout(joint_motion(true, traj.t, traj.q), "xz", 0.0, config)
+    cam = scene.camera
     video_t = np.arange(0.0, t_log[-1] - OFFSET - 0.3, 1 / 29.97)
     q = interpolate_joints(JointLog(t_log, q_log), video_t + OFFSET)[0]
     xyz = tcp_position(true, q)
@@ -308,7 +313,6 @@ def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, n
     write_track_csv(
         tmp_path / "xz-track.csv", Track(np.arange(n), video_t, uv, np.ones(n), ("ok",) * n)
     )
-    _, scene, _ = scene_layout(joint_motion(true, traj.t, traj.q), "xz", 0.0, config)
     ref_px = scene.reference_pixel + rng.normal(0, NOISE_PX, scene.reference_pixel.shape)
     cal = PlaneCalibration.from_points("xz", ref_px, scene.reference_plane, at=0.0)
     cal.to_yaml(tmp_path / "xz.calib.yaml")
@@ -321,13 +325,14 @@ def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, n
     est = res.cameras["xz"]
     assert est.camera_matrix[0, 0] == pytest.approx(cam.focal, abs=3 * est.std["f"])
     assert {"theta3", "theta5"} <= set(res.names)  # what the plane path cannot determine
+    assert {"tool_x", "tool_y"} <= set(res.names)  # what one tool orientation cannot
     held = np.zeros(len(res.names)) if res.std_held is None else res.std_held
     robot = [k for k, name in enumerate(res.names) if not name.startswith("camera_")]
     for k in robot:
         err = res.value[k] - true.get(res.names[k])
         assert abs(err) < 3 * np.hypot(res.std[k], held[k]), (res.names[k], err, res.std[k])
-    # one view at 0.05 px leaves the lengths ~0.1 mm (the camera's scale and pose from the
-    # crosses): precise enough to mean something, not the 0.05 mm of two planes
+    # one view at 0.05 px, the tool turned by ±45°, leaves the lengths within ~0.04 mm (one
+    # orientation: ~0.07 mm, the tool's offset then acting as the camera's translation)
     std = dict(zip(res.names, res.std, strict=True))
-    assert max(std[name] for name in nominal.length_names) < 0.2
+    assert max(std[name] for name in nominal.length_names) < 0.06
     assert max(np.degrees(std[f"theta{i}"]) for i in range(2, 6)) < 0.05

@@ -7,9 +7,12 @@ distance only when the marker changes depth, and the joint offsets and tool then
 from the camera's pose. :func:`plan_view` plans such a path:
 
 1. Candidates: a grid over the slab ``±depth/2`` about the filmed plane, ``width × height``
-   about the path centre, with the tool's orientation of the start pose (the marker faces the
-   camera as in a planar plan). A candidate is kept when it is reachable on the start pose's
-   side (inverse kinematics inside the joint limits, ``|sin q5|`` at least
+   about the path centre, each with the tool's orientation of the start pose turned about the
+   plane normal by five angles in ``±turn`` (the marker stays parallel to the plane and faces
+   the camera as in a planar plan; a tool offset off the turn axis then moves it, so the
+   tool's offsets separate from the camera's translation, and the wrist joints move). A
+   candidate is kept when it is reachable on the start pose's side (inverse kinematics 5°
+   inside the joint limits, ``|sin q5|`` at least
    :data:`~robocal.plan.placement.MIN_WRIST_MARGIN` from the wrist singularity) and seen by
    the phone placed as ``robocal render`` places it (:func:`robocal.simulate.render.
    place_camera`): the marker inside the image with its ring as margin, and its footprint in
@@ -18,9 +21,11 @@ from the camera's pose. :func:`plan_view` plans such a path:
    on the identification Jacobian of the pixels (:func:`robocal.identify.projective.
    pixel_jacobian`): the robot parameters the candidates determine, the camera's pose and
    focal length, the calibration points (crosses, stick ends) as rows every design holds.
-3. Path: the selected points in a short order (nearest neighbour, then 2-opt), joined by
-   straight lines sampled every ``step`` mm (inside the slab and the view: both convex),
-   solved by IK along the path and timed at the joint speed limit
+3. Path: the selected poses in a short order (nearest neighbour, then 2-opt; a radian of
+   turn counts as 200 mm), joined by straight lines in position and turn sampled every
+   ``step`` mm (inside the slab and the view: both convex), more finely on a segment where a
+   joint would move more than 3° between samples, solved by IK along the path and timed at
+   the joint speed limit
    (:func:`robocal.plan.trajectory.time_parametrise`).
 4. Check: the renderer's own scene placement (:func:`robocal.simulate.render.scene_layout`)
    of the finished path — so a plan that passes renders.
@@ -49,6 +54,7 @@ from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.ik import solve_ik
 from robocal.model.ik_paths import follow_path
 from robocal.model.kinematics import forward_kinematics, tcp_position
+from robocal.model.rotations import axis_rotations
 from robocal.plan.defaults import PlanSpec
 from robocal.plan.excitation import Excitation, excitation_measures
 from robocal.plan.placement import MIN_WRIST_MARGIN
@@ -62,7 +68,7 @@ from robocal.simulate.render import (
     scene_layout,
 )
 
-__all__ = ["ViewExcitation", "ViewPlan", "plan_view", "view_excitation"]
+__all__ = ["DEFAULT_TURN", "ViewExcitation", "ViewPlan", "plan_view", "view_excitation"]
 
 Array = NDArray[np.float64]
 
@@ -70,8 +76,18 @@ Array = NDArray[np.float64]
 DEFAULT_PARAMS = "lengths,offsets,tool"
 #: Pixel noise assumed for planning — px (a tracked marker, as the autotracker reaches).
 PLAN_SIGMA_PX = 0.05
-#: Candidate grid: points per side of the path's rectangle, and depth levels.
-_GRID, _LEVELS = 11, 5
+#: Candidate grid: points per side of the path's rectangle, depth levels, turn levels.
+_GRID, _LEVELS, _TURNS = 11, 5, 5
+#: The tool's turns about the plane normal, half-range — rad (``plan --turn``'s default).
+DEFAULT_TURN = float(np.radians(45.0))
+#: Path metric: how many mm one radian of turn about the plane normal counts as (ordering
+#: and sampling the path).
+_TURN_MM = 200.0
+#: Largest joint change between path points — rad; a segment's step halves (at most
+#: ``_REFINE - 1`` times) until it holds.
+_MAX_JOINT_STEP, _REFINE = np.radians(3.0), 4
+#: Candidates keep this far inside the joint limits (the path between two of them bends) — rad.
+_LIMIT_MARGIN = np.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -258,21 +274,30 @@ def _order(points: Array, start: Array) -> NDArray[np.intp]:
     return path
 
 
-def _densify(points: Array, step: float) -> Array:
-    """Straight segments between consecutive points, sampled at most ``step`` mm apart."""
-    out = [points[:1]]
-    for p0, p1 in itertools.pairwise(points):
-        m = max(1, int(np.ceil(np.linalg.norm(p1 - p0) / step)))
+def _densify(points: Array, steps: Array) -> tuple[Array, NDArray[np.intp]]:
+    """Straight segments between consecutive points, segment ``k`` sampled at most
+    ``steps[k]`` apart; and the segment of each sample (the first point: segment 0)."""
+    out, segment = [points[:1]], [np.zeros(1, np.intp)]
+    for k, (p0, p1) in enumerate(itertools.pairwise(points)):
+        m = max(1, int(np.ceil(np.linalg.norm(p1 - p0) / steps[k])))
         s = np.arange(1, m + 1)[:, None] / m
         out.append(p0 + s * (p1 - p0))
-    return np.vstack(out)
+        segment.append(np.full(m, k, np.intp))
+    return np.vstack(out), np.concatenate(segment)
 
 
 def _frames(rotation: Array, points: Array) -> Array:
+    """Tool frames: ``rotation`` of shape (3, 3) or (n, 3, 3), ``points`` (n, 3) mm."""
     frames = np.repeat(np.eye(4)[None], len(points), axis=0)
     frames[:, :3, :3] = rotation
     frames[:, :3, 3] = points
     return frames
+
+
+def _turned(rotation: Array, axis: Array, angle: Array) -> Array:
+    """``rotation`` (3, 3) turned by each ``angle`` (rad) about the base-frame ``axis``:
+    shape (n, 3, 3)."""
+    return axis_rotations(axis, angle) @ rotation
 
 
 def _in_image(camera: PosedCamera, xyz: Array, margin: float) -> NDArray[np.bool_]:
@@ -308,6 +333,7 @@ def plan_view(
     params: str | Sequence[str] = DEFAULT_PARAMS,
     max_speed: float = np.radians(20.0),
     step: float = 10.0,
+    turn: float = DEFAULT_TURN,
     method: str = "closed_form",
 ) -> ViewPlan:
     """Plan a 3-D path in a phone's view for image-space calibration (module docstring).
@@ -334,7 +360,15 @@ def plan_view(
     max_speed : float
         Largest joint speed — rad/s.
     step : float
-        Largest distance between consecutive path points — mm.
+        Largest distance between consecutive path points — mm (a radian of turn counts as
+        200 mm).
+    turn : float
+        Half-range of the tool's turns about the plane normal — radians, in [0, π/2] (0: the
+        start pose's orientation throughout; default 45°). Candidates take five turns in
+        ``±turn``; the
+        marker stays parallel to the plane (it turns in it), and a tool offset off the turn
+        axis then moves the marker, so the tool's offsets and the wrist separate from the
+        lengths and the camera.
     method : {"closed_form", "numerical"}
         Inverse kinematics along the path (:func:`robocal.model.ik_paths.follow_path`).
 
@@ -357,6 +391,8 @@ def plan_view(
         raise InputError(f"expected at least 2 poses to select, got {n}")
     if not (np.isfinite(step) and step > 0):
         raise InputError(f"expected a positive path step (mm), got {step}")
+    if not (np.isfinite(turn) and 0.0 <= turn <= np.pi / 2):
+        raise InputError(f"--turn: expected a half-range in 0..90°, got {np.degrees(turn):g}°")
     plane, q0 = spec.plane, np.asarray(spec.q_start, dtype=np.float64)
     rotation = forward_kinematics(chain, q0)[0, :3, :3]
     camera0 = place_camera(plane, spec.center, config)
@@ -382,20 +418,26 @@ def plan_view(
             f"({config.width} × {config.height} px at {config.distance:g} mm): move the "
             "camera back or the volume into view"
         )
-    # reachable from the start pose, inside the limits, away from the wrist singularity
-    idx = np.flatnonzero(seen)
-    ik = solve_ik(chain, _frames(rotation, xyz[idx]), q0)
+    # reachable from the start pose, inside the limits, away from the wrist singularity;
+    # each point seen at every turn
+    turns = np.linspace(-turn, turn, _TURNS) if turn > 0 else np.zeros(1)
+    idx = np.repeat(np.flatnonzero(seen), len(turns))
+    phi = np.tile(turns, int(seen.sum()))
+    ik = solve_ik(chain, _frames(_turned(rotation, plane.normal, phi), xyz[idx]), q0)
     wrist = np.abs(np.sin(ik.q[:, 4] + chain.theta[4])) >= MIN_WRIST_MARGIN
     same_side = np.max(np.abs(ik.q - q0), axis=1) < np.pi / 2
-    ok = ik.success & wrist & same_side
+    inside = np.all(
+        (ik.q >= chain.qmin + _LIMIT_MARGIN) & (ik.q <= chain.qmax - _LIMIT_MARGIN), axis=1
+    )
+    ok = ik.success & wrist & same_side & inside
     if ok.sum() < n:
         raise InputError(
-            f"only {int(ok.sum())} of {len(idx)} candidate points in view are reachable with "
-            f"the start pose's tool orientation (joint limits, 15° from the wrist "
-            f"singularity); expected at least {n}: try a smaller --size or --depth, another "
-            "--center or --at"
+            f"only {int(ok.sum())} of {len(idx)} candidate poses in view are reachable with "
+            f"the start pose's tool orientation{' and its turns' if turn > 0 else ''} (5° inside "
+            f"the joint limits, 15° from the wrist singularity); expected at least {n}: try a "
+            "smaller --size, --depth or --turn, another --center or --at"
         )
-    idx, q_cand = idx[ok], ik.q[ok]
+    idx, phi, q_cand = idx[ok], phi[ok], ik.q[ok]
     robot = _robot_names(chain, params)
     points = _calibration_points(spec, uv[idx], config)
     jac, names, rows = _jacobian(chain, q_cand, camera0, points, robot, PLAN_SIGMA_PX)
@@ -408,10 +450,24 @@ def plan_view(
         )
     blocks = jac[:rows, keep].reshape(len(idx), 2, len(keep))
     selection = select_blocks(blocks, n, prior=jac[rows:, keep])
-    chosen = xyz[idx[selection.indices]]
-    order = _order(chosen, tcp_position(chain, q0)[0])
-    path_xyz = _densify(chosen[order], step)
-    q_path = follow_path(chain, _frames(rotation, path_xyz), q0, method=method)  # type: ignore[arg-type]
+    # the path metric: mm, and _TURN_MM per radian of turn
+    chosen = np.column_stack([xyz[idx[selection.indices]], _TURN_MM * phi[selection.indices]])
+    order = _order(chosen, np.append(tcp_position(chain, q0)[0], 0.0))
+    steps = np.full(len(chosen) - 1, step)
+    for _ in range(_REFINE):  # finer where a path step moves a joint too far
+        path, segment = _densify(chosen[order], steps)
+        frames_path = _frames(_turned(rotation, plane.normal, path[:, 3] / _TURN_MM), path[:, :3])
+        try:
+            q_path = follow_path(chain, frames_path, q0, method=method)  # type: ignore[arg-type]
+        except InputError as exc:
+            raise InputError(
+                f"the path between the selected poses fails: {exc}; try a smaller --turn, "
+                "--depth or --size"
+            ) from exc
+        jump = np.max(np.abs(np.diff(q_path, axis=0)), axis=1) > _MAX_JOINT_STEP
+        if not jump.any():
+            break
+        steps[np.unique(segment[1:][jump])] /= 2.0
     margin = np.abs(np.sin(q_path[:, 4] + chain.theta[4]))
     if np.any(margin < MIN_WRIST_MARGIN):
         k = int(np.argmin(margin))
@@ -433,7 +489,7 @@ def plan_view(
     )
     return ViewPlan(
         trajectory=traj,
-        waypoints=q_path[_waypoint_rows(chosen[order], path_xyz)],
+        waypoints=q_path[_waypoint_rows(chosen[order], path)],
         camera=scene.camera,
         selection=selection,
         n_candidates=len(idx),

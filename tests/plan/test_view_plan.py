@@ -9,11 +9,12 @@ import robocal
 from robocal.camera.pinhole import project
 from robocal.errors import InputError
 from robocal.model.kinematics import forward_kinematics
+from robocal.model.rotations import axis_rotations
 from robocal.plan.defaults import placed_spec
 from robocal.plan.paths import named_plane
 from robocal.plan.placement import MIN_WRIST_MARGIN
 from robocal.simulate.render import RenderConfig, joint_motion, scene_layout
-from robocal.view_plan import plan_view, view_excitation
+from robocal.view_plan import DEFAULT_TURN, plan_view, view_excitation
 from tests.conftest import run_cli
 
 DEPTH = 200.0
@@ -44,9 +45,17 @@ def test_every_point_is_reachable_in_view_and_in_the_slab(robot, spec, config, v
     traj = volume.trajectory
     frames = forward_kinematics(robot, traj.q)
     start = forward_kinematics(robot, spec.q_start)[0]
-    # one tool orientation (the marker faces the camera as planned), inside the limits,
-    # 15° or more from the wrist singularity
-    assert np.allclose(frames[:, :3, :3], start[:3, :3], atol=1e-6)
+    # the start orientation turned about the plane normal by at most ±45° (the marker stays
+    # parallel to the plane, facing the camera), the turns used; inside the limits, 15° or
+    # more from the wrist singularity
+    rel = frames[:, :3, :3] @ start[:3, :3].T
+    n = spec.plane.normal
+    w = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
+                  rel[:, 1, 0] - rel[:, 0, 1]], axis=1) / 2  # fmt: skip
+    turn = np.arctan2(w @ n, (np.trace(rel, axis1=1, axis2=2) - 1) / 2)
+    assert np.allclose(rel, axis_rotations(n, turn), atol=1e-6)
+    assert np.abs(turn).max() <= DEFAULT_TURN + 1e-9
+    assert np.ptp(turn) > DEFAULT_TURN  # the turns are used, not just allowed
     assert robot.within_limits(traj.q).all()
     assert np.abs(np.sin(traj.q[:, 4] + robot.theta[4])).min() >= MIN_WRIST_MARGIN
     xyz = frames[:, :3, 3]
@@ -75,12 +84,15 @@ def _offsets(robot, spec, config, traj):
     return view_excitation(robot, q, scene.camera, points, focus=OFFSETS)
 
 
-def test_the_volume_excites_the_offsets_a_plane_path_cannot(robot, spec, config, volume) -> None:
-    # the same planner, camera, poses and frame count, in the filmed plane only: its depth
+def test_the_volume_excites_the_offsets_a_plane_path_cannot(robot, spec, config) -> None:
+    # one tool orientation; the same planner, camera, poses and frame count, in the filmed
+    # plane only: its depth
     # does not change, so the focal length trades against the camera's distance and two
     # joint offsets stay unseen; the volume determines them, and the others no worse
-    flat = plan_view(robot, spec, config, depth=0.0, n=24, max_speed=np.radians(20))
-    deep, plane = (_offsets(robot, spec, config, p.trajectory) for p in (volume, flat))
+    kw = {"n": 24, "max_speed": np.radians(20), "turn": 0.0}
+    fixed = plan_view(robot, spec, config, depth=DEPTH, **kw)
+    flat = plan_view(robot, spec, config, depth=0.0, **kw)
+    deep, plane = (_offsets(robot, spec, config, p.trajectory) for p in (fixed, flat))
     seen_deep = {n for n in deep.names if n in OFFSETS}
     seen_plane = {n for n in plane.names if n in OFFSETS}
     assert seen_plane < seen_deep
@@ -92,6 +104,22 @@ def test_the_volume_excites_the_offsets_a_plane_path_cannot(robot, spec, config,
     assert deep.excitation.full_rank
 
 
+def test_turning_the_tool_separates_its_offsets_from_the_camera(robot, spec, config, volume):
+    # with one orientation the tool's offset across the turn axis acts as the camera's
+    # translation (held); turned, the marker moves with it: determined, and the lengths
+    # better determined too. tool_z acts as d6 whatever the turn.
+    fixed = plan_view(robot, spec, config, depth=DEPTH, n=24, max_speed=np.radians(20), turn=0.0)
+    names = {"tool_x", "tool_y", "tool_z"}
+    held_fixed = {f.name for f in fixed.view.held} & names
+    held_turned = {f.name for f in volume.view.held} & names
+    assert held_fixed == names
+    assert held_turned == {"tool_z"}
+    std_fixed = dict(zip(fixed.view.names, fixed.view.std, strict=True))
+    std_turned = dict(zip(volume.view.names, volume.view.std, strict=True))
+    for name in robot.length_names:
+        assert std_turned[name] < 0.6 * std_fixed[name], name
+
+
 def test_refusals(robot, spec, config) -> None:
     far = type(spec)(spec.plane, spec.q_start, (2000.0, 2000.0), 300.0, 300.0, "volume")
     with pytest.raises(InputError, match="reachable"):
@@ -100,6 +128,8 @@ def test_refusals(robot, spec, config) -> None:
         plan_view(robot, spec, RenderConfig(width=16, height=16, distance=20.0), depth=DEPTH)
     with pytest.raises(InputError, match="depth"):
         plan_view(robot, spec, config, depth=-1.0)
+    with pytest.raises(InputError, match="--turn"):
+        plan_view(robot, spec, config, depth=DEPTH, turn=np.radians(100.0))
 
 
 def replace_distance(config: RenderConfig, distance: float) -> RenderConfig:
@@ -122,6 +152,8 @@ def test_cli_plans_a_volume_and_refuses_bad_ones(tmp_path) -> None:
         ("--shape", "volume", "--depth", "150", "--center", "2000,2000"),  # unreachable
         ("--shape", "volume", "--depth", "150", "--image-size", "16x16", "--distance", "20"),
         ("--depth", "150",),  # depth without a volume
+        ("--turn", "30",),  # turns without a volume
+        ("--shape", "volume", "--depth", "150", "--turn", "95"),
     ]  # fmt: skip
     for extra in bad:
         missing = tmp_path / "missing.csv"

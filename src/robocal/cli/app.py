@@ -35,7 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "plan": (
         "plan",
-        "Plan a constant-orientation tool path in a plane or a 3-D volume in a phone's "
+        "Plan a tool path in a plane (constant orientation) or a 3-D volume in a phone's "
         "view, with its excitation figures and the parameters it cannot determine.",
     ),
     "simulate": (

@@ -61,6 +61,14 @@ def plan(
         float | None,
         typer.Option("--depth", help="Volume: slab thickness about the plane (mm)."),
     ] = None,
+    turn: Annotated[
+        float | None,
+        typer.Option(
+            "--turn",
+            help="Volume: turn the tool about the plane normal by up to ±DEG (default 45; 0 "
+            "keeps one orientation).",
+        ),
+    ] = None,
     distance: Annotated[
         float, typer.Option("--distance", help="Volume: camera to plane centre (mm), as render.")
     ] = 1450.0,
@@ -76,7 +84,7 @@ def plan(
     ] = None,
     roll: Annotated[float, typer.Option("--roll", help="Volume: camera roll (deg).")] = 0.0,
 ) -> None:
-    """Plan a constant-orientation tool path in a plane or a 3-D volume in a phone's view,
+    """Plan a tool path in a plane (constant orientation) or a 3-D volume in a phone's view,
     with its excitation figures and the parameters it cannot determine."""
     deferred("robocal.cli.plan_run", "run_plan")(
         robot=robot,
@@ -93,6 +101,7 @@ def plan(
         rapid=rapid,
         tool_direction=tool_direction,
         depth=depth,
+        turn=turn,
         distance=distance,
         image_size=image_size,
         focal=focal,

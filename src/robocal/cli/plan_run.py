@@ -42,6 +42,7 @@ def run_plan(
     rapid: Path | None,
     tool_direction: str | None,
     depth: float | None = None,
+    turn: float | None = None,
     distance: float = 1450.0,
     image_size: str = "1920x1080",
     focal: float | None = None,
@@ -60,7 +61,7 @@ def run_plan(
             raise InputError("a volume is filmed in continuous motion: expected --dwell 0")
         _plan_volume(
             chain,
-            _VolumeOptions(robot, plane, at, n, center, size, speed, depth, distance),
+            _VolumeOptions(robot, plane, at, n, center, size, speed, depth, turn, distance),
             out_path,
             rapid,
             direction,
@@ -69,6 +70,8 @@ def run_plan(
         return
     if depth is not None:
         raise InputError("--depth is for --shape volume", source="--depth")
+    if turn is not None:
+        raise InputError("--turn is for --shape volume", source="--turn")
     spec = default_spec(chain, plane, at, tool_direction=direction)
     size_wh = number_pair(size, "--size", _PAIR) if size is not None else (spec.width, spec.height)
     poly = None
@@ -133,6 +136,7 @@ class _VolumeOptions(NamedTuple):
     size: str | None
     speed: float
     depth: float | None
+    turn: float | None
     distance: float
 
 
@@ -146,7 +150,8 @@ def _plan_volume(
     camera: tuple[str, float | None, str | None, float],
 ) -> None:
     """``plan --shape volume``: a 3-D path in the camera's view (:mod:`robocal.view_plan`)."""
-    robot, plane, at, n, center, size, speed, depth, distance = opts
+    robot, plane, at, n, center, size, speed, depth, turn, distance = opts
+
     image_size, focal, tilt, roll = camera
     if depth is None:
         raise InputError("--shape volume needs --depth (mm)", source="--depth")
@@ -155,6 +160,7 @@ def _plan_volume(
     render = "robocal.simulate.render"  # loaded here: OpenCV, PyAV
     config_type = deferred(render, "RenderConfig")
     plan_view = deferred("robocal.view_plan", "plan_view")
+    turn_rad = deferred("robocal.view_plan", "DEFAULT_TURN") if turn is None else np.radians(turn)
     width, height = grid_size(image_size, "--image-size", "WIDTHxHEIGHT in pixels")
     tilts = numbers(tilt, (2,), "--tilt", "degrees") or [0.0, 0.0]
     config = config_type(
@@ -178,7 +184,16 @@ def _plan_volume(
         height=size_wh[1],
         shape="volume",
     )
-    result = plan_view(chain, spec, config, depth=depth, n=n, at=at, max_speed=np.radians(speed))
+    result = plan_view(
+        chain,
+        spec,
+        config,
+        depth=depth,
+        n=n,
+        at=at,
+        max_speed=np.radians(speed),
+        turn=turn_rad,
+    )
     traj = result.trajectory
     program = None
     if rapid is not None:
@@ -189,7 +204,8 @@ def _plan_volume(
         atomic_write_text(rapid, program)
     exc = result.view.excitation
     table = Table(
-        title=f"plan volume about {plane} ({n} poses of {result.n_candidates} in view, "
+        title=f"plan volume about {plane}, turns ±{np.degrees(turn_rad):g}° ({n} poses of "
+        f"{result.n_candidates} in view, "
         f"{len(traj.t)} points, {traj.duration:.1f} s)"
     )
     table.add_column("measure")

@@ -96,6 +96,9 @@ class DemoSettings:
     row_time: float = 0.0  # rolling shutter, s per image row
     volume_depth: float = 150.0  # mm, slab thickness of the 3-D path (plan --shape volume)
     volume_poses: int = 24  # poses the 3-D path is chosen from
+    # the tool keeps one orientation (plan --turn 0): turns would double the path's length
+    # and its render time
+    volume_turn_deg: float = 0.0
 
 
 def demo_settings(quick: bool) -> DemoSettings:
@@ -237,7 +240,8 @@ def plan_volume(nominal: SerialChain, s: DemoSettings) -> JointTrajectory:
         The robot the plan is made for (lengths mm, angles rad).
     s : DemoSettings
         Supplies the camera (:func:`render_config`), the path size (``path_size``, mm), the
-        slab thickness (``volume_depth``, mm), the poses (``volume_poses``) and the speed.
+        slab thickness (``volume_depth``, mm), the poses (``volume_poses``), the tool's turns
+        (``volume_turn_deg``) and the speed.
 
     Returns
     -------
@@ -251,6 +255,7 @@ def plan_volume(nominal: SerialChain, s: DemoSettings) -> JointTrajectory:
         render_config(s),
         depth=s.volume_depth,
         n=s.volume_poses,
+        turn=math.radians(s.volume_turn_deg),
         max_speed=math.radians(s.max_speed_deg),
     ).trajectory
 

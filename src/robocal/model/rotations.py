@@ -1,4 +1,5 @@
-"""Fixed-axis roll–pitch–yaw angles ↔ rotation matrices: the one implementation.
+"""Fixed-axis roll–pitch–yaw angles ↔ rotation matrices, and rotations about an axis: the one
+implementation.
 
 Roll, pitch and yaw are rotations about the *fixed* x, y and z axes, applied in that order, so
 ``R = Rz(yaw) · Ry(pitch) · Rx(roll)`` — the convention of URDF ``<origin rpy>`` and of the
@@ -19,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["matrix_rpy", "rpy_matrix"]
+__all__ = ["axis_rotations", "matrix_rpy", "rpy_matrix"]
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
@@ -84,3 +85,28 @@ def matrix_rpy(rotation: ArrayLike) -> tuple[float, float, float]:
     pitch = math.atan2(-m[2, 0], sr * m[2, 1] + cr * m[2, 2])
     yaw = math.atan2(sr * m[0, 2] - cr * m[0, 1], cr * m[1, 1] - sr * m[1, 2])
     return roll, pitch, yaw
+
+
+def axis_rotations(axis: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
+    """Rotations about one unit axis by many angles (Rodrigues' formula).
+
+    Parameters
+    ----------
+    axis : array_like of shape (3,)
+        Unit rotation axis.
+    angle : array_like of shape (n,)
+        Angles — radians (right-handed about ``axis``).
+
+    Returns
+    -------
+    ndarray of shape (n, 3, 3)
+
+    Examples
+    --------
+    >>> np.round(axis_rotations([0.0, 0.0, 1.0], [np.pi / 2])[0] @ [1.0, 0.0, 0.0], 12)
+    array([0., 1., 0.])
+    """
+    x, y, z = np.asarray(axis, dtype=np.float64)
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    a = np.asarray(angle, dtype=np.float64).reshape(-1)[:, None, None]
+    return np.eye(3) + np.sin(a) * k + (1.0 - np.cos(a)) * (k @ k)

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from robocal.errors import RobotModelError
 from robocal.model.chain import check_joint_angles
-from robocal.model.rotations import matrix_rpy, rpy_matrix
+from robocal.model.rotations import axis_rotations, matrix_rpy, rpy_matrix
 from robocal.model.safe_xml import read_xml_file
 from robocal.model.xacro import expand_xacro
 
@@ -48,14 +48,6 @@ def _transform(xyz: ArrayLike, rpy: ArrayLike) -> Array:
     out[:3, :3] = rpy_matrix(*np.asarray(rpy, dtype=float))
     out[:3, 3] = np.asarray(xyz, dtype=float)
     return out
-
-
-def _rodrigues(axis: Array, angle: Array) -> Array:
-    """Rotations about one unit axis by many angles: shape (n, 3, 3)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s = np.sin(angle)[:, None, None]
-    c = np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
 # --------------------------------------------------------------------------- data
@@ -484,7 +476,7 @@ def urdf_forward(chain: UrdfChain, q: ArrayLike) -> Array:
     position = np.zeros((n_poses, 3))
     for i, joint in enumerate(chain.joints):
         position = position + rotation @ joint.origin[:3, 3]
-        rotation = rotation @ joint.origin[:3, :3] @ _rodrigues(joint.axis, q[:, i])
+        rotation = rotation @ joint.origin[:3, :3] @ axis_rotations(joint.axis, q[:, i])
     out = np.zeros((n_poses, 4, 4))
     out[:, :3, :3] = rotation @ chain.tip[:3, :3]
     out[:, :3, 3] = position + rotation @ chain.tip[:3, 3]
