@@ -1,4 +1,5 @@
-"""Fixtures of the pick tests: a small video with a known moving disc, written with PyAV."""
+"""Fixtures of the pick tests: small videos with a known moving disc, sub-pixel discs and
+calibration marks, written with PyAV."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from pathlib import Path
 import av
 import numpy as np
 import pytest
+
+from tests.video.area_shapes import CROSS_OUT, cross_image, ring_end_image, similarity
 
 WIDTH, HEIGHT, N_FRAMES = 160, 120, 12
 
@@ -74,5 +77,39 @@ def subpixel_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
             img = subpixel_disc_frame(i, rng)
             frame = av.VideoFrame.from_ndarray(np.repeat(img[..., None], 3, axis=2), format="rgb24")
             container.mux(stream.encode(frame))
+        container.mux(stream.encode())
+    return path
+
+
+# a calibration frame of exact pixel areas (tests/video/area_shapes.py, not robocal's renderer):
+# the renderer's reference cross with arms 1.5 px wide (back square 8 px, arms 6 px from the
+# centre) at a sub-pixel phase where the centre of symmetry is biased, and a stick end (ring
+# 4.5 mm, dot 2.5 mm, bar to the right) at 1.2 px/mm; grey levels rounded to 8 bits
+CROSS_CENTRE = np.array([50.25, 60.1])  # px
+CROSS_ARM_WIDTH = 1.5  # px
+CROSS_RADIUS = 0.75 * CROSS_ARM_WIDTH / 0.1875  # px: the arms' length from the centre
+END_CENTRE = np.array([112.37, 43.62])  # px
+END_PX_PER_MM = 1.2
+END_RADIUS = 4.5 * END_PX_PER_MM  # px: the end ring's radius
+
+
+def calibration_frame() -> np.ndarray:
+    """The cross and the stick end on a uniform grey (120), (H, W) uint8."""
+    cross = cross_image((HEIGHT, WIDTH), similarity(tuple(CROSS_CENTRE), 1.0, 0.0), CROSS_ARM_WIDTH)
+    end = ring_end_image((HEIGHT, WIDTH), tuple(END_CENTRE), END_PX_PER_MM, bar_angle=0.3)
+    img = cross.astype(float) + end - CROSS_OUT
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="session")
+def calibration_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two identical frames of :func:`calibration_frame`, lossless (FFV1, grey, Matroska)."""
+    path = tmp_path_factory.mktemp("pick-calib-video") / "marks.mkv"
+    img = calibration_frame()
+    with av.open(str(path), "w") as container:
+        stream = container.add_stream("ffv1", rate=25)
+        stream.width, stream.height, stream.pix_fmt = WIDTH, HEIGHT, "gray"
+        for _ in range(2):
+            container.mux(stream.encode(av.VideoFrame.from_ndarray(img, format="gray")))
         container.mux(stream.encode())
     return path

@@ -4,8 +4,9 @@ The page is driven like a user would: keys choose tools, the wheel zooms at the 
 pick, inputs take the typed values. Pixel targets come from the renderer's ground truth (SCENE
 stick ends and reference crosses, TRUTH marker positions); the saved files must reproduce that
 truth within the click precision, and ``robocal measure`` must work on them. With "snap to
-marker centre" on, clicks 1.5 px beside the stick ends and the marker land on the centres; the
-reference crosses are clicked exactly with snapping off.
+mark centre" on, clicks 1.5 px beside the stick ends (fitted as dots), the origin and axis
+crosses (the kind chosen on the page) and the marker (its centre of symmetry) land on the
+centres; the reference crosses are clicked exactly with snapping off.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from robocal.demo.inputs import CROSS_ARM, STICK_END_RADIUS_MM
 from robocal.measure.plane import PlaneCalibration
 from robocal.measure.plane_track import read_plane_csv
 from robocal.pick.picks import CalibrationPicks
@@ -126,17 +128,21 @@ def test_set_up_click_track_save_and_measure(
     with PickServer(video, close_grace=0.3).start() as server:
         page, problems = open_page(browser, server)
 
-        # (1) the calibration stick, clicked 1.5 px beside its ends: snapping (on by default;
-        # radius 4 px keeps the patch inside the end ring, 5.2 px) centres the clicks
+        # (1) the calibration stick, clicked 1.5 px beside its ends: snapping (on by default)
+        # fits each end as a dot (the default kind) within its ring, the radius typed as the
+        # demo derives it (the end ring's 4.5 mm, 5.2 px here)
+        px_per_mm = scene.camera.focal / scene.distance
         assert page.is_checked("#snap")
         assert page.input_value("#snap-radius") == "6"
-        page.fill("#snap-radius", "4")
+        kinds = [page.input_value(f"#mark-{role}") for role in ("stick", "axes", "points")]
+        assert kinds == ["dot", "dot", "cross"]
+        page.fill("#mark-stick-radius", f"{STICK_END_RADIUS_MM * px_per_mm:.1f}")
         page.keyboard.press("Enter")
         page.keyboard.press("1")
         for end in scene.stick_pixel:
             click_image(page, end + OFF)
         page.wait_for_function("() => window.robocalPick.state().picks.stick_b !== null")
-        assert "snapped to the marker centre" in wait_message(page, "snapped")
+        assert "located the dot" in wait_message(page, "located")
         picks = page.evaluate("window.robocalPick.state().picks")
         snapped = np.array([picks["stick_a"], picks["stick_b"]])
         stick_err = np.linalg.norm(snapped - scene.stick_pixel, axis=1)
@@ -144,15 +150,28 @@ def test_set_up_click_track_save_and_measure(
         page.screenshot(path=str(ARTIFACTS / "pick-e2e-snap.png"))
         page.fill("#stick-length", f"{scene.stick_length:g}")
         page.keyboard.press("Enter")
-        # (2) origin on reference cross 0, first axis through cross 1 (same z, larger x), clicked
-        # exactly with snapping off ("S")
+        # (2) origin on reference cross 0, first axis through cross 1 (same z, larger x),
+        # clicked 1.5 px off with the axes' mark kind set to cross (radius: the arms' length);
+        # a wrong kind (dot) on the cross is refused first: nothing is placed, one line says so
         assert scene.reference_plane[1][1] == scene.reference_plane[0][1]
         assert scene.reference_plane[1][0] > scene.reference_plane[0][0]
-        page.keyboard.press("s")
-        assert not page.is_checked("#snap")
         page.keyboard.press("2")
-        click_image(page, scene.reference_pixel[0])
-        click_image(page, scene.reference_pixel[1])
+        cross_radius = CROSS_ARM * RenderConfig().reference_size * px_per_mm  # as the demo
+        page.fill("#mark-axes-radius", f"{cross_radius:.1f}")
+        page.keyboard.press("Enter")
+        page.select_option("#mark-axes", "dot")
+        click_image(page, scene.stick_pixel.mean(axis=0) + np.array([0.0, 30.0]))  # flat grey
+        assert "no dot located here — point not placed" in wait_message(page, "no dot located")
+        assert page.evaluate("window.robocalPick.state().picks.origin") is None
+        page.select_option("#mark-axes", "cross")
+        click_image(page, scene.reference_pixel[0] + OFF)
+        click_image(page, scene.reference_pixel[1] - OFF)
+        page.wait_for_function("() => window.robocalPick.state().picks.axis_point !== null")
+        assert "located the cross" in wait_message(page, "located the cross")
+        picks = page.evaluate("window.robocalPick.state().picks")
+        axes = np.array([picks["origin"], picks["axis_point"]])
+        axes_err = np.linalg.norm(axes - scene.reference_pixel[:2], axis=1)
+        assert axes_err.max() < 0.05, axes_err
         page.fill("#origin-c1", f"{scene.reference_plane[0][0]:.6f}")
         page.fill("#origin-c2", f"{scene.reference_plane[0][1]:.6f}")
         page.keyboard.press("Enter")
@@ -236,7 +255,8 @@ def test_set_up_click_track_save_and_measure(
         assert err.max() < 0.3, err.max()
         rms = np.sqrt(np.mean(err_px[ok] ** 2))
         print(
-            f"snapped stick ends {stick_err.round(4)} px; stick calibration max error "
+            f"located stick ends {stick_err.round(4)} px, axis crosses {axes_err.round(4)} px; "
+            f"stick calibration max error "
             f"{err_mm.max():.4f} mm; snapped marker max error {err_px[:N_CLICKED].max():.4f} "
             f"px; tracked RMS {rms:.4f} px over {ok.sum()} ok frames; measure max error "
             f"{err.max():.4f} mm over {len(rows)} frames"
@@ -252,17 +272,15 @@ def test_set_up_click_track_save_and_measure(
             page.fill(f"#pt-{i}-0", f"{mm[0]:.6f}")
             page.fill(f"#pt-{i}-1", f"{mm[1]:.6f}")
             page.keyboard.press("Enter")
-        # snapping on, a click on the flat background keeps the click and says so
+        # snapping on, a click on the flat background places no reference point and says so
         page.check("#snap")
         flat = scene.reference_pixel[:2].mean(axis=0) + np.array([0.0, 25.0])
         click_image(page, flat)
-        assert "no symmetric marker here — kept the click" in wait_message(page, "no symmetric")
-        page.wait_for_function("() => window.robocalPick.state().picks.points.length === 5")
-        fifth = page.evaluate("window.robocalPick.state().picks.points[4].uv")
-        np.testing.assert_allclose(fifth, flat, atol=0.2)  # the click, to the zoomed view's pixel
+        refused = wait_message(page, "no cross located here — point not placed")
+        assert "\n" not in refused
+        page.wait_for_function("() => window.robocalPick.idle()")
+        assert len(page.evaluate("window.robocalPick.state().picks.points")) == 4
         page.screenshot(path=str(ARTIFACTS / "pick-e2e-nosnap.png"))
-        page.click("#points-table tbody tr:nth-child(5) button")
-        page.wait_for_function("() => window.robocalPick.state().picks.points.length === 4")
         page.click("#save")
         wait_message(page, "saved homography calibration")
         page.screenshot(path=str(ARTIFACTS / "pick-e2e-homography.png"))

@@ -20,11 +20,26 @@ import pytest
 
 from robocal.errors import InputError
 from robocal.pick.handler import MAX_BODY
-from robocal.pick.server import NO_MARKER_MESSAGE, PickServer, default_output_paths
+from robocal.pick.server import (
+    NO_MARKER_MESSAGE,
+    PickServer,
+    default_output_paths,
+    not_located_message,
+)
 from robocal.video.decode import FrameReader
 from robocal.video.tracks import read_track_csv
 from tests.conftest import run_cli
-from tests.pick.conftest import HEIGHT, N_FRAMES, SUBPIXEL_CENTRES, WIDTH, disc_centre
+from tests.pick.conftest import (
+    CROSS_CENTRE,
+    CROSS_RADIUS,
+    END_CENTRE,
+    END_RADIUS,
+    HEIGHT,
+    N_FRAMES,
+    SUBPIXEL_CENTRES,
+    WIDTH,
+    disc_centre,
+)
 
 
 def request(
@@ -512,6 +527,7 @@ def test_snap_requests_are_checked(snap_server: PickServer) -> None:
         ({"frame": 0, "uv": [60, 50], "radius": 1}, "radius"),
         ({"frame": 0, "uv": [60, 50], "radius": 80}, "radius"),
         ({"frame": 0, "uv": [60, 50], "search": 20}, "search"),
+        ({"frame": 0, "uv": [60, 50], "kind": "ring"}, "kind"),
         ({"frame": 0}, "uv"),
     ]
     for body, text in bad:
@@ -526,6 +542,65 @@ def test_snap_requests_are_checked(snap_server: PickServer) -> None:
     big = b'{"frame": 0, "uv": [60, 50], "x": "' + b" " * MAX_BODY + b'"}'
     assert request(s, "POST", f"/{s.token}/api/snap", big, hdr)[0] == 413
     assert request(s, "GET", f"/{s.token}/api/snap")[0] == 404
+
+
+@pytest.fixture
+def marks_server(tmp_path: Path, calibration_video: Path) -> Iterator[PickServer]:
+    video = Path(shutil.copy(calibration_video, tmp_path / "marks.mkv"))
+    with PickServer(video, close_grace=0.2).start() as s:
+        yield s
+
+
+CLICK_OFFSETS = [(1.5, 0.0), (0.0, -1.5), (-1.2, 0.9), (1.06, 1.06)]  # px
+
+
+def test_calibration_marks_are_located_to_a_hundredth_of_a_pixel(
+    marks_server: PickServer,
+) -> None:
+    """A thin-armed cross (1.5 px) and a stick end, exact pixel areas: clicked 1.5 px off, the
+    fitted centres are within 0.01 px, where the centre of symmetry (``symmetric``, the snap the
+    calibration clicks had before) is off by 0.05-0.08 px on the cross."""
+    s = marks_server
+    revision = s.session.revision
+    for offset in CLICK_OFFSETS:
+        for kind, truth, radius in (
+            ("cross", CROSS_CENTRE, CROSS_RADIUS),
+            ("dot", END_CENTRE, END_RADIUS),
+        ):
+            click = [float(x) for x in truth + offset]
+            body = {"frame": 1, "uv": click, "radius": radius, "kind": kind}
+            status, r = api(s, "api/snap", body)
+            assert status == 200, r
+            assert (r["snapped"], r["kind"]) == (True, kind), r
+            assert np.abs(np.array(r["uv"]) - truth).max() <= 0.01, (kind, offset, r)
+            assert abs(r["shift"] - np.hypot(*offset)) < 0.02
+            assert 0 <= r["rms"] < 2.0  # grey levels: the 8-bit rounding
+        click = [float(x) for x in CROSS_CENTRE + offset]
+        status, r = api(s, "api/snap", {"frame": 1, "uv": click, "radius": 6})
+        assert (status, r["kind"], r["snapped"]) == (200, "symmetric", True), r
+        assert np.abs(np.array(r["uv"]) - CROSS_CENTRE).max() > 0.05, r  # the biased centre
+    assert s.session.revision == revision  # locating changes no state
+
+
+def test_a_refused_calibration_fit_says_so_in_one_line_and_keeps_the_click(
+    marks_server: PickServer,
+) -> None:
+    s = marks_server
+    cases = [  # (click, kind, radius, words of the reason)
+        (END_CENTRE + 1.0, "cross", CROSS_RADIUS, "no two arms"),  # a dot is no cross
+        ([30.0, 100.0], "cross", CROSS_RADIUS, "contrast"),  # flat grey
+        ([30.0, 100.0], "dot", END_RADIUS, "contrast"),
+        ([3.0, 3.0], "dot", END_RADIUS, "border"),
+    ]
+    for click, kind, radius, words in cases:
+        uv = [float(x) for x in click]
+        status, r = api(s, "api/snap", {"frame": 0, "uv": uv, "radius": radius, "kind": kind})
+        assert status == 200, r
+        assert (r["snapped"], r["kind"], r["uv"]) == (False, kind, uv), r
+        assert words in r["reason"], r
+        assert r["message"] == not_located_message(kind, r["reason"])
+        assert r["message"].startswith(f"no {kind} located here — point not placed: ")
+        assert "\n" not in r["message"]
 
 
 def test_info_gives_the_initial_snap_radius(video: Path) -> None:

@@ -31,7 +31,8 @@ def pick(
         float,
         typer.Option(
             "--snap-radius",
-            help="Initial snap radius of the page, px (about the marker's radius; 2..50).",
+            help="Initial marker radius of the page's snapping, px (about the marker's "
+            "radius; 2..50).",
         ),
     ] = 6.0,
     no_browser: Annotated[
@@ -41,10 +42,12 @@ def pick(
     """Pick calibration points and the marker in a browser page served on 127.0.0.1.
 
     Click the stick ends and axes (or ≥ 4 reference points), click the marker frame by frame or
-    run the autotracker from the page, and save. With "snap to marker centre" on (the default),
-    every click is centred on the disc, ring, cross or stick-end marker under it (to ~0.02 px) and
-    the autotracker's track is recentred on the marker; a click with no symmetric marker near
-    is kept as clicked. Saving: the calibration (YAML) and the track (CSV,
+    run the autotracker from the page, and save. With "snap to mark centre" on (the default), a
+    calibration click is fitted as a cross or a dot (the kind chosen on the page, to ~0.01 px;
+    a refused fit places nothing and says why), a marker click is centred on the marker's centre
+    of symmetry (~0.02 px) and the autotracker's track is recentred on the marker; a marker
+    click with no symmetric marker near is kept as clicked. Saving: the calibration (YAML) and
+    the track (CSV,
     clicked points marked 'manual') are written atomically; existing files are loaded.
     Ctrl-C or closing the page stops the server.
     """

@@ -17,7 +17,7 @@ API (under ``/TOKEN/``)::
     GET  api/state               picks + track       GET  api/progress   autotracker job
     POST api/picks   CalibrationPicks                POST api/marker     MarkerEdit
     POST api/start   TrackStart                      POST api/track      TrackRun: autotracker
-    POST api/snap    SnapRequest: centre a click on the symmetric marker under it
+    POST api/snap    SnapRequest: centre a click on the mark under it (cross, dot, marker)
     POST api/save    write both files                POST api/load       re-read both files
     POST api/clear-track                             POST api/close      the page was closed
     POST api/undo    undo the last change            POST api/redo       redo the last undone

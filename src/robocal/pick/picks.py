@@ -125,12 +125,20 @@ class TrackStart(_Model):
 
 
 class SnapRequest(_Model):
-    """A click to centre on the symmetric marker under it: frame, image position (px) and the
-    symmetry patch's radius (px, about the marker's radius — keep it inside the marker)."""
+    """A click to centre on the mark under it: frame, image position (px), the kind of mark and
+    its radius (px).
+
+    ``kind``: ``symmetric`` — the centre of symmetry (the marker, the track start; ``radius``
+    the symmetry patch's, about the marker's radius, inside it); ``cross`` — a calibration
+    cross fitted by its arms (``radius`` about the arms' length from the centre);
+    ``dot`` — a calibration dot fitted by its edge (``radius`` that of its uniform surround,
+    e.g. a stick end's ring).
+    """
 
     frame: Annotated[int, Field(ge=0)]
     uv: Pixel
     radius: Annotated[Finite, Field(ge=2, le=50)] = 6.0
+    kind: Literal["symmetric", "cross", "dot"] = "symmetric"
 
 
 class TrackRun(_Model):

@@ -2,10 +2,13 @@
 
 :class:`PickServer` binds to 127.0.0.1 (a free port by default), creates the session token,
 loads existing output files, serves the page through :mod:`robocal.pick.handler` (whose docstring
-lists the API and the security checks), snaps clicks to the centre of the point-symmetric marker
-under them (:func:`robocal.video.snap.snap_to_center`, on the server-side decoded grey frame) and
-runs the autotracker in a background thread (recentred on the marker's centre of symmetry in the
-same decoding pass, :func:`robocal.video.onepass.track_centred`, when snapping is on).
+lists the API and the security checks), centres clicks on the server-side decoded grey frame —
+calibration crosses and dots by the fit of their pixels
+(:func:`robocal.video.pointfit.locate_cross`, :func:`~robocal.video.pointfit.locate_dot`,
+~0.01 px), the marker on its centre of symmetry
+(:func:`robocal.video.symmetry.snap_to_center`) — and runs the autotracker in a background thread
+(recentred on the marker's centre of symmetry in the same decoding pass,
+:func:`robocal.video.onepass.track_centred`, when snapping is on).
 """
 
 from __future__ import annotations
@@ -26,11 +29,19 @@ from robocal.pick.state import PickSession
 from robocal.video.autotrack import TrackTarget
 from robocal.video.decode import FrameReader
 from robocal.video.onepass import RecentreError, track_centred
+from robocal.video.pointfit import locate_cross, locate_dot
 from robocal.video.symmetry import snap_to_center
 
-__all__ = ["NO_MARKER_MESSAGE", "PickServer", "default_output_paths"]
+__all__ = ["NO_MARKER_MESSAGE", "PickServer", "default_output_paths", "not_located_message"]
 
 NO_MARKER_MESSAGE = "no symmetric marker here — kept the click"
+_LOCATORS = {"cross": locate_cross, "dot": locate_dot}  # SnapRequest.kind → the calibration fit
+
+
+def not_located_message(kind: str, reason: str) -> str:
+    """The page's one line when a calibration mark's fit refuses a click (the point is not
+    placed: the biased centre of symmetry is never used instead)."""
+    return f"no {kind} located here — point not placed: {reason}"
 
 
 def default_output_paths(video: str | os.PathLike[str]) -> tuple[Path, Path]:
@@ -84,7 +95,8 @@ class PickServer:
         Seconds between the page's "closed" notice and the server stopping (a reload within
         that time keeps it running) — s.
     snap_radius : float
-        The page's initial snap radius (symmetry patch radius, about the marker's radius) — px.
+        The page's initial marker radius (the symmetry patch radius for marker clicks, about the
+        marker's radius) — px.
 
     Attributes
     ----------
@@ -216,20 +228,26 @@ class PickServer:
 
     # ------------------------------------------------------------------ snapping
     def snap(self, request: SnapRequest) -> dict[str, Any]:
-        """Centre a click on the point-symmetric marker under it, on that frame's grey image.
+        """Centre a click on the mark under it, on that frame's grey image.
+
+        A calibration cross or dot (``request.kind``) is located by the fit of its pixels
+        (:func:`~robocal.video.pointfit.locate_cross`, :func:`~robocal.video.pointfit.locate_dot`,
+        unbiased to ~0.01 px), as ``robocal demo`` locates its calibration points; the marker
+        (``symmetric``) on its centre of symmetry (:func:`~robocal.video.symmetry.snap_to_center`).
 
         Parameters
         ----------
         request : SnapRequest
-            Frame, clicked point (px) and symmetry patch radius (px). The search reaches
+            Frame, clicked point (px), kind of mark and its radius (px). The search reaches
             ``max(4, radius / 2)`` px from the click.
 
         Returns
         -------
         dict
-            ``snapped`` (bool), ``uv`` (the centre to 0.001 px, or the click itself when
-            nothing symmetric is near), and either ``score`` (symmetry NCC in [-1, 1]) and
-            ``shift`` (click → centre distance, px) or ``message`` and ``reason``.
+            ``snapped`` (bool), ``kind``, ``uv`` (the centre to 0.001 px, or the click itself
+            when nothing is found), and either ``shift`` (click → centre distance, px) with
+            ``score`` (symmetry NCC in [-1, 1]) or ``rms`` (the fit's RMS residual, grey levels),
+            or ``message`` (one line) and ``reason`` (the TrackingError's).
 
         Raises
         ------
@@ -239,25 +257,29 @@ class PickServer:
         self.session.check_frame(request.frame)
         self.session.check_pixel(request.uv, "uv")
         gray = self.frames.gray(request.frame)
+        search = max(4.0, request.radius / 2)
+        kind = request.kind
         try:
-            center, score = snap_to_center(
-                gray, request.uv, request.radius, search=max(4.0, request.radius / 2)
-            )
+            if kind == "symmetric":
+                center, score = snap_to_center(gray, request.uv, request.radius, search=search)
+                quality = {"score": round(float(score), 4)}
+            else:
+                center, rms = _LOCATORS[kind](gray, request.uv, request.radius, search=search)
+                quality = {"rms": round(float(rms), 3)}
         except TrackingError as exc:
+            message = (
+                NO_MARKER_MESSAGE if kind == "symmetric" else not_located_message(kind, str(exc))
+            )
             return {
                 "snapped": False,
+                "kind": kind,
                 "uv": list(request.uv),
-                "message": NO_MARKER_MESSAGE,
+                "message": message,
                 "reason": str(exc),
             }
         uv = [round(float(center[0]), 3), round(float(center[1]), 3)]
         shift = float(np.hypot(center[0] - request.uv[0], center[1] - request.uv[1]))
-        return {
-            "snapped": True,
-            "uv": uv,
-            "score": round(float(score), 4),
-            "shift": round(shift, 3),
-        }
+        return {"snapped": True, "kind": kind, "uv": uv, "shift": round(shift, 3), **quality}
 
     # ------------------------------------------------------------------ autotracker
     def tracking_status(self) -> dict[str, Any]:

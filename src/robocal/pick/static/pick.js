@@ -627,26 +627,47 @@
   }
 
   // ------------------------------------------------------------------ picking
-  // snapping: the server centres a click on the point-symmetric marker under it, on the frame's
-  // decoded grey image; nothing symmetric near keeps the click (and says so)
+  // snapping: the server centres a click on the mark under it, on the frame's decoded grey
+  // image. A calibration mark (stick end, origin / axis point, reference point) is fitted as the
+  // kind chosen for its role (a cross by its arms, a dot by its disc, ~0.01 px); a refused fit
+  // places nothing and says why in one line (never the biased centre of symmetry instead). The
+  // marker and the track start are centred on their symmetry; nothing symmetric near keeps the
+  // click (and says so).
   const SNAP_TOOLS = new Set(["stick", "axes", "points", "marker", "start"]);
+  // the calibration role of a tool or of a dragged point (null: the marker, the track start)
+  const MARK_ROLES = { stick: "stick", stick_a: "stick", stick_b: "stick", axes: "axes", origin: "axes", axis_point: "axes", points: "points" };
+  const MARK_NAMES = { stick: "stick ends", axes: "origin and axis point", points: "reference points" };
   function snapOn() { return $("#snap").checked; }
-  function snapRadius() {
-    const r = Number($("#snap-radius").value);
-    return $("#snap-radius").value !== "" && r >= 2 && r <= 50 ? r : null;
+  function radiusOf(input) {
+    const r = Number(input.value);
+    return input.value !== "" && r >= 2 && r <= 50 ? r : null;
   }
-  async function snapClick(frame, uv) {
-    const radius = snapRadius();
-    if (radius === null) throw new Error(`expected a snap radius of 2–50 px, got "${$("#snap-radius").value}"`);
-    const r = await call("api/snap", { frame, uv, radius });
-    if (r.snapped) message(`snapped to the marker centre (${fmt(r.uv[0], 2)}, ${fmt(r.uv[1], 2)}) px — moved ${r.shift.toFixed(2)} px, symmetry ${r.score.toFixed(2)}`, "ok");
-    else { message(r.message, "warn"); $("#message").title = r.reason; }
+  function snapRadius() { return radiusOf($("#snap-radius")); }
+  function snapSpec(role) { // {kind, radius} of the snap request for a calibration role or the marker
+    if (!role) {
+      const radius = snapRadius();
+      if (radius === null) throw new Error(`expected a marker radius of 2–50 px, got "${$("#snap-radius").value}"`);
+      return { kind: "symmetric", radius };
+    }
+    const input = $(`#mark-${role}-radius`);
+    const radius = radiusOf(input);
+    if (radius === null) throw new Error(`expected a radius of 2–50 px for the ${MARK_NAMES[role]}, got "${input.value}"`);
+    return { kind: $(`#mark-${role}`).value, radius };
+  }
+  async function snapClick(frame, uv, role = null) {
+    const { kind, radius } = snapSpec(role);
+    const r = await call("api/snap", { frame, uv, radius, kind });
+    if (r.snapped && kind === "symmetric") message(`snapped to the marker centre (${fmt(r.uv[0], 2)}, ${fmt(r.uv[1], 2)}) px — moved ${r.shift.toFixed(2)} px, symmetry ${r.score.toFixed(2)}`, "ok");
+    else if (r.snapped) message(`located the ${kind} at (${fmt(r.uv[0], 3)}, ${fmt(r.uv[1], 3)}) px — moved ${r.shift.toFixed(2)} px, fit residual ${r.rms.toFixed(1)} grey levels`, "ok");
+    else if (kind === "symmetric") { message(r.message, "warn"); $("#message").title = r.reason; }
+    else message(r.message, "error"); // the point is not placed: click again, or change the kind / radius
     return r;
   }
+  function refused(res) { return res.snapped === false && res.kind !== "symmetric"; }
   function setSnap(on) {
     $("#snap").checked = on;
     $("#snap-card").classList.toggle("off", !on);
-    message(on ? "snapping clicks to the marker centre" : "snapping off: clicks are kept as clicked");
+    message(on ? "snapping clicks to the mark centre" : "snapping off: clicks are kept as clicked");
   }
 
   function nearerOf(p, a, b) { return dist(p, a) <= dist(p, b) ? 0 : 1; }
@@ -662,10 +683,11 @@
     $("#message").title = "";
     S.busy += 1;
     try {
-      const where = snapping ? snapClick(frame, r2) : Promise.resolve({ uv: r2, snapped: null });
+      const where = snapping ? snapClick(frame, r2, MARK_ROLES[tool] || null) : Promise.resolve({ uv: r2, snapped: null });
       if (tool === "marker") advanceFrom(frame); // step on at once; the point lands when snapped
       let res;
       try { res = await where; } catch (e) { fail(e); return; } // the click is not used
+      if (refused(res)) return; // a calibration mark not located: nothing placed (the message says why)
       if (tool === "marker" && res.snapped === false) {
         // snap could not centre the click: it must not silently replace a tracked sub-pixel point
         const cur = S.track.get(frame);
@@ -783,7 +805,10 @@
     S.busy += 1;
     try {
       if (snapping) {
-        try { at = (await snapClick(frame, at)).uv; } catch (e) { fail(e); return; }
+        let res;
+        try { res = await snapClick(frame, at, MARK_ROLES[hit.kind] || null); } catch (e) { fail(e); return; }
+        if (refused(res)) { draw(); return; } // the point stays where it was
+        at = res.uv;
       }
       const p = S.picks;
       if (hit.kind === "points") { if (!p.points[hit.index]) return; p.points[hit.index] = { ...p.points[hit.index], uv: at }; sendPicks(); }
@@ -800,7 +825,7 @@
     if (!S.start) { message("set the start point first (tool 5)", "error"); setTool("start"); return; }
     // with snapping on, the track's constant offset from the marker centre is removed afterwards
     const radius = snapRadius();
-    if (snapOn() && radius === null) { message(`expected a snap radius of 2–50 px, got "${$("#snap-radius").value}"`, "error"); return; }
+    if (snapOn() && radius === null) { message(`expected a marker radius of 2–50 px, got "${$("#snap-radius").value}"`, "error"); return; }
     const run = snapOn() ? { snap_radius: radius } : {};
     const bar = $("#track-progress"), label = $("#track-progress-text"), job = $("#track-job");
     try {
