@@ -143,6 +143,39 @@ def test_the_same_project_as_planes_is_what_the_camera_model_improves(filmed, no
     assert worst(camera.result) < worst(plane.result)
 
 
+def test_a_robust_loss_through_the_camera(filmed, nominal, tmp_path) -> None:
+    """``loss: huber`` with ``measurement: camera``: the tracks' glitches downweighted in px."""
+    folder, true = filmed
+    project = _project(folder, ("xz", "yz"), measurement="camera")
+    data = yaml.safe_load(project.read_text())
+    data["loss"] = "huber"
+    for entry in data["planes"]:
+        for key in ("track_csv", "calibration", "joints"):
+            entry[key] = str(folder / entry[key])
+    rng = np.random.default_rng(15)
+    csv = tmp_path / "xz-track.csv"
+    lines = (folder / "xz-track.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    u, v = header.index("u"), header.index("v")
+    for i in rng.choice(np.arange(1, len(lines)), len(lines) // 30, replace=False):
+        cells = lines[i].split(",")
+        cells[u] = f"{float(cells[u]) + rng.choice([-40.0, 40.0]):.4f}"  # a reflection
+        cells[v] = f"{float(cells[v]) + rng.choice([-40.0, 40.0]):.4f}"
+        lines[i] = ",".join(cells)
+    csv.write_text("\n".join(lines) + "\n")
+    data["planes"][0]["track_csv"] = str(csv)
+    path = tmp_path / "huber.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    res = run_cli("calibrate", str(path), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    saved = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert saved["loss"] == "huber"
+    assert saved["residual_unit"] == "px"
+    for p in saved["parameters"]:
+        if p["name"] in nominal.length_names:
+            assert abs(p["value"] - true.get(p["name"])) < 3 * p["std"] + 0.01, p
+
+
 def _blank_video(path: Path, width: int = 1920, height: int = 1080) -> Path:
     """Two grey frames: what the project needs of the video here is its image size."""
     with av.open(str(path), "w") as container:
@@ -196,15 +229,9 @@ def test_camera_measurement_refusals(filmed, tmp_path) -> None:
     assert "one measurement for all videos" in res.stderr
     assert not (tmp_path / "out").exists()
     data["planes"][1]["measurement"] = "camera"
-    data["loss"] = "huber"
-    bad.write_text(yaml.safe_dump(data))
-    res = run_cli("calibrate", str(bad), "--out", str(tmp_path / "out"))
-    assert res.returncode == 2
-    assert "loss: expected linear" in res.stderr
     cal = yaml.safe_load((folder / "xz.calib.yaml").read_text())
     del cal["at"]
     (tmp_path / "xz.calib.yaml").write_text(yaml.safe_dump(cal))
-    data["loss"] = "linear"
     data["planes"][0]["calibration"] = str(tmp_path / "xz.calib.yaml")
     data["planes"][0]["measurement"] = "camera"  # asked for, so no fallback to the plane
     bad.write_text(yaml.safe_dump(data))

@@ -416,6 +416,7 @@ def run_project(
                 focal=focal,
                 timing=timing,
                 phone=phone,
+                loss=d.loss,
                 strict=d.strict,
                 rule=rule,
             )

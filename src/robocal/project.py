@@ -354,10 +354,6 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
             "camera and plane measurements is not supported; set measurement on each)",
             source=source,
         )
-    if kinds == {"camera"} and data.loss != "linear":
-        raise InputError(
-            f"loss: expected linear with measurement camera, got {data.loss}", source=source
-        )
     val_obs, val_planes = [], []
     for i, v in enumerate(data.validation):
         where = f"{source}: validation[{i + 1}]"

@@ -65,7 +65,7 @@ from robocal.identify.residual_model import (
     split_measurements,
 )
 from robocal.identify.result import ContactSurface, IdentificationResult
-from robocal.identify.solver import solve
+from robocal.identify.solver import LOSSES, Loss, check_loss, loss_scale, solve
 from robocal.identify.start_values import contact_plane_start, nominal_values, start_values
 from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
@@ -82,10 +82,6 @@ from robocal.plan.excitation import excitation_measures
 __all__ = ["LOSSES", "identify", "predict_uncertainty"]
 
 Array = NDArray[np.float64]
-Loss = Literal["linear", "huber", "soft_l1"]
-LOSSES: tuple[str, ...] = ("linear", "huber", "soft_l1")
-#: Default robust-loss scale in units of the weighted residual (multiples of sigma).
-DEFAULT_F_SCALE_SIGMAS = 2.0
 
 
 def _check_inputs(
@@ -107,16 +103,11 @@ def _check_inputs(
             "position, distance and plane-contact files must all give sigma or all not "
             "(give --sigma to set it for all)"
         )
-    if loss not in LOSSES:
-        raise InputError(
-            f"unknown loss {loss!r}: expected one of {', '.join(LOSSES)}", source="--loss"
-        )
+    check_loss(loss, f_scale)
     if method not in ("trf", "lm"):
         raise InputError(f"unknown method {method!r}: expected 'trf' or 'lm'")
     if method == "lm" and loss != "linear":
         raise InputError(f"method 'lm' supports only the linear loss, got {loss!r}: use 'trf'")
-    if f_scale is not None and not f_scale > 0:
-        raise InputError(f"f_scale must be positive, got {f_scale}")
 
 
 @dataclass
@@ -331,7 +322,7 @@ def identify(
     scale = f_scale
     if robust and scale is None:
         if has_sigma:
-            scale = DEFAULT_F_SCALE_SIGMAS
+            scale = loss_scale()
         else:
             fit = _solve(
                 model,
@@ -345,7 +336,7 @@ def identify(
             )  # type: ignore[index, arg-type]
             values, nfev_total, njev_total = fit.values, fit.nfev, fit.njev
             r = model.evaluate(values, jac=False)[0]
-            scale = max(DEFAULT_F_SCALE_SIGMAS * robust_std(r), 1e-9)
+            scale = loss_scale(r)
     jac_now = j0
     termination = "converged"
     for attempt in range(4):

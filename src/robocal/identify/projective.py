@@ -39,6 +39,21 @@ noise determines are then estimated too. The tracked samples keep theirs: a trac
 are correlated along the path (pixel locking, blur), which their scatter does not show. A
 sigma is never raised this way: residuals larger than the sigma are misfit, and scale the
 covariance up.
+
+Outliers: real tracks have glitches (a hand in front of the marker, a reflection). With
+``loss="huber"`` or ``"soft_l1"`` the tracked samples' residuals are downweighted beyond a
+scale in pixels — by default, per view, :data:`~robocal.identify.solver.
+DEFAULT_F_SCALE_SIGMAS` (2) times the larger of the samples' sigma and the robust scatter
+(``1.4826 · MAD``) of their pixel residuals (:func:`~robocal.identify.solver.loss_scale`,
+the rule of the plane method without sigma, here never below 2 sigma: a tracker's sigma is a
+guess, and a scale below the real scatter would treat every sample as an outlier). The
+scatter is taken at a linear-loss fit first, then at the robust fit that scale allows, until
+the scale changes by less than 10 % (the outliers pull a linear fit off and inflate the
+scatter its residuals show: 3 % of samples 20–60 px off made it 15–25 sigma, and Huber at
+that scale left the lengths 6 std off). The calibration points keep the linear loss: they are few,
+clicked or snapped with care, and they fix the gauge. The covariance is then that of
+:mod:`robocal.identify.uncertainty` with the scatter taken robustly (the MAD, not the RMS,
+decides the misfit factor), as for the plane method.
 """
 
 from __future__ import annotations
@@ -68,7 +83,7 @@ from robocal.identify.parameters import (
 )
 from robocal.identify.plausibility import check_changes
 from robocal.identify.result import IdentificationResult
-from robocal.identify.solver import solve
+from robocal.identify.solver import Loss, check_loss, loss_scale, solve
 from robocal.identify.uncertainty import estimate_uncertainty
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.ik import joint_jacobian
@@ -85,6 +100,8 @@ Timing = Literal["fixed", "offset", "rolling"]
 #: estimated clock offset and row time never move a sample outside the log
 LOG_MARGIN = 0.1
 _POSE = CAMERA_FIELDS[:6]
+#: fits (a linear-loss one, then robust ones) that settle the default robust-loss scale
+_SCALE_FITS = 6
 _LABEL = re.compile(r"^[a-z0-9]+$")
 
 
@@ -365,9 +382,16 @@ def _start_pose(chain: SerialChain, v: PixelView) -> tuple[Array, Array]:
 
 
 def _fit(
-    model: _PixelModel, values: Array, free: NDArray[np.intp], jac: Array, max_nfev: int | None
+    model: _PixelModel,
+    values: Array,
+    free: NDArray[np.intp],
+    jac: Array,
+    max_nfev: int | None,
+    loss: str = "linear",
+    scale: Array | None = None,
 ):
-    """One data-tied solve of the free parameters from ``values``."""
+    """One data-tied solve of the free parameters from ``values``, with ``loss`` at the
+    per-equation ``scale`` (weighted units, inf: linear)."""
     norms = np.linalg.norm(jac[:, free], axis=0)
     std0 = np.sqrt(np.clip(np.diag(normal_covariance(jac[:, free])), 0, None))
 
@@ -382,8 +406,31 @@ def _fit(
         values[free],
         step_tol=0.01 * std0,
         x_scale=1.0 / np.where(norms > 0, norms, 1.0),
+        loss=loss if scale is not None else "linear",
+        f_scale=scale if scale is not None else 1.0,
         max_nfev=max_nfev,
     )
+
+
+def _loss_scales(
+    views: Sequence[PixelView],
+    residual: Array,
+    row: NDArray[np.intp],
+    sequence: NDArray[np.intp],
+    f_scale: float | None,
+) -> Array:
+    """The robust loss's scale of every equation — weighted units (px / sigma), inf for the
+    calibration points, which keep the linear loss: ``f_scale`` px, or per view
+    :func:`~robocal.identify.solver.loss_scale` of its weighted sample residuals ``residual``
+    (a linear-loss fit's) with the floor 1 (its sigma)."""
+    seq = sequence[row]
+    out = np.full(seq.size, np.inf)
+    for k, v in enumerate(views):
+        pick = seq == 2 * k
+        out[pick] = (
+            f_scale / v.sigma if f_scale is not None else loss_scale(residual[pick], floor=1.0)
+        )
+    return out
 
 
 def _below(r: Array, dof: Array) -> float | None:
@@ -504,6 +551,8 @@ def identify_from_pixels(
     focal: Focal | Mapping[str, Focal] = "known",
     timing: Timing | Mapping[str, Timing] = "fixed",
     phone: Mapping[str, str] | None = None,
+    loss: Loss = "linear",
+    f_scale: float | None = None,
     strict: bool = False,
     rule: DeterminabilityRule | None = None,
     max_nfev: int | None = None,
@@ -531,6 +580,14 @@ def identify_from_pixels(
         length, ``camera_{phone}_f`` (start value: the geometric mean of theirs); their focal
         setting must be ``each``. A phone name is lower-case letters and digits, not the name
         of a view. Views not named here have their own.
+    loss : {"linear", "huber", "soft_l1"}
+        Loss of the tracked samples' residuals: robust losses downweight glitches. The
+        calibration points' residuals always keep the linear loss (they are few and fix
+        the gauge).
+    f_scale : float, optional
+        Scale of the robust loss — px (the same for every view). Default, per view: 2 × the
+        larger of its samples' sigma and the robust scatter (1.4826 · MAD) of their
+        residuals, settled over a linear-loss fit and robust ones (the module docstring).
     strict : bool
         Refuse parameters the data do not determine instead of holding them at nominal.
     rule : DeterminabilityRule, optional
@@ -540,17 +597,20 @@ def identify_from_pixels(
     -------
     IdentificationResult
         ``names`` include the camera parameters (nuisances); ``cameras`` the estimated
-        cameras; residuals in px.
+        cameras; residuals in px; ``loss`` as given.
 
     Raises
     ------
     InputError
         Bad views, a view whose camera cannot be placed, duplicate view names, a timing
-        to estimate for a view without a joint log, a bad ``phone`` mapping.
+        to estimate for a view without a joint log, a bad ``phone`` mapping, an unknown
+        loss or a scale that is not positive.
     IdentifiabilityError
         Nothing requested determined, or (``strict``) anything not determined.
     """
     rule = rule or DeterminabilityRule()
+    check_loss(loss, f_scale)
+    robust = loss != "linear"
     if not views:
         raise InputError("expected at least one view, got none")
     labels = [v.name for v in views]
@@ -610,9 +670,26 @@ def identify_from_pixels(
     values = start.copy()
 
     jac_now, nfev, njev = j0, 0, 0
+    scale = None
+    if robust:
+        scale = _loss_scales(views, r0, row, sequence, f_scale)
+        for k in range(_SCALE_FITS if f_scale is None else 0):
+            # the samples' scatter sets the scale: at a linear-loss fit first, then at the
+            # robust fit it allows, until it settles (outliers pull a linear fit off and
+            # inflate the scatter the first scale comes from)
+            fit = _fit(model, values, free, jac_now, max_nfev, loss if k else "linear", scale)
+            values[free] = fit.x
+            nfev, njev = nfev + fit.nfev, njev + fit.njev
+            r0, jac_now = model.evaluate(values)
+            new = _loss_scales(views, r0, row, sequence, None)
+            fin = np.isfinite(new)
+            settled = k > 0 and bool(np.all(np.abs(new[fin] - scale[fin]) <= 0.1 * scale[fin]))
+            scale = new
+            if settled:
+                break
     views, rescaled = list(views), False
     for _ in range(5):
-        fit = _fit(model, values, free, jac_now, max_nfev)
+        fit = _fit(model, values, free, jac_now, max_nfev, loss, scale)
         values = values.copy()
         values[free] = fit.x
         nfev, njev = nfev + fit.nfev, njev + fit.njev
@@ -627,7 +704,7 @@ def identify_from_pixels(
                 views, model = tuned, _PixelModel(chain, tuned, names, focal_names)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
-                    jac_now[:, free], residual, row, sequence, has_sigma=True
+                    jac_now[:, free], residual, row, sequence, has_sigma=True, robust=robust
                 )
                 back = _readmitted(
                     jac_now, names, tiers, bounds, free, fixed, unc.noise_scale, chain.n_joints
@@ -644,6 +721,7 @@ def identify_from_pixels(
             row,
             sequence,
             has_sigma=True,
+            robust=robust,
             held=(jac_now[:, held], np.diag(bounds[held] ** 2)) if held else None,
         )
         again = select_determined(
@@ -716,7 +794,7 @@ def identify_from_pixels(
         reduced_chi2=unc.reduced_chi2,
         fixed=tuple(fixed),
         fixed_nominal={f.name: float(nominal[names.index(f.name)]) for f in fixed},
-        loss="linear",
+        loss=loss,
         method="trf",
         nfev=nfev,
         njev=njev,
