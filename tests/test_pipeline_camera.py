@@ -213,22 +213,40 @@ def test_the_focal_length_is_estimated_without_a_lens_model(tmp_path, nominal) -
             assert abs(err) < 3 * np.hypot(res.std[k], held[k]), name
 
 
-def test_camera_measurement_refusals(filmed, tmp_path) -> None:
-    folder, _ = filmed
-    mixed = _project(folder, ("xz", "yz"))
-    data = yaml.safe_load(mixed.read_text())
+def test_a_camera_video_and_a_plane_video_in_one_project(filmed, nominal, tmp_path) -> None:
+    """XZ through the camera model, YZ the plane way: one joint fit (px / sigma and
+    mm / sigma), RESULT.json and the report written."""
+    folder, true = filmed
+    data = yaml.safe_load(_project(folder, ("xz", "yz")).read_text())
     data["planes"][1]["measurement"] = "plane"
-    bad = tmp_path / "mixed.yaml"
-    bad.write_text(yaml.safe_dump(data).replace("-track.csv", "-track.csv"))
+    data["parameters"] = "lengths,plane"  # the YZ registration, which the camera sets apart
     for entry in data["planes"]:
         for key in ("track_csv", "calibration", "joints"):
             entry[key] = str(folder / entry[key])
-    bad.write_text(yaml.safe_dump(data))
-    res = run_cli("calibrate", str(bad), "--out", str(tmp_path / "out"))
-    assert res.returncode == 2
-    assert "one measurement for all videos" in res.stderr
-    assert not (tmp_path / "out").exists()
-    data["planes"][1]["measurement"] = "camera"
+    mixed = tmp_path / "mixed.yaml"
+    mixed.write_text(yaml.safe_dump(data))
+    assert [p.measurement for p in load_project(mixed).planes] == ["camera", "plane"]
+    res = run_cli("calibrate", str(mixed), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    saved = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert set(saved["cameras"]) == {"xz"}
+    assert saved["residual_unit"] == "sigma"
+    got = {p["name"]: p for p in saved["parameters"]}
+    assert {"plane_yz_u", "plane_yz_v"} <= set(got)
+    for name in nominal.length_names:
+        assert abs(got[name]["value"] - true.get(name)) < 3 * got[name]["std"], got[name]
+    report = (tmp_path / "out" / "report.html").read_text()
+    assert "camera model" in report
+    assert "plane yz" in report
+
+
+def test_camera_measurement_refusals(filmed, tmp_path) -> None:
+    folder, _ = filmed
+    data = yaml.safe_load(_project(folder, ("xz", "yz")).read_text())
+    bad = tmp_path / "bad.yaml"
+    for entry in data["planes"]:
+        for key in ("track_csv", "calibration", "joints"):
+            entry[key] = str(folder / entry[key])
     cal = yaml.safe_load((folder / "xz.calib.yaml").read_text())
     del cal["at"]
     (tmp_path / "xz.calib.yaml").write_text(yaml.safe_dump(cal))

@@ -383,7 +383,8 @@ def run_project(
         for p, label in zip(lp.planes, labels, strict=True)
     ]
     d = lp.data
-    by_camera = all(p.measurement == "camera" for p in lp.planes)
+    cam = [i for i, p in enumerate(lp.planes) if p.measurement == "camera"]
+    flat = [p for p in planes if p.measurement == "plane"]
     result_json = out / "result.json"
     robot_yaml = out / "robot-calibrated.yaml"
     exact_json = out / EXACT_RESULT
@@ -403,12 +404,14 @@ def run_project(
     )
     holder: dict[str, IdentificationResult] = {}
 
-    mapping = mapping_uncertainties(planes)
+    mapping = mapping_uncertainties(flat)
     rule = DeterminabilityRule(*d.max_std, *d.max_change)
 
     def identify() -> IdentificationResult:
-        if by_camera:
-            views, focal, timing, phone = camera_views(chain, lp.planes, planes)
+        if cam:  # through the camera model, the plane videos (if any) fitted jointly
+            views, focal, timing, phone = camera_views(
+                chain, [lp.planes[i] for i in cam], [planes[i] for i in cam]
+            )
             return identify_from_pixels(
                 chain,
                 views,
@@ -416,6 +419,8 @@ def run_project(
                 focal=focal,
                 timing=timing,
                 phone=phone,
+                positions=stack_observations([p.observations for p in flat]) if flat else None,
+                mapping=mapping,
                 loss=d.loss,
                 strict=d.strict,
                 rule=rule,

@@ -346,14 +346,6 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
         for i, p in enumerate(data.planes)
     )
     _check_phones(planes, source)
-    kinds = {p.measurement for p in planes}
-    if len(kinds) > 1:
-        which = ", ".join(f"{p.entry.name}: {p.measurement}" for p in planes)
-        raise InputError(
-            f"planes: expected one measurement for all videos, got {which} (a joint fit of "
-            "camera and plane measurements is not supported; set measurement on each)",
-            source=source,
-        )
     val_obs, val_planes = [], []
     for i, v in enumerate(data.validation):
         where = f"{source}: validation[{i + 1}]"

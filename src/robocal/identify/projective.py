@@ -54,6 +54,14 @@ that scale left the lengths 6 std off). The calibration points keep the linear l
 clicked or snapped with care, and they fix the gauge. The covariance is then that of
 :mod:`robocal.identify.uncertainty` with the scatter taken robustly (the MAD, not the RMS,
 decides the misfit factor), as for the plane method.
+
+Plane videos measured the plane way (millimetres in the filmed plane) join the same problem
+as a second residual block (``positions``): the plane method's
+:class:`~robocal.identify.residual_model.ResidualModel` on the same value vector, its
+residuals divided by their mm sigma below the pixels' divided by theirs, the robot's
+parameters shared — so the determinability rule, the covariance (with the plane
+calibrations' uncertainty, :func:`~robocal.identify.uncertainty.mapping_sensitivity`) and the
+stopping criteria cover both. The residuals of such a fit are reported in units of sigma.
 """
 
 from __future__ import annotations
@@ -81,13 +89,26 @@ from robocal.identify.parameters import (
     parameter_tier,
     resolve_parameters,
 )
-from robocal.identify.plausibility import check_changes
+from robocal.identify.plausibility import check_changes, check_units
+from robocal.identify.registration import MappingUncertainty
+from robocal.identify.residual_model import (
+    MeasurementData,
+    ResidualModel,
+    measurement_data,
+    planar_groups,
+)
 from robocal.identify.result import IdentificationResult
 from robocal.identify.solver import Loss, check_loss, loss_scale, solve
-from robocal.identify.uncertainty import estimate_uncertainty
+from robocal.identify.start_values import nominal_values
+from robocal.identify.uncertainty import (
+    MAPPING_SOURCE,
+    estimate_uncertainty,
+    mapping_sensitivity,
+)
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import walk_chain, walk_jacobian
+from robocal.observations import Observations
 from robocal.sync.joints import JointLog, interpolate_joints
 
 __all__ = ["CameraEstimate", "PixelView", "identify_from_pixels", "pixel_jacobian"]
@@ -250,7 +271,10 @@ class PixelView:
 
 
 class _PixelModel:
-    """Weighted pixel residuals and their Jacobian for a full value vector."""
+    """Weighted pixel residuals and their Jacobian for a full value vector, followed by the
+    plane positions' (mm / sigma) when a joint fit has them: ``plane``, the plane method's
+    :class:`~robocal.identify.residual_model.ResidualModel` on the same value vector (its
+    columns of camera parameters are zero, as the pixel rows' of registrations are)."""
 
     def __init__(
         self,
@@ -258,9 +282,11 @@ class _PixelModel:
         views: Sequence[PixelView],
         names: Sequence[str],
         focal_names: Sequence[str | None],
+        plane: ResidualModel | None = None,
     ) -> None:
         self.chain, self.views, self.names = chain, list(views), tuple(names)
         self.focal_names = tuple(focal_names)  # each view's focal parameter (None: known)
+        self.plane = plane
         self.col = {n: k for k, n in enumerate(names)}
         self.robot_names = [n for n in names if not is_measurement_name(n)]
         self.keep = [np.all(np.isfinite(v.uv), axis=1) for v in self.views]
@@ -349,17 +375,29 @@ class _PixelModel:
                             jac[:, time_cols["rowtime"]] = duv_dt * rows
                 res_parts.append((uv - obs).reshape(-1) / sigma)
                 jac_parts.append(jac / sigma)
+        if self.plane is not None:
+            r_mm, j_mm = self.plane.evaluate(values, jac=True)
+            res_parts.append(r_mm)
+            jac_parts.append(j_mm)
         return np.concatenate(res_parts), np.vstack(jac_parts)
 
     def rows(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Data row of every equation and the sequence of every row (a view's samples one
-        sequence, its calibration points another)."""
+        """Data row of every equation and the sequence of every row: view ``k``'s samples
+        ``2k``, its calibration points ``2k + 1``; then the plane positions, a sequence per
+        plane label from ``2 n_views`` on (3-D rows the last)."""
         row, seq, at = [], [], 0
         for k, v in enumerate(self.views):
             for n, s in ((int(self.keep[k].sum()), 2 * k), (len(v.points_xyz), 2 * k + 1)):
                 row.append(np.repeat(np.arange(at, at + n), 2))
                 seq.append(np.full(n, s))
                 at += n
+        if self.plane is not None:
+            d, first = self.plane.data, 2 * len(self.views)
+            labels = np.full(d.n_pos, first + len(d.planes))
+            for i, (rows, _) in enumerate(d.planes.values()):
+                labels[rows] = first + i
+            row.append(at + np.nonzero(d.mask)[0])
+            seq.append(labels)
         return np.concatenate(row).astype(np.intp), np.concatenate(seq).astype(np.intp)
 
 
@@ -419,18 +457,49 @@ def _loss_scales(
     sequence: NDArray[np.intp],
     f_scale: float | None,
 ) -> Array:
-    """The robust loss's scale of every equation — weighted units (px / sigma), inf for the
-    calibration points, which keep the linear loss: ``f_scale`` px, or per view
-    :func:`~robocal.identify.solver.loss_scale` of its weighted sample residuals ``residual``
-    (a linear-loss fit's) with the floor 1 (its sigma)."""
+    """The robust loss's scale of every equation — weighted units (px or mm / sigma), inf
+    for the calibration points, which keep the linear loss: for the samples ``f_scale`` px,
+    or per view :func:`~robocal.identify.solver.loss_scale` of its weighted sample residuals
+    ``residual`` (a linear-loss fit's) with the floor 1 (its sigma); for plane positions the
+    plane method's (2 sigma)."""
     seq = sequence[row]
-    out = np.full(seq.size, np.inf)
+    out = np.where(seq >= 2 * len(views), loss_scale(), np.inf)
     for k, v in enumerate(views):
         pick = seq == 2 * k
         out[pick] = (
             f_scale / v.sigma if f_scale is not None else loss_scale(residual[pick], floor=1.0)
         )
     return out
+
+
+def _plane_data(chain: SerialChain, positions: Observations) -> MeasurementData:
+    """The plane positions of a joint fit, as the plane method's residual model reads them."""
+    if positions.n_joints != chain.n_joints:
+        raise InputError(
+            f"the robot has {chain.n_joints} joints, the plane positions {positions.n_joints}",
+            source=positions.source,
+        )
+    if positions.sigma is None:
+        raise InputError(
+            "a joint fit with pixels expected the plane positions' sigma (mm), got none: "
+            "without it mm and px cannot be weighed",
+            source=positions.source,
+        )
+    check_units(chain, positions)
+    return measurement_data(positions, None, chain.n_joints)
+
+
+def _mapped(
+    data: MeasurementData | None, mapping: Mapping[str, MappingUncertainty] | None, n_eq: int
+) -> tuple[Array, Array] | None:
+    """The plane calibrations' error as a systematic source over all ``n_eq`` equations (the
+    positions are the last), or None."""
+    if data is None or not mapping or not data.n_pos:
+        return None
+    j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
+    j_sys = np.zeros((n_eq, j_pos.shape[1]))
+    j_sys[n_eq - j_pos.shape[0] :] = j_pos
+    return j_sys, cov
 
 
 def _below(r: Array, dof: Array) -> float | None:
@@ -460,7 +529,8 @@ def _points_sigma(
     """
     q = np.linalg.qr(jacobian, mode="reduced")[0]
     dof = 1.0 - np.sum(q**2, axis=1)
-    pts = sequence[row] % 2 == 1
+    seq = sequence[row]
+    pts = (seq % 2 == 1) & (seq < 2 * len(views))
     chi2 = _below(residual[pts], dof[pts])
     if chi2 is None:
         return None
@@ -551,6 +621,8 @@ def identify_from_pixels(
     focal: Focal | Mapping[str, Focal] = "known",
     timing: Timing | Mapping[str, Timing] = "fixed",
     phone: Mapping[str, str] | None = None,
+    positions: Observations | None = None,
+    mapping: Mapping[str, MappingUncertainty] | None = None,
     loss: Loss = "linear",
     f_scale: float | None = None,
     strict: bool = False,
@@ -580,10 +652,20 @@ def identify_from_pixels(
         length, ``camera_{phone}_f`` (start value: the geometric mean of theirs); their focal
         setting must be ``each``. A phone name is lower-case letters and digits, not the name
         of a view. Views not named here have their own.
+    positions : Observations, optional
+        Plane videos measured the plane way (``measurement: plane``; mm, with ``sigma``)
+        to fit jointly: their residuals, the plane method's
+        (:class:`~robocal.identify.residual_model.ResidualModel`, registrations
+        ``plane_{label}_*`` where ``params`` asks for them), divided by their sigma, are
+        stacked below the pixels' divided by theirs — one problem, the robot's parameters
+        shared, one determinability rule and one covariance over both.
+    mapping : mapping of str to MappingUncertainty, optional
+        Per plane label of ``positions``, its plane calibration's uncertainty
+        (propagated into ``std``, as by :func:`robocal.identify.nonlinear.identify`).
     loss : {"linear", "huber", "soft_l1"}
         Loss of the tracked samples' residuals: robust losses downweight glitches. The
         calibration points' residuals always keep the linear loss (they are few and fix
-        the gauge).
+        the gauge); positions get the plane method's scale, 2 sigma.
     f_scale : float, optional
         Scale of the robust loss — px (the same for every view). Default, per view: 2 × the
         larger of its samples' sigma and the robust scatter (1.4826 · MAD) of their
@@ -597,14 +679,16 @@ def identify_from_pixels(
     -------
     IdentificationResult
         ``names`` include the camera parameters (nuisances); ``cameras`` the estimated
-        cameras; residuals in px; ``loss`` as given.
+        cameras; residuals in px (``residual_unit``), or, with ``positions``, in units of
+        each equation's sigma (``"sigma"``: px and mm do not add up); ``loss`` as given.
 
     Raises
     ------
     InputError
         Bad views, a view whose camera cannot be placed, duplicate view names, a timing
         to estimate for a view without a joint log, a bad ``phone`` mapping, an unknown
-        loss or a scale that is not positive.
+        loss or a scale that is not positive, ``positions`` without sigma or for another
+        joint count.
     IdentifiabilityError
         Nothing requested determined, or (``strict``) anything not determined.
     """
@@ -616,7 +700,11 @@ def identify_from_pixels(
     labels = [v.name for v in views]
     if len(set(labels)) != len(labels):
         raise InputError(f"expected distinct view names, got {labels}")
-    requested = tuple(n for n in resolve_parameters(chain, params) if n not in BASE_ROTATION_NAMES)
+    plane_data = None if positions is None else _plane_data(chain, positions)
+    planes = tuple(planar_groups(positions))
+    requested = tuple(
+        n for n in resolve_parameters(chain, params, planes=planes) if n not in BASE_ROTATION_NAMES
+    )
     focal_of, timing_of = (
         _per_view(focal, views, "focal", get_args(Focal)),
         _per_view(timing, views, "timing", get_args(Timing)),
@@ -639,8 +727,13 @@ def identify_from_pixels(
     cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in fields_of[v.name])
     shared = tuple(dict.fromkeys(n for n in focal_names if n is not None and n not in cam_names))
     names = (*requested, *cam_names, *shared)
-    model = _PixelModel(chain, views, names, focal_names)
-    start = np.array([chain.get(n) if n in requested else 0.0 for n in names])
+    block = None if plane_data is None else ResidualModel(chain, plane_data, names, {})
+    model = _PixelModel(chain, views, names, focal_names, block)
+    start = np.array(
+        [chain.get(n) if n in requested and not is_measurement_name(n) else 0.0 for n in names]
+    )
+    regs = [k for k, n in enumerate(names) if n.startswith("plane_")]
+    start[regs] = nominal_values(chain, tuple(names[k] for k in regs), {})
     for n in shared:  # a phone's focal length starts at the geometric mean of its views'
         guesses = [v.camera_matrix[0, 0] for v, f in zip(views, focal_names, strict=True) if f == n]
         start[model.col[n]] = float(np.exp(np.mean(np.log(guesses))))
@@ -663,6 +756,7 @@ def identify_from_pixels(
         raise IdentifiabilityError(
             f"{r0.size} pixel coordinates for {len(names)} parameters: expected more samples"
         )
+    mapped = _mapped(plane_data, mapping, r0.size)
     selection = select_determined(j0, names, tiers, bounds, chain.n_joints)
     fixed = list(selection.fixed)
     refuse_fixed(fixed, requested, strict, "from pixels")
@@ -701,10 +795,17 @@ def identify_from_pixels(
                 # the calibration points are better than their sigma said: they get the noise
                 # their residuals show, and parameters held before the fit that this noise
                 # determines are estimated after all
-                views, model = tuned, _PixelModel(chain, tuned, names, focal_names)
+                views, model = tuned, _PixelModel(chain, tuned, names, focal_names, block)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
-                    jac_now[:, free], residual, row, sequence, has_sigma=True, robust=robust
+                    jac_now[:, free],
+                    residual,
+                    row,
+                    sequence,
+                    has_sigma=True,
+                    robust=robust,
+                    systematic=mapped,
+                    sources=(MAPPING_SOURCE,),
                 )
                 back = _readmitted(
                     jac_now, names, tiers, bounds, free, fixed, unc.noise_scale, chain.n_joints
@@ -722,6 +823,8 @@ def identify_from_pixels(
             sequence,
             has_sigma=True,
             robust=robust,
+            systematic=mapped,
+            sources=(MAPPING_SOURCE,),
             held=(jac_now[:, held], np.diag(bounds[held] ** 2)) if held else None,
         )
         again = select_determined(
@@ -776,6 +879,7 @@ def identify_from_pixels(
             ]
             for k, v in enumerate(views)
         ]
+        + ([] if plane_data is None else [1.0 / plane_data.row_weights])
     )
     return IdentificationResult(
         names=free_names,
@@ -788,7 +892,7 @@ def identify_from_pixels(
         scaled_condition_number=float(
             np.linalg.cond(jac_now[:, free] / np.linalg.norm(jac_now[:, free], axis=0))
         ),
-        residuals=-residual * sig,
+        residuals=-residual * sig if block is None else -residual,
         n_equations=int(residual.size),
         std_from=unc.std_from,
         reduced_chi2=unc.reduced_chi2,
@@ -803,7 +907,8 @@ def identify_from_pixels(
         uncertainty=unc.to_dict(),
         termination=fit.termination,
         cameras=cameras,
-        residual_unit="px",
+        registration={} if block is None else block.registrations(values),
+        residual_unit="px" if block is None else "sigma",
     )
 
 
