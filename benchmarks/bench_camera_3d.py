@@ -9,8 +9,10 @@ camera``, ``camera: {focal: estimate}`` and no lens model, parameters ``lengths,
 (what the determinability rule admits is estimated; the rest held at nominal). Printed per
 seed: the largest length error (mm), the largest |error| / std over every estimated robot
 parameter (std including what held parameters add at their bound, ``std_held``), the focal
-length's error, which parameters were held and why, the track's RMS error against the truth
-(px; within and beyond 40 mm of the plane) and the timing. Target: lengths within
+length's error, which parameters were held and why, the sync stage's residual (px, and mm at
+the calibration points' depth) and its clock offset's error against the renderer's (before and
+after the camera model's ``dt``), the track's RMS error against the truth (px; within and
+beyond 40 mm of the plane) and the timing. Target: lengths within
 0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
 raster (depth 0) through the same camera and settings.
 
@@ -31,6 +33,7 @@ import numpy as np
 import yaml
 
 from robocal.demo.inputs import demo_settings, make_plane_video, plan_plane, render_config
+from robocal.errors import RobocalError
 from robocal.files import atomic_write_text
 from robocal.model.robots import irb120
 from robocal.pipeline import run_project
@@ -38,6 +41,7 @@ from robocal.plan.defaults import placed_spec
 from robocal.plan.paths import named_plane
 from robocal.simulate.perturb import PAPER_CLEARANCES
 from robocal.simulate.render import read_truth
+from robocal.tables import read_json
 from robocal.view_plan import plan_view
 
 PARAMS = "lengths,offsets,tool"
@@ -83,6 +87,25 @@ def _summary(run, true, nominal, focal: float) -> str:
         f"reprojection {cam.reprojection_rms_px:.3f} px\n      estimated: {estimated}\n"
         f"      held: {held_text}"
     )
+
+
+def _sync_error(folder: Path, run, video) -> str:
+    """The sync stage's residual and its clock offset's error against the renderer's (and the
+    offset's error after the camera model's ``dt``, when the calibration ran)."""
+    path = folder / "planes" / "xz" / "sync.json"
+    if not path.is_file():
+        return "sync: no result"
+    sync = read_json(path)
+    err = (float(sync["offset_s"]) - video.time_offset) * 1e3
+    unit = "px" if "residual_rms_px" in sync else "mm"
+    text = (
+        f"sync residual {sync.get('residual_rms_px', sync['residual_rms_mm']):.3f} {unit}"
+        f" ({sync['residual_rms_mm']:.3f} mm), offset error {err:+.2f} ms"
+    )
+    if run is not None:
+        cam = next(iter(run.result.cameras.values()))
+        text += f", after the camera model's dt {err + cam.dt * 1e3:+.2f} ms"
+    return text
 
 
 def _track_error(video) -> str:
@@ -165,12 +188,17 @@ def main() -> None:
                 )
                 t_video = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                run = run_project(_project(folder, video, key), folder / key)
+                try:
+                    run = run_project(_project(folder, video, key), folder / key)
+                    summary = _summary(run, true, nominal, focal)
+                except RobocalError as exc:  # reported, so the other cases still run
+                    run, summary = None, f"FAILED: {type(exc).__name__}: {exc}"
                 t_fit = time.perf_counter() - t0
                 lines.append(
                     f"  {label} ({traj.duration:.0f} s, {video.n_frames} frames; render + "
                     f"track {t_video:.0f} s, calibrate {t_fit:.0f} s): "
-                    + _summary(run, true, nominal, focal)
+                    + summary
+                    + f"\n      {_sync_error(folder / key, run, video)}"
                     + f"\n      {_track_error(video)}"
                 )
         print("\n".join(lines), flush=True)

@@ -136,6 +136,9 @@ def test_the_same_project_as_planes_is_what_the_camera_model_improves(filmed, no
     camera = run_project(_project(folder, ("xz", "yz"), measurement="camera"), folder / "cam")
     assert not plane.result.cameras
     assert plane.result.residual_unit == "mm"
+    # a plane video is aligned in plane millimetres, as ever; a camera video in pixels
+    assert all("alignment" not in p.sync for p in plane.planes)
+    assert all(p.sync["alignment"] == "pixels" for p in camera.planes)
 
     def worst(res):
         return max(abs(res.value[res.names.index(n)] - true.get(n)) for n in nominal.length_names)
@@ -317,7 +320,18 @@ def test_a_3d_path_seen_by_one_phone_with_its_focal_length_estimated(tmp_path, n
     data = yaml.safe_load(project_path.read_text())
     data["parameters"] = "lengths,offsets,tool"
     project_path.write_text(yaml.safe_dump(data, sort_keys=False))
-    res = run_project(project_path, tmp_path / "out").result
+    run = run_project(project_path, tmp_path / "out")
+    res = run.result
+    # aligned in pixels, where the marker's ±100 mm off the plane leave no parallax: to a
+    # fraction of a frame, with the residual of the nominal robot's errors (the plane
+    # alignment misses by ~10 mm here)
+    sync = run.planes[0].sync
+    assert sync["alignment"] == "pixels"
+    assert abs(sync["offset_s"] - OFFSET) < 0.1 / 29.97
+    assert sync["residual_rms_mm"] < 1.0
+    assert sync["residual_rms_px"] == pytest.approx(
+        sync["residual_rms_mm"] * sync["focal_px"] / sync["depth_mm"]
+    )
     est = res.cameras["xz"]
     assert est.camera_matrix[0, 0] == pytest.approx(cam.focal, abs=3 * est.std["f"])
     assert {"theta3", "theta5"} <= set(res.names)  # what the plane path cannot determine

@@ -23,6 +23,7 @@ from robocal.errors import InputError
 from robocal.files import read_text
 from robocal.identify.auto import identify_auto
 from robocal.identify.identifiability import DeterminabilityRule
+from robocal.identify.pixel_sync import PixelSync, synchronise_pixels
 from robocal.identify.projective import Focal, PixelView, Timing, identify_from_pixels
 from robocal.identify.registration import MappingUncertainty
 from robocal.identify.result import IdentificationResult
@@ -58,11 +59,10 @@ Progress = Callable[[str, int, int], None]
 #: The identify stage's full-precision numbers (:meth:`IdentificationResult.exact_dict`),
 #: beside RESULT.json, so a cached stage is read back instead of recomputed.
 EXACT_RESULT = ".robocal-identify.json"
-#: Largest RMS (mm) the time alignment may leave for a video identified through the camera
-#: model: the alignment compares plane millimetres, which a marker off the plane (a 3-D path,
-#: ``plan --shape volume``) misses by its perspective (~10 mm at ±100 mm from the plane seen
-#: from 1 m); the camera model refits the clock offset in pixels from there.
-CAMERA_SYNC_MAX_RESIDUAL = 40.0
+#: Largest RMS (mm) the time alignment may leave: of the plane coordinates for a plane video,
+#: of the pixels at the calibration points' depth for a camera-model video (aligned in pixels,
+#: :mod:`robocal.identify.pixel_sync`, where a marker off the plane has no parallax left).
+SYNC_MAX_RESIDUAL = 5.0
 
 
 @dataclass(frozen=True)
@@ -295,23 +295,49 @@ def _plane_stages(
 
     obs_csv = folder / "observations.csv"
     sync_json = folder / "sync.json"
-    fp_sync = cache.fingerprint([lp.joints_path], e.sync.model_dump(), depends=[f"{key}/measure"])
+    by_camera = lp.measurement == "camera"
+    sync_settings: dict[str, Any] = e.sync.model_dump()
+    if by_camera:  # aligned in pixels: the track, the camera's focal setting and image size
+        sync_settings |= {
+            "alignment": "pixels",
+            "focal": e.camera.focal,
+            "image_size": lp.image_size,
+        }
+    fp_sync = cache.fingerprint([lp.joints_path], sync_settings, depends=[f"{key}/measure"])
 
     def do_sync() -> None:
         samples = read_plane_track(plane_csv)
+        common: dict[str, Any] = dict(
+            estimate_rate=e.sync.rate,
+            max_offset=e.sync.max_offset,
+            include_uncertain=include_uncertain,
+            max_residual=SYNC_MAX_RESIDUAL,
+            source=str(lp.joints_path),
+        )
+        pixels: PixelSync | None = None
+        if by_camera:
+            pixels = synchronise_pixels(
+                chain,
+                lp.joints,
+                read_track_csv(track_csv),
+                calib,
+                image_size=lp.image_size,
+                focal=e.camera.focal,
+                **common,
+            )
         res: SyncResult = synchronise(
             chain,
             lp.joints,
             samples,
-            estimate_rate=e.sync.rate,
-            max_offset=e.sync.max_offset,
             mode=e.sync.mode,
-            include_uncertain=include_uncertain,
-            max_residual=CAMERA_SYNC_MAX_RESIDUAL if lp.measurement == "camera" else 5.0,
-            source=str(lp.joints_path),
+            time_map=None if pixels is None else pixels.time_map,
+            **common,
         )
         write_observations_csv(obs_csv, res.observations)
-        write_json(sync_json, _sync_summary(res))
+        summary = _sync_summary(res)
+        if pixels is not None:
+            summary |= pixels.summary()
+        write_json(sync_json, summary)
 
     cache.run(f"{key}/sync", fp_sync, [obs_csv, sync_json], do_sync)
     obs = read_observations_csv(obs_csv, chain.n_joints)

@@ -75,7 +75,13 @@ from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import walk_chain, walk_jacobian
 from robocal.sync.joints import JointLog, interpolate_joints
 
-__all__ = ["CameraEstimate", "PixelView", "identify_from_pixels", "pixel_jacobian"]
+__all__ = [
+    "CameraEstimate",
+    "PixelModel",
+    "PixelView",
+    "identify_from_pixels",
+    "pixel_jacobian",
+]
 
 Array = NDArray[np.float64]
 Focal = Literal["known", "each"]
@@ -232,8 +238,23 @@ class PixelView:
         return cls(name, q, px, camera_matrix, log=log, times=t, row_time=row_time, **kwargs)
 
 
-class _PixelModel:
-    """Weighted pixel residuals and their Jacobian for a full value vector."""
+class PixelModel:
+    """Weighted pixel residuals and their Jacobian for a full value vector.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot; the robot parameters among ``names`` replace its values.
+    views : sequence of PixelView
+    names : sequence of str
+        The value vector's names: robot parameters and ``camera_{view}_*`` (every view's
+        pose; its ``f``, ``dt`` and ``rowtime`` when estimated).
+    focal_names : sequence of str or None
+        Each view's focal-length parameter (None: its camera matrix's).
+
+    :meth:`evaluate` gives ``(projected − tracked) / sigma`` for each view's samples, then
+    its calibration points, u and v alternating (px / px), and their Jacobian by ``names``.
+    """
 
     def __init__(
         self,
@@ -365,7 +386,7 @@ def _start_pose(chain: SerialChain, v: PixelView) -> tuple[Array, Array]:
 
 
 def _fit(
-    model: _PixelModel, values: Array, free: NDArray[np.intp], jac: Array, max_nfev: int | None
+    model: PixelModel, values: Array, free: NDArray[np.intp], jac: Array, max_nfev: int | None
 ):
     """One data-tied solve of the free parameters from ``values``."""
     norms = np.linalg.norm(jac[:, free], axis=0)
@@ -579,7 +600,7 @@ def identify_from_pixels(
     cam_names = tuple(f"camera_{v.name}_{f}" for v in views for f in fields_of[v.name])
     shared = tuple(dict.fromkeys(n for n in focal_names if n is not None and n not in cam_names))
     names = (*requested, *cam_names, *shared)
-    model = _PixelModel(chain, views, names, focal_names)
+    model = PixelModel(chain, views, names, focal_names)
     start = np.array([chain.get(n) if n in requested else 0.0 for n in names])
     for n in shared:  # a phone's focal length starts at the geometric mean of its views'
         guesses = [v.camera_matrix[0, 0] for v, f in zip(views, focal_names, strict=True) if f == n]
@@ -624,7 +645,7 @@ def identify_from_pixels(
                 # the calibration points are better than their sigma said: they get the noise
                 # their residuals show, and parameters held before the fit that this noise
                 # determines are estimated after all
-                views, model = tuned, _PixelModel(chain, tuned, names, focal_names)
+                views, model = tuned, PixelModel(chain, tuned, names, focal_names)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
                     jac_now[:, free], residual, row, sequence, has_sigma=True
@@ -769,7 +790,7 @@ def pixel_jacobian(
     fields = [*_POSE, *(("f",) if focal == "each" else ())]
     names = (*params, *(f"camera_{view.name}_{f}" for f in fields))
     focal_names = [f"camera_{view.name}_f" if focal == "each" else None]
-    model = _PixelModel(chain, [view], names, focal_names)
+    model = PixelModel(chain, [view], names, focal_names)
     rvec = cv2.Rodrigues(np.asarray(rotation, dtype=np.float64))[0].reshape(3)
     camera = dict(zip(_POSE, (*rvec, *np.asarray(translation, float)), strict=True))
     camera["f"] = float(view.camera_matrix[0, 0])

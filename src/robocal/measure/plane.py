@@ -56,9 +56,10 @@ points all at one offset from the filmed plane (one y for ``xz``, one x for ``yz
 points with that ``at``: the same homography. Points at several offsets cannot define the
 plane method's homography (:attr:`PlaneCalibration.planar` is False): the plane method refuses
 them (:func:`robocal.measure.plane_track.measure_track`) and they serve the camera model
-(``measurement: camera``), which fits them as they are. For the time alignment with the joint
-log only, such a calibration maps pixels to the plane through the points' mean offset by the
-projective camera that ≥ 6 points not all in one plane fix (linear DLT,
+(``measurement: camera``), which fits them as they are (and aligns the video with the joint
+log in pixels, :mod:`robocal.identify.pixel_sync`). For that video's plane track only (PLANE.csv,
+the observation CSV), such a calibration maps pixels to the plane through the points' mean
+offset by the projective camera that ≥ 6 points not all in one plane fix (linear DLT,
 :func:`~robocal.measure.homography.fit_projection`).
 
 The mapping is ``plane_mm = H · undistort(uv)`` with a 3×3 homography ``H`` (for the stick an

@@ -171,10 +171,11 @@ def measure_track(
     include_uncertain : bool
         Keep frames with status ``uncertain`` too (default: only ``ok`` and ``manual``).
     for_alignment : bool
-        The track serves only the time alignment of a video identified through the camera
-        model: a calibration whose xyz points are not in one plane
-        (:attr:`~robocal.measure.plane.PlaneCalibration.planar` False) maps it through the
-        plane at their mean offset. Without it such a calibration is refused.
+        The track is of a video identified through the camera model (which the sync stage
+        aligns in pixels, :mod:`robocal.identify.pixel_sync`; the plane track only pairs its
+        frames into the observation CSV and the report): a calibration whose xyz points are
+        not in one plane (:attr:`~robocal.measure.plane.PlaneCalibration.planar` False) maps
+        it through the plane at their mean offset. Without it such a calibration is refused.
 
     Returns
     -------

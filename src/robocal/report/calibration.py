@@ -292,6 +292,16 @@ def sync_table(plane: PlaneRun) -> TableBlock:
         ["time offset, log − video clock (s)", f"{s['offset_s']:+.5f} ± {s['offset_std_s']:.5f}"],
         ["clock rate (log s per video s)", f"{s['rate']:.6f}"],
         ["residual RMS after alignment (mm)", _f(s["residual_rms_mm"])],
+    ]
+    if s.get("alignment") == "pixels":  # a camera-model video, aligned through its camera
+        rows += [
+            ["aligned in", "pixels, through the camera fitted to the calibration points"],
+            [
+                "residual RMS after alignment (px)",
+                f"{_f(s['residual_rms_px'])} (the mm above: at {s['depth_mm']:.0f} mm depth)",
+            ],
+        ]
+    rows += [
         ["frames used / in the track", f"{s['n_used']} / {s['n_frames']}"],
         ["frames outside the joint log (dropped)", str(s["n_outside"])],
         ["mode", str(s["mode"])],

@@ -2,7 +2,11 @@
 
 The two run on different clocks: ``t_log = rate · t_video + offset``. See
 :func:`synchronise` for the method (speed-profile correlation, sub-frame position fit,
-stop-and-go dwell averaging) and :func:`read_plane_track` for PLANE.csv.
+stop-and-go dwell averaging) and :func:`read_plane_track` for PLANE.csv. A video identified
+through the camera model is aligned in pixels instead (:mod:`robocal.identify.pixel_sync`, with
+this package's coarse search and ambiguity decision, :func:`~robocal.sync.align.best_alignment`),
+and :func:`synchronise` pairs its frames at the time map found there
+(:class:`~robocal.sync.align.TimeMap`).
 """
 
 from typing import TYPE_CHECKING

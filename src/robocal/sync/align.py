@@ -6,12 +6,17 @@ sub-frame least squares on the positions (:mod:`robocal.sync.refine`). When seve
 separated correlation peaks come within ``ambiguity`` of the best, each is refined and the
 position fit must single one out clearly — otherwise the alignment is refused as ambiguous.
 Frames mapped outside the log are dropped and counted, never extrapolated.
+
+:func:`best_alignment` is that coarse-to-fine search for any measured space: the camera-model
+alignment in pixels (:mod:`robocal.identify.pixel_sync`) runs it on pixel speeds with its own
+position fit, and hands :func:`synchronise` the result as a :class:`TimeMap` to pair frames.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,17 +38,49 @@ from robocal.sync.profiles import (
 from robocal.sync.refine import MIN_FIT_FRAMES, TimeFit, fit_time_map
 from robocal.sync.samples import PlaneSamples
 
-__all__ = ["SyncMode", "SyncResult", "synchronise"]
+__all__ = [
+    "SyncMode",
+    "SyncResult",
+    "TimeMap",
+    "best_alignment",
+    "log_margin",
+    "synchronise",
+]
 
 SyncMode = Literal["auto", "continuous", "stop-and-go"]
 _MODES = ("auto", "continuous", "stop-and-go")
 _LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 #: a distinct candidate must fit this many times worse (RMS) than the best to be ruled out
 _CLEARLY_WORSE = 2.0
-_RMS_FLOOR = 1e-3  # mm: noise-free data still count as ambiguous
+_RMS_FLOOR = 1e-3  # mm (or px): noise-free data still count as ambiguous
 #: a log with at least this many dwells is stop-and-go in ``mode="auto"``
 _MIN_AUTO_DWELLS = 3
 _MIN_DWELL_FRAMES = 3
+
+
+@dataclass(frozen=True)
+class TimeMap:
+    """A time map found by another alignment (the camera model's, in pixels:
+    :func:`robocal.identify.pixel_sync.synchronise_pixels`) for :func:`synchronise` to pair
+    the frames with.
+
+    Attributes
+    ----------
+    offset : float
+        ``t_log − rate · t_video`` — s.
+    rate : float
+        Log seconds per video second.
+    offset_std, rate_std : float
+        Their standard deviations (s, s/s).
+    correlation : float
+        Speed-profile correlation at the offset's peak.
+    """
+
+    offset: float
+    rate: float = 1.0
+    offset_std: float = 0.0
+    rate_std: float = 0.0
+    correlation: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +172,7 @@ def synchronise(
     min_dwell: float = 0.3,
     dwell_margin: float = 0.1,
     joint_rest_speed: float = np.radians(0.5),
+    time_map: TimeMap | None = None,
     source: str = "joint log",
 ) -> SyncResult:
     """Align a joint log and a plane track in time and pair them into observations.
@@ -176,6 +214,11 @@ def synchronise(
         Frames this close (s) to a dwell's ends are not averaged (settling, timing error).
     joint_rest_speed : float
         Log rest threshold on the fastest joint — rad/s.
+    time_map : TimeMap, optional
+        A time map found elsewhere (a camera-model video aligned in pixels): no search, no
+        fit and no ``max_residual`` check — the frames are only paired with the log (the
+        residual and translation are then those of the plane coordinates at that map, which a
+        marker off the plane misses by its perspective).
     source : str
         Name of the joint log, for messages.
 
@@ -222,24 +265,27 @@ def synchronise(
     cols = samples.axis_index
     frame_dt = float(np.median(np.diff(t)))
 
-    fit, r_best, video = _align(
-        chain,
-        log,
-        t,
-        coords,
-        cols,
-        sigma,
-        frame_dt=frame_dt,
-        estimate_rate=estimate_rate,
-        max_offset=max_offset,
-        offset_guess=offset_guess,
-        loss=loss,
-        f_scale=f_scale,
-        min_overlap=min_overlap,
-        ambiguity=ambiguity,
-        smooth=smooth,
-    )
-    if fit.rms > max_residual:
+    if time_map is not None:
+        fit, r_best, video = _given(chain, log, t, coords, cols, time_map, frame_dt, smooth)
+    else:
+        fit, r_best, video = _align(
+            chain,
+            log,
+            t,
+            coords,
+            cols,
+            sigma,
+            frame_dt=frame_dt,
+            estimate_rate=estimate_rate,
+            max_offset=max_offset,
+            offset_guess=offset_guess,
+            loss=loss,
+            f_scale=f_scale,
+            min_overlap=min_overlap,
+            ambiguity=ambiguity,
+            smooth=smooth,
+        )
+    if time_map is None and fit.rms > max_residual:
         raise SyncError(
             f"residual RMS {fit.rms:.2f} mm after the best time alignment (offset "
             f"{fit.offset:.3f} s) exceeds {max_residual:g} mm: the video does not show this "
@@ -414,6 +460,41 @@ def _observations(
     return Observations(q=q, position=position, sigma=sigma, t=t, source=source)
 
 
+def _given(
+    chain: SerialChain,
+    log: JointLog,
+    t: NDArray,
+    coords: NDArray,
+    cols: tuple[int, ...],
+    time_map: TimeMap,
+    frame_dt: float,
+    smooth: float,
+) -> tuple[TimeFit, float, SpeedProfile]:
+    """A given time map as a :class:`TimeFit` of the plane track (translation and RMS of the
+    frames inside the log), its correlation and the video's speed profile."""
+    tau = time_map.rate * t + time_map.offset
+    inside = np.flatnonzero(log.covers(tau))
+    if inside.size == 0:
+        raise SyncError(
+            f"no video frame falls inside the joint log at offset {time_map.offset:.3f} s"
+        )
+    q, _ = interpolate_joints(log, tau[inside])
+    diff = coords[inside] - tcp_position(chain, q)[:, list(cols)]
+    translation = diff.mean(axis=0)
+    fit = TimeFit(
+        offset=time_map.offset,
+        rate=time_map.rate,
+        offset_std=time_map.offset_std,
+        rate_std=time_map.rate_std,
+        translation=translation,
+        rms=float(np.sqrt(np.mean((diff - translation) ** 2))),
+        frames=inside,
+        n_evaluations=0,
+    )
+    video = video_speed_profile(t, coords, frame_dt / 2, smooth, max_gap=4 * frame_dt)
+    return fit, time_map.correlation, video
+
+
 def _align(
     chain: SerialChain,
     log: JointLog,
@@ -432,16 +513,118 @@ def _align(
     ambiguity: float,
     smooth: float,
 ) -> tuple[TimeFit, float, SpeedProfile]:
-    """Coarse correlation, candidate refinement and the ambiguity decision."""
+    """The plane track's speed profiles, then :func:`best_alignment` with the position fit."""
     step = frame_dt / 2
     video = video_speed_profile(t, coords, step, smooth, max_gap=4 * frame_dt)
     logp = log_speed_profile(chain, log, cols, step, smooth)
+    margin = log_margin(log)
+
+    def refine(offset: float) -> TimeFit:
+        return fit_time_map(
+            chain,
+            log,
+            t,
+            coords,
+            cols,
+            sigma,
+            offset=offset,
+            estimate_rate=estimate_rate,
+            loss=loss,
+            f_scale=f_scale,
+            margin=margin,
+        )
+
+    best, r_best = best_alignment(
+        video,
+        logp,
+        log,
+        t,
+        refine,
+        frame_dt=frame_dt,
+        max_offset=max_offset,
+        offset_guess=offset_guess,
+        min_overlap=min_overlap,
+        ambiguity=ambiguity,
+        smooth=smooth,
+        measured=f"measured axes ({', '.join('xyz'[c] for c in cols)})",
+        unit="mm",
+    )
+    return best, r_best, video
+
+
+def log_margin(log: JointLog) -> float:
+    """Frames mapped this close (s) to the log's ends are left out of a position fit, so the
+    frame set stays inside the log while the offset moves."""
+    return min(0.5, 0.05 * (log.t[-1] - log.t[0]))
+
+
+class _Fit(Protocol):
+    @property
+    def offset(self) -> float: ...
+
+    @property
+    def rms(self) -> float: ...
+
+
+F = TypeVar("F", bound=_Fit)
+
+
+def best_alignment(
+    video: SpeedProfile,
+    logp: SpeedProfile,
+    log: JointLog,
+    t: NDArray,
+    refine: Callable[[float], F],
+    *,
+    frame_dt: float,
+    max_offset: float | None,
+    offset_guess: float,
+    min_overlap: float,
+    ambiguity: float,
+    smooth: float,
+    measured: str,
+    unit: str,
+) -> tuple[F, float]:
+    """Coarse correlation, candidate refinement and the ambiguity decision.
+
+    Parameters
+    ----------
+    video, logp : SpeedProfile
+        The video's and the log's speed in one measured space (mm/s of plane axes, or px/s),
+        on one grid step.
+    log : JointLog
+    t : ndarray of shape (n_frames,)
+        Video frame times — s.
+    refine : callable(offset) -> fit
+        The position fit from a start offset (s): a fit with ``offset`` (s) and ``rms`` (in
+        ``unit``); raises :class:`SyncError` when it cannot run.
+    frame_dt : float
+        Frame period — s.
+    max_offset, offset_guess, min_overlap, ambiguity, smooth
+        As :func:`synchronise`.
+    measured : str
+        What the profiles measure, for messages (``"measured axes (x, z)"``, ``"image"``).
+    unit : str
+        The unit of the fits' ``rms``, for messages.
+
+    Returns
+    -------
+    fit
+        The best candidate's fit.
+    float
+        Its speed-profile correlation.
+
+    Raises
+    ------
+    SyncError
+        No change of speed, spans that cannot overlap, no candidate that fits, or an
+        ambiguous offset.
+    """
     for name, prof in (("video track", video), ("joint log", logp)):
         sp = prof.speed[prof.valid]
         if sp.size < 3 or np.std(sp) <= 1e-6 * max(float(np.max(sp)), 1e-9) + 1e-9:
             raise SyncError(
-                f"the {name} shows no change of speed in the measured axes "
-                f"({', '.join('xyz'[c] for c in cols)}): nothing to align in time"
+                f"the {name} shows no change of speed in the {measured}: nothing to align in time"
             )
     offsets, r, overlap = masked_correlation(video, logp)
     need = min_overlap * min(int(video.valid.sum()), int(logp.valid.sum()))
@@ -459,23 +642,10 @@ def _align(
         )
     separation = max(4 * smooth, 10 * frame_dt)
     cand, r_cand = peak_candidates(offsets, r, allowed, separation=separation, ambiguity=ambiguity)
-    margin = min(0.5, 0.05 * (log.t[-1] - log.t[0]))
-    fits: list[tuple[TimeFit, float]] = []
+    fits: list[tuple[F, float]] = []
     for off, rc in zip(cand, r_cand, strict=True):
         try:
-            fit = fit_time_map(
-                chain,
-                log,
-                t,
-                coords,
-                cols,
-                sigma,
-                offset=float(off),
-                estimate_rate=estimate_rate,
-                loss=loss,
-                f_scale=f_scale,
-                margin=margin,
-            )
+            fit = refine(float(off))
         except SyncError:
             if len(cand) == 1:
                 raise
@@ -499,8 +669,8 @@ def _align(
             f"ambiguous time offset: the speed profiles correlate almost equally at offsets "
             f"{best.offset:.3f} s and {other.offset:.3f} s (r = {r_best:.3f} and {r_other:.3f}) "
             f"and the position fit cannot tell them apart (residual RMS {best.rms:.3f} and "
-            f"{other.rms:.3f} mm) — the trajectory repeats itself; give max_offset "
+            f"{other.rms:.3f} {unit}) — the trajectory repeats itself; give max_offset "
             "(--max-offset, with --offset-guess) to restrict the search, or record a "
             "non-periodic trajectory"
         )
-    return best, r_best, video
+    return best, r_best

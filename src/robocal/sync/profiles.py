@@ -9,6 +9,7 @@ not change when the measured axes are rotated or mirrored.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,7 +156,13 @@ def video_speed_profile(
 
 
 def log_speed_profile(
-    chain: SerialChain, log: JointLog, axis_index: tuple[int, ...], step: float, smooth: float
+    chain: SerialChain,
+    log: JointLog,
+    axis_index: tuple[int, ...],
+    step: float,
+    smooth: float,
+    *,
+    to_measured: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None,
 ) -> SpeedProfile:
     """Speed of the nominal robot's tool point, in the measured axes, on the log clock.
 
@@ -168,6 +175,10 @@ def log_speed_profile(
         Measured axes (0 = x, 1 = y, 2 = z).
     step, smooth : float
         Grid step and smoothing standard deviation — s.
+    to_measured : callable, optional
+        Maps the tool positions, shape (n, 3) — mm, base frame, to what the video measures,
+        shape (n, k) (e.g. a camera's pixels, px: then the speed is px/s); default: their
+        ``axis_index`` columns (mm).
 
     Returns
     -------
@@ -175,7 +186,8 @@ def log_speed_profile(
     """
     grid = _grid(*log.span, step)
     q, _ = interpolate_joints(log, grid)
-    values = tcp_position(chain, q)[:, list(axis_index)]
+    tcp = tcp_position(chain, q)
+    values = tcp[:, list(axis_index)] if to_measured is None else to_measured(tcp)
     speed, valid = _speed(values, np.ones(grid.size), step, smooth)
     return SpeedProfile(float(grid[0]), step, speed, valid)
 
