@@ -111,7 +111,13 @@ from robocal.model.kinematics import walk_chain, walk_jacobian
 from robocal.observations import Observations
 from robocal.sync.joints import JointLog, interpolate_joints
 
-__all__ = ["CameraEstimate", "PixelView", "identify_from_pixels", "pixel_jacobian"]
+__all__ = [
+    "CameraEstimate",
+    "PixelModel",
+    "PixelView",
+    "identify_from_pixels",
+    "pixel_jacobian",
+]
 
 Array = NDArray[np.float64]
 Focal = Literal["known", "each"]
@@ -270,11 +276,30 @@ class PixelView:
         return cls(name, q, px, camera_matrix, log=log, times=t, row_time=row_time, **kwargs)
 
 
-class _PixelModel:
+class PixelModel:
     """Weighted pixel residuals and their Jacobian for a full value vector, followed by the
-    plane positions' (mm / sigma) when a joint fit has them: ``plane``, the plane method's
-    :class:`~robocal.identify.residual_model.ResidualModel` on the same value vector (its
-    columns of camera parameters are zero, as the pixel rows' of registrations are)."""
+    plane positions' (mm / sigma) when a joint fit has them.
+
+    Parameters
+    ----------
+    chain : SerialChain
+        Nominal robot; the robot parameters among ``names`` replace its values.
+    views : sequence of PixelView
+    names : sequence of str
+        The value vector's names: robot parameters and ``camera_{view}_*`` (every view's
+        pose; its ``f``, ``dt`` and ``rowtime`` when estimated), and ``plane_*`` registrations
+        of a joint fit.
+    focal_names : sequence of str or None
+        Each view's focal-length parameter (None: its camera matrix's).
+    plane : ResidualModel, optional
+        The plane method's :class:`~robocal.identify.residual_model.ResidualModel` on the same
+        value vector (its columns of camera parameters are zero, as the pixel rows' of
+        registrations are).
+
+    :meth:`evaluate` gives ``(projected − tracked) / sigma`` for each view's samples, then
+    its calibration points, u and v alternating (px / px), then the plane rows, and their
+    Jacobian by ``names``.
+    """
 
     def __init__(
         self,
@@ -420,7 +445,7 @@ def _start_pose(chain: SerialChain, v: PixelView) -> tuple[Array, Array]:
 
 
 def _fit(
-    model: _PixelModel,
+    model: PixelModel,
     values: Array,
     free: NDArray[np.intp],
     jac: Array,
@@ -728,7 +753,7 @@ def identify_from_pixels(
     shared = tuple(dict.fromkeys(n for n in focal_names if n is not None and n not in cam_names))
     names = (*requested, *cam_names, *shared)
     block = None if plane_data is None else ResidualModel(chain, plane_data, names, {})
-    model = _PixelModel(chain, views, names, focal_names, block)
+    model = PixelModel(chain, views, names, focal_names, block)
     start = np.array(
         [chain.get(n) if n in requested and not is_measurement_name(n) else 0.0 for n in names]
     )
@@ -795,7 +820,7 @@ def identify_from_pixels(
                 # the calibration points are better than their sigma said: they get the noise
                 # their residuals show, and parameters held before the fit that this noise
                 # determines are estimated after all
-                views, model = tuned, _PixelModel(chain, tuned, names, focal_names, block)
+                views, model = tuned, PixelModel(chain, tuned, names, focal_names, block)
                 residual, jac_now = model.evaluate(values)
                 unc = estimate_uncertainty(
                     jac_now[:, free],
@@ -952,7 +977,7 @@ def pixel_jacobian(
     fields = [*_POSE, *(("f",) if focal == "each" else ())]
     names = (*params, *(f"camera_{view.name}_{f}" for f in fields))
     focal_names = [f"camera_{view.name}_f" if focal == "each" else None]
-    model = _PixelModel(chain, [view], names, focal_names)
+    model = PixelModel(chain, [view], names, focal_names)
     rvec = cv2.Rodrigues(np.asarray(rotation, dtype=np.float64))[0].reshape(3)
     camera = dict(zip(_POSE, (*rvec, *np.asarray(translation, float)), strict=True))
     camera["f"] = float(view.camera_matrix[0, 0])
