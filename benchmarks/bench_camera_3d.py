@@ -102,7 +102,8 @@ def _sync_error(folder: Path, run, video) -> str:
     unit = "px" if "residual_rms_px" in sync else "mm"
     text = (
         f"sync residual {sync.get('residual_rms_px', sync['residual_rms_mm']):.3f} {unit}"
-        f" ({sync['residual_rms_mm']:.3f} mm), offset error {err:+.2f} ms"
+        f" ({sync['residual_rms_mm']:.3f} mm, {sync.get('glitches', 0)} samples left out), "
+        f"offset error {err:+.2f} ms"
     )
     if run is not None:
         cam = next(iter(run.result.cameras.values()))

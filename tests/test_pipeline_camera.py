@@ -171,6 +171,9 @@ def test_a_robust_loss_through_the_camera(filmed, nominal, tmp_path) -> None:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     res = run_cli("calibrate", str(path), "--out", str(tmp_path / "out"))
     assert res.returncode == 0, res.stderr
+    # the time alignment in pixels leaves the glitches out (it would fail on them at 5 mm)
+    sync = json.loads((tmp_path / "out" / "planes" / "xz" / "sync.json").read_text())
+    assert len(lines) // 30 - 3 <= sync["glitches"] <= len(lines) // 30 + 3
     saved = json.loads((tmp_path / "out" / "result.json").read_text())
     assert saved["loss"] == "huber"
     assert saved["residual_unit"] == "px"

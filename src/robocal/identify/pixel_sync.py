@@ -62,7 +62,11 @@ _FOCAL = f"camera_{_VIEW}_f"
 _DT = f"camera_{_VIEW}_dt"
 #: std of the focal length's prior, relative to its start value
 _FOCAL_PRIOR = 0.5
-_MAX_PASSES = 4
+_MAX_PASSES = 6
+#: a sample this many robust sigmas off (its pixel distance's median / 1.1774, the Rayleigh
+#: median) is a glitch — a reflection, a hand — and left out of the next fit
+_GLITCH_SIGMAS = 5.0
+_RAYLEIGH_MEDIAN = 1.1774
 #: the calibration points' second singular value (of their centred positions) below this
 #: fraction of the first: on one line, they cannot place a camera
 _COLLINEAR = 1e-3
@@ -100,6 +104,9 @@ class PixelSync:
     frames : ndarray of int
         Indices (into the usable frames) of the samples in the fit.
     n_evaluations : int
+    n_glitches : int
+        Samples left out as glitches: more than 5 robust sigmas from the fit (the RMS is of
+        the others).
     """
 
     offset: float
@@ -115,6 +122,7 @@ class PixelSync:
     correlation: float
     frames: NDArray[np.int64]
     n_evaluations: int
+    n_glitches: int = 0
 
     @property
     def rms(self) -> float:
@@ -135,6 +143,7 @@ class PixelSync:
             "rate": self.rate,
             "rate_std": self.rate_std,
             "residual_rms_px": self.rms_px,
+            "glitches": self.n_glitches,
             "residual_rms_mm": self.rms_mm,
             "depth_mm": self.depth,
             "focal_px": self.camera.focal,
@@ -426,9 +435,10 @@ def _fit(
     cam = start.camera
     rest = np.concatenate([base0, start.rvec, cam.t, [cam.K[0, 0]] if start.estimate_focal else []])
     selected = np.empty(0, dtype=np.int64)
+    glitch = np.zeros(t.size, dtype=bool)
     for n_pass in range(_MAX_PASSES + 1):
         tau = rate * t + offset
-        now = np.flatnonzero((tau >= lo) & (tau <= hi))
+        now = np.flatnonzero((tau >= lo) & (tau <= hi) & ~glitch)
         if n_pass and np.array_equal(now, selected):
             break
         if n_pass == _MAX_PASSES:
@@ -454,6 +464,9 @@ def _fit(
         rate = prob.rate(res.x)
         offset = float(res.x[0] - rate * prob.t_ref)
         rest = res.x[prob.n_time :]
+        px = prob.residual(res.x)[: 2 * now.size] * start.sigma
+        dist = np.hypot(px[0::2], px[1::2])
+        glitch[now] = dist > _GLITCH_SIGMAS * float(np.median(dist)) / _RAYLEIGH_MEDIAN
     r, jac = prob.evaluate(res.x)
     var_off, rate_std = _time_variance(jac, r, prob.n_time, prob.t_ref)
     n = prob.tv.size
@@ -481,6 +494,7 @@ def _fit(
         correlation=float("nan"),
         frames=selected,
         n_evaluations=int(res.nfev),
+        n_glitches=int(np.count_nonzero(glitch)),
     )
 
 
