@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, ValidationError, field_validator
 
@@ -26,7 +26,7 @@ from robocal.measure.plane import PlaneCalibration
 from robocal.model.chain import SerialChain
 from robocal.robot_file import load_robot
 from robocal.video.decode import probe_video
-from robocal.yaml_files import Count, Number, load_yaml
+from robocal.yaml_files import Count, Number, field_path, load_yaml
 
 __all__ = [
     "CameraSettings",
@@ -201,13 +201,6 @@ def _check_phones(planes: tuple[LoadedPlane, ...], source: str) -> None:
             )
 
 
-def _field_path(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for item in loc:
-        out += f"[{item + 1}]" if isinstance(item, int) else (f".{item}" if out else str(item))
-    return out
-
-
 def _existing(base: Path, rel: str, what: str, source: str) -> Path:
     p = (base / rel).resolve() if not os.path.isabs(rel) else Path(rel)
     if not p.is_file():
@@ -327,7 +320,7 @@ def load_project(path: str | os.PathLike[str]) -> LoadedProject:
         data = ProjectFile.model_validate(raw)
     except ValidationError as exc:
         err = exc.errors()[0]
-        raise InputError(f"{_field_path(err['loc'])}: {err['msg']}", source=source) from None
+        raise InputError(f"{field_path(err['loc'])}: {err['msg']}", source=source) from None
     base = path.parent
     robot_spec = data.robot
     if (base / robot_spec).is_file():

@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robocal.errors import RobotModelError
 from robocal.files import read_text
-from robocal.yaml_files import Number, load_yaml
+from robocal.yaml_files import Number, field_path, load_yaml
 
 __all__ = ["RobotFileSpec", "read_robot_data", "validate_robot_file"]
 
@@ -47,19 +47,6 @@ class RobotFileSpec(BaseModel):
     source: str = ""
 
 
-def _field_path(loc: tuple[Any, ...]) -> str:
-    parts: list[str] = []
-    for i, item in enumerate(loc):
-        if isinstance(item, int):
-            if loc[i - 1 : i] == ("joints",):
-                parts[-1] = f"joints[{item + 1}]"
-            else:
-                parts[-1] = f"{parts[-1]}[{item}]"
-        else:
-            parts.append(str(item))
-    return ".".join(parts)
-
-
 def validate_robot_file(data: dict[str, Any], source: str) -> RobotFileSpec:
     """The robot-file mapping checked against the schema (mm, degrees).
 
@@ -72,7 +59,7 @@ def validate_robot_file(data: dict[str, Any], source: str) -> RobotFileSpec:
         return RobotFileSpec.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        field = _field_path(tuple(err["loc"]))
+        field = field_path(tuple(err["loc"]))
         got = err.get("input")
         got_txt = "" if isinstance(got, dict) else f" (got {got!r})"
         raise RobotModelError(

@@ -43,11 +43,18 @@ def load_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def field_path(loc: tuple[Any, ...]) -> str:
-    """A pydantic error location as ``a.b[2].c`` (list indices 0-based)."""
+    """A pydantic error location as ``a.b[2].c``, list entries counted from 1 (as every
+    robocal message counts them: ``joints[3]``, ``planes[1]``, ``points[2]``).
+
+    Examples
+    --------
+    >>> field_path(("planes", 0, "sync", "mode"))
+    'planes[1].sync.mode'
+    """
     text = ""
     for item in loc:
         if isinstance(item, int):
-            text += f"[{item}]"
+            text += f"[{item + 1}]"
         else:
             text += ("." if text else "") + str(item)
     return text

@@ -142,22 +142,23 @@ def test_points_at_several_offsets_serve_the_camera_model_not_the_plane(tmp_path
         (
             [{"px": [1, 2], "mm": [0, 0]}, {"px": [3, 4], "xyz": [0, 0, 0]}],
             {},
-            r"points\[1\]': expected mm like points\[0\]",
+            r"points\[2\]': expected mm like points\[1\]",
         ),
         (
             [{"px": [1, 2], "xyz": [0, 0, 0]}, {"px": [3, 4], "mm": [0, 0]}],
             {},
-            r"points\[1\]': expected xyz",
+            r"points\[2\]': expected xyz",
         ),
-        ([{"px": [1, 2], "xyz": [0, 0]}], {}, r"points\[0\]\.xyz\[2\]': Field required"),
-        ([{"px": [1, 2], "xyz": [0, "a", 0]}], {}, r"points\[0\]\.xyz\[1\]': .*valid number"),
-        ([{"px": [1, 2], "xyz": [0, 0, ".nan"]}], {}, r"points\[0\]\.xyz\[2\]'"),
-        ([{"px": [1, 2]}], {}, r"points\[0\]\.mm': Field required \(or xyz"),
+        ([{"px": [1, 2], "xyz": [0, 0]}], {}, r"points\[1\]\.xyz\[3\]': Field required"),
+        ([{"px": [1, 2], "xyz": [0, "a", 0]}], {}, r"points\[1\]\.xyz\[2\]': .*valid number"),
+        ([{"px": [1, 2], "xyz": [0, 0, ".nan"]}], {}, r"points\[1\]\.xyz\[3\]'"),
+        ([{"px": [1, 2]}], {}, r"points\[1\]\.mm': Field required \(or xyz"),
         ([{"px": [1, 2], "mm": [0, 0], "xyz": [0, 0, 0]}], {}, "got both"),
         ([{"px": [1, 2], "xyz": [0, 0, 0]}], {"at": 0.0}, "field 'at': not used with xyz"),
     ],
 )
 def test_bad_points_are_refused_naming_file_point_and_field(tmp_path, points, extra, message):
+    # entries counted from 1, as in every robocal message (joints[3], planes[1])
     path = tmp_path / "BAD.yaml"
     text = yaml.safe_dump({"plane": "xz", "method": "homography", **extra, "points": points})
     path.write_text(text.replace("'.nan'", ".nan"))

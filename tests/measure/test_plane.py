@@ -329,7 +329,7 @@ BASE_POINTS = [
                 "axes": None,
                 "points": [{"px": [0, 0]}, *BASE_POINTS[1:]],
             },
-            "points[0].mm",
+            "points[1].mm",
         ),
         ({"camera": "missing.yaml"}, "camera"),
         ({"camera": {"camera_matrix": [[1, 0, 0], [0, 1, 0]]}}, "camera.camera_matrix"),

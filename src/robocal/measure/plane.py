@@ -775,13 +775,13 @@ def _point_forms(points: Any, source: str) -> None:
             continue
         if "mm" not in p and "xyz" not in p:
             raise InputError(
-                f"field 'points[{i}].mm': Field required (or xyz: the point's x, y, z in the "
+                f"field 'points[{i + 1}].mm': Field required (or xyz: the point's x, y, z in the "
                 "base frame, mm)",
                 source=source,
             )
         if "mm" in p and "xyz" in p:
             raise InputError(
-                f"field 'points[{i}].xyz': expected mm (plane coordinates) or xyz (base "
+                f"field 'points[{i + 1}].xyz': expected mm (plane coordinates) or xyz (base "
                 "frame), got both",
                 source=source,
             )
@@ -795,7 +795,7 @@ def _base_form(spec: CalibSpec, source: str) -> tuple[NDArray[np.float64] | None
         for i, p in enumerate(pts):
             if p.xyz is not None:
                 raise InputError(
-                    f"field 'points[{i}]': expected mm like points[0] (all points of a file "
+                    f"field 'points[{i + 1}]': expected mm like points[1] (all points of a file "
                     "give mm, or all give xyz), got xyz",
                     source=source,
                 )
@@ -803,7 +803,7 @@ def _base_form(spec: CalibSpec, source: str) -> tuple[NDArray[np.float64] | None
     for i, p in enumerate(pts):
         if p.xyz is None:
             raise InputError(
-                f"field 'points[{i}]': expected xyz like points[0] (all points of a file give "
+                f"field 'points[{i + 1}]': expected xyz like points[1] (all points of a file give "
                 "mm, or all give xyz), got mm",
                 source=source,
             )
