@@ -41,6 +41,9 @@ _ACROSS = 2.5  # px of background fitted on each side of an arm
 _HALF_DIAGONAL = 0.5 * math.sqrt(2.0)  # a pixel reaches this far from its centre
 _THINNER = np.array([1.0, 1.0, 0.8, 1.0, 1.0, 0.8, 1.0, 1.25, 1.0])  # a start: thinner, darker
 _AGREE = 0.25  # px: farther from the centre of symmetry, the fit is not trusted (refused)
+#: a fit whose RMS residual exceeds this fraction of its contrast is not of this feature
+#: (a cross taken for a dot, a dot for a cross): refused
+_MISFIT = 0.1
 
 
 def _antiderivatives(x: Array, sigma: float) -> tuple[Array, Array, Array]:
@@ -264,7 +267,7 @@ def locate_cross(
     meet = np.linalg.solve(normals, x[[0, 3]])
     # a fit far from the centre of symmetry is degenerate (arms of ~1 px at a half-pixel phase)
     what = ("cross", "its arms' fit", "a cross with straight arms crossing near perpendicular")
-    return _accepted(rough, meet, start, search, what), rms
+    return _accepted(rough, meet, start, search, what, (rms, float(x[7]))), rms
 
 
 def _arms(rel: Array, dev: Array, alpha: float, width: float, radius: float) -> tuple[float, float]:
@@ -389,19 +392,32 @@ def locate_dot(
     if res.status < 0:
         raise TrackingError(f"the dot's edge fit failed ({res.message})")
     what = ("dot", "its edge fit", "a round dot on a uniform surround")
-    center = _accepted(rough, res.x[:2], start, search, what)
-    return center, float(np.sqrt(np.mean(res.fun**2)))
+    rms = float(np.sqrt(np.mean(res.fun**2)))
+    return _accepted(rough, res.x[:2], start, search, what, (rms, float(res.x[4]))), rms
 
 
 def _accepted(
-    rough: Array, meet: Array, start: Array, search: float, what: tuple[str, str, str]
+    rough: Array,
+    meet: Array,
+    start: Array,
+    search: float,
+    what: tuple[str, str, str],
+    misfit: tuple[float, float],
 ) -> NDArray[np.float64]:
-    """``rough + meet`` (px), refused when the fit strayed from the centre of symmetry
-    ``rough`` by more than ``_AGREE`` or the centre from the click ``start`` by ``search``.
+    """``rough + meet`` (px), refused when the fit's RMS residual exceeds ``_MISFIT`` of its
+    contrast (``misfit``: both grey levels), or it strayed from the centre of symmetry
+    ``rough`` by more than ``_AGREE``, or the centre from the click ``start`` by ``search``.
 
     ``what``: the feature's name, its fit's and what it is expected to be (for the message).
     """
     kind, fit, expected = what
+    rms, contrast = misfit
+    if not rms <= _MISFIT * abs(contrast):
+        raise TrackingError(
+            f"the {kind} near ({rough[0]:.1f}, {rough[1]:.1f}) px: {fit} leaves "
+            f"{rms:.3g} grey levels RMS, {rms / max(abs(contrast), 1e-12):.0%} of its contrast "
+            f"(expected ≤ {_MISFIT:.0%}); is it {expected}?"
+        )
     if np.linalg.norm(meet) > _AGREE:
         raise TrackingError(
             f"the {kind} near ({rough[0]:.1f}, {rough[1]:.1f}) px: {fit} lands "
