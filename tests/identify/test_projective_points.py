@@ -10,6 +10,7 @@ about 1° off the plane, eight reference marks around the work area.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -145,3 +146,9 @@ def test_a_phone_mapping_that_cannot_share_is_refused(nominal, two_videos):
     for phone, focal, message in cases:
         with pytest.raises(InputError, match=message):
             identify_from_pixels(nominal, views, "lengths", focal=focal, phone=phone)
+    # one focal length is shared only by one lens: a second lens distortion is refused
+    other = [views[0], replace(views[1], distortion=np.array([-0.03, 0.0, 0.0, 0.0, 0.0]))]
+    with pytest.raises(InputError, match="phone pixel: expected its videos with one lens"):
+        identify_from_pixels(
+            nominal, other, "lengths", focal="each", phone={"xz": "pixel", "yz": "pixel"}
+        )

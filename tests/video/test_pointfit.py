@@ -122,8 +122,9 @@ def test_no_cross_or_dot_is_refused() -> None:
 
 
 def test_the_wrong_feature_is_refused_by_its_misfit() -> None:
-    # a cross taken for a dot (and a dot for a cross) is point-symmetric, so the symmetry
-    # check passes; the fit's residual, a large part of the contrast, gives it away
+    # a cross taken for a dot is point-symmetric, so the symmetry check passes; the fit's
+    # residual, a large part of the contrast, gives it away (a dot taken for a cross has no
+    # two arms)
     rng = np.random.default_rng(7)
     img, c, radius = _cross(rng, 1.5, 0.0, keystone=False)
     found, _ = locate_cross(img, c + 0.5, radius)
@@ -132,5 +133,5 @@ def test_the_wrong_feature_is_refused_by_its_misfit() -> None:
         locate_dot(img, c + 0.5, radius)
     dot = ring_end_image((61, 61), (30.3, 30.6), 1.2, bar_angle=0.0)
     locate_dot(dot, (30.0, 30.0), 4.5 * 1.2)
-    with pytest.raises(TrackingError, match="of its contrast|no cross"):
+    with pytest.raises(TrackingError, match="no cross"):
         locate_cross(dot, (30.0, 30.0), 4.5 * 1.2)

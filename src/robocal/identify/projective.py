@@ -630,12 +630,38 @@ def _focal_names(
                 f"phone {label}: expected a name no view has (camera_{label}_f would be both "
                 f"the phone's and view {label}'s focal length)"
             )
+    _one_lens_per_phone(views, phone)
     return [
         f"camera_{phone[v.name]}_f"
         if v.name in phone
         else (f"camera_{v.name}_f" if focal_of[v.name] == "each" else None)
         for v in views
     ]
+
+
+def _one_lens_per_phone(views: Sequence[PixelView], phone: Mapping[str, str]) -> None:
+    """Refuse views of one phone whose lens models differ (principal point, aspect, lens
+    distortion): one focal length is shared only by one lens."""
+    of_phone: dict[str, list[PixelView]] = {}
+    for v in views:
+        if v.name in phone:
+            of_phone.setdefault(phone[v.name], []).append(v)
+    for label, group in of_phone.items():
+        lens = [
+            np.r_[v.camera_matrix[:2, 2], v.camera_matrix[1, 1] / v.camera_matrix[0, 0],
+                  np.asarray(v.distortion, float).ravel()]
+            for v in group
+        ]  # fmt: skip
+        if any(not np.allclose(x, lens[0], rtol=1e-9, atol=1e-12) for x in lens[1:]):
+            which = "; ".join(
+                f"{v.name}: centre ({x[0]:.6g}, {x[1]:.6g}) px, fy/fx {x[2]:.6g}, distortion "
+                f"[{', '.join(f'{d:.4g}' for d in x[3:])}]"
+                for v, x in zip(group, lens, strict=True)
+            )
+            raise InputError(
+                f"phone {label}: expected its videos with one lens model (they share a focal "
+                f"length), got {which}"
+            )
 
 
 def identify_from_pixels(
