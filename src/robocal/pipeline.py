@@ -302,6 +302,7 @@ def _plane_stages(
             "alignment": "pixels",
             "focal": e.camera.focal,
             "image_size": lp.image_size,
+            "row_time": e.camera.row_time,
         }
     fp_sync = cache.fingerprint([lp.joints_path], sync_settings, depends=[f"{key}/measure"])
 
@@ -323,6 +324,7 @@ def _plane_stages(
                 calib,
                 image_size=lp.image_size,
                 focal=e.camera.focal,
+                row_time=float(e.camera.row_time),
                 **common,
             )
         res: SyncResult = synchronise(

@@ -468,6 +468,13 @@ def plan_view(
         if not jump.any():
             break
         steps[np.unique(segment[1:][jump])] /= 2.0
+    else:  # still a jump at an eighth of the step: a branch change or a near-singularity
+        k = int(np.argmax(np.max(np.abs(np.diff(q_path, axis=0)), axis=1)))
+        raise InputError(
+            f"the path between the selected poses moves a joint by more than 3° between points "
+            f"{k} and {k + 1} at every sampling tried (a near-singular pose): try a smaller "
+            "--turn, --depth or --size"
+        )
     margin = np.abs(np.sin(q_path[:, 4] + chain.theta[4]))
     if np.any(margin < MIN_WRIST_MARGIN):
         k = int(np.argmin(margin))

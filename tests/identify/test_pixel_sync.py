@@ -127,6 +127,29 @@ def test_the_clock_rate_is_fitted_in_pixels_with_a_known_lens(nominal, scene) ->
     assert abs(res.rate - 1.0004) < 0.5 * 0.0004
 
 
+def test_a_known_rolling_shutter_is_aligned_at_row_0(nominal, scene) -> None:
+    # each sample is at its row's time (full readout over a frame); the offset is row 0's
+    true, joints, camera, layout = scene
+    rng = np.random.default_rng(6)
+    row_time = 1.0 / FPS / 1080
+    track, _ = _track(true, joints, camera, rng)
+    log = JointLog(joints.t, joints.q)
+    uv = track.uv
+    for _ in range(4):  # the marker's row sets its time, its time its row
+        q = interpolate_joints(log, track.t + OFFSET + row_time * uv[:, 1])[0]
+        uv = project(camera, tcp_position(true, q))
+    uv = uv + rng.normal(0, NOISE_PX, uv.shape)
+    shutter = Track(track.frame, track.t, uv, track.score, track.status)
+    cal = _calibration(layout, rng, lens=camera.lens)
+    res = synchronise_pixels(nominal, joints, shutter, cal, row_time=row_time)
+    assert abs(res.offset - OFFSET) < 0.1 / FPS
+    # ignoring it, the offset takes the mean row's delay (about half a frame)
+    blind = synchronise_pixels(nominal, joints, shutter, cal)
+    assert blind.offset - OFFSET == pytest.approx(row_time * uv[:, 1].mean(), rel=0.2)
+    with pytest.raises(InputError, match="row time"):
+        synchronise_pixels(nominal, joints, shutter, cal, row_time=0.01)
+
+
 def test_a_track_of_another_motion_is_refused(nominal, scene) -> None:
     true, joints, camera, layout = scene
     rng = np.random.default_rng(3)

@@ -32,6 +32,7 @@ nominal robot's error and the tracker's noise, as for a plane video.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -162,6 +163,7 @@ class _Start:
     rvec: Array
     sigma: float
     estimate_focal: bool
+    row_time: float = 0.0  # s per image row (rolling shutter, known)
 
 
 def synchronise_pixels(
@@ -180,6 +182,7 @@ def synchronise_pixels(
     ambiguity: float = 0.05,
     smooth: float = 0.1,
     max_residual: float = 5.0,
+    row_time: float = 0.0,
     source: str = "joint log",
 ) -> PixelSync:
     """Align a joint log and a video's pixel track in time, through a camera (see the module
@@ -209,6 +212,9 @@ def synchronise_pixels(
     max_residual : float
         Refuse an alignment whose residual RMS, at the calibration points' depth, exceeds this
         — mm.
+    row_time : float
+        The rolling shutter's known row time — s per image row: a sample of row ``v`` is at
+        ``t_frame + row_time · v`` (as in the camera model; the offset is then row 0's).
     source : str
         Name of the joint log, for messages.
 
@@ -228,7 +234,11 @@ def synchronise_pixels(
         When the fit fails.
     """
     log = joint_log(joints, chain.n_joints, source)
-    start = _start(calibration, image_size, estimate_focal=focal == "estimate")
+    if not (math.isfinite(row_time) and abs(row_time) < 1e-3):
+        raise InputError(f"expected a row time below 1 ms per row, got {row_time} s")
+    start = replace(
+        _start(calibration, image_size, estimate_focal=focal == "estimate"), row_time=row_time
+    )
     use = track.found if include_uncertain else track.reliable
     t = np.asarray(track.t, dtype=float)[use]
     uv = np.asarray(track.uv, dtype=float)[use]
@@ -376,6 +386,7 @@ class _Problem:
             points_sigma=s.sigma,
             log=self.log,
             times=rate * (self.tv - self.t_ref),
+            row_time=s.row_time,
         )
         focal = [_FOCAL if s.estimate_focal else None]
         return PixelModel(self.chain, [view], self.names, focal)

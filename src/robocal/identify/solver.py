@@ -37,7 +37,20 @@ DEFAULT_F_SCALE_SIGMAS = 2.0
 
 
 def check_loss(loss: str, f_scale: float | None) -> None:
-    """Refuse an unknown loss or a scale that is not positive (``InputError``)."""
+    """Refuse an unknown loss or a scale that is not positive.
+
+    Parameters
+    ----------
+    loss : str
+        One of :data:`LOSSES`.
+    f_scale : float or None
+        The robust loss's inlier scale — in units of the weighted residual; None: the default.
+
+    Raises
+    ------
+    InputError
+        An unknown ``loss`` or an ``f_scale`` that is not > 0.
+    """
     if loss not in LOSSES:
         raise InputError(
             f"unknown loss {loss!r}: expected one of {', '.join(LOSSES)}", source="--loss"

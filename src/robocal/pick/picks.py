@@ -104,7 +104,7 @@ class CalibrationPicks(_Model):
             ("origin", self.origin),
             ("axis_point", self.axis_point),
         ]
-        named += [(f"points[{i}]", p.uv) for i, p in enumerate(self.points)]
+        named += [(f"points[{i + 1}]", p.uv) for i, p in enumerate(self.points)]  # from 1
         return [(name, uv) for name, uv in named if uv is not None]
 
 

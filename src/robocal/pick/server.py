@@ -40,7 +40,19 @@ _LOCATORS = {"cross": locate_cross, "dot": locate_dot}  # SnapRequest.kind → t
 
 def not_located_message(kind: str, reason: str) -> str:
     """The page's one line when a calibration mark's fit refuses a click (the point is not
-    placed: the biased centre of symmetry is never used instead)."""
+    placed: the biased centre of symmetry is never used instead).
+
+    Parameters
+    ----------
+    kind : {"cross", "dot"}
+        The mark's kind.
+    reason : str
+        The locator's TrackingError message.
+
+    Returns
+    -------
+    str
+    """
     return f"no {kind} located here — point not placed: {reason}"
 
 

@@ -553,8 +553,19 @@ def _align(
 
 
 def log_margin(log: JointLog) -> float:
-    """Frames mapped this close (s) to the log's ends are left out of a position fit, so the
-    frame set stays inside the log while the offset moves."""
+    """How close to the log's ends a frame may be mapped and stay in a position fit (so the
+    frame set stays inside the log while the offset moves).
+
+    Parameters
+    ----------
+    log : JointLog
+        Its times ``t`` — s.
+
+    Returns
+    -------
+    float
+        s: 5 % of the log's span, at most 0.5.
+    """
     return min(0.5, 0.05 * (log.t[-1] - log.t[0]))
 
 
