@@ -71,7 +71,7 @@ from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
     Uncertainty,
     estimate_uncertainty,
-    mapping_sensitivity,
+    mapping_systematic,
     robust_std,
 )
 from robocal.model.chain import SerialChain
@@ -486,13 +486,7 @@ def _uncertainty(
 ) -> Uncertainty:
     """:func:`estimate_uncertainty` at ``values``, with the plane mappings' share and that of
     the parameters ``held`` at nominal (column of ``jac``, std in API units)."""
-    data = model.data
-    mapped = None
-    if mapping and data.n_pos:
-        j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
-        j_sys = np.zeros((data.n_equations, j_pos.shape[1]))
-        j_sys[: j_pos.shape[0]] = j_pos
-        mapped = (j_sys, cov)
+    mapped = mapping_systematic(model.data, mapping, model.data.n_equations, 0)
     return estimate_uncertainty(
         jac[:, free],
         residual,

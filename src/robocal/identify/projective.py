@@ -103,7 +103,7 @@ from robocal.identify.start_values import nominal_values
 from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
     estimate_uncertainty,
-    mapping_sensitivity,
+    mapping_systematic,
 )
 from robocal.model.chain import BASE_ROTATION_NAMES, SerialChain
 from robocal.model.ik import joint_jacobian
@@ -519,12 +519,9 @@ def _mapped(
 ) -> tuple[Array, Array] | None:
     """The plane calibrations' error as a systematic source over all ``n_eq`` equations (the
     positions are the last), or None."""
-    if data is None or not mapping or not data.n_pos:
+    if data is None:
         return None
-    j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
-    j_sys = np.zeros((n_eq, j_pos.shape[1]))
-    j_sys[n_eq - j_pos.shape[0] :] = j_pos
-    return j_sys, cov
+    return mapping_systematic(data, mapping, n_eq, n_eq - int(np.count_nonzero(data.mask)))
 
 
 def _below(r: Array, dof: Array) -> float | None:

@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from robocal.identify.identifiability import normal_covariance
 from robocal.identify.registration import MappingUncertainty
+from robocal.identify.residual_model import MeasurementData
 
 __all__ = [
     "MAPPING_SOURCE",
@@ -50,6 +51,7 @@ __all__ = [
     "correlation_time",
     "estimate_uncertainty",
     "mapping_sensitivity",
+    "mapping_systematic",
     "robust_std",
     "stack_systematic",
 ]
@@ -365,3 +367,37 @@ def mapping_sensitivity(
         blocks.append(unc.covariance)
     joined = stack_systematic(*zip(cols, blocks, strict=True))
     return joined if joined is not None else (np.zeros((int(mask.sum()), 0)), np.zeros((0, 0)))
+
+
+def mapping_systematic(
+    data: MeasurementData,
+    mapping: Mapping[str, MappingUncertainty] | None,
+    n_equations: int,
+    first_row: int,
+) -> tuple[Array, Array] | None:
+    """The plane calibrations' error as a systematic source of a fit's equations.
+
+    Parameters
+    ----------
+    data : MeasurementData
+        The plane measurements (their position rows).
+    mapping : mapping of str to MappingUncertainty, optional
+        The planes that have one.
+    n_equations : int
+        Equations of the whole fit.
+    first_row : int
+        Where the position equations start among them.
+
+    Returns
+    -------
+    (jacobian, covariance) or None
+        :func:`mapping_sensitivity` placed in rows ``first_row …`` of an
+        ``(n_equations, n_sys)`` zero matrix, for :func:`estimate_uncertainty`'s
+        ``systematic``; None without a mapping or position rows.
+    """
+    if not mapping or not data.n_pos:
+        return None
+    j_pos, cov = mapping_sensitivity(data.target, data.mask, data.w_pos, data.planes, mapping)
+    j_sys = np.zeros((n_equations, j_pos.shape[1]))
+    j_sys[first_row : first_row + j_pos.shape[0]] = j_pos
+    return j_sys, cov
