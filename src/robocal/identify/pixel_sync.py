@@ -50,7 +50,7 @@ from robocal.model.chain import BASE_TRANSLATION_NAMES, SerialChain
 from robocal.sync.align import TimeMap, best_alignment, log_margin
 from robocal.sync.joints import JointLog, joint_log
 from robocal.sync.profiles import log_speed_profile, video_speed_profile
-from robocal.sync.refine import MIN_FIT_FRAMES
+from robocal.sync.refine import MIN_FIT_FRAMES, time_map_variance
 from robocal.video.tracks import Track
 
 __all__ = ["PixelSync", "synchronise_pixels"]
@@ -479,7 +479,9 @@ def _fit(
         dist = np.hypot(px[0::2], px[1::2])
         glitch[now] = dist > _GLITCH_SIGMAS * float(np.median(dist)) / _RAYLEIGH_MEDIAN
     r, jac = prob.evaluate(res.x)
-    var_off, rate_std = _time_variance(jac, r, prob.n_time, prob.t_ref)
+    var_off, rate_std = time_map_variance(
+        jac, float(r @ r), prob.n_time, prob.t_ref, where="in the image"
+    )
     n = prob.tv.size
     raw = r[: 2 * n] * start.sigma
     rms_px = float(np.sqrt(np.mean(raw**2)))
@@ -507,41 +509,3 @@ def _fit(
         n_evaluations=int(res.nfev),
         n_glitches=int(np.count_nonzero(glitch)),
     )
-
-
-def _time_variance(jac: Array, r: Array, n_time: int, t_ref: float) -> tuple[float, float]:
-    """Variance of the offset and std of the rate, the nuisance columns projected out.
-
-    Parameters
-    ----------
-    jac : ndarray of shape (m, p)
-        Weighted Jacobian; its first ``n_time`` columns are ``b`` (and the rate).
-    r : ndarray of shape (m,)
-        Weighted residuals (their variance scales the covariance).
-    n_time : int
-    t_ref : float
-        ``t_log = rate · (t_video − t_ref) + b`` — s.
-
-    Raises
-    ------
-    SyncError
-        When the samples do not constrain the time offset beyond what the camera and the
-        translation explain.
-    """
-    jt, jn = jac[:, :n_time], jac[:, n_time:]
-    norms = np.linalg.norm(jn, axis=0)
-    u, s, _ = np.linalg.svd(jn / np.where(norms > 0, norms, 1.0), full_matrices=False)
-    u = u[:, s > 1e-9 * s[0]]
-    perp = jt - u @ (u.T @ jt)
-    _, sv, vt = np.linalg.svd(perp, full_matrices=False)
-    if sv[-1] <= 1e-8 * np.linalg.norm(jt):
-        raise SyncError(
-            "the video track does not constrain the time offset: the robot hardly moves in the "
-            "image while the video and the log overlap"
-        )
-    m, p = jac.shape
-    cov = (vt.T / sv**2) @ vt * (float(r @ r) / max(m - p, 1))
-    if n_time == 2:
-        var_off = cov[0, 0] + t_ref**2 * cov[1, 1] - 2 * t_ref * cov[0, 1]
-        return float(var_off), float(np.sqrt(cov[1, 1]))
-    return float(cov[0, 0]), 0.0

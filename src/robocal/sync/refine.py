@@ -19,7 +19,7 @@ from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import tcp_position
 from robocal.sync.joints import JointLog, interpolate_joints
 
-__all__ = ["MIN_FIT_FRAMES", "TimeFit", "fit_time_map"]
+__all__ = ["MIN_FIT_FRAMES", "TimeFit", "fit_time_map", "time_map_variance"]
 
 MIN_FIT_FRAMES = 10
 _MAX_PASSES = 4
@@ -164,21 +164,9 @@ def fit_time_map(
             f"the set of frames inside the joint log kept changing after {_MAX_PASSES} fits "
             f"(offset now {offset:.4f} s)"
         )
-    # covariance from the SVD of the Jacobian (no normal equations), scaled by the residual
-    m, p = res.jac.shape
-    _, sv, vt = np.linalg.svd(res.jac, full_matrices=False)
-    if sv[-1] <= 1e-10 * sv[0]:
-        raise SyncError(
-            "the video track does not constrain the time offset: the robot hardly moves in the "
-            "measured plane while the video and the log overlap"
-        )
-    cov = (vt.T / sv**2) @ vt * (2.0 * res.cost / max(m - p, 1))
-    t_ref = prob.t_ref
-    if estimate_rate:
-        var_off = cov[0, 0] + t_ref**2 * cov[1, 1] - 2 * t_ref * cov[0, 1]
-        rate_std = float(np.sqrt(cov[1, 1]))
-    else:
-        var_off, rate_std = cov[0, 0], 0.0
+    var_off, rate_std = time_map_variance(
+        res.jac, 2.0 * res.cost, prob.n_time, prob.t_ref, where="in the measured plane"
+    )
     n_time = prob.n_time
     raw = _residual(res.x, prob).reshape(-1, len(cols)) / prob.w[:, None]
     return TimeFit(
@@ -191,6 +179,58 @@ def fit_time_map(
         frames=selected,
         n_evaluations=int(res.nfev),
     )
+
+
+def time_map_variance(
+    jac: NDArray[np.float64], chi2: float, n_time: int, t_ref: float, *, where: str
+) -> tuple[float, float]:
+    """Variance of a time map's offset and std of its rate, the nuisance columns (translation,
+    camera) projected out — SVDs, no normal equations.
+
+    Parameters
+    ----------
+    jac : ndarray of shape (m, p)
+        Weighted Jacobian at the solution; its first ``n_time`` columns are ``b`` (and the
+        rate) of ``t_log = rate · (t_video − t_ref) + b``.
+    chi2 : float
+        Sum of the squared weighted residuals (twice a robust loss's cost): with ``m − p``
+        degrees of freedom it scales the covariance.
+    n_time : {1, 2}
+    t_ref : float
+        s.
+    where : str
+        Where the robot is seen, for the message ("in the image", "in the measured plane").
+
+    Returns
+    -------
+    var_offset : float
+        s² (of the offset at ``t_video = 0``).
+    rate_std : float
+        0 when the rate is not fitted.
+
+    Raises
+    ------
+    SyncError
+        When the samples do not constrain the offset beyond what the nuisances explain.
+    """
+    jt, jn = jac[:, :n_time], jac[:, n_time:]
+    if jn.shape[1]:
+        norms = np.linalg.norm(jn, axis=0)
+        u, s, _ = np.linalg.svd(jn / np.where(norms > 0, norms, 1.0), full_matrices=False)
+        u = u[:, s > 1e-9 * s[0]]
+        jt = jt - u @ (u.T @ jt)
+    _, sv, vt = np.linalg.svd(jt, full_matrices=False)
+    if sv[-1] <= 1e-8 * np.linalg.norm(jac[:, :n_time]):
+        raise SyncError(
+            f"the video track does not constrain the time offset: the robot hardly moves {where} "
+            "while the video and the log overlap"
+        )
+    m, p = jac.shape
+    cov = (vt.T / sv**2) @ vt * (chi2 / max(m - p, 1))
+    if n_time == 2:
+        var_off = cov[0, 0] + t_ref**2 * cov[1, 1] - 2 * t_ref * cov[0, 1]
+        return float(var_off), float(np.sqrt(cov[1, 1]))
+    return float(cov[0, 0]), 0.0
 
 
 @dataclass(frozen=True, eq=False)
