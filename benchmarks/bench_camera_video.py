@@ -8,7 +8,8 @@ pipeline four ways on the same tracks and crosses: the plane method (homography)
 and on XZ + YZ, the camera model on XZ alone and on XZ + YZ. Printed per seed: the largest
 length error and the largest |error| / std of each (std including what parameters held at
 nominal would add at their bound, ``std_held``), the camera model's reprojection RMS and
-its timing. With ``--row-time`` the videos have a rolling shutter (s per row) and the camera
+its timing. The tracker's template radius scales with the image width (the demo's is for
+1280 px). With ``--row-time`` the videos have a rolling shutter (s per row) and the camera
 model is run with the row time estimated and, beside it, ignored.
 
     python benchmarks/bench_camera_video.py [--seeds 1 2 3] [--row-time 3.5e-5] [--quick]
@@ -91,9 +92,21 @@ def main() -> None:
         true = nominal.shifted(deltas)
         tilt = tuple(rng.choice([-1, 1]) * rng.uniform(0.5, 2.0) for _ in range(2))
         width, height = (int(v) for v in args.size.lower().split("x"))
+        demo = demo_settings(args.quick)
+        # the tracker's template keeps its size relative to the marker's image, as a user sets
+        # it (the demo's: 1280 px wide at its distance)
+        size = (
+            {}
+            if args.quick
+            else {
+                "width": width,
+                "height": height,
+                "template_radius": demo.template_radius * width / demo.width,
+            }
+        )
         s = replace(
-            demo_settings(args.quick),
-            **({} if args.quick else {"width": width, "height": height}),
+            demo,
+            **size,
             tilt_deg=tilt,
             fps=29.97,
             pts_jitter=0.1,
