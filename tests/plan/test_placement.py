@@ -36,6 +36,21 @@ def test_a_plane_at_an_offset_is_planned_in_it_with_one_orientation(robot, plane
     assert spec.width >= 100.0
 
 
+@pytest.mark.parametrize(
+    ("plane", "at", "direction"), [("yz", 0.0, [0, 0, -1]), ("xz", 0.0, [0, 0, -1])]
+)
+def test_a_placed_raster_stays_inside_the_limits_between_its_checked_points(
+    robot, plane, at, direction
+):
+    # checked at nine points, the tool-down YZ raster's rows crossed joint 3's limit by 0.4°
+    spec = default_spec(robot, plane, at, tool_direction=direction)
+    traj = plan_from_spec(robot, spec, 200)
+    assert np.all(robot.within_limits(traj.q))
+    np.testing.assert_allclose(
+        forward_kinematics(robot, traj.poses)[:, :3, 2], [direction] * 200, atol=1e-9
+    )
+
+
 def test_the_tool_along_the_normal_hides_d6_and_the_plan_says_so(robot):
     spec = default_spec(robot, "yz", 420.0, tool_direction=[1.0, 0.0, 0.0])
     traj = plan_from_spec(robot, spec, 60)

@@ -36,6 +36,11 @@ __all__ = ["Placement", "place_path", "tool_rotation"]
 #: Smallest accepted wrist margin |sin q5| (q5 = 0 is the wrist singularity).
 MIN_WRIST_MARGIN = np.sin(np.radians(15.0))
 _GRID = 41
+#: Samples per side of the rectangle checked at each centre, and the margin kept from each
+#: joint limit: the path between samples must not cross a limit (9 samples and no margin let
+#: a raster's row cross joint 3's limit by 0.4°).
+_SAMPLES = 7
+_LIMIT_MARGIN = np.radians(1.0)
 
 
 @dataclass(frozen=True)
@@ -107,9 +112,11 @@ def _candidates(plane: Plane) -> list[NDArray[np.float64]]:
 
 
 def _rectangle(width: float, height: float) -> NDArray[np.float64]:
-    """Nine sample points of a rectangle about its centre (corners, edge midpoints, centre)."""
-    a, b = width / 2, height / 2
-    return np.array([[x, y] for x in (-a, 0.0, a) for y in (-b, 0.0, b)])
+    """A ``_SAMPLES`` × ``_SAMPLES`` grid over a rectangle about its centre (corners, edges and
+    centre among them; the centre is the middle row) — mm."""
+    u = np.linspace(-width / 2, width / 2, _SAMPLES)
+    v = np.linspace(-height / 2, height / 2, _SAMPLES)
+    return np.array([[x, y] for x in u for y in v])
 
 
 def _best_centre(
@@ -125,7 +132,7 @@ def _best_centre(
     frames[:, :3, :3] = rotation
     frames[:, :3, 3] = plane.to_base(uv)
     q, ok = irb120_ik(chain, frames)  # (m, 8, 6), (m, 8)
-    inside = np.all((q >= chain.qmin - 1e-9) & (q <= chain.qmax + 1e-9), axis=2)
+    inside = np.all((q >= chain.qmin + _LIMIT_MARGIN) & (q <= chain.qmax - _LIMIT_MARGIN), axis=2)
     margin = np.abs(np.sin(q[:, :, 4] + chain.theta[4]))
     good = ok & inside & (margin >= MIN_WRIST_MARGIN)
     n_pts = len(offsets)
@@ -134,7 +141,7 @@ def _best_centre(
     k, b = np.unravel_index(np.argmax(worst), worst.shape)
     if worst[k, b] < 0:
         return None
-    centre_row = int(k) * n_pts + 4  # the centre sample of that rectangle
+    centre_row = int(k) * n_pts + n_pts // 2  # the centre sample of that rectangle
     return (float(centres[k, 0]), float(centres[k, 1])), q[centre_row, b].copy(), float(worst[k, b])
 
 
