@@ -225,7 +225,7 @@ def test_robust_loss_resists_tracking_outliers(nominal, raster, continuous_track
 
 def test_a_yz_video_measures_y_and_z(nominal, truth):
     yz = plan_from_spec(nominal, default_spec(nominal, "yz"), 150)
-    tv = video_times(0.0, 18.0, seed=20)
+    tv = video_times(0.0, (yz.t[-1] - OFFSET) / RATE - 0.5, seed=20)  # inside the log
     track = measure(truth, yz, tv, seed=21, axes=(1, 2))
     res = synchronise(nominal, log_of(yz), track, estimate_rate=True)
     assert res.axes == ("y", "z")

@@ -185,7 +185,8 @@ def plan_plane(nominal: SerialChain, plane: str, s: DemoSettings) -> JointTrajec
     plane : {"xz", "yz", "validation"}
         Which default plan (:func:`~robocal.plan.defaults.default_spec`).
     s : DemoSettings
-        Supplies the path size (``path_size``, mm, both width and height), the number of
+        Supplies the path size (``path_size``, mm, both width and height; at most the default
+        plan's), the number of
         points and the largest joint speed (``max_speed_deg``, deg/s).
 
     Returns
@@ -194,7 +195,8 @@ def plan_plane(nominal: SerialChain, plane: str, s: DemoSettings) -> JointTrajec
         ``t`` in s, ``q`` of shape (n_rows, n_joints) in radians.
     """
     spec = default_spec(nominal, plane)
-    spec = type(spec)(spec.plane, spec.q_start, spec.center, s.path_size, s.path_size, spec.shape)
+    size = min(s.path_size, spec.width)  # the placed YZ square may be smaller than the demo's
+    spec = type(spec)(spec.plane, spec.q_start, spec.center, size, size, spec.shape)
     return plan_from_spec(nominal, spec, s.n_points, max_speed=math.radians(s.max_speed_deg))
 
 

@@ -1,9 +1,14 @@
 """Default calibration and validation plans (the paper's set-up for the IRB 120).
 
 The XZ plane (y = 0) is drawn with the tool horizontal along +x, as at HOME; the YZ plane
-(x = 0) with joint 1 turned to +90°, the tool horizontal along +y. Both keep one orientation.
-The validation path is a different shape in a third vertical plane (azimuth 45°), measured in
-3-D — the role of the paper's Fig. 10.
+(x = 0) with joint 1 turned to +90° and the tool 60° down in the plane, away from the base
+(:data:`YZ_TOOL_DIRECTION`). Both keep one orientation. The YZ plan is a different motion, not
+the XZ path turned about joint 1: that has the same regressor (eq. (7) condition 7.3 for both)
+and adds samples but no information — d4 and d6 are seen almost only through their sum
+(correlation −0.99). Rendered 1080p videos of a clearance-perturbed IRB 120 through the camera
+model (``benchmarks/bench_camera_video.py``, seeds 1–3): XZ + YZ within 0.041 mm with the
+turned path, within 0.017 mm with this one. The validation path is a different shape in a
+third vertical plane (azimuth 45°), measured in 3-D — the role of the paper's Fig. 10.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from robocal.plan.paths import Plane, named_plane, vertical_plane
 from robocal.plan.placement import place_path
 from robocal.plan.trajectory import JointTrajectory, plan_planar
 
-__all__ = ["PlanSpec", "default_spec", "placed_spec", "plan_from_spec"]
+__all__ = ["YZ_TOOL_DIRECTION", "PlanSpec", "default_spec", "placed_spec", "plan_from_spec"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,10 @@ def _is_irb120_like(chain: SerialChain) -> bool:
     return chain.n_joints == 6 and chain.name.startswith("abb-irb120")
 
 
+#: The tool axis of the default YZ plan (base frame): 60° down in the plane, away from the
+#: base (45° fits a 300 mm square only 1.7° from the wrist-margin rule).
+YZ_TOOL_DIRECTION = (0.0, 0.5, -np.sqrt(0.75))
+
 #: Path sizes tried, largest first, when a plane at an offset must be placed (mm).
 _PLACED_SIZES = (300.0, 240.0, 200.0, 150.0, 100.0)
 
@@ -64,10 +73,12 @@ def default_spec(
 ) -> PlanSpec:
     """The default plan for ``plane`` in {"xz", "yz", "validation"}.
 
-    For the IRB 120 the paths lie in the reachable band in front of the robot (centre 560 mm
-    out, 450 mm up, 300 mm square). For another robot the path is centred on the tool's
-    position at the start pose, with a quarter of its reach as size — give ``center`` and
-    sizes explicitly when that does not suit.
+    For the IRB 120 the XZ path lies in the reachable band in front of the robot (centre
+    560 mm out, 450 mm up, 300 mm square, the tool along +x); the YZ path keeps the tool 60°
+    down in the plane (:data:`YZ_TOOL_DIRECTION`), placed by :func:`placed_spec` (a 240 mm
+    square). For another robot the path is centred on the tool's position at the start pose,
+    with a quarter of its reach as size — give ``center`` and sizes explicitly when that does
+    not suit.
 
     Parameters
     ----------
@@ -111,7 +122,9 @@ def default_spec(
         if plane == "validation":
             return PlanSpec(geometry, q0, (520.0, 420.0), 260.0, 220.0, "lissajous")
         if at == 0.0 and tool_direction is None:
-            return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
+            if plane == "xz":
+                return PlanSpec(geometry, q0, (560.0, 450.0), 300.0, 300.0, "raster")
+            tool_direction = YZ_TOOL_DIRECTION
         return placed_spec(chain, geometry, tool_direction)
     p = tcp_position(chain, q0)[0]
     reach = float(np.sum(np.abs(chain.a)) + np.sum(np.abs(chain.d)) + np.linalg.norm(chain.tool))

@@ -5,10 +5,11 @@ A constant-orientation path in a plane at an offset the default plans do not use
 branch, inside the joint limits and away from the wrist singularity. :func:`place_path`
 searches a grid of centres in the plane for each candidate tool direction (or the one
 given) and keeps, per direction, the centre whose worst wrist margin ``|sin q5|`` over the
-rectangle is largest. Candidate directions, in order of preference: horizontal in the plane
-(the tool axis then moves the tool *in* the plane, so ``d6`` is seen), the same tilted 45°
-down, then along the plane's normal (``d6`` unseen) — the first that fits with a margin of at
-least 15° wins.
+rectangle is largest, among centres where the tool does not point back toward the base's
+axis (under the arm, into the robot's own base). Candidate directions, in order of
+preference: horizontal in the plane (the tool axis then moves the tool *in* the plane, so
+``d6`` is seen), the same tilted 45° down, then along the plane's normal (``d6`` unseen) — the
+first that fits with a margin of at least 15° wins.
 
 The closed-form IK (:func:`robocal.model.ik.irb120_ik`) makes the search one vectorised call;
 it serves robots of the IRB 120's structure (spherical wrist, parallel joints 2 and 3).
@@ -137,6 +138,10 @@ def _best_centre(
     good = ok & inside & (margin >= MIN_WRIST_MARGIN)
     n_pts = len(offsets)
     good = good.reshape(len(centres), n_pts, -1).all(axis=1)  # (n_centres, 8 branches)
+    # the tool must not point back at the base's axis: such a path runs under the arm, into
+    # the robot's own base (a 300 mm YZ square 23 mm from the axis), which the IK cannot see
+    xy = plane.to_base(centres)[:, :2]
+    good &= (xy @ rotation[:2, 2] >= -1e-9 * np.linalg.norm(xy, axis=1))[:, None]
     worst = np.where(good, margin.reshape(len(centres), n_pts, -1).min(axis=1), -1.0)
     k, b = np.unravel_index(np.argmax(worst), worst.shape)
     if worst[k, b] < 0:
