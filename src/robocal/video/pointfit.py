@@ -145,11 +145,21 @@ def _model(uv: Array, x: Array) -> tuple[Array, Array]:
 def _fit(uv: Array, values: Array, x0: Array, lower: Array, upper: Array) -> tuple[Array, float]:
     """Least squares of the cross model on the chosen pixels: parameters and RMS residual."""
 
+    last: dict[bytes, tuple[Array, Array]] = {}
+
+    def model(x: Array) -> tuple[Array, Array]:
+        # the solver asks for the residual and then the Jacobian at the same x: one model
+        key = x.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = _model(uv, x)
+        return last[key]
+
     def residual(x: Array) -> Array:
-        return _model(uv, x)[0] - values
+        return model(x)[0] - values
 
     def jacobian(x: Array) -> Array:
-        return _model(uv, x)[1]
+        return model(x)[1]
 
     res = least_squares(
         residual, x0, jac=jacobian, bounds=(lower, upper), x_scale="jac", max_nfev=200
