@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from robocal.errors import InputError, SyncError
+from robocal.errors import ConvergenceError, InputError, SyncError
 from robocal.identify.linear import identify_lengths
 from robocal.io import JointTable, read_observations_csv
 from robocal.measure.plane_track import PlaneTrack, write_plane_csv
@@ -31,7 +31,7 @@ from robocal.sync import (
 )
 from robocal.sync.dwells import average_dwells, log_dwells
 from robocal.sync.profiles import SpeedProfile, masked_correlation
-from robocal.sync.refine import fit_time_map
+from robocal.sync.refine import MIN_FIT_FRAMES, fit_time_map, refit_frames
 from robocal.tables import write_csv
 from tests.conftest import run_cli
 
@@ -589,3 +589,33 @@ def test_cli_sync_errors_write_nothing(tmp_path, truth, circles):
     assert res.stderr.startswith("error:")
     assert "q1" in res.stderr
     assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- frame sets
+def test_refit_frames_refits_until_the_set_inside_the_log_is_the_one_fitted():
+    t = np.arange(100.0)  # video s; the log spans 20..80 s
+    offsets = iter([5.0, 6.0, 6.0])
+    seen = []
+
+    def fit(frames):
+        seen.append(frames.copy())
+        return next(offsets), 1.0, None
+
+    frames = refit_frames(t, (20.0, 80.0), fit, offset=0.0)
+    np.testing.assert_array_equal(frames, np.arange(14, 75))  # 14 + 6 = 20 … 74 + 6 = 80
+    assert [f[0] for f in seen] == [20, 15, 14]
+
+
+def test_refit_frames_leaves_out_what_a_fit_marks_and_refuses_a_set_that_keeps_moving():
+    t = np.arange(100.0)
+    glitch = np.zeros(100, dtype=bool)
+    glitch[[30, 31]] = True
+    frames = refit_frames(t, (20.0, 80.0), lambda f: (0.0, 1.0, glitch), offset=0.0)
+    np.testing.assert_array_equal(frames, np.setdiff1d(np.arange(20, 81), [30, 31]))
+    moving = iter(np.arange(1.0, 20.0))
+    with pytest.raises(ConvergenceError, match="kept changing after 6 fits in pixels"):
+        refit_frames(
+            t, (20.0, 80.0), lambda f: (next(moving), 1.0, None), offset=0.0, where=" in pixels"
+        )
+    with pytest.raises(SyncError, match=rf"only 5 video frames .* \(need {MIN_FIT_FRAMES}\)"):
+        refit_frames(t, (20.0, 24.0), lambda f: (0.0, 1.0, None), offset=0.0)

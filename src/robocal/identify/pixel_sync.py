@@ -50,7 +50,7 @@ from robocal.model.chain import BASE_TRANSLATION_NAMES, SerialChain
 from robocal.sync.align import TimeMap, best_alignment, log_margin
 from robocal.sync.joints import JointLog, joint_log
 from robocal.sync.profiles import log_speed_profile, video_speed_profile
-from robocal.sync.refine import MIN_FIT_FRAMES, time_map_variance
+from robocal.sync.refine import MIN_FIT_FRAMES, refit_frames, time_map_variance
 from robocal.video.tracks import Track
 
 __all__ = ["PixelSync", "synchronise_pixels"]
@@ -63,7 +63,6 @@ _FOCAL = f"camera_{_VIEW}_f"
 _DT = f"camera_{_VIEW}_dt"
 #: std of the focal length's prior, relative to its start value
 _FOCAL_PRIOR = 0.5
-_MAX_PASSES = 6
 #: a sample this many robust sigmas off (its pixel distance's median / 1.1774, the Rayleigh
 #: median) is a glitch — a reflection, a hand — and left out of the next fit
 _GLITCH_SIGMAS = 5.0
@@ -440,32 +439,19 @@ def _fit(
     """Refine the time map, camera and translation in pixels from a start offset."""
     from scipy.optimize import least_squares  # ~0.4 s to import: only when a fit runs
 
-    rate = 1.0
-    lo, hi = log.span[0] + margin, log.span[1] - margin
     base0 = np.array([chain.get(n) for n in BASE_TRANSLATION_NAMES])
     cam = start.camera
-    rest = np.concatenate([base0, start.rvec, cam.t, [cam.K[0, 0]] if start.estimate_focal else []])
-    selected = np.empty(0, dtype=np.int64)
+    rest0 = np.concatenate(
+        [base0, start.rvec, cam.t, [cam.K[0, 0]] if start.estimate_focal else []]
+    )
+    state: dict[str, Any] = {"rate": 1.0, "offset": offset, "rest": rest0}
     glitch = np.zeros(t.size, dtype=bool)
-    for n_pass in range(_MAX_PASSES + 1):
-        tau = rate * t + offset
-        now = np.flatnonzero((tau >= lo) & (tau <= hi) & ~glitch)
-        if n_pass and np.array_equal(now, selected):
-            break
-        if n_pass == _MAX_PASSES:
-            raise ConvergenceError(
-                f"the set of frames inside the joint log kept changing after {_MAX_PASSES} "
-                f"fits in pixels (offset now {offset:.4f} s)"
-            )
-        if now.size < MIN_FIT_FRAMES:
-            raise SyncError(
-                f"only {now.size} video frames fall inside the joint log at offset "
-                f"{offset:.3f} s (need {MIN_FIT_FRAMES}): the video and the log hardly overlap"
-            )
-        selected = now
+
+    def fit(now: NDArray[np.int64]) -> tuple[float, float, NDArray[np.bool_]]:
+        rate = state["rate"]
         prob = _Problem(chain, log, t[now], uv[now], start, None if estimate_rate else rate)
-        b0 = rate * prob.t_ref + offset
-        x0 = np.concatenate([[b0], [rate] if estimate_rate else [], rest])
+        b0 = rate * prob.t_ref + state["offset"]
+        x0 = np.concatenate([[b0], [rate] if estimate_rate else [], state["rest"]])
         res = least_squares(prob.residual, x0, jac=prob.jacobian, method="trf", x_scale="jac")
         if res.status < 1:
             raise ConvergenceError(
@@ -473,11 +459,22 @@ def _fit(
                 f"{res.message}"
             )
         rate = prob.rate(res.x)
-        offset = float(res.x[0] - rate * prob.t_ref)
-        rest = res.x[prob.n_time :]
+        state.update(
+            prob=prob,
+            res=res,
+            rate=rate,
+            offset=float(res.x[0] - rate * prob.t_ref),
+            rest=res.x[prob.n_time :],
+        )
         px = prob.residual(res.x)[: 2 * now.size] * start.sigma
         dist = np.hypot(px[0::2], px[1::2])
         glitch[now] = dist > _GLITCH_SIGMAS * float(np.median(dist)) / _RAYLEIGH_MEDIAN
+        return state["offset"], rate, glitch
+
+    span = (log.span[0] + margin, log.span[1] - margin)
+    selected = refit_frames(t, span, fit, offset=offset, where=" in pixels")
+    prob, res, rate, offset = state["prob"], state["res"], state["rate"], state["offset"]
+    rest = state["rest"]
     r, jac = prob.evaluate(res.x)
     var_off, rate_std = time_map_variance(
         jac, float(r @ r), prob.n_time, prob.t_ref, where="in the image"

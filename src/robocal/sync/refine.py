@@ -8,6 +8,7 @@ analytic Jacobian ``∂p/∂t_log = J(q) · q̇``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +20,77 @@ from robocal.model.ik import joint_jacobian
 from robocal.model.kinematics import tcp_position
 from robocal.sync.joints import JointLog, interpolate_joints
 
-__all__ = ["MIN_FIT_FRAMES", "TimeFit", "fit_time_map", "time_map_variance"]
+__all__ = ["MIN_FIT_FRAMES", "TimeFit", "fit_time_map", "refit_frames", "time_map_variance"]
 
 MIN_FIT_FRAMES = 10
-_MAX_PASSES = 4
+_MAX_PASSES = 6
+
+
+def refit_frames(
+    t: NDArray[np.float64],
+    span: tuple[float, float],
+    fit: Callable[[NDArray[np.int64]], tuple[float, float, NDArray[np.bool_] | None]],
+    *,
+    offset: float,
+    rate: float = 1.0,
+    where: str = "",
+) -> NDArray[np.int64]:
+    """Fit on the frames the time map puts inside the log until that set stops changing.
+
+    Each fit moves the offset (and the rate), which moves frames into or out of the log's
+    ``span``; the plane and the pixel alignments both refit on the new set until it is the
+    one they were fitted on.
+
+    Parameters
+    ----------
+    t : ndarray of shape (n_frames,)
+        Video times — s.
+    span : (float, float)
+        Log times a frame must map into (the log's span less a margin) — s.
+    fit : callable
+        ``fit(frames) -> (offset, rate, left_out)``: fits on ``frames`` (indices into ``t``)
+        and returns the new time map and a mask of shape (n_frames,) of frames to leave out
+        of the next set (glitches), or None.
+    offset, rate : float
+        Start values — s, s/s.
+    where : str
+        Names the fit in the error messages (``" in pixels"``).
+
+    Returns
+    -------
+    ndarray of int
+        The frames of the last fit (stable).
+
+    Raises
+    ------
+    SyncError
+        Fewer than :data:`MIN_FIT_FRAMES` frames inside the log.
+    ConvergenceError
+        When the set still changes after ``_MAX_PASSES`` fits.
+    """
+    lo, hi = span
+    selected: NDArray[np.int64] | None = None
+    left_out = np.zeros(t.size, dtype=bool)
+    for n_pass in range(_MAX_PASSES + 1):
+        tau = rate * t + offset
+        now = np.flatnonzero((tau >= lo) & (tau <= hi) & ~left_out)
+        if selected is not None and np.array_equal(now, selected):
+            return selected
+        if n_pass == _MAX_PASSES:
+            break
+        if now.size < MIN_FIT_FRAMES:
+            raise SyncError(
+                f"only {now.size} video frames fall inside the joint log at offset "
+                f"{offset:.3f} s (need {MIN_FIT_FRAMES}): the video and the log hardly overlap"
+            )
+        selected = now
+        offset, rate, mask = fit(now)
+        if mask is not None:
+            left_out = mask
+    raise ConvergenceError(
+        f"the set of frames inside the joint log kept changing after {_MAX_PASSES} fits{where} "
+        f"(offset now {offset:.4f} s)"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,22 +180,12 @@ def fit_time_map(
     """
     cols = tuple(axis_index)
     w = 1.0 / (np.ones(t.size) if sigma is None else sigma)
-    lo, hi = log.span[0] + margin, log.span[1] - margin
-    selected = np.empty(0, dtype=np.int64)
-    prob: _Problem | None = None
-    res = None
-    for _ in range(_MAX_PASSES):
-        tau = rate * t + offset
-        now = np.flatnonzero((tau >= lo) & (tau <= hi))
-        if res is not None and np.array_equal(now, selected):
-            break
-        if now.size < MIN_FIT_FRAMES:
-            raise SyncError(
-                f"only {now.size} video frames fall inside the joint log at offset "
-                f"{offset:.3f} s (need {MIN_FIT_FRAMES}): the video and the log hardly overlap"
-            )
-        selected = now
+    state: dict = {}
+
+    def fit(selected: NDArray[np.int64]) -> tuple[float, float, None]:
         tv = t[selected]
+        r = state.get("rate", rate)
+        off = state.get("offset", offset)
         prob = _Problem(
             chain,
             log,
@@ -136,11 +194,11 @@ def fit_time_map(
             coords[selected],
             w[selected],
             float(tv.mean()),
-            None if estimate_rate else rate,
+            None if estimate_rate else r,
         )
-        q0, _ = interpolate_joints(log, np.clip(rate * tv + offset, *log.span))
+        q0, _ = interpolate_joints(log, np.clip(r * tv + off, *log.span))
         shift0 = np.mean(prob.meas - tcp_position(chain, q0)[:, list(cols)], axis=0)
-        x0 = np.concatenate([[rate * prob.t_ref + offset], [rate] if estimate_rate else [], shift0])
+        x0 = np.concatenate([[r * prob.t_ref + off], [r] if estimate_rate else [], shift0])
         from scipy.optimize import least_squares  # ~0.4 s to import: only when a fit runs
 
         res = least_squares(
@@ -157,13 +215,13 @@ def fit_time_map(
             raise ConvergenceError(
                 f"the time-offset fit did not converge after {res.nfev} evaluations: {res.message}"
             )
-        rate = float(res.x[1]) if estimate_rate else rate
-        offset = float(res.x[0] - rate * prob.t_ref)
-    else:
-        raise ConvergenceError(
-            f"the set of frames inside the joint log kept changing after {_MAX_PASSES} fits "
-            f"(offset now {offset:.4f} s)"
-        )
+        r = float(res.x[1]) if estimate_rate else r
+        state.update(prob=prob, res=res, rate=r, offset=float(res.x[0] - r * prob.t_ref))
+        return state["offset"], r, None
+
+    span = (log.span[0] + margin, log.span[1] - margin)
+    selected = refit_frames(t, span, fit, offset=offset, rate=rate)
+    prob, res, rate, offset = state["prob"], state["res"], state["rate"], state["offset"]
     var_off, rate_std = time_map_variance(
         res.jac, 2.0 * res.cost, prob.n_time, prob.t_ref, where="in the measured plane"
     )
