@@ -55,6 +55,19 @@ def test_a_robust_loss_recovers_the_clean_fit_from_glitched_tracks(scene, nomina
     assert robust.loss == loss
     assert np.all(np.abs(_lengths(robust, nominal) - _lengths(clean, nominal)) < 3 * std)
     assert robust.std_from == "sigma"  # the MAD, not the glitches, measures the misfit
+    # each view says its scale (2 sigma here: the MAD is below it) and how many samples it
+    # downweighted: the 6 glitched (20–60 px off, left 20–60 px off) and the noise's tail
+    # beyond 2 sigma (~9 % of the rest); the linear fit says neither
+    for v in glitched:
+        cam = robust.cameras[v.name]
+        assert cam.loss_scale_px == pytest.approx(2 * v.sigma, rel=0.1)
+        beyond = np.any(np.abs(cam.residual_px) > cam.loss_scale_px, axis=1)
+        assert cam.n_downweighted == beyond.sum()
+        assert np.sum(np.any(np.abs(cam.residual_px) > 10.0, axis=1)) == round(0.03 * len(v.uv))
+        assert 6 + 5 < cam.n_downweighted < 6 + 35
+        assert {"loss_scale_px", "n_downweighted"} <= set(cam.to_dict())
+    assert clean.cameras["xz"].loss_scale_px is None
+    assert "loss_scale_px" not in clean.cameras["xz"].to_dict()
     # the linear loss on the same pixels: held at nominal by the misfit, or, with the
     # determinability bounds lifted, off by a hundred times the std
     loose = DeterminabilityRule(1e3, 1e3, 1e3, 90.0)

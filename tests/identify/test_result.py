@@ -99,7 +99,8 @@ def _pixels(irb120, rng):
 
 
 def _one_phone(irb120, rng):
-    """Two videos of one phone sharing an estimated focal length (``camera_{phone}_f``)."""
+    """Two videos of one phone sharing an estimated focal length (``camera_{phone}_f``),
+    Huber loss."""
     true = irb120.shifted({"a2": 0.3, "d4": -0.2})
     views = []
     for name, tilt in (("xz", (1.0, 0.7)), ("yz", (-0.8, 1.2))):
@@ -118,7 +119,9 @@ def _one_phone(irb120, rng):
         k = camera_matrix(1920, 1080, 1430.0)
         views.append(PixelView(name, q, px, k, cam.dist, refs, ref_px, 0.05, 0.05))
     phone = {"xz": "pixel", "yz": "pixel"}
-    return identify_from_pixels(irb120, views, "a2,a3,d4", focal="each", phone=phone)
+    return identify_from_pixels(
+        irb120, views, "a2,a3,d4", focal="each", phone=phone, loss="huber"
+    )  # robust: each camera's loss scale and downweighted count read back too
 
 
 CASES = {
@@ -171,6 +174,8 @@ def test_exact_dict_restores_every_array_bit_for_bit(result):
             np.testing.assert_array_equal(getattr(back.cameras[view], name), getattr(camera, name))
         assert back.cameras[view].phone == camera.phone
         assert back.cameras[view].std == camera.std
+        assert back.cameras[view].loss_scale_px == camera.loss_scale_px
+        assert back.cameras[view].n_downweighted == camera.n_downweighted
     for label, surface in result.surfaces.items():
         np.testing.assert_array_equal(back.surfaces[label].normal, surface.normal)
         assert back.surfaces[label].d == surface.d

@@ -50,6 +50,11 @@ class CameraEstimate:
     phone : str or None
         The phone whose focal length this view shares with its other views (the parameter
         ``camera_{phone}_f``), or None when the view has its own or a known one.
+    loss_scale_px : float or None
+        A robust loss's inlier scale for this view's samples — px (None: the linear loss).
+    n_downweighted : int
+        Samples with a coordinate residual beyond that scale, which the robust loss
+        downweighted (0 with the linear loss).
     """
 
     rotation: Array
@@ -65,6 +70,8 @@ class CameraEstimate:
     points_sigma: float = 0.05
     n_read: int | None = field(default=None, repr=False)
     phone: str | None = None
+    loss_scale_px: float | None = None
+    n_downweighted: int = 0
 
     @property
     def n_samples(self) -> int:
@@ -77,7 +84,8 @@ class CameraEstimate:
         return -np.asarray(self.rotation).T @ np.asarray(self.translation)
 
     def to_dict(self) -> dict[str, Any]:
-        """The RESULT.json ``cameras`` entry (INTERFACE.md); ``phone`` only when shared."""
+        """The RESULT.json ``cameras`` entry (INTERFACE.md); ``phone`` only when shared,
+        ``loss_scale_px`` and ``n_downweighted`` only with a robust loss."""
         out: dict[str, Any] = {
             "rotation": np.asarray(self.rotation).tolist(),
             "translation_mm": np.asarray(self.translation).tolist(),
@@ -93,6 +101,9 @@ class CameraEstimate:
         }
         if self.phone is not None:
             out["phone"] = self.phone
+        if self.loss_scale_px is not None:
+            out["loss_scale_px"] = self.loss_scale_px
+            out["n_downweighted"] = self.n_downweighted
         return out
 
     @classmethod
@@ -117,11 +128,17 @@ class CameraEstimate:
             points_sigma=float(data.get("points_sigma_px", 0.05)),
             n_read=int(data.get("n_samples", 0)),
             phone=None if data.get("phone") is None else str(data["phone"]),
+            loss_scale_px=(
+                None
+                if data.get("loss_scale_px") is None
+                else float(extra.get("loss_scale_px", data["loss_scale_px"]))
+            ),
+            n_downweighted=int(data.get("n_downweighted", 0)),
         )
 
     def exact_dict(self) -> dict[str, Any]:
         """What :meth:`to_dict` leaves out: the samples (px) and their residuals (px), and
-        the pose and intrinsics unrounded (JSON-ready)."""
+        the pose, intrinsics and robust loss scale unrounded (JSON-ready)."""
         vec = lambda a: np.asarray(a, dtype=np.float64).tolist()  # noqa: E731
         return {
             "rotation": vec(self.rotation),
@@ -129,4 +146,5 @@ class CameraEstimate:
             "camera_matrix": vec(self.camera_matrix),
             "uv": vec(self.uv),
             "residual_px": vec(self.residual_px),
+            **({} if self.loss_scale_px is None else {"loss_scale_px": self.loss_scale_px}),
         }

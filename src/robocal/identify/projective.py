@@ -897,8 +897,10 @@ def identify_from_pixels(
     std_of = dict(zip(free_names, unc.std, strict=True))
     for k, v in enumerate(views):
         rvec, tvec, km = model.camera(values, k)
-        px = (residual[sequence[row] == 2 * k] * v.sigma).reshape(-1, 2)
+        pick = sequence[row] == 2 * k
+        px = (residual[pick] * v.sigma).reshape(-1, 2)
         rms = float(np.sqrt(np.mean(px**2)))
+        scale_px = None if scale is None else float(scale[pick][0] * v.sigma)
         dt, rt = model.timing(values, k)
         std = {
             f: float(std_of[f"camera_{v.name}_{f}"])
@@ -918,6 +920,10 @@ def identify_from_pixels(
             v.sigma,
             v.points_sigma,
             phone=(phone or {}).get(v.name),
+            loss_scale_px=scale_px,
+            n_downweighted=0
+            if scale_px is None
+            else int(np.sum(np.any(np.abs(px) > scale_px, axis=1))),
         )
     sig = np.concatenate(
         [
