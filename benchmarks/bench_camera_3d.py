@@ -19,7 +19,11 @@ beyond 40 mm of the plane) and the timing. Target: lengths within
 raster (depth 0) through the same camera and settings.
 
     python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
-                                         [--turn 45] [--no-baseline]
+                                         [--turn 45] [--no-baseline] [--focal known]
+                                         [--extent MM]
+
+``--focal known`` takes the phone's lens as calibrated (the renderer's, as ``camera-calibrate``
+would give it) instead of estimating the focal length.
 """
 
 from __future__ import annotations
@@ -49,17 +53,18 @@ from robocal.view_plan import plan_view
 PARAMS = "lengths,offsets,tool"
 
 
-def _project(folder: Path, video, label: str) -> Path:
+def _project(folder: Path, video, label: str, focal: str = "estimate") -> Path:
     entry = {
         "name": "xz",
         "plane": "xz",
         "track_csv": str(video.auto_track_csv),
         "video": str(video.video),
-        "calibration": str(video.calib["camera_focal"]),
+        # known: the lens a checkerboard calibration gives (camera-calibrate's CAMERA.yaml)
+        "calibration": str(video.calib["camera_focal" if focal == "estimate" else "camera"]),
         "joints": str(video.joints_csv),
         "sync": {"mode": "continuous"},
         "measurement": "camera",
-        "camera": {"focal": "estimate"},
+        **({"camera": {"focal": "estimate"}} if focal == "estimate" else {}),
     }
     data = {"robot": "irb120", "parameters": PARAMS, "planes": [entry]}
     path = folder / f"{label}.yaml"
@@ -137,9 +142,18 @@ def main() -> None:
     parser.add_argument("--distance", type=float, default=1000.0, help="camera to plane (mm)")
     parser.add_argument("--size", default="1920x1080", help="video width x height (px)")
     parser.add_argument("--n", type=int, default=24, help="poses selected")
+    parser.add_argument(
+        "--extent", type=float, default=None, help="candidates' square (mm; default: placed)"
+    )
     parser.add_argument("--turn", type=float, default=45.0, help="tool turn half-range (deg)")
     parser.add_argument("--speed", type=float, default=15.0, help="joint speed (deg/s)")
     parser.add_argument("--no-baseline", action="store_true", help="skip the planar raster")
+    parser.add_argument(
+        "--focal",
+        choices=["estimate", "known"],
+        default="estimate",
+        help="estimate the focal length, or take the phone's lens as calibrated",
+    )
     args = parser.parse_args()
     print(__doc__.splitlines()[0])
     nominal = irb120()
@@ -171,6 +185,8 @@ def main() -> None:
         config = render_config(s)  # the phone make_plane_video renders with
         t0 = time.perf_counter()
         spec = placed_spec(nominal, named_plane("xz"))
+        if args.extent:  # plan --size: the candidates' square about the placed centre
+            spec = replace(spec, width=args.extent, height=args.extent)
         plan = plan_view(
             nominal,
             spec,
@@ -200,7 +216,7 @@ def main() -> None:
                 t_video = time.perf_counter() - t0
                 t0 = time.perf_counter()
                 try:
-                    run = run_project(_project(folder, video, key), folder / key)
+                    run = run_project(_project(folder, video, key, args.focal), folder / key)
                     summary = _summary(run, true, nominal, focal)
                 except RobocalError as exc:  # reported, so the other cases still run
                     run, summary = None, f"FAILED: {type(exc).__name__}: {exc}"

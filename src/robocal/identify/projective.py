@@ -102,6 +102,7 @@ from robocal.identify.solver import Loss, check_loss, loss_scale, solve
 from robocal.identify.start_values import nominal_values
 from robocal.identify.uncertainty import (
     MAPPING_SOURCE,
+    Uncertainty,
     estimate_uncertainty,
     mapping_systematic,
 )
@@ -829,6 +830,24 @@ def identify_from_pixels(
             scale = new
             if settled:
                 break
+
+    def uncertainty(
+        jac: Array, residual: Array, free: NDArray[np.intp], held: tuple[Array, Array] | None = None
+    ) -> Uncertainty:
+        # of the free columns, a view's samples one sequence, with the plane calibrations'
+        # systematic rows (a joint fit) and what held parameters add (std_held)
+        return estimate_uncertainty(
+            jac[:, free],
+            residual,
+            row,
+            sequence,
+            has_sigma=True,
+            robust=robust,
+            systematic=mapped,
+            sources=(MAPPING_SOURCE,),
+            held=held,
+        )
+
     views, rescaled = list(views), False
     for _ in range(5):
         fit = _fit(model, values, free, jac_now, max_nfev, loss, scale)
@@ -845,16 +864,7 @@ def identify_from_pixels(
                 # determines are estimated after all
                 views, model = tuned, PixelModel(chain, tuned, names, focal_names, block)
                 residual, jac_now = model.evaluate(values)
-                unc = estimate_uncertainty(
-                    jac_now[:, free],
-                    residual,
-                    row,
-                    sequence,
-                    has_sigma=True,
-                    robust=robust,
-                    systematic=mapped,
-                    sources=(MAPPING_SOURCE,),
-                )
+                unc = uncertainty(jac_now, residual, free)
                 back = _readmitted(
                     jac_now, names, tiers, bounds, free, fixed, unc.noise_scale, chain.n_joints
                 )
@@ -864,17 +874,8 @@ def identify_from_pixels(
         # a robot parameter held at nominal leaves its error in the others: at its std bound,
         # reported as std_held (not in the covariance)
         held = [i for i in (names.index(f.name) for f in fixed) if np.isfinite(bounds[i])]
-        unc = estimate_uncertainty(
-            jac_now[:, free],
-            residual,
-            row,
-            sequence,
-            has_sigma=True,
-            robust=robust,
-            systematic=mapped,
-            sources=(MAPPING_SOURCE,),
-            held=(jac_now[:, held], np.diag(bounds[held] ** 2)) if held else None,
-        )
+        prior = (jac_now[:, held], np.diag(bounds[held] ** 2)) if held else None
+        unc = uncertainty(jac_now, residual, free, prior)
         again = select_determined(
             jac_now[:, free],
             [names[k] for k in free],
