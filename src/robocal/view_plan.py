@@ -23,9 +23,11 @@ from the camera's pose. :func:`plan_view` plans such a path:
    focal length, the calibration points (crosses, stick ends) as rows every design holds.
 3. Path: the selected poses in a short order (nearest neighbour, then 2-opt; a radian of
    turn counts as 200 mm), joined by straight lines in position and turn sampled every
-   ``step`` mm (inside the slab and the view: both convex), more finely on a segment where a
-   joint would move more than 3° between samples, solved by IK along the path and timed at
-   the joint speed limit
+   ``step`` mm (inside the slab and the view: both convex). Where such a line leaves the joint
+   limits, the IK branch or the wrist margin between two good poses, the waypoint nearer that
+   spot is left out and the rest reselected (up to 12 times). The path is sampled more finely
+   on a segment where a joint would move more than 3° between samples, solved by IK along the
+   path and timed at the joint speed limit
    (:func:`robocal.plan.trajectory.time_parametrise`).
 4. Check: the renderer's own scene placement (:func:`robocal.simulate.render.scene_layout`)
    of the finished path — so a plan that passes renders.
@@ -35,7 +37,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -86,6 +88,9 @@ _TURN_MM = 200.0
 #: Largest joint change between path points — rad; a segment's step halves (at most
 #: ``_REFINE - 1`` times) until it holds.
 _MAX_JOINT_STEP, _REFINE = np.radians(3.0), 4
+#: Waypoints left out, one at a time, where the straight path between selected poses leaves
+#: the joint limits or the wrist margin, before the plan is refused.
+_REPAIRS = 12
 #: Candidates keep this far inside the joint limits (the path between two of them bends) — rad.
 _LIMIT_MARGIN = np.radians(5.0)
 
@@ -449,10 +454,22 @@ def plan_view(
             f"the candidates determine none of {', '.join(robot)} through the camera", []
         )
     blocks = jac[:rows, keep].reshape(len(idx), 2, len(keep))
-    selection = select_blocks(blocks, n, prior=jac[rows:, keep])
-    # the path metric: mm, and _TURN_MM per radian of turn
-    chosen = np.column_stack([xyz[idx[selection.indices]], _TURN_MM * phi[selection.indices]])
-    order = _order(chosen, np.append(tcp_position(chain, q0)[0], 0.0))
+    usable = np.ones(len(idx), dtype=bool)
+    for _ in range(_REPAIRS + 1):
+        pool = np.flatnonzero(usable)
+        if pool.size < n:
+            break
+        selection = select_blocks(blocks[pool], n, prior=jac[rows:, keep])
+        selection = replace(selection, indices=pool[selection.indices])
+        # the path metric: mm, and _TURN_MM per radian of turn
+        chosen = np.column_stack([xyz[idx[selection.indices]], _TURN_MM * phi[selection.indices]])
+        order = _order(chosen, np.append(tcp_position(chain, q0)[0], 0.0))
+        bad = _leaving_waypoint(chain, rotation, plane.normal, chosen[order], step, q0)
+        if bad is None:
+            break
+        # a straight move between two good poses bends out of the limits or towards the
+        # wrist singularity: the waypoint nearer that spot is left out and the rest reselected
+        usable[selection.indices[order[bad]]] = False
     steps = np.full(len(chosen) - 1, step)
     for _ in range(_REFINE):  # finer where a path step moves a joint too far
         path, segment = _densify(chosen[order], steps)
@@ -502,6 +519,28 @@ def plan_view(
         n_candidates=len(idx),
         view=view,
     )
+
+
+def _leaving_waypoint(
+    chain: SerialChain, rotation: Array, axis: Array, waypoints: Array, step: float, q0: Array
+) -> int | None:
+    """The waypoint (row of ``waypoints``, in path order) nearest the first path sample whose
+    inverse kinematics on the start pose's side fails, leaves the joint limits or comes within
+    :data:`MIN_WRIST_MARGIN` of the wrist singularity; None when every sample holds."""
+    path, segment = _densify(waypoints, np.full(len(waypoints) - 1, step))
+    ik = solve_ik(chain, _frames(_turned(rotation, axis, path[:, 3] / _TURN_MM), path[:, :3]), q0)
+    ok = (
+        ik.success
+        & (np.abs(np.sin(ik.q[:, 4] + chain.theta[4])) >= MIN_WRIST_MARGIN)
+        & np.all((ik.q >= chain.qmin) & (ik.q <= chain.qmax), axis=1)
+        & (np.max(np.abs(ik.q - q0), axis=1) < np.pi / 2)
+    )
+    if ok.all():
+        return None
+    i = int(np.argmin(ok))
+    k = int(segment[i])
+    a, b = np.linalg.norm(path[i] - waypoints[k]), np.linalg.norm(path[i] - waypoints[k + 1])
+    return k if i == 0 or a < b else k + 1
 
 
 def _waypoint_rows(waypoints: Array, path: Array) -> NDArray[np.intp]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -118,6 +120,20 @@ def test_turning_the_tool_separates_its_offsets_from_the_camera(robot, spec, con
     std_turned = dict(zip(volume.view.names, volume.view.std, strict=True))
     for name in robot.length_names:
         assert std_turned[name] < 0.6 * std_fixed[name], name
+
+
+@pytest.mark.parametrize("size", [400.0, 450.0])
+def test_a_waypoint_whose_moves_leave_the_limits_is_replaced(robot, spec, config, size) -> None:
+    # on these squares the straight moves between the D-optimal poses left joint 5's limit
+    # (400 mm: -120.1°) or the IK branch (450 mm) and the plan was refused; the waypoint
+    # nearest the fault is now left out and the rest reselected
+    wide = dataclasses.replace(spec, width=size, height=size)
+    plan = plan_view(robot, wide, config, depth=DEPTH, n=24, max_speed=np.radians(20))
+    q = plan.trajectory.q
+    assert robot.within_limits(q).all()
+    assert np.abs(np.sin(q[:, 4] + robot.theta[4])).min() >= MIN_WRIST_MARGIN
+    assert len(plan.waypoints) == 24
+    assert np.max(np.abs(np.diff(q, axis=0))) <= np.radians(3.0) + 1e-9
 
 
 def test_refusals(robot, spec, config) -> None:
