@@ -3,7 +3,8 @@
 A robot with the paper's clearances, random length errors (±0.3 mm), small joint offsets
 (±0.05°) and tool offsets across the tool axis (tool_x, tool_y ±0.3 mm) follows a path planned
 by ``robocal plan --shape volume --turn`` (24 poses chosen by D-optimality on the pixel
-Jacobian in a ±depth/2 slab about the XZ plane, the tool turned by up to ±turn about the
+Jacobian in a ±depth/2 slab about the XZ plane, over an ``--extent`` mm square about the placed
+centre, the tool turned by up to ±turn about the
 plane's normal; ``--turn 0`` keeps the start pose's orientation), rendered by the
 demo's renderer (jittered frame times, the camera aimed 0.5–2° off the plane), tracked by
 the autotracker and calibrated by ``robocal calibrate``'s pipeline with ``measurement:
@@ -18,9 +19,12 @@ beyond 40 mm of the plane) and the timing. Target: lengths within
 0.05 mm, every estimated parameter within 3 std. Baseline in the same run: the demo's planar
 raster (depth 0) through the same camera and settings.
 
-    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 200] [--distance 1000]
+    python benchmarks/bench_camera_3d.py [--seeds 1 2 3] [--depth 300] [--distance 1000]
                                          [--turn 45] [--no-baseline] [--focal known]
-                                         [--extent MM]
+                                         [--extent 400]
+
+The defaults (a 400 × 400 × 300 mm volume) are the plan docs/commands.md recommends for one
+phone; ``--extent 0 --depth 200`` is the placed 300 mm square's (lengths within 0.058 mm).
 
 ``--focal known`` takes the phone's lens as calibrated (the renderer's, as ``camera-calibrate``
 would give it) instead of estimating the focal length.
@@ -138,12 +142,12 @@ def _track_error(video) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--depth", type=float, default=200.0, help="slab thickness (mm)")
+    parser.add_argument("--depth", type=float, default=300.0, help="slab thickness (mm)")
     parser.add_argument("--distance", type=float, default=1000.0, help="camera to plane (mm)")
     parser.add_argument("--size", default="1920x1080", help="video width x height (px)")
     parser.add_argument("--n", type=int, default=24, help="poses selected")
     parser.add_argument(
-        "--extent", type=float, default=None, help="candidates' square (mm; default: placed)"
+        "--extent", type=float, default=400.0, help="candidates' square (mm; 0: the placed one)"
     )
     parser.add_argument("--turn", type=float, default=45.0, help="tool turn half-range (deg)")
     parser.add_argument("--speed", type=float, default=15.0, help="joint speed (deg/s)")
