@@ -428,13 +428,8 @@ def plan_view(
     turns = np.linspace(-turn, turn, _TURNS) if turn > 0 else np.zeros(1)
     idx = np.repeat(np.flatnonzero(seen), len(turns))
     phi = np.tile(turns, int(seen.sum()))
-    ik = solve_ik(chain, _frames(_turned(rotation, plane.normal, phi), xyz[idx]), q0)
-    wrist = np.abs(np.sin(ik.q[:, 4] + chain.theta[4])) >= MIN_WRIST_MARGIN
-    same_side = np.max(np.abs(ik.q - q0), axis=1) < np.pi / 2
-    inside = np.all(
-        (ik.q >= chain.qmin + _LIMIT_MARGIN) & (ik.q <= chain.qmax - _LIMIT_MARGIN), axis=1
-    )
-    ok = ik.success & wrist & same_side & inside
+    frames = _frames(_turned(rotation, plane.normal, phi), xyz[idx])
+    ok, q_all = _poses_ok(chain, frames, q0, _LIMIT_MARGIN)
     if ok.sum() < n:
         raise InputError(
             f"only {int(ok.sum())} of {len(idx)} candidate poses in view are reachable with "
@@ -442,7 +437,7 @@ def plan_view(
             f"the joint limits, 15° from the wrist singularity); expected at least {n}: try a "
             "smaller --size, --depth or --turn, another --center or --at"
         )
-    idx, phi, q_cand = idx[ok], phi[ok], ik.q[ok]
+    idx, phi, q_cand = idx[ok], phi[ok], q_all[ok]
     robot = _robot_names(chain, params)
     points = _calibration_points(spec, uv[idx], config)
     jac, names, rows = _jacobian(chain, q_cand, camera0, points, robot, PLAN_SIGMA_PX)
@@ -521,6 +516,23 @@ def plan_view(
     )
 
 
+def _poses_ok(
+    chain: SerialChain, frames: Array, q0: Array, margin: float
+) -> tuple[NDArray[np.bool_], Array]:
+    """Which tool frames (n, 4, 4) are reachable on the start pose's side (IK nearest ``q0``,
+    no joint a quarter turn away), ``margin`` (rad) inside the joint limits and
+    :data:`MIN_WRIST_MARGIN` from the wrist singularity — shape (n,) bool — and their joint
+    angles (n, n_joints), rad."""
+    ik = solve_ik(chain, frames, q0)
+    ok = (
+        ik.success
+        & (np.abs(np.sin(ik.q[:, 4] + chain.theta[4])) >= MIN_WRIST_MARGIN)
+        & (np.max(np.abs(ik.q - q0), axis=1) < np.pi / 2)
+        & np.all((ik.q >= chain.qmin + margin) & (ik.q <= chain.qmax - margin), axis=1)
+    )
+    return ok, ik.q
+
+
 def _leaving_waypoint(
     chain: SerialChain, rotation: Array, axis: Array, waypoints: Array, step: float, q0: Array
 ) -> int | None:
@@ -528,13 +540,8 @@ def _leaving_waypoint(
     inverse kinematics on the start pose's side fails, leaves the joint limits or comes within
     :data:`MIN_WRIST_MARGIN` of the wrist singularity; None when every sample holds."""
     path, segment = _densify(waypoints, np.full(len(waypoints) - 1, step))
-    ik = solve_ik(chain, _frames(_turned(rotation, axis, path[:, 3] / _TURN_MM), path[:, :3]), q0)
-    ok = (
-        ik.success
-        & (np.abs(np.sin(ik.q[:, 4] + chain.theta[4])) >= MIN_WRIST_MARGIN)
-        & np.all((ik.q >= chain.qmin) & (ik.q <= chain.qmax), axis=1)
-        & (np.max(np.abs(ik.q - q0), axis=1) < np.pi / 2)
-    )
+    frames = _frames(_turned(rotation, axis, path[:, 3] / _TURN_MM), path[:, :3])
+    ok, _ = _poses_ok(chain, frames, q0, 0.0)
     if ok.all():
         return None
     i = int(np.argmin(ok))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -180,12 +181,11 @@ def fit_time_map(
     """
     cols = tuple(axis_index)
     w = 1.0 / (np.ones(t.size) if sigma is None else sigma)
-    state: dict = {}
+    state: dict[str, Any] = {"rate": rate, "offset": offset}
 
     def fit(selected: NDArray[np.int64]) -> tuple[float, float, None]:
         tv = t[selected]
-        r = state.get("rate", rate)
-        off = state.get("offset", offset)
+        r, off = state["rate"], state["offset"]
         prob = _Problem(
             chain,
             log,
